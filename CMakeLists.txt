@@ -1,0 +1,41 @@
+# posefair: noise smoothing for rigid-body motion (Hsieh et al. 1997), solved exactly in O(n).
+cmake_minimum_required(VERSION 3.25)
+project(posefair LANGUAGES CXX)
+
+# Debian's Abseil and gRPC are built as C++17; another standard breaks Abseil's ABI.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(POSEFAIR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(POSEFAIR_BUILD_BENCH "Build the benchmarks" ON)
+set(POSEFAIR_SANITIZE "" CACHE STRING
+    "Comma-separated sanitizers, e.g. address,undefined (empty: none)")
+
+if(POSEFAIR_SANITIZE)
+  add_compile_options(-fsanitize=${POSEFAIR_SANITIZE} -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${POSEFAIR_SANITIZE})
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(absl REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(client)
+
+if(POSEFAIR_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(POSEFAIR_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,24 @@
+# posefair_core: the fairing math (Eigen + Abseil only; no gRPC, protobuf or files).
+add_library(posefair_core
+  banded.cc
+  cutoff.cc
+  gradient_descent.cc
+  initial_guess.cc
+  orientation_fairing.cc
+  orientation_objective.cc
+  position_fairing.cc
+  position_objective.cc
+  quaternion.cc
+  sign.cc
+  smoother.cc
+  timeline.cc
+  validation.cc
+)
+target_include_directories(posefair_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posefair_core PUBLIC
+  Eigen3::Eigen
+  absl::status
+  absl::statusor
+  absl::strings
+  absl::span
+)

@@ -1,0 +1,197 @@
+// Band LDL^T: O(m) factor and solve; the uniform case stops factoring once rows converge.
+#include "core/banded.h"
+
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+
+namespace posefair {
+namespace {
+
+// One step of the recurrence, with the row's matrix entries in `r` and the two previous factor
+// rows. Uses A(j,j-2) = L(j,j-2) D_{j-2}, so L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2).
+// Returns D_j (not inverted) so callers can test the pivot.
+double FactorRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
+  const double f = r.sub2;
+  double g = r.sub1;
+  double d = r.diag;
+  if (prev2 != nullptr) {
+    r.sub2 = f * prev2->diag;
+    g -= f * prev1->sub1;
+    d -= r.sub2 * f;
+  } else {
+    r.sub2 = 0;
+  }
+  if (prev1 != nullptr) {
+    r.sub1 = g * prev1->diag;
+    d -= r.sub1 * g;
+  } else {
+    r.sub1 = 0;
+  }
+  r.diag = 1.0 / d;
+  return d;
+}
+
+bool Settled(double a, double b) {
+  return std::abs(a - b) <= 4 * std::numeric_limits<double>::epsilon() * std::abs(a);
+}
+
+}  // namespace
+
+absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<BandRow> rows) {
+  PentadiagonalFactor f;
+  f.size_ = static_cast<int64_t>(rows.size());
+  for (int64_t j = 0; j < f.size_; ++j) {
+    const double d = FactorRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr,
+                               j >= 2 ? &rows[j - 2] : nullptr);
+    if (!(d > 0) || !std::isfinite(d)) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("band system is not positive definite at row ", j, " (pivot ", d, ")"));
+    }
+  }
+  f.head_ = std::move(rows);
+  return f;
+}
+
+PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight, double kappa) {
+  // Matrix row j of weight*I + kappa*D2^T D2, where energy rows run over 1..m-2 and have the
+  // stencil (1, -2, 1) on columns (i-1, i, i+1).
+  auto matrix_row = [m, weight, kappa](int64_t j) {
+    auto has = [m](int64_t i) { return i >= 1 && i <= m - 2; };
+    BandRow r;
+    r.diag = weight + kappa * ((has(j + 1) ? 1 : 0) + (has(j) ? 4 : 0) + (has(j - 1) ? 1 : 0));
+    r.sub1 = j >= 1 ? kappa * ((has(j) ? -2 : 0) + (has(j - 1) ? -2 : 0)) : 0;
+    r.sub2 = j >= 2 ? kappa * (has(j - 1) ? 1 : 0) : 0;
+    return r;
+  };
+  PentadiagonalFactor f;
+  f.size_ = m;
+  // Rows 2..m-3 are identical in A; the last two differ, so they are factored explicitly.
+  const int64_t interior_end = m - 2;
+  int64_t j = 0;
+  for (; j < m; ++j) {
+    if (j >= 5 && j < interior_end) {
+      const BandRow& a = f.head_[j - 1];
+      const BandRow& b = f.head_[j - 2];
+      const BandRow& c = f.head_[j - 3];
+      if (Settled(a.diag, b.diag) && Settled(a.sub1, b.sub1) && Settled(a.sub2, b.sub2) &&
+          Settled(b.diag, c.diag) && Settled(b.sub1, c.sub1) && Settled(b.sub2, c.sub2)) {
+        break;
+      }
+    }
+    BandRow r = matrix_row(j);
+    const int64_t n = static_cast<int64_t>(f.head_.size());
+    FactorRow(r, n >= 1 ? &f.head_[n - 1] : nullptr, n >= 2 ? &f.head_[n - 2] : nullptr);
+    f.head_.push_back(r);
+  }
+  if (j < m) {
+    // Converged before the tail: the steady row stands for rows head_.size() .. m-3.
+    f.steady_ = f.head_.back();
+    for (int64_t t = interior_end; t < m; ++t) {
+      BandRow r = matrix_row(t);
+      const BandRow* p1 = t - 1 >= interior_end ? &f.tail_.back() : &f.steady_;
+      const BandRow* p2 = t - 2 >= interior_end ? &f.tail_[f.tail_.size() - 2] : &f.steady_;
+      FactorRow(r, p1, p2);
+      f.tail_.push_back(r);
+    }
+  }
+  return f;
+}
+
+template <int K>
+void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
+  const int64_t m = size_;
+  // Forward: L y = b.
+  for (int64_t j = 1; j < m; ++j) {
+    const BandRow& r = Row(j);
+    double* y = b + j * stride;
+    const double* y1 = y - stride;
+    if (j >= 2) {
+      const double* y2 = y1 - stride;
+      for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k] + r.sub2 * y2[k];
+    } else {
+      for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k];
+    }
+  }
+  // Diagonal and backward: L^T x = D^-1 y.
+  for (int64_t j = m - 1; j >= 0; --j) {
+    double* x = b + j * stride;
+    const double d_inv = Row(j).diag;
+    if (j + 2 < m) {
+      const double l1 = Row(j + 1).sub1;
+      const double l2 = Row(j + 2).sub2;
+      const double* x1 = x + stride;
+      const double* x2 = x1 + stride;
+      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x1[k] - l2 * x2[k];
+    } else if (j + 1 < m) {
+      const double l1 = Row(j + 1).sub1;
+      const double* x1 = x + stride;
+      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x1[k];
+    } else {
+      for (int k = 0; k < K; ++k) x[k] *= d_inv;
+    }
+  }
+}
+
+template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;
+template void PentadiagonalFactor::Solve<3>(double*, int64_t) const;
+
+absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows) {
+  const int64_t m = static_cast<int64_t>(rows.size());
+  for (int64_t j = 0; j < m; ++j) {
+    BlockBandRow& r = rows[j];
+    const Mat3 f = r.sub2;
+    Mat3 g = r.sub1;
+    Mat3 d = r.diag;
+    if (j >= 2) {
+      r.sub2 = f * rows[j - 2].diag;
+      g.noalias() -= f * rows[j - 1].sub1.transpose();
+      d.noalias() -= r.sub2 * f.transpose();
+    } else {
+      r.sub2.setZero();
+    }
+    if (j >= 1) {
+      r.sub1 = g * rows[j - 1].diag;
+      d.noalias() -= r.sub1 * g.transpose();
+    } else {
+      r.sub1.setZero();
+    }
+    // In exact arithmetic d is symmetric; rounding leaves an antisymmetric part that this
+    // recurrence amplifies (by about |L(j,j-1)|^2 per row, ~4 for smooth problems), so it is
+    // projected out before inverting. Without this, 50 rows can lose all accuracy.
+    d = 0.5 * (d + d.transpose()).eval();
+    // The pivot block is SPD iff its leading minors are positive.
+    const double m1 = d(0, 0);
+    const double m2 = d(0, 0) * d(1, 1) - d(0, 1) * d(1, 0);
+    const double det = d.determinant();
+    if (!(m1 > 0 && m2 > 0 && det > 0) || !std::isfinite(det)) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("block band system is not positive definite at row ", j));
+    }
+    const Mat3 inv = d.inverse();
+    r.diag = 0.5 * (inv + inv.transpose());
+  }
+  return absl::OkStatus();
+}
+
+void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b) {
+  const int64_t m = static_cast<int64_t>(factor.size());
+  using Map3 = Eigen::Map<Vec3>;
+  for (int64_t j = 1; j < m; ++j) {
+    Map3 y(b.data() + 3 * j);
+    y.noalias() -= factor[j].sub1 * Map3(b.data() + 3 * (j - 1));
+    if (j >= 2) y.noalias() -= factor[j].sub2 * Map3(b.data() + 3 * (j - 2));
+  }
+  for (int64_t j = m - 1; j >= 0; --j) {
+    Map3 x(b.data() + 3 * j);
+    Vec3 z = factor[j].diag * x;
+    if (j + 1 < m) z.noalias() -= factor[j + 1].sub1.transpose() * Map3(b.data() + 3 * (j + 1));
+    if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(b.data() + 3 * (j + 2));
+    x = z;
+  }
+}
+
+}  // namespace posefair

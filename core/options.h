@@ -1,0 +1,69 @@
+// What a caller can ask of the smoother (the Options half of the Ceres-like pair). Every field
+// says its default; ValidateOptions (validation.h) states which combinations are refused.
+#ifndef POSEFAIR_CORE_OPTIONS_H_
+#define POSEFAIR_CORE_OPTIONS_H_
+
+#include <functional>
+#include <optional>
+
+namespace posefair {
+
+enum class Method {
+  // Positions: one banded LDL^T solve of eq. (22). Orientations: Riemannian Gauss-Newton with
+  // Levenberg-Marquardt damping on eq. (23), O(n) per iteration.
+  kExact,
+  // The paper's gradient descent, eq. (24-25), with Armijo backtracking so every accepted step
+  // provably lowers the objective. Slow; kept as the reference the tests compare against.
+  kGradientDescent,
+};
+
+enum class OutputSign {
+  // q*_0 has w >= 0 and every next quaternion lies in the hemisphere of the previous one.
+  kContinuous,
+  // Each output quaternion takes the sign of its input quaternion (of the previous output
+  // where the input is missing), for pipelines that keyed on the input's signs.
+  kMatchInput,
+};
+
+// Used when a request names neither a weight nor a cutoff: 6 Hz, the classic cutoff for human
+// motion capture (Winter), lowered to a quarter of the sampling rate for slow trackers.
+inline constexpr double kDefaultCutoffHz = 6.0;
+
+struct SmoothingOptions {
+  // Weight of the position strain energy in eq. (22), in s^4 (E is built from divided
+  // differences in m/s^2, so alpha/h^4 is the dimensionless strength). >= 0; 0 returns the
+  // input. Unset: derived from position_cutoff_hz. Setting both is an error.
+  std::optional<double> alpha;
+  // Weight of the angular-acceleration energy in eq. (23), in s^4, as alpha. >= 0.
+  std::optional<double> beta;
+  // Cutoff in Hz where the interior position filter has gain 1/2 (method.md mapping); must be
+  // > 0 and below the Nyquist frequency of the median step. Unset and alpha unset:
+  // kDefaultCutoffHz (or a quarter of the sampling rate, whichever is lower).
+  std::optional<double> position_cutoff_hz;
+  // The same for orientations and beta.
+  std::optional<double> orientation_cutoff_hz;
+
+  // Solver for both curves. Default: kExact.
+  Method method = Method::kExact;
+  // Iterative solvers stop when |grad G| <= tolerance * |grad G at the start| (the start is the
+  // input, gaps filled). Must be >= 0; 0 means the default, 1e-10.
+  double tolerance = 0;
+  // Upper bound on iterations per curve, so a call always terminates. Must be >= 0; 0 means the
+  // method's default: 100 for kExact, 20000 for kGradientDescent. Reaching it leaves
+  // converged = false in the summary.
+  int max_iterations = 0;
+  // Sign convention of the output quaternions. Default: kContinuous.
+  OutputSign output_sign = OutputSign::kContinuous;
+
+  // Polled between iterations; returning true abandons the solve with CANCELLED. Lets a server
+  // stop work for a cancelled or expired call. Default: never.
+  std::function<bool()> cancelled;
+};
+
+inline constexpr double kDefaultTolerance = 1e-10;
+inline constexpr int kDefaultExactIterations = 100;
+inline constexpr int kDefaultGradientDescentIterations = 20000;
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_OPTIONS_H_

@@ -1,0 +1,114 @@
+// Assembles the band of eq. (22) from the energy rows of the timeline and solves it; a Toeplitz
+// fast path reuses the converged factor row through the interior.
+#include "core/position_fairing.h"
+
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/banded.h"
+#include "core/initial_guess.h"
+
+namespace posefair {
+namespace {
+
+// The common case of a regular tracker: uniform steps, no repeated times, one weight for all,
+// nothing fixed. Returns that weight, or 0 when the general path is needed.
+double UniformWeight(const PositionProblem& p, absl::Span<const uint8_t> fixed) {
+  const Timeline& tl = *p.timeline;
+  if (!fixed.empty() || !tl.uniform() || tl.has_repeated_times() || p.alpha == 0) return 0;
+  if (p.weight.empty()) return 1;
+  for (double w : p.weight) {
+    if (w != p.weight[0]) return 0;
+  }
+  return p.weight[0];
+}
+
+}  // namespace
+
+absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
+                                 absl::Span<double> x) {
+  const Timeline& tl = *p.timeline;
+  const int64_t m = tl.size();
+
+  if (const double w = UniformWeight(p, fixed_in); w > 0) {
+    // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
+    const double h = tl.Step(0);
+    const double kappa = p.alpha / (w * h * h * h * h);
+    std::copy(p.data.begin(), p.data.end(), x.begin());
+    PentadiagonalFactor::FactorUniform(m, 1.0, kappa).Solve<3>(x.data(), 3);
+    return absl::OkStatus();
+  }
+
+  // General path. With alpha = 0 the observed instants are fixed at their means and the
+  // missing ones minimise the energy alone (unit weight: any positive weight gives the same).
+  std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
+  double alpha = p.alpha;
+  std::vector<double> total(m, 0.0);
+  std::vector<BandRow> rows(m);
+  std::vector<double> rhs(3 * m, 0.0);
+  for (int64_t j = 0; j < m; ++j) {
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      const double w = p.weight.empty() ? 1.0 : p.weight[k];
+      if (w == 0) continue;
+      total[j] += w;
+      for (int d = 0; d < 3; ++d) rhs[3 * j + d] += w * p.data[3 * k + d];
+    }
+  }
+  if (alpha == 0) {
+    if (fixed.empty()) fixed.assign(m, 0);
+    bool any_missing = false;
+    for (int64_t j = 0; j < m; ++j) {
+      if (fixed[j]) continue;
+      if (total[j] > 0) {
+        for (int d = 0; d < 3; ++d) x[3 * j + d] = rhs[3 * j + d] / total[j];
+        fixed[j] = 1;
+      } else {
+        any_missing = true;
+      }
+    }
+    if (!any_missing) return absl::OkStatus();
+    alpha = 1;
+    std::fill(total.begin(), total.end(), 0.0);
+    std::fill(rhs.begin(), rhs.end(), 0.0);
+  }
+  for (int64_t j = 0; j < m; ++j) rows[j].diag = total[j];
+  for (int64_t i = 1; i + 1 < m; ++i) {
+    const SecondDifference s = tl.Difference(i);
+    rows[i - 1].diag += alpha * s.a * s.a;
+    rows[i].diag += alpha * s.b * s.b;
+    rows[i + 1].diag += alpha * s.c * s.c;
+    rows[i].sub1 += alpha * s.a * s.b;
+    rows[i + 1].sub1 += alpha * s.b * s.c;
+    rows[i + 1].sub2 += alpha * s.a * s.c;
+  }
+  if (!fixed.empty()) {
+    // Move the fixed columns to the right-hand side, then make their rows identities.
+    for (int64_t j = 0; j < m; ++j) {
+      if (!fixed[j]) continue;
+      const double coupling[4][2] = {{static_cast<double>(j - 2), j >= 2 ? rows[j].sub2 : 0},
+                                     {static_cast<double>(j - 1), j >= 1 ? rows[j].sub1 : 0},
+                                     {static_cast<double>(j + 1), j + 1 < m ? rows[j + 1].sub1 : 0},
+                                     {static_cast<double>(j + 2), j + 2 < m ? rows[j + 2].sub2 : 0}};
+      for (const auto& [row, a] : coupling) {
+        const int64_t r = static_cast<int64_t>(row);
+        if (a == 0 || fixed[r]) continue;
+        for (int d = 0; d < 3; ++d) rhs[3 * r + d] -= a * x[3 * j + d];
+      }
+    }
+    for (int64_t j = 0; j < m; ++j) {
+      if (!fixed[j]) continue;
+      rows[j] = BandRow{1, 0, 0};
+      if (j + 1 < m) rows[j + 1].sub1 = 0;
+      if (j + 2 < m) rows[j + 2].sub2 = 0;
+      for (int d = 0; d < 3; ++d) rhs[3 * j + d] = x[3 * j + d];
+    }
+  }
+  absl::StatusOr<PentadiagonalFactor> factor = PentadiagonalFactor::Factor(std::move(rows));
+  if (!factor.ok()) return factor.status();
+  factor->Solve<3>(rhs.data(), 3);
+  std::copy(rhs.begin(), rhs.end(), x.begin());
+  return absl::OkStatus();
+}
+
+}  // namespace posefair

@@ -1,0 +1,237 @@
+// Orchestrates one track: validation, per-curve weight resolution, initial guess, solve,
+// scatter from instants to frames, output signs and the summary figures.
+#include "core/smoother.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/cutoff.h"
+#include "core/gradient_descent.h"
+#include "core/initial_guess.h"
+#include "core/orientation_fairing.h"
+#include "core/position_fairing.h"
+#include "core/quaternion.h"
+#include "core/sign.h"
+#include "core/timeline.h"
+#include "core/validation.h"
+
+namespace posefair {
+namespace {
+
+SolverControl ControlFor(const SmoothingOptions& o) {
+  SolverControl c;
+  c.tolerance = o.tolerance > 0 ? o.tolerance : kDefaultTolerance;
+  c.max_iterations = o.max_iterations > 0 ? o.max_iterations
+                     : o.method == Method::kExact ? kDefaultExactIterations
+                                                  : kDefaultGradientDescentIterations;
+  c.cancelled = o.cancelled;
+  return c;
+}
+
+double Norm(absl::Span<const double> v) {
+  double s = 0;
+  for (double e : v) s += e * e;
+  return std::sqrt(s);
+}
+
+// Where the unknowns live: the output itself when every frame is its own instant (no copy),
+// otherwise a per-instant buffer scattered to the frames at the end.
+class InstantBuffer {
+ public:
+  InstantBuffer(const Timeline& tl, int width, absl::Span<double> out)
+      : tl_(tl), width_(width), out_(out) {
+    if (tl.has_repeated_times()) owned_.resize(width * tl.size());
+  }
+  absl::Span<double> values() { return owned_.empty() ? out_ : absl::MakeSpan(owned_); }
+  void Scatter() {
+    if (owned_.empty()) return;
+    for (int64_t j = 0; j < tl_.size(); ++j) {
+      for (int64_t k = tl_.FrameBegin(j); k < tl_.FrameBegin(j + 1); ++k) {
+        std::copy_n(&owned_[width_ * j], width_, &out_[width_ * k]);
+      }
+    }
+  }
+
+ private:
+  const Timeline& tl_;
+  int width_;
+  absl::Span<double> out_;
+  std::vector<double> owned_;
+};
+
+// Checks that the weights determine the curve: something observed, and two observed instants
+// when there are gaps to fill (otherwise any line through the one point would do).
+absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight) {
+  if (weight.empty()) return absl::OkStatus();
+  const std::vector<uint8_t> observed = ObservedInstants(tl, weight);
+  const int64_t count = std::count(observed.begin(), observed.end(), 1);
+  if (count == 0) {
+    return absl::InvalidArgumentError("field weight: every frame has weight 0 (nothing observed)");
+  }
+  if (count < 2 && count < tl.size() && tl.size() >= 3) {
+    return absl::InvalidArgumentError(
+        "field weight: only one instant has positive weight, too few to fill the missing frames");
+  }
+  return absl::OkStatus();
+}
+
+template <typename PerFrame>
+void Corrections(absl::Span<const double> weight, size_t frames, PerFrame error, CurveSummary& s) {
+  double sum = 0, count = 0;
+  for (size_t k = 0; k < frames; ++k) {
+    if (!weight.empty() && weight[k] == 0) continue;
+    const double e = error(k);
+    sum += e * e;
+    count += 1;
+    s.max_correction = std::max(s.max_correction, e);
+  }
+  s.rms_correction = count > 0 ? std::sqrt(sum / count) : 0;
+}
+
+absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
+                           double h, absl::Span<double> out, CurveSummary& s) {
+  absl::StatusOr<double> alpha =
+      ResolveSmoothingWeight(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz");
+  if (!alpha.ok()) return alpha.status();
+  s.present = true;
+  s.smoothing_weight = *alpha;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(*alpha, h) : 0;
+  const PositionProblem problem{&tl, in.position, in.weight, *alpha};
+  InstantBuffer buffer(tl, 3, out);
+  absl::Span<double> x = buffer.values();
+  InitialPositions(problem, x);
+  if (tl.size() < 3) {
+    buffer.Scatter();
+    for (size_t k = 0; k < in.frames(); ++k) {
+      if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
+    }
+  } else {
+    s.energy_before = PositionEnergy(tl, x);
+    if (o.method == Method::kExact) {
+      if (absl::Status st = SolvePositionsExact(problem, {}, x); !st.ok()) return st;
+      s.iterations = 1;
+      s.converged = true;
+    } else {
+      absl::StatusOr<SolverReport> r = DescendPositions(problem, {}, ControlFor(o), x);
+      if (!r.ok()) return r.status();
+      s.iterations = r->iterations;
+      s.converged = r->converged;
+    }
+    std::vector<double> grad(x.size());
+    s.objective = PositionObjective(problem, x, absl::MakeSpan(grad));
+    s.gradient_norm = Norm(grad);
+    s.energy_after = PositionEnergy(tl, x);
+    s.distance = s.objective - *alpha * s.energy_after;
+    buffer.Scatter();
+  }
+  Corrections(in.weight, in.frames(), [&](size_t k) {
+    const double dx = out[3 * k] - in.position[3 * k];
+    const double dy = out[3 * k + 1] - in.position[3 * k + 1];
+    const double dz = out[3 * k + 2] - in.position[3 * k + 2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  }, s);
+  return absl::OkStatus();
+}
+
+absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
+                              double h, absl::Span<double> out, CurveSummary& s) {
+  absl::StatusOr<double> beta =
+      ResolveSmoothingWeight(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz");
+  if (!beta.ok()) return beta.status();
+  s.present = true;
+  s.smoothing_weight = *beta;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(*beta, h) : 0;
+  const OrientationProblem problem{&tl, in.orientation, in.weight, *beta};
+  InstantBuffer buffer(tl, 4, out);
+  absl::Span<double> x = buffer.values();
+  InitialOrientations(problem, x);
+  if (tl.size() < 3) {
+    buffer.Scatter();
+    for (size_t k = 0; k < in.frames(); ++k) {
+      if (in.weight.empty() || in.weight[k] > 0) {
+        StoreQuat(LoadQuat(&in.orientation[4 * k]).normalized(), &out[4 * k]);
+      }
+    }
+  } else {
+    s.energy_before = OrientationEnergy(tl, x);
+    const SolverControl control = ControlFor(o);
+    // With beta = 0 the observed instants are their own data (or the mean of their frames)
+    // and only missing instants move, minimising the energy between them (the beta -> 0 limit).
+    OrientationProblem solve = problem;
+    std::vector<uint8_t> fixed;
+    if (*beta == 0) {
+      fixed = ObservedInstants(tl, in.weight);
+      if (tl.has_repeated_times()) {
+        // First the per-instant means: D alone, missing instants held still.
+        std::vector<uint8_t> missing(fixed.size());
+        for (size_t j = 0; j < fixed.size(); ++j) missing[j] = !fixed[j];
+        absl::StatusOr<SolverReport> r = SolveOrientationsExact(problem, missing, control, x);
+        if (!r.ok()) return r.status();
+      }
+      solve.data = {};
+      solve.beta = 1;
+    }
+    absl::StatusOr<SolverReport> r =
+        o.method == Method::kExact ? SolveOrientationsExact(solve, fixed, control, x)
+                                   : DescendOrientations(solve, fixed, control, x);
+    if (!r.ok()) return r.status();
+    s.iterations = r->iterations;
+    s.converged = r->converged;
+    std::vector<double> grad(3 * tl.size());
+    s.objective = LinearizeOrientation(problem, x, absl::MakeSpan(grad), {});
+    s.gradient_norm = Norm(grad);
+    s.energy_after = OrientationEnergy(tl, x);
+    s.distance = s.objective - *beta * s.energy_after;
+    buffer.Scatter();
+  }
+  ApplyOutputSign(o.output_sign, in.orientation, in.weight, out);
+  Corrections(in.weight, in.frames(), [&](size_t k) {
+    return AngleBetween(LoadQuat(&in.orientation[4 * k]), LoadQuat(&out[4 * k]));
+  }, s);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOptions& options,
+                                         const TrackOutput& out) {
+  const auto start = std::chrono::steady_clock::now();
+  if (absl::Status s = ValidateOptions(options); !s.ok()) return s;
+  if (absl::Status s = ValidateTrack(in); !s.ok()) return s;
+  if (out.position.size() != in.position.size() ||
+      out.orientation.size() != in.orientation.size()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "output columns must match the input's sizes (position ", out.position.size(), " vs ",
+        in.position.size(), ", orientation ", out.orientation.size(), " vs ",
+        in.orientation.size(), ")"));
+  }
+  TrackSummary summary;
+  summary.frames = static_cast<int64_t>(in.frames());
+  if (in.frames() == 0) return summary;
+  const Timeline tl(in.time);
+  summary.instants = tl.size();
+  if (absl::Status s = CheckDetermined(tl, in.weight); !s.ok()) return s;
+  const double h = tl.MedianStep();
+  if (!in.position.empty()) {
+    if (absl::Status s = FairPositions(in, options, tl, h, out.position, summary.position);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (!in.orientation.empty()) {
+    summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
+    if (absl::Status s =
+            FairOrientations(in, options, tl, h, out.orientation, summary.orientation);
+        !s.ok()) {
+      return s;
+    }
+  }
+  summary.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace posefair

@@ -1,0 +1,27 @@
+// How an iterative solve ended: shared by the Gauss-Newton and gradient-descent solvers so the
+// summary reads both the same way.
+#ifndef POSEFAIR_CORE_SOLVER_REPORT_H_
+#define POSEFAIR_CORE_SOLVER_REPORT_H_
+
+#include <functional>
+
+namespace posefair {
+
+// Stopping rules common to the iterative solvers.
+struct SolverControl {
+  double tolerance = 1e-10;  // on |grad| relative to |grad| at the start
+  int max_iterations = 100;
+  std::function<bool()> cancelled;  // optional; polled once per iteration
+};
+
+struct SolverReport {
+  int iterations = 0;
+  bool converged = false;
+  double objective = 0;
+  double gradient_norm = 0;
+  double initial_gradient_norm = 0;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_SOLVER_REPORT_H_

@@ -1,0 +1,50 @@
+// What the smoother reports per track and per curve (the Summary half of the Ceres-like pair):
+// the objective's terms before and after, how the solver ended, and the corrections it made.
+#ifndef POSEFAIR_CORE_SUMMARY_H_
+#define POSEFAIR_CORE_SUMMARY_H_
+
+#include <cstdint>
+
+namespace posefair {
+
+struct CurveSummary {
+  // False when the track has no such curve; then every other field is zero.
+  bool present = false;
+  // D at the output: eq. (20) in m^2 for positions, eq. (21) in rad^2 for orientations.
+  double distance = 0;
+  // E at the input (gaps filled by interpolation, so it is defined) and at the output,
+  // eq. (16) in m^2/s^4 or eq. (19) in rad^2/s^4.
+  double energy_before = 0;
+  double energy_after = 0;
+  // D + alpha E (or D + beta E) at the output.
+  double objective = 0;
+  // |grad| of the objective at the output (over right perturbations for orientations).
+  double gradient_norm = 0;
+  // Solver iterations (1 for the direct position solve; 0 when nothing needed solving).
+  int iterations = 0;
+  // The stopping rule was met: for iterative solvers the relative gradient reached the
+  // tolerance; for the direct position solve the factorisation succeeded.
+  bool converged = false;
+  // Root mean square and maximum of |output - input| over frames with positive weight, in m or
+  // rad.
+  double rms_correction = 0;
+  double max_correction = 0;
+  // alpha or beta actually used (s^4) and the cutoff in Hz it corresponds to at the median step.
+  double smoothing_weight = 0;
+  double cutoff_hz = 0;
+};
+
+struct TrackSummary {
+  CurveSummary position;
+  CurveSummary orientation;
+  int64_t frames = 0;
+  // Distinct times (frames at one time are measurements of one instant).
+  int64_t instants = 0;
+  // Frames whose input quaternion lies in the opposite hemisphere from the previous frame's.
+  int64_t input_sign_flips = 0;
+  double solve_seconds = 0;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_SUMMARY_H_

@@ -1,0 +1,55 @@
+// Distinct instants of a track: collapses repeated times and checks step uniformity.
+#include "core/timeline.h"
+
+#include <algorithm>
+
+namespace posefair {
+
+Timeline::Timeline(absl::Span<const double> time)
+    : frame_count_(static_cast<int64_t>(time.size())), instants_(time) {
+  bool repeated = false;
+  for (size_t k = 1; k < time.size(); ++k) {
+    if (time[k] == time[k - 1]) {
+      repeated = true;
+      break;
+    }
+  }
+  if (repeated) {
+    owned_instants_.reserve(time.size());
+    frame_begin_.reserve(time.size() + 1);
+    for (size_t k = 0; k < time.size(); ++k) {
+      if (k == 0 || time[k] != time[k - 1]) {
+        owned_instants_.push_back(time[k]);
+        frame_begin_.push_back(static_cast<int64_t>(k));
+      }
+    }
+    frame_begin_.push_back(frame_count_);
+    instants_ = owned_instants_;
+  }
+  for (int64_t j = 1; j + 1 < size(); ++j) {
+    if (Step(j) != Step(0)) {
+      uniform_ = false;
+      break;
+    }
+  }
+}
+
+int64_t Timeline::InstantOf(int64_t frame) const {
+  if (frame_begin_.empty()) return frame;
+  return static_cast<int64_t>(
+             std::upper_bound(frame_begin_.begin(), frame_begin_.end(), frame) -
+             frame_begin_.begin()) -
+         1;
+}
+
+double Timeline::MedianStep() const {
+  if (size() < 2) return 0;
+  if (uniform_) return Step(0);
+  std::vector<double> steps(size() - 1);
+  for (int64_t j = 0; j + 1 < size(); ++j) steps[j] = Step(j);
+  auto mid = steps.begin() + steps.size() / 2;
+  std::nth_element(steps.begin(), mid, steps.end());
+  return *mid;
+}
+
+}  // namespace posefair

@@ -1,0 +1,28 @@
+// Every input rule in one place: tracks and options are checked here before any solver runs,
+// and errors are InvalidArgument naming the frame index and the field.
+#ifndef POSEFAIR_CORE_VALIDATION_H_
+#define POSEFAIR_CORE_VALIDATION_H_
+
+#include "absl/status/status.h"
+#include "core/options.h"
+#include "core/track.h"
+
+namespace posefair {
+
+// Quaternions whose norm is within this of 1 are accepted (and renormalised on output); beyond
+// it the input is more likely a bug than rounding, so it is refused.
+inline constexpr double kQuaternionNormTolerance = 1e-3;
+
+// Column lengths agree; times finite and non-decreasing; weights finite and >= 0; positions
+// and quaternions finite and quaternions of unit norm (within tolerance) wherever the weight is
+// positive (weight-0 frames may hold anything, NaN included: they are missing).
+absl::Status ValidateTrack(const TrackView& track);
+
+// Weights and cutoffs finite and >= 0 (cutoffs > 0), not both a weight and a cutoff for one
+// curve, tolerance >= 0, max_iterations >= 0. Nyquist limits need the track's steps and are
+// checked where cutoffs are resolved (cutoff.h).
+absl::Status ValidateOptions(const SmoothingOptions& options);
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_VALIDATION_H_

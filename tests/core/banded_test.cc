@@ -1,0 +1,177 @@
+// Band LDL^T against dense Eigen solves, the uniform (steady-row) factor against the general
+// one, and the refusal of matrices that are not positive definite.
+#include "core/banded.h"
+
+#include <random>
+
+#include "Eigen/Dense"
+#include "gtest/gtest.h"
+
+namespace posefair {
+namespace {
+
+// A random SPD pentadiagonal matrix: B^T B + I for a random banded B.
+Eigen::MatrixXd RandomPentadiagonal(int m, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(m, m);
+  for (int i = 0; i < m; ++i) {
+    for (int j = i; j < std::min(m, i + 2); ++j) b(i, j) = u(rng);
+  }
+  return b.transpose() * b + Eigen::MatrixXd::Identity(m, m);
+}
+
+TEST(BandedTest, PentadiagonalSolveMatchesDense) {
+  std::mt19937 rng(5);
+  for (int m : {1, 2, 3, 4, 7, 40}) {
+    const Eigen::MatrixXd a = RandomPentadiagonal(m, rng);
+    std::vector<BandRow> rows(m);
+    for (int j = 0; j < m; ++j) {
+      rows[j].diag = a(j, j);
+      if (j >= 1) rows[j].sub1 = a(j, j - 1);
+      if (j >= 2) rows[j].sub2 = a(j, j - 2);
+    }
+    absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
+    ASSERT_TRUE(f.ok()) << f.status();
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Random(m, 3);
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> x = rhs;
+    f->Solve<3>(x.data(), 3);
+    const Eigen::MatrixXd expected = a.ldlt().solve(rhs);
+    EXPECT_LE((x - expected).norm(), 1e-12 * expected.norm()) << "m = " << m;
+  }
+}
+
+TEST(BandedTest, UniformFactorAgreesWithGeneralAndStoresFewRows) {
+  for (double kappa : {1.0, 1e3, 1e6}) {
+    const int m = 20000;
+    std::vector<BandRow> rows(m);
+    for (int i = 1; i + 1 < m; ++i) {
+      const double s[3] = {1, -2, 1};
+      rows[i - 1].diag += kappa * s[0] * s[0];
+      rows[i].diag += kappa * s[1] * s[1];
+      rows[i + 1].diag += kappa * s[2] * s[2];
+      rows[i].sub1 += kappa * s[0] * s[1];
+      rows[i + 1].sub1 += kappa * s[1] * s[2];
+      rows[i + 1].sub2 += kappa * s[0] * s[2];
+    }
+    for (auto& r : rows) r.diag += 1;
+    absl::StatusOr<PentadiagonalFactor> general = PentadiagonalFactor::Factor(rows);
+    ASSERT_TRUE(general.ok());
+    const PentadiagonalFactor uniform = PentadiagonalFactor::FactorUniform(m, 1.0, kappa);
+    EXPECT_LT(uniform.stored_rows(), 5000) << kappa;
+    // Both must solve the system to working precision (backward error ~ eps |A| |x|).
+    std::mt19937 rng(6);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> b(m);
+    for (int j = 0; j < m; ++j) b[j] = std::sin(0.01 * j) + 0.1 * g(rng);
+    for (const PentadiagonalFactor* f : std::vector<const PentadiagonalFactor*>{&*general, &uniform}) {
+      std::vector<double> x = b;
+      f->Solve<1>(x.data(), 1);
+      double residual = 0, scale = 0;
+      for (int j = 0; j < m; ++j) {
+        double ax = rows[j].diag * x[j];
+        if (j >= 1) ax += rows[j].sub1 * x[j - 1];
+        if (j >= 2) ax += rows[j].sub2 * x[j - 2];
+        if (j + 1 < m) ax += rows[j + 1].sub1 * x[j + 1];
+        if (j + 2 < m) ax += rows[j + 2].sub2 * x[j + 2];
+        residual = std::max(residual, std::abs(ax - b[j]));
+        scale = std::max(scale, std::abs(x[j]));
+      }
+      EXPECT_LE(residual, 1e-14 * (1 + 16 * kappa) * scale) << "kappa " << kappa;
+    }
+  }
+}
+
+TEST(BandedTest, UniformFactorOfShortSystems) {
+  for (int m = 1; m < 12; ++m) {
+    const PentadiagonalFactor f = PentadiagonalFactor::FactorUniform(m, 1.0, 10.0);
+    Eigen::MatrixXd a = Eigen::MatrixXd::Identity(m, m);
+    for (int i = 1; i + 1 < m; ++i) {
+      Eigen::VectorXd r = Eigen::VectorXd::Zero(m);
+      r(i - 1) = 1;
+      r(i) = -2;
+      r(i + 1) = 1;
+      a += 10.0 * r * r.transpose();
+    }
+    Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(m, -1, 2);
+    Eigen::VectorXd x = b;
+    f.Solve<1>(x.data(), 1);
+    EXPECT_LE((a * x - b).norm(), 1e-12) << m;
+  }
+}
+
+TEST(BandedTest, RefusesIndefiniteMatrices) {
+  std::vector<BandRow> rows = {{1, 0, 0}, {1, 2, 0}, {1, 0, 0}};
+  absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
+  EXPECT_EQ(f.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(f.status().message().find("row 1"), std::string::npos);
+}
+
+TEST(BandedTest, BlockSolveMatchesDense) {
+  std::mt19937 rng(7);
+  for (int m : {1, 2, 3, 10}) {
+    const int n = 3 * m;
+    Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, n);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < n; ++i) {
+      for (int j = i; j < std::min(n, 3 * (i / 3 + 2) + 3); ++j) b(i, j) = u(rng);
+    }
+    Eigen::MatrixXd a = b.transpose() * b + 0.1 * Eigen::MatrixXd::Identity(n, n);
+    // Keep it block pentadiagonal: zero blocks more than two apart.
+    for (int i = 0; i < m; ++i) {
+      for (int j = 0; j < m; ++j) {
+        if (std::abs(i - j) > 2) a.block<3, 3>(3 * i, 3 * j).setZero();
+      }
+    }
+    a += n * Eigen::MatrixXd::Identity(n, n);  // stays SPD after the zeroing
+    std::vector<BlockBandRow> rows(m);
+    for (int j = 0; j < m; ++j) {
+      rows[j].diag = a.block<3, 3>(3 * j, 3 * j);
+      if (j >= 1) rows[j].sub1 = a.block<3, 3>(3 * j, 3 * (j - 1));
+      if (j >= 2) rows[j].sub2 = a.block<3, 3>(3 * j, 3 * (j - 2));
+    }
+    ASSERT_TRUE(FactorBlockPentadiagonal(absl::MakeSpan(rows)).ok());
+    Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+    Eigen::VectorXd x = rhs;
+    SolveBlockPentadiagonal(rows, absl::MakeSpan(x.data(), n));
+    EXPECT_LE((a * x - rhs).norm(), 1e-12 * rhs.norm()) << m;
+  }
+}
+
+// The orientation normal matrix: a strong second-difference stencil whose blocks are near, but
+// not exactly, multiples of I. Rounding asymmetry in the pivots grows ~4x per row here unless
+// it is projected out; 200 rows would lose every digit.
+TEST(BandedTest, BlockSolveStaysAccurateOnStiffNearlyIsotropicSystems) {
+  std::srand(8);
+  const int m = 200, n = 3 * m;
+  const double kappa = 1e3;
+  Eigen::MatrixXd a = 2 * Eigen::MatrixXd::Identity(n, n);
+  for (int i = 1; i + 1 < m; ++i) {
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(3, n);
+    j.block<3, 3>(0, 3 * i - 3) = Mat3::Identity() + 0.01 * Mat3::Random();
+    j.block<3, 3>(0, 3 * i) = -2 * Mat3::Identity() + 0.01 * Mat3::Random();
+    j.block<3, 3>(0, 3 * i + 3) = Mat3::Identity() + 0.01 * Mat3::Random();
+    a += kappa * j.transpose() * j;
+  }
+  std::vector<BlockBandRow> rows(m);
+  for (int r = 0; r < m; ++r) {
+    rows[r].diag = a.block<3, 3>(3 * r, 3 * r);
+    if (r >= 1) rows[r].sub1 = a.block<3, 3>(3 * r, 3 * (r - 1));
+    if (r >= 2) rows[r].sub2 = a.block<3, 3>(3 * r, 3 * (r - 2));
+  }
+  ASSERT_TRUE(FactorBlockPentadiagonal(absl::MakeSpan(rows)).ok());
+  Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
+  Eigen::VectorXd x = rhs;
+  SolveBlockPentadiagonal(rows, absl::MakeSpan(x.data(), n));
+  EXPECT_LE((a * x - rhs).norm(), 1e-11 * rhs.norm());
+}
+
+TEST(BandedTest, BlockFactorRefusesIndefinitePivots) {
+  std::vector<BlockBandRow> rows(2);
+  rows[0].diag = Mat3::Identity();
+  rows[1].diag = -Mat3::Identity();
+  const absl::Status s = FactorBlockPentadiagonal(absl::MakeSpan(rows));
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
+}
+
+}  // namespace
+}  // namespace posefair

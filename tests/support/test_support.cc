@@ -1,0 +1,99 @@
+// Test helpers: data paths from the environment ctest sets, noise, quality measures.
+#include "tests/support/test_support.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+
+#include "client/tum_format.h"
+#include "core/smoother.h"
+#include "gtest/gtest.h"
+
+namespace posefair::testing {
+
+std::string SharedDataPath(const std::string& name) {
+  const char* dir = std::getenv("POSEFAIR_SHARED_DATA");
+  if (dir == nullptr) return "";
+  const std::string path = std::string(dir) + "/" + name;
+  return std::ifstream(path).good() ? path : "";
+}
+
+std::string BundledDataPath(const std::string& name) {
+  const char* dir = std::getenv("POSEFAIR_BUNDLED_DATA");
+  return std::string(dir != nullptr ? dir : "data") + "/" + name;
+}
+
+Curve LoadTum(const std::string& path) {
+  absl::StatusOr<TumTrajectory> t = ReadTumFile(path);
+  EXPECT_TRUE(t.ok()) << t.status();
+  Curve c;
+  if (!t.ok()) return c;
+  c.time = t->time;
+  c.position = t->position;
+  c.orientation = t->orientation;
+  return c;
+}
+
+Curve SyntheticCurve(int n, double h, bool position, bool orientation) {
+  Curve c;
+  for (int k = 0; k < n; ++k) {
+    const double t = k * h;
+    c.time.push_back(t);
+    if (position) {
+      c.position.insert(c.position.end(),
+                        {0.3 * std::sin(1.1 * t) + 0.05 * t, 0.2 * std::cos(0.7 * t),
+                         1.5 + 0.1 * std::sin(2.3 * t + 0.4)});
+    }
+    if (orientation) {
+      const Vec3 v(0.8 * std::sin(0.9 * t), 0.5 * std::cos(1.3 * t) - 0.2, 0.6 * t);
+      const Quat q = Exp(Vec3(0.3, -0.2, 0.1)) * Exp(v);
+      c.orientation.insert(c.orientation.end(), {q.w(), q.x(), q.y(), q.z()});
+    }
+  }
+  return c;
+}
+
+void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> pos(0, sigma_m), ang(0, sigma_rad);
+  for (double& v : c.position) v += pos(rng);
+  for (size_t k = 0; k < c.orientation.size() / 4; ++k) {
+    const Quat q = c.q(k) * Exp(Vec3(ang(rng), ang(rng), ang(rng)));
+    StoreQuat(q, &c.orientation[4 * k]);
+  }
+}
+
+Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summary) {
+  Curve out = c;
+  absl::StatusOr<TrackSummary> s = SmoothTrack(
+      c.view(), options,
+      TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)});
+  EXPECT_TRUE(s.ok()) << s.status();
+  if (s.ok() && summary != nullptr) *summary = *s;
+  return out;
+}
+
+double PositionRmse(const Curve& a, const Curve& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.position.size(); ++i) {
+    const double d = a.position[i] - b.position[i];
+    s += d * d;
+  }
+  return std::sqrt(s / a.frames());
+}
+
+double AngleRms(const Curve& a, const Curve& b) {
+  double s = 0;
+  for (size_t k = 0; k < a.frames(); ++k) {
+    const double d = AngleBetween(a.q(k), b.q(k));
+    s += d * d;
+  }
+  return std::sqrt(s / a.frames());
+}
+
+Quat RandomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0, 1);
+  return Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
+}
+
+}  // namespace posefair::testing

@@ -1,0 +1,53 @@
+// Helpers shared by the tests: synthetic and real curves, seeded noise, quality measures
+// (method.md) and a checked call of the smoother.
+#ifndef POSEFAIR_TESTS_SUPPORT_TEST_SUPPORT_H_
+#define POSEFAIR_TESTS_SUPPORT_TEST_SUPPORT_H_
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/options.h"
+#include "core/quaternion.h"
+#include "core/summary.h"
+#include "core/track.h"
+
+namespace posefair::testing {
+
+struct Curve {
+  std::vector<double> time;
+  std::vector<double> position;     // 3 per frame or empty
+  std::vector<double> orientation;  // 4 per frame (w, x, y, z) or empty
+  std::vector<double> weight;       // 1 per frame or empty
+
+  size_t frames() const { return time.size(); }
+  TrackView view() const { return TrackView{time, position, orientation, weight}; }
+  Quat q(size_t k) const { return LoadQuat(&orientation[4 * k]); }
+};
+
+// ../shared/data/NAME (via POSEFAIR_SHARED_DATA), or "" when ../shared is absent.
+std::string SharedDataPath(const std::string& name);
+// data/NAME in the repository (always present).
+std::string BundledDataPath(const std::string& name);
+// Reads a TUM file; fails the calling test on error.
+Curve LoadTum(const std::string& path);
+
+// A smooth synthetic motion of n frames at step h: positions in metres, rotations of a few
+// radians in total, both with curvature everywhere.
+Curve SyntheticCurve(int n, double h, bool position = true, bool orientation = true);
+
+// Gaussian noise: sigma_m per position component, and a rotation vector with sigma_rad per
+// component applied on the right.
+void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad);
+
+// Smooths c with the core, failing the test on error; summary optional.
+Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summary = nullptr);
+
+double PositionRmse(const Curve& a, const Curve& b);
+double AngleRms(const Curve& a, const Curve& b);  // radians
+
+Quat RandomRotation(std::mt19937& rng);
+
+}  // namespace posefair::testing
+
+#endif  // POSEFAIR_TESTS_SUPPORT_TEST_SUPPORT_H_

@@ -10,7 +10,11 @@
 namespace posefair {
 namespace {
 
-constexpr double kArmijo = 1e-4;     // sufficient-decrease constant c in F(x - l g) <= F - c l |g|^2
+// Sufficient-decrease constant c in F(x - l g) <= F - c l |g|^2. With c = 1/2 the accepted
+// steps are at most the exact line-search step on a quadratic, so no mode is left oscillating
+// at the edge of stability (with small c and step growth, steps creep towards 2/L and the
+// stiffest modes stop converging).
+constexpr double kArmijo = 0.5;
 constexpr double kShrink = 0.5;      // backtracking factor
 constexpr double kGrow = 2.0;        // next trial step after an accepted one
 constexpr int kMaxBacktracks = 60;   // 2^-60: below this no step lowers F at working precision
@@ -42,7 +46,8 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
   // and let backtracking find the scale, which later iterations then reuse.
   double step = 1.0;
   while (true) {
-    if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm) {
+    if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm ||
+        report.objective <= control.target_objective) {
       report.converged = true;
       break;
     }

@@ -12,6 +12,9 @@ struct SolverControl {
   double tolerance = 1e-10;  // on |grad| relative to |grad| at the start
   int max_iterations = 100;
   std::function<bool()> cancelled;  // optional; polled once per iteration
+  // Also stop (converged) once the objective is at or below this; benchmarks use it to run
+  // the paper's method "to the same objective" as the exact solver. Default: off.
+  double target_objective = -1;
 };
 
 struct SolverReport {

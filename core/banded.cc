@@ -1,6 +1,7 @@
 // Band LDL^T: O(m) factor and solve; the uniform case stops factoring once rows converge.
 #include "core/banded.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -104,94 +105,142 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
 template <int K>
 void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
   const int64_t m = size_;
-  // Forward: L y = b.
-  for (int64_t j = 1; j < m; ++j) {
-    const BandRow& r = Row(j);
+  // Steady rows [steady_begin, steady_end) share one factor row: those loops keep it in
+  // registers and carry no branches; the uniform case spends nearly all its time there.
+  const int64_t steady_begin = static_cast<int64_t>(head_.size());
+  const int64_t steady_end = m - static_cast<int64_t>(tail_.size());
+  auto forward = [b, stride](int64_t j, const BandRow& r) {
     double* y = b + j * stride;
     const double* y1 = y - stride;
     if (j >= 2) {
       const double* y2 = y1 - stride;
       for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k] + r.sub2 * y2[k];
-    } else {
+    } else if (j == 1) {
       for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k];
     }
+  };
+  for (int64_t j = 0; j < std::min(m, steady_begin); ++j) forward(j, head_[j]);
+  {
+    const double l1 = steady_.sub1, l2 = steady_.sub2;
+    // The previous two rows stay in registers (re-reading them just after storing costs a
+    // store-forwarding delay on the critical path), and only one multiply and one subtract
+    // depend on the row just computed: the loop is bound by that latency.
+    const int64_t first = std::max<int64_t>(steady_begin, 2);
+    if (first < steady_end) {
+      double p1[K], p2[K];
+      for (int k = 0; k < K; ++k) {
+        p1[k] = b[(first - 1) * stride + k];
+        p2[k] = b[(first - 2) * stride + k];
+      }
+      for (int64_t j = first; j < steady_end; ++j) {
+        double* y = b + j * stride;
+        for (int k = 0; k < K; ++k) {
+          const double v = (y[k] - l2 * p2[k]) - l1 * p1[k];
+          y[k] = v;
+          p2[k] = p1[k];
+          p1[k] = v;
+        }
+      }
+    }
   }
+  for (int64_t j = std::max(steady_end, steady_begin); j < m; ++j) forward(j, Row(j));
+
   // Diagonal and backward: L^T x = D^-1 y.
-  for (int64_t j = m - 1; j >= 0; --j) {
+  auto backward = [this, b, stride, m](int64_t j) {
     double* x = b + j * stride;
     const double d_inv = Row(j).diag;
     if (j + 2 < m) {
       const double l1 = Row(j + 1).sub1;
       const double l2 = Row(j + 2).sub2;
-      const double* x1 = x + stride;
-      const double* x2 = x1 + stride;
-      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x1[k] - l2 * x2[k];
+      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x[k + stride] - l2 * x[k + 2 * stride];
     } else if (j + 1 < m) {
       const double l1 = Row(j + 1).sub1;
-      const double* x1 = x + stride;
-      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x1[k];
+      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x[k + stride];
     } else {
       for (int k = 0; k < K; ++k) x[k] *= d_inv;
     }
+  };
+  // Rows whose own and two following factor rows are all the steady one.
+  const int64_t pure_end = steady_end - 2;
+  int64_t j = m - 1;
+  for (; j >= std::max(pure_end, steady_begin); --j) backward(j);
+  {
+    const double d_inv = steady_.diag, l1 = steady_.sub1, l2 = steady_.sub2;
+    if (j >= steady_begin) {
+      double n1[K], n2[K];
+      for (int k = 0; k < K; ++k) {
+        n1[k] = b[(j + 1) * stride + k];
+        n2[k] = b[(j + 2) * stride + k];
+      }
+      for (; j >= steady_begin; --j) {
+        double* x = b + j * stride;
+        for (int k = 0; k < K; ++k) {
+          const double v = (x[k] * d_inv - l2 * n2[k]) - l1 * n1[k];
+          x[k] = v;
+          n2[k] = n1[k];
+          n1[k] = v;
+        }
+      }
+    }
   }
+  for (; j >= 0; --j) backward(j);
 }
 
 template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;
 template void PentadiagonalFactor::Solve<3>(double*, int64_t) const;
 
+bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandRow* prev2) {
+  // Same recurrence as FactorRow, with 3x3 blocks: A(j,j-2) = L(j,j-2) D_{j-2} gives
+  // L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2)^T and
+  // D_j = A(j,j) - L(j,j-1) (L(j,j-1) D_{j-1})^T - L(j,j-2) A(j,j-2)^T.
+  const Mat3 f = r.sub2;
+  Mat3 g = r.sub1;
+  Mat3 d = r.diag;
+  if (prev2 != nullptr) {
+    r.sub2 = f.lazyProduct(prev2->diag);
+    g.noalias() -= f.lazyProduct(prev1->sub1.transpose());
+    d.noalias() -= r.sub2.lazyProduct(f.transpose());
+  } else {
+    r.sub2.setZero();
+  }
+  if (prev1 != nullptr) {
+    r.sub1 = g.lazyProduct(prev1->diag);
+    d.noalias() -= r.sub1.lazyProduct(g.transpose());
+  } else {
+    r.sub1.setZero();
+  }
+  // In exact arithmetic d is symmetric; rounding leaves an antisymmetric part that this
+  // recurrence amplifies (by about |L(j,j-1)|^2 per row, ~4 for smooth problems), so it is
+  // projected out before inverting. Without this, 50 rows can lose all accuracy.
+  d = 0.5 * (d + d.transpose()).eval();
+  // The pivot block is SPD iff its leading minors are positive.
+  const double m1 = d(0, 0);
+  const double m2 = d(0, 0) * d(1, 1) - d(0, 1) * d(1, 0);
+  const double det = d.determinant();
+  if (!(m1 > 0 && m2 > 0 && det > 0) || !std::isfinite(det)) return false;
+  const Mat3 inv = d.inverse();
+  r.diag = 0.5 * (inv + inv.transpose());
+  return true;
+}
+
 absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows) {
   const int64_t m = static_cast<int64_t>(rows.size());
   for (int64_t j = 0; j < m; ++j) {
-    BlockBandRow& r = rows[j];
-    const Mat3 f = r.sub2;
-    Mat3 g = r.sub1;
-    Mat3 d = r.diag;
-    if (j >= 2) {
-      r.sub2 = f * rows[j - 2].diag;
-      g.noalias() -= f * rows[j - 1].sub1.transpose();
-      d.noalias() -= r.sub2 * f.transpose();
-    } else {
-      r.sub2.setZero();
-    }
-    if (j >= 1) {
-      r.sub1 = g * rows[j - 1].diag;
-      d.noalias() -= r.sub1 * g.transpose();
-    } else {
-      r.sub1.setZero();
-    }
-    // In exact arithmetic d is symmetric; rounding leaves an antisymmetric part that this
-    // recurrence amplifies (by about |L(j,j-1)|^2 per row, ~4 for smooth problems), so it is
-    // projected out before inverting. Without this, 50 rows can lose all accuracy.
-    d = 0.5 * (d + d.transpose()).eval();
-    // The pivot block is SPD iff its leading minors are positive.
-    const double m1 = d(0, 0);
-    const double m2 = d(0, 0) * d(1, 1) - d(0, 1) * d(1, 0);
-    const double det = d.determinant();
-    if (!(m1 > 0 && m2 > 0 && det > 0) || !std::isfinite(det)) {
+    if (!FactorBlockRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr)) {
       return absl::FailedPreconditionError(
           absl::StrCat("block band system is not positive definite at row ", j));
     }
-    const Mat3 inv = d.inverse();
-    r.diag = 0.5 * (inv + inv.transpose());
   }
   return absl::OkStatus();
 }
 
 void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b) {
   const int64_t m = static_cast<int64_t>(factor.size());
-  using Map3 = Eigen::Map<Vec3>;
-  for (int64_t j = 1; j < m; ++j) {
-    Map3 y(b.data() + 3 * j);
-    y.noalias() -= factor[j].sub1 * Map3(b.data() + 3 * (j - 1));
-    if (j >= 2) y.noalias() -= factor[j].sub2 * Map3(b.data() + 3 * (j - 2));
+  for (int64_t j = 0; j < m; ++j) {
+    ForwardSubstituteBlockRow(factor[j], &b[3 * j], j >= 1 ? &b[3 * (j - 1)] : nullptr,
+                              j >= 2 ? &b[3 * (j - 2)] : nullptr);
   }
-  for (int64_t j = m - 1; j >= 0; --j) {
-    Map3 x(b.data() + 3 * j);
-    Vec3 z = factor[j].diag * x;
-    if (j + 1 < m) z.noalias() -= factor[j + 1].sub1.transpose() * Map3(b.data() + 3 * (j + 1));
-    if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(b.data() + 3 * (j + 2));
-    x = z;
-  }
+  BackSubstituteBlock(factor, b, [](int64_t) {});
 }
 
 }  // namespace posefair

@@ -67,10 +67,40 @@ struct BlockBandRow {
   Mat3 sub2 = Mat3::Zero();
 };
 
-// In-place block LDL^T; FailedPrecondition naming the row if a pivot block is not SPD.
+// Factors row j in place given the already factored rows j-1 and j-2 (null where they do not
+// exist). Returns false if the pivot block is not SPD. Row-at-a-time so that a caller can factor
+// while it assembles (orientation_fairing streams rows straight from the objective).
+bool FactorBlockRow(BlockBandRow& row, const BlockBandRow* prev1, const BlockBandRow* prev2);
+
+// In-place block LDL^T of all rows; FailedPrecondition naming the row if a pivot is not SPD.
 absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows);
 
-// Solves A x = b in place (b has 3 entries per row) with a factor from the function above.
+// Forward substitution for one row: y_j -= L(j,j-1) y_{j-1} + L(j,j-2) y_{j-2}.
+inline void ForwardSubstituteBlockRow(const BlockBandRow& row, double* y_j, const double* y_1,
+                                      const double* y_2) {
+  Eigen::Map<Vec3> y(y_j);
+  if (y_1 != nullptr) y.noalias() -= row.sub1 * Eigen::Map<const Vec3>(y_1);
+  if (y_2 != nullptr) y.noalias() -= row.sub2 * Eigen::Map<const Vec3>(y_2);
+}
+
+// The rest of the solve after forward substitution: x = L^-T D^-1 y, in place, last row first.
+// Calls on_row(j) once x_j is final, so a caller can use it in the same pass.
+template <typename OnRow>
+void BackSubstituteBlock(absl::Span<const BlockBandRow> factor, absl::Span<double> y,
+                         OnRow on_row) {
+  const int64_t m = static_cast<int64_t>(factor.size());
+  using Map3 = Eigen::Map<Vec3>;
+  for (int64_t j = m - 1; j >= 0; --j) {
+    Map3 x(y.data() + 3 * j);
+    Vec3 z = factor[j].diag * x;
+    if (j + 1 < m) z.noalias() -= factor[j + 1].sub1.transpose() * Map3(y.data() + 3 * (j + 1));
+    if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(y.data() + 3 * (j + 2));
+    x = z;
+    on_row(j);
+  }
+}
+
+// Solves A x = b in place (b has 3 entries per row) with a factor from the functions above.
 void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b);
 
 }  // namespace posefair

@@ -19,7 +19,7 @@ constexpr double kShrink = 0.5;      // backtracking factor
 constexpr double kGrow = 2.0;        // next trial step after an accepted one
 constexpr int kMaxBacktracks = 60;   // 2^-60: below this no step lowers F at working precision
 
-// evaluate(x, grad) returns the objective at x and fills grad; retract(x0, grad, l, x) sets
+// evaluate(x, grad) returns the objective's terms at x and fills grad; retract(x0, grad, l, x) sets
 // x = x0 moved by -l grad. dim is the per-instant tangent dimension, 3 for both curves.
 template <typename Evaluate, typename Retract>
 absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const SolverControl& control,
@@ -38,7 +38,7 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
     return s;
   };
   SolverReport report;
-  report.objective = evaluate(x, absl::MakeSpan(grad));
+  report.start = report.end = evaluate(x, absl::MakeSpan(grad));
   pin(grad);
   double g2 = norm2(grad);
   report.gradient_norm = report.initial_gradient_norm = std::sqrt(g2);
@@ -47,7 +47,7 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
   double step = 1.0;
   while (true) {
     if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm ||
-        report.objective <= control.target_objective) {
+        report.end.objective <= control.target_objective) {
       report.converged = true;
       break;
     }
@@ -59,12 +59,12 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
     bool accepted = false;
     for (int b = 0; b < kMaxBacktracks && !accepted; ++b) {
       retract(x, grad, step, absl::MakeSpan(trial));
-      const double f = evaluate(trial, absl::MakeSpan(trial_grad));
-      if (!(std::isfinite(f) && f <= report.objective - kArmijo * step * g2)) {
+      const ObjectiveTerms f = evaluate(trial, absl::MakeSpan(trial_grad));
+      if (!(std::isfinite(f.objective) && f.objective <= report.end.objective - kArmijo * step * g2)) {
         step *= kShrink;
       } else {
         accepted = true;
-        report.objective = f;
+        report.end = f;
         std::copy(trial.begin(), trial.end(), x.begin());
         grad.swap(trial_grad);
         pin(grad);
@@ -86,7 +86,7 @@ absl::StatusOr<SolverReport> DescendPositions(const PositionProblem& problem,
   return Descend(
       fixed, control, x, problem.timeline->size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {
-        return PositionObjective(problem, at, grad);
+        return EvaluatePositions(problem, at, grad);
       },
       [](absl::Span<const double> from, const std::vector<double>& grad, double step,
          absl::Span<double> to) {
@@ -101,7 +101,7 @@ absl::StatusOr<SolverReport> DescendOrientations(const OrientationProblem& probl
   return Descend(
       fixed, control, x, problem.timeline->size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {
-        return LinearizeOrientation(problem, at, grad, {});
+        return LinearizeOrientation(problem, at, grad);
       },
       [](absl::Span<const double> from, const std::vector<double>& grad, double step,
          absl::Span<double> to) {

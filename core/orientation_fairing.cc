@@ -1,8 +1,8 @@
 // Levenberg-Marquardt on SO(3)^m: the step solves (H + lambda diag H) w = -grad with H the
-// Gauss-Newton band from orientation_objective, then x_j <- x_j exp(w_j).
+// Gauss-Newton band from orientation_objective, then x_j <- x_j exp(w_j). Each iteration is two
+// streaming passes: assemble + factor + forward-substitute, then back-substitute + update.
 #include "core/orientation_fairing.h"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -13,33 +13,60 @@
 namespace posefair {
 namespace {
 
-// Damping schedule (Nielsen's rule would also do; this simple one keeps pure Gauss-Newton
-// steps, which converge in a handful of iterations here, whenever they are accepted).
+// Damping schedule: pure Gauss-Newton steps while they are accepted (they converge in a handful
+// of iterations here), Marquardt damping of the diagonal when one is not.
 constexpr double kInitialDamping = 1e-4;
 constexpr double kDampingGrowth = 10;
 constexpr double kMaxDamping = 1e12;
 
-double Norm(absl::Span<const double> v) {
-  double s = 0;
-  for (double e : v) s += e * e;
-  return std::sqrt(s);
-}
+// Takes the rows as the objective's sweep produces them and factors them on the spot, so the
+// normal matrix is never stored unfactored nor read back (memory traffic dominates otherwise).
+class FactoringSink : public OrientationRowSink {
+ public:
+  FactoringSink(absl::Span<const uint8_t> fixed, double lambda, absl::Span<BlockBandRow> factor,
+                absl::Span<double> y)
+      : fixed_(fixed), lambda_(lambda), factor_(factor), y_(y) {}
 
-// Fixed instants: zero gradient and identity rows without coupling, so their step is zero.
-void PinFixed(absl::Span<const uint8_t> fixed, absl::Span<double> grad,
-              absl::Span<BlockBandRow> rows) {
-  if (fixed.empty()) return;
-  const int64_t m = static_cast<int64_t>(rows.size());
-  for (int64_t j = 0; j < m; ++j) {
-    if (!fixed[j]) continue;
-    grad[3 * j] = grad[3 * j + 1] = grad[3 * j + 2] = 0;
-    rows[j].diag.setIdentity();
-    rows[j].sub1.setZero();
-    rows[j].sub2.setZero();
-    if (j + 1 < m) rows[j + 1].sub1.setZero();
-    if (j + 2 < m) rows[j + 2].sub2.setZero();
+  void Row(int64_t j, const Vec3& grad, BlockBandRow& row) override {
+    Vec3 g = grad;
+    if (!fixed_.empty()) {
+      // Fixed instants: zero gradient and an identity row without coupling: zero step.
+      if (fixed_[j]) {
+        g.setZero();
+        row.diag.setIdentity();
+        row.sub1.setZero();
+        row.sub2.setZero();
+      }
+      if (j >= 1 && fixed_[j - 1]) row.sub1.setZero();
+      if (j >= 2 && fixed_[j - 2]) row.sub2.setZero();
+    }
+    grad_squared_ += g.squaredNorm();
+    if (failed_) return;
+    if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
+    BlockBandRow& f = factor_[j];
+    f = row;
+    if (!FactorBlockRow(f, j >= 1 ? &factor_[j - 1] : nullptr, j >= 2 ? &factor_[j - 2] : nullptr)) {
+      failed_ = true;
+      return;
+    }
+    double* y = &y_[3 * j];
+    y[0] = -g[0];
+    y[1] = -g[1];
+    y[2] = -g[2];
+    ForwardSubstituteBlockRow(f, y, j >= 1 ? y - 3 : nullptr, j >= 2 ? y - 6 : nullptr);
   }
-}
+
+  double gradient_norm() const { return std::sqrt(grad_squared_); }
+  bool failed() const { return failed_; }
+
+ private:
+  absl::Span<const uint8_t> fixed_;
+  double lambda_;
+  absl::Span<BlockBandRow> factor_;
+  absl::Span<double> y_;
+  double grad_squared_ = 0;
+  bool failed_ = false;
+};
 
 }  // namespace
 
@@ -48,20 +75,26 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
                                                    const SolverControl& control,
                                                    absl::Span<double> x) {
   const int64_t m = problem.timeline->size();
-  std::vector<BlockBandRow> rows(m);
-  std::vector<double> grad(3 * m);
+  std::vector<BlockBandRow> factor(m);
+  std::vector<double> y(3 * m);
   std::vector<double> backup(4 * m);
 
-  auto linearize = [&]() {
-    const double g = LinearizeOrientation(problem, x, absl::MakeSpan(grad), absl::MakeSpan(rows));
-    PinFixed(fixed, absl::MakeSpan(grad), absl::MakeSpan(rows));
-    return g;
+  struct Sweep {
+    ObjectiveTerms terms;
+    double gradient_norm;
+    bool factored;
+  };
+  auto sweep = [&](double lambda) {
+    FactoringSink sink(fixed, lambda, absl::MakeSpan(factor), absl::MakeSpan(y));
+    const ObjectiveTerms t = SweepOrientation(problem, x, &sink);
+    return Sweep{t, sink.gradient_norm(), !sink.failed()};
   };
 
+  double lambda = 0;
+  Sweep current = sweep(lambda);
   SolverReport report;
-  report.objective = linearize();
-  report.gradient_norm = report.initial_gradient_norm = Norm(grad);
-  double lambda = 0;  // start with pure Gauss-Newton
+  report.start = report.end = current.terms;
+  report.gradient_norm = report.initial_gradient_norm = current.gradient_norm;
   while (true) {
     if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm) {
       report.converged = true;
@@ -72,39 +105,34 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       return absl::CancelledError("orientation solve cancelled");
     }
     ++report.iterations;
-    if (lambda > 0) {
-      for (BlockBandRow& r : rows) r.diag.diagonal() *= 1 + lambda;
-    }
-    const absl::Status factored = FactorBlockPentadiagonal(absl::MakeSpan(rows));
     bool accepted = false;
-    if (factored.ok()) {
-      for (double& g : grad) g = -g;
-      SolveBlockPentadiagonal(rows, absl::MakeSpan(grad));  // grad now holds the step
-      std::copy(x.begin(), x.end(), backup.begin());
-      for (int64_t j = 0; j < m; ++j) {
-        const Vec3 step(grad[3 * j], grad[3 * j + 1], grad[3 * j + 2]);
-        StoreQuat((LoadQuat(&x[4 * j]) * Exp(step)).normalized(), &x[4 * j]);
-      }
-      const double candidate = linearize();
+    if (current.factored) {
+      BackSubstituteBlock(factor, absl::MakeSpan(y), [&](int64_t j) {
+        double* q = &x[4 * j];
+        std::copy_n(q, 4, &backup[4 * j]);
+        const Vec3 step(y[3 * j], y[3 * j + 1], y[3 * j + 2]);
+        StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
+      });
+      const double next_lambda = lambda > kInitialDamping ? lambda / kDampingGrowth : 0;
+      const Sweep candidate = sweep(next_lambda);
       // Rounding can raise G by an ulp or so at the optimum; that is no reason to damp.
-      const double slack = 8 * std::numeric_limits<double>::epsilon() * report.objective;
-      if (std::isfinite(candidate) && candidate <= report.objective + slack) {
+      const double slack = 8 * std::numeric_limits<double>::epsilon() * report.end.objective;
+      if (std::isfinite(candidate.terms.objective) &&
+          candidate.terms.objective <= report.end.objective + slack) {
         accepted = true;
-        report.objective = candidate;
-        report.gradient_norm = Norm(grad);
-        lambda = lambda > kInitialDamping ? lambda / kDampingGrowth : 0;
+        lambda = next_lambda;
+        current = candidate;
+        report.end = candidate.terms;
+        report.gradient_norm = candidate.gradient_norm;
+      } else {
+        std::copy(backup.begin(), backup.end(), x.begin());
       }
     }
     if (!accepted) {
-      if (factored.ok()) std::copy(backup.begin(), backup.end(), x.begin());
       lambda = lambda == 0 ? kInitialDamping : lambda * kDampingGrowth;
-      if (lambda > kMaxDamping) {
-        // No descent is possible at working precision: stop and say so (converged stays false).
-        report.objective = linearize();
-        report.gradient_norm = Norm(grad);
-        break;
-      }
-      report.objective = linearize();
+      // Past this no damped step lowers G at working precision: stop, converged stays false.
+      if (lambda > kMaxDamping) break;
+      current = sweep(lambda);
     }
   }
   return report;

@@ -3,8 +3,12 @@
 #ifndef POSEFAIR_CORE_ORIENTATION_OBJECTIVE_H_
 #define POSEFAIR_CORE_ORIENTATION_OBJECTIVE_H_
 
+#include <cstdint>
+
 #include "absl/types/span.h"
 #include "core/banded.h"
+#include "core/objective_terms.h"
+#include "core/quaternion.h"
 #include "core/timeline.h"
 
 namespace posefair {
@@ -19,18 +23,28 @@ struct OrientationProblem {
   double beta = 0;
 };
 
-// D(x) = sum_k w_k |log(q_k^-1 x_{j(k)})|^2, eq. (21) with weights.
-double OrientationDistance(const OrientationProblem& problem, absl::Span<const double> x);
+// Receives instant j's gradient dG/dw_j and its row of the Gauss-Newton matrix 2 J^T J (diag =
+// H(j,j), sub1 = H(j,j-1), sub2 = H(j,j-2)) as soon as they are final, for j = 0, 1, ..., m-1 in
+// order. Streaming lets the Gauss-Newton solver factor each row on the spot instead of storing
+// the matrix and reading it back (the solve is memory-bound otherwise).
+class OrientationRowSink {
+ public:
+  virtual ~OrientationRowSink() = default;
+  virtual void Row(int64_t j, const Vec3& grad, BlockBandRow& row) = 0;
+};
 
-// E(x) = sum_{i=1}^{m-2} |omega'_i|^2 with omega'_i the divided difference of the relative
-// rotations u_i = log(x_i^-1 x_{i+1}), eq. (18-19) and method.md for non-uniform steps.
-double OrientationEnergy(const Timeline& timeline, absl::Span<const double> x);
+// One sweep over the instants evaluating D(x) = sum_k w_k |log(q_k^-1 x_{j(k)})|^2 (eq. 21 with
+// weights) and E(x) = sum_{i=1}^{m-2} |omega'_i|^2, omega'_i the divided difference of the
+// relative rotations u_i = log(x_i^-1 x_{i+1}) (eq. 18-19; method.md for non-uniform steps).
+// With a sink, also the exact gradient dG(x_j exp(w_j))/dw_j at w = 0 (eq. 24-25) and the
+// Gauss-Newton rows, handed over row by row. O(m), no per-instant storage.
+ObjectiveTerms SweepOrientation(const OrientationProblem& problem, absl::Span<const double> x,
+                                OrientationRowSink* sink);
 
-// Returns G(x). If grad is non-empty, fills it (3 per instant) with the exact gradient
-// dG(x_j exp(w_j))/dw_j at w = 0, eq. (24-25). If normal is non-empty (one row per instant), fills
-// it with the Gauss-Newton matrix 2 J^T J of the same residuals, block pentadiagonal.
-double LinearizeOrientation(const OrientationProblem& problem, absl::Span<const double> x,
-                            absl::Span<double> grad, absl::Span<BlockBandRow> normal);
+// The same, storing the gradient (3 per instant) and, if normal is non-empty, the rows.
+ObjectiveTerms LinearizeOrientation(const OrientationProblem& problem, absl::Span<const double> x,
+                                    absl::Span<double> grad = {},
+                                    absl::Span<BlockBandRow> normal = {});
 
 }  // namespace posefair
 

@@ -7,7 +7,6 @@
 
 #include "absl/status/statusor.h"
 #include "core/banded.h"
-#include "core/initial_guess.h"
 
 namespace posefair {
 namespace {
@@ -33,7 +32,7 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
 
   if (const double w = UniformWeight(p, fixed_in); w > 0) {
     // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
-    const double h = tl.Step(0);
+    const double h = tl.UniformStep();
     const double kappa = p.alpha / (w * h * h * h * h);
     std::copy(p.data.begin(), p.data.end(), x.begin());
     PentadiagonalFactor::FactorUniform(m, 1.0, kappa).Solve<3>(x.data(), 3);
@@ -44,35 +43,46 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
   // missing ones minimise the energy alone (unit weight: any positive weight gives the same).
   std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
   double alpha = p.alpha;
-  std::vector<double> total(m, 0.0);
+  // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
+  std::vector<double> fixed_values;
+  if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
   std::vector<BandRow> rows(m);
-  std::vector<double> rhs(3 * m, 0.0);
   for (int64_t j = 0; j < m; ++j) {
+    double total = 0, sum[3] = {0, 0, 0};
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       const double w = p.weight.empty() ? 1.0 : p.weight[k];
       if (w == 0) continue;
-      total[j] += w;
-      for (int d = 0; d < 3; ++d) rhs[3 * j + d] += w * p.data[3 * k + d];
+      total += w;
+      for (int d = 0; d < 3; ++d) sum[d] += w * p.data[3 * k + d];
     }
+    rows[j].diag = total;
+    for (int d = 0; d < 3; ++d) x[3 * j + d] = sum[d];
   }
   if (alpha == 0) {
-    if (fixed.empty()) fixed.assign(m, 0);
+    // The alpha -> 0 limit: observed instants at their weighted means, missing ones filling
+    // the gaps by minimum energy (unit energy weight; any positive weight gives the same).
+    if (fixed.empty()) {
+      fixed.assign(m, 0);
+      fixed_values.assign(3 * m, 0.0);
+    }
     bool any_missing = false;
     for (int64_t j = 0; j < m; ++j) {
       if (fixed[j]) continue;
-      if (total[j] > 0) {
-        for (int d = 0; d < 3; ++d) x[3 * j + d] = rhs[3 * j + d] / total[j];
+      if (rows[j].diag > 0) {
+        for (int d = 0; d < 3; ++d) fixed_values[3 * j + d] = x[3 * j + d] / rows[j].diag;
         fixed[j] = 1;
       } else {
         any_missing = true;
       }
     }
-    if (!any_missing) return absl::OkStatus();
+    if (!any_missing) {
+      std::copy(fixed_values.begin(), fixed_values.end(), x.begin());
+      return absl::OkStatus();
+    }
     alpha = 1;
-    std::fill(total.begin(), total.end(), 0.0);
-    std::fill(rhs.begin(), rhs.end(), 0.0);
+    for (int64_t j = 0; j < m; ++j) rows[j].diag = 0;
+    std::fill(x.begin(), x.end(), 0.0);
   }
-  for (int64_t j = 0; j < m; ++j) rows[j].diag = total[j];
   for (int64_t i = 1; i + 1 < m; ++i) {
     const SecondDifference s = tl.Difference(i);
     rows[i - 1].diag += alpha * s.a * s.a;
@@ -86,14 +96,13 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
     // Move the fixed columns to the right-hand side, then make their rows identities.
     for (int64_t j = 0; j < m; ++j) {
       if (!fixed[j]) continue;
-      const double coupling[4][2] = {{static_cast<double>(j - 2), j >= 2 ? rows[j].sub2 : 0},
-                                     {static_cast<double>(j - 1), j >= 1 ? rows[j].sub1 : 0},
-                                     {static_cast<double>(j + 1), j + 1 < m ? rows[j + 1].sub1 : 0},
-                                     {static_cast<double>(j + 2), j + 2 < m ? rows[j + 2].sub2 : 0}};
-      for (const auto& [row, a] : coupling) {
-        const int64_t r = static_cast<int64_t>(row);
+      const std::pair<int64_t, double> couplings[4] = {{j - 2, j >= 2 ? rows[j].sub2 : 0},
+                                                       {j - 1, j >= 1 ? rows[j].sub1 : 0},
+                                                       {j + 1, j + 1 < m ? rows[j + 1].sub1 : 0},
+                                                       {j + 2, j + 2 < m ? rows[j + 2].sub2 : 0}};
+      for (const auto& [r, a] : couplings) {
         if (a == 0 || fixed[r]) continue;
-        for (int d = 0; d < 3; ++d) rhs[3 * r + d] -= a * x[3 * j + d];
+        for (int d = 0; d < 3; ++d) x[3 * r + d] -= a * fixed_values[3 * j + d];
       }
     }
     for (int64_t j = 0; j < m; ++j) {
@@ -101,13 +110,12 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
       rows[j] = BandRow{1, 0, 0};
       if (j + 1 < m) rows[j + 1].sub1 = 0;
       if (j + 2 < m) rows[j + 2].sub2 = 0;
-      for (int d = 0; d < 3; ++d) rhs[3 * j + d] = x[3 * j + d];
+      for (int d = 0; d < 3; ++d) x[3 * j + d] = fixed_values[3 * j + d];
     }
   }
   absl::StatusOr<PentadiagonalFactor> factor = PentadiagonalFactor::Factor(std::move(rows));
   if (!factor.ok()) return factor.status();
-  factor->Solve<3>(rhs.data(), 3);
-  std::copy(rhs.begin(), rhs.end(), x.begin());
+  factor->Solve<3>(x.data(), 3);
   return absl::OkStatus();
 }
 

@@ -1,69 +1,78 @@
-// Evaluation of eq. (22) and its gradient, term by term over frames and energy rows.
+// Evaluation of eq. (22) in one pass over instants: the gradient at instant j needs the energy
+// terms at j-1, j and j+1, so a ring of three is carried along instead of a gradient array.
 #include "core/position_objective.h"
 
-#include <algorithm>
+#include <cmath>
 
 namespace posefair {
 namespace {
 
-double WeightOf(const PositionProblem& p, int64_t k) {
-  return p.weight.empty() ? 1.0 : p.weight[k];
-}
+struct Term {
+  SecondDifference s{0, 0, 0};
+  double e[3] = {0, 0, 0};  // the divided difference, per coordinate; zero outside 1..m-2
+};
 
-// Adds alpha * dE/dx to grad (if non-empty) and returns E.
-double EnergyAndGradient(const Timeline& tl, absl::Span<const double> x, double alpha,
-                         absl::Span<double> grad) {
-  double energy = 0;
-  for (int64_t i = 1; i + 1 < tl.size(); ++i) {
-    const SecondDifference s = tl.Difference(i);
-    for (int d = 0; d < 3; ++d) {
-      const double e =
-          s.a * x[3 * (i - 1) + d] + s.b * x[3 * i + d] + s.c * x[3 * (i + 1) + d];
-      energy += e * e;
-      if (!grad.empty()) {
-        grad[3 * (i - 1) + d] += 2 * alpha * s.a * e;
-        grad[3 * i + d] += 2 * alpha * s.b * e;
-        grad[3 * (i + 1) + d] += 2 * alpha * s.c * e;
-      }
-    }
+inline void ComputeTerm(const Timeline& tl, const double* x, int64_t i, Term& t) {
+  if (i < 1 || i + 1 >= tl.size()) {
+    t = Term();
+    return;
   }
-  return energy;
+  t.s = tl.Difference(i);
+  const double* p = x + 3 * (i - 1);
+  for (int d = 0; d < 3; ++d) t.e[d] = t.s.a * p[d] + t.s.b * p[3 + d] + t.s.c * p[6 + d];
 }
 
-// Adds dD/dx to grad (if non-empty) and returns D.
-double DistanceAndGradient(const PositionProblem& p, absl::Span<const double> x,
-                           absl::Span<double> grad) {
+template <bool kGradient>
+ObjectiveTerms Evaluate(const PositionProblem& p, absl::Span<const double> x,
+                        absl::Span<double> grad, double* gradient_norm) {
   const Timeline& tl = *p.timeline;
-  double distance = 0;
-  for (int64_t j = 0; j < tl.size() && !p.data.empty(); ++j) {
-    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
-      const double w = WeightOf(p, k);
-      if (w == 0) continue;
-      for (int d = 0; d < 3; ++d) {
-        const double r = x[3 * j + d] - p.data[3 * k + d];
-        distance += w * r * r;
-        if (!grad.empty()) grad[3 * j + d] += 2 * w * r;
+  const int64_t m = tl.size();
+  ObjectiveTerms terms;
+  double grad_squared = 0;
+  Term ring[3];
+  ComputeTerm(tl, x.data(), 0, ring[0]);
+  ComputeTerm(tl, x.data(), 1, ring[1]);
+  const bool plain = p.weight.empty() && !tl.has_repeated_times();
+  for (int64_t j = 0; j < m; ++j) {
+    const Term& cur = ring[j % 3];
+    const Term& next = ring[(j + 1) % 3];
+    const Term& prev = ring[(j + 2) % 3];  // term j-1 (zero for j = 0: never computed)
+    double g[3] = {0, 0, 0};
+    if (!p.data.empty()) {
+      const int64_t begin = plain ? j : tl.FrameBegin(j);
+      const int64_t end = plain ? j + 1 : tl.FrameBegin(j + 1);
+      for (int64_t k = begin; k < end; ++k) {
+        const double w = p.weight.empty() ? 1.0 : p.weight[k];
+        if (w == 0) continue;
+        for (int d = 0; d < 3; ++d) {
+          const double r = x[3 * j + d] - p.data[3 * k + d];
+          terms.distance += w * r * r;
+          if (kGradient) g[d] += 2 * w * r;
+        }
       }
     }
+    for (int d = 0; d < 3; ++d) {
+      terms.energy += cur.e[d] * cur.e[d];
+      if (kGradient) {
+        // dE/dx_j: x_j enters term j-1 with c, term j with b and term j+1 with a.
+        g[d] += 2 * p.alpha * (prev.s.c * prev.e[d] + cur.s.b * cur.e[d] + next.s.a * next.e[d]);
+        grad_squared += g[d] * g[d];
+        if (!grad.empty()) grad[3 * j + d] = g[d];
+      }
+    }
+    ComputeTerm(tl, x.data(), j + 2, ring[(j + 2) % 3]);  // replaces term j-1
   }
-  return distance;
+  terms.objective = terms.distance + p.alpha * terms.energy;
+  if (gradient_norm != nullptr) *gradient_norm = std::sqrt(grad_squared);
+  return terms;
 }
 
 }  // namespace
 
-double PositionDistance(const PositionProblem& problem, absl::Span<const double> x) {
-  return DistanceAndGradient(problem, x, {});
-}
-
-double PositionEnergy(const Timeline& timeline, absl::Span<const double> x) {
-  return EnergyAndGradient(timeline, x, 0, {});
-}
-
-double PositionObjective(const PositionProblem& problem, absl::Span<const double> x,
-                         absl::Span<double> grad) {
-  std::fill(grad.begin(), grad.end(), 0.0);
-  const double distance = DistanceAndGradient(problem, x, grad);
-  return distance + problem.alpha * EnergyAndGradient(*problem.timeline, x, problem.alpha, grad);
+ObjectiveTerms EvaluatePositions(const PositionProblem& p, absl::Span<const double> x,
+                                 absl::Span<double> grad, double* gradient_norm) {
+  if (grad.empty() && gradient_norm == nullptr) return Evaluate<false>(p, x, grad, nullptr);
+  return Evaluate<true>(p, x, grad, gradient_norm);
 }
 
 }  // namespace posefair

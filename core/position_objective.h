@@ -4,6 +4,7 @@
 #define POSEFAIR_CORE_POSITION_OBJECTIVE_H_
 
 #include "absl/types/span.h"
+#include "core/objective_terms.h"
 #include "core/timeline.h"
 
 namespace posefair {
@@ -12,20 +13,16 @@ namespace posefair {
 // (3 per instant, x y z), since frames at one instant share one output.
 struct PositionProblem {
   const Timeline* timeline = nullptr;
-  absl::Span<const double> data;    // 3 per frame; ignored where the weight is 0
+  absl::Span<const double> data;    // 3 per frame, ignored where the weight is 0; empty: D = 0
   absl::Span<const double> weight;  // 1 per frame, or empty for all 1
   double alpha = 0;
 };
 
-// D(x) = sum_k w_k |p_k - x_{j(k)}|^2, eq. (20) with weights.
-double PositionDistance(const PositionProblem& problem, absl::Span<const double> x);
-
-// E(x) = sum_{i=1}^{m-2} |divided second difference at i|^2, eq. (15-16).
-double PositionEnergy(const Timeline& timeline, absl::Span<const double> x);
-
-// F = D + alpha E; fills grad (3 per instant) with dF/dx when grad is non-empty.
-double PositionObjective(const PositionProblem& problem, absl::Span<const double> x,
-                         absl::Span<double> grad);
+// D(x) = sum_k w_k |p_k - x_{j(k)}|^2 (eq. 20 with weights) and E(x) = sum_{i=1}^{m-2} |divided
+// second difference at i|^2 (eq. 15-16), in one pass. If grad is non-empty it receives dF/dx
+// (3 per instant); if gradient_norm is non-null it receives |dF/dx| (no storage needed).
+ObjectiveTerms EvaluatePositions(const PositionProblem& problem, absl::Span<const double> x,
+                                 absl::Span<double> grad = {}, double* gradient_norm = nullptr);
 
 }  // namespace posefair
 

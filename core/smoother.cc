@@ -91,6 +91,16 @@ void Corrections(absl::Span<const double> weight, size_t frames, PerFrame error,
   s.rms_correction = count > 0 ? std::sqrt(sum / count) : 0;
 }
 
+void CopySolverReport(const SolverReport& r, CurveSummary& s) {
+  s.iterations = r.iterations;
+  s.converged = r.converged;
+  s.energy_before = r.start.energy;
+  s.distance = r.end.distance;
+  s.energy_after = r.end.energy;
+  s.objective = r.end.objective;
+  s.gradient_norm = r.gradient_norm;
+}
+
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                            double h, absl::Span<double> out, CurveSummary& s) {
   absl::StatusOr<double> alpha =
@@ -102,29 +112,32 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
   const PositionProblem problem{&tl, in.position, in.weight, *alpha};
   InstantBuffer buffer(tl, 3, out);
   absl::Span<double> x = buffer.values();
-  InitialPositions(problem, x);
+  // Without weights or repeated times the initial guess is the data itself: no pass needed.
+  const bool data_is_start = in.weight.empty() && !tl.has_repeated_times();
+  if (data_is_start) {
+    std::copy(in.position.begin(), in.position.end(), x.begin());
+  } else {
+    InitialPositions(problem, x);
+  }
   if (tl.size() < 3) {
     buffer.Scatter();
     for (size_t k = 0; k < in.frames(); ++k) {
       if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
     }
+  } else if (o.method == Method::kExact) {
+    s.energy_before = EvaluatePositions(PositionProblem{&tl, {}, {}, 0}, x).energy;
+    if (absl::Status st = SolvePositionsExact(problem, {}, x); !st.ok()) return st;
+    const ObjectiveTerms t = EvaluatePositions(problem, x, {}, &s.gradient_norm);
+    s.iterations = 1;
+    s.converged = true;
+    s.distance = t.distance;
+    s.energy_after = t.energy;
+    s.objective = t.objective;
+    buffer.Scatter();
   } else {
-    s.energy_before = PositionEnergy(tl, x);
-    if (o.method == Method::kExact) {
-      if (absl::Status st = SolvePositionsExact(problem, {}, x); !st.ok()) return st;
-      s.iterations = 1;
-      s.converged = true;
-    } else {
-      absl::StatusOr<SolverReport> r = DescendPositions(problem, {}, ControlFor(o), x);
-      if (!r.ok()) return r.status();
-      s.iterations = r->iterations;
-      s.converged = r->converged;
-    }
-    std::vector<double> grad(x.size());
-    s.objective = PositionObjective(problem, x, absl::MakeSpan(grad));
-    s.gradient_norm = Norm(grad);
-    s.energy_after = PositionEnergy(tl, x);
-    s.distance = s.objective - *alpha * s.energy_after;
+    absl::StatusOr<SolverReport> r = DescendPositions(problem, {}, ControlFor(o), x);
+    if (!r.ok()) return r.status();
+    CopySolverReport(*r, s);
     buffer.Scatter();
   }
   Corrections(in.weight, in.frames(), [&](size_t k) {
@@ -155,36 +168,40 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
         StoreQuat(LoadQuat(&in.orientation[4 * k]).normalized(), &out[4 * k]);
       }
     }
-  } else {
-    s.energy_before = OrientationEnergy(tl, x);
+  } else if (*beta > 0) {
     const SolverControl control = ControlFor(o);
-    // With beta = 0 the observed instants are their own data (or the mean of their frames)
-    // and only missing instants move, minimising the energy between them (the beta -> 0 limit).
-    OrientationProblem solve = problem;
-    std::vector<uint8_t> fixed;
-    if (*beta == 0) {
-      fixed = ObservedInstants(tl, in.weight);
-      if (tl.has_repeated_times()) {
-        // First the per-instant means: D alone, missing instants held still.
-        std::vector<uint8_t> missing(fixed.size());
-        for (size_t j = 0; j < fixed.size(); ++j) missing[j] = !fixed[j];
-        absl::StatusOr<SolverReport> r = SolveOrientationsExact(problem, missing, control, x);
-        if (!r.ok()) return r.status();
-      }
-      solve.data = {};
-      solve.beta = 1;
+    absl::StatusOr<SolverReport> r = o.method == Method::kExact
+                                         ? SolveOrientationsExact(problem, {}, control, x)
+                                         : DescendOrientations(problem, {}, control, x);
+    if (!r.ok()) return r.status();
+    CopySolverReport(*r, s);
+    buffer.Scatter();
+  } else {
+    // beta = 0: observed instants are their own data (or the mean of their frames) and only
+    // missing instants move, minimising the energy between them (the beta -> 0 limit).
+    const SolverControl control = ControlFor(o);
+    s.energy_before = LinearizeOrientation(problem, x).energy;
+    std::vector<uint8_t> fixed = ObservedInstants(tl, in.weight);
+    if (tl.has_repeated_times()) {
+      // First the per-instant means: D alone, missing instants held still.
+      std::vector<uint8_t> missing(fixed.size());
+      for (size_t j = 0; j < fixed.size(); ++j) missing[j] = !fixed[j];
+      absl::StatusOr<SolverReport> r = SolveOrientationsExact(problem, missing, control, x);
+      if (!r.ok()) return r.status();
     }
-    absl::StatusOr<SolverReport> r =
-        o.method == Method::kExact ? SolveOrientationsExact(solve, fixed, control, x)
-                                   : DescendOrientations(solve, fixed, control, x);
+    const OrientationProblem fill{&tl, {}, {}, 1.0};
+    absl::StatusOr<SolverReport> r = o.method == Method::kExact
+                                         ? SolveOrientationsExact(fill, fixed, control, x)
+                                         : DescendOrientations(fill, fixed, control, x);
     if (!r.ok()) return r.status();
     s.iterations = r->iterations;
     s.converged = r->converged;
     std::vector<double> grad(3 * tl.size());
-    s.objective = LinearizeOrientation(problem, x, absl::MakeSpan(grad), {});
+    const ObjectiveTerms t = LinearizeOrientation(problem, x, absl::MakeSpan(grad));
     s.gradient_norm = Norm(grad);
-    s.energy_after = OrientationEnergy(tl, x);
-    s.distance = s.objective - *beta * s.energy_after;
+    s.distance = t.distance;
+    s.energy_after = t.energy;
+    s.objective = t.objective;
     buffer.Scatter();
   }
   ApplyOutputSign(o.output_sign, in.orientation, in.weight, out);

@@ -5,6 +5,8 @@
 
 #include <functional>
 
+#include "core/objective_terms.h"
+
 namespace posefair {
 
 // Stopping rules common to the iterative solvers.
@@ -20,7 +22,8 @@ struct SolverControl {
 struct SolverReport {
   int iterations = 0;
   bool converged = false;
-  double objective = 0;
+  ObjectiveTerms start;  // at the initial guess
+  ObjectiveTerms end;    // at the returned point
   double gradient_norm = 0;
   double initial_gradient_norm = 0;
 };

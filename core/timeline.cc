@@ -2,18 +2,14 @@
 #include "core/timeline.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace posefair {
 
 Timeline::Timeline(absl::Span<const double> time)
     : frame_count_(static_cast<int64_t>(time.size())), instants_(time) {
   bool repeated = false;
-  for (size_t k = 1; k < time.size(); ++k) {
-    if (time[k] == time[k - 1]) {
-      repeated = true;
-      break;
-    }
-  }
+  for (size_t k = 1; k < time.size() && !repeated; ++k) repeated = time[k] == time[k - 1];
   if (repeated) {
     owned_instants_.reserve(time.size());
     frame_begin_.reserve(time.size() + 1);
@@ -26,10 +22,14 @@ Timeline::Timeline(absl::Span<const double> time)
     frame_begin_.push_back(frame_count_);
     instants_ = owned_instants_;
   }
-  for (int64_t j = 1; j + 1 < size(); ++j) {
-    if (Step(j) != Step(0)) {
-      uniform_ = false;
-      break;
+  if (size() >= 2) {
+    uniform_step_ = (instants_.back() - instants_.front()) / static_cast<double>(size() - 1);
+    const double tolerance = 1e-9 * uniform_step_;
+    for (int64_t j = 0; j + 1 < size(); ++j) {
+      if (std::abs(Step(j) - uniform_step_) > tolerance) {
+        uniform_ = false;
+        break;
+      }
     }
   }
 }
@@ -44,7 +44,7 @@ int64_t Timeline::InstantOf(int64_t frame) const {
 
 double Timeline::MedianStep() const {
   if (size() < 2) return 0;
-  if (uniform_) return Step(0);
+  if (uniform_) return uniform_step_;
   std::vector<double> steps(size() - 1);
   for (int64_t j = 0; j + 1 < size(); ++j) steps[j] = Step(j);
   auto mid = steps.begin() + steps.size() / 2;

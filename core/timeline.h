@@ -42,8 +42,11 @@ class Timeline {
 
   // h_j = t_{j+1} - t_j > 0 over instants.
   double Step(int64_t j) const { return instants_[j + 1] - instants_[j]; }
-  // True when every step is bitwise equal: the energy rows are then all alike (Toeplitz).
+  // True when every step equals the mean step to 1e-9 relative (times written as t0 + k h differ
+  // in the last bits; no tracker's clock is that exact). The position solver then uses the
+  // Toeplitz system of the mean step, a change of the problem far below timing noise.
   bool uniform() const { return uniform_; }
+  double UniformStep() const { return uniform_step_; }
   // The median step, which sets the scale of cutoff <-> alpha/beta and the Nyquist limit.
   double MedianStep() const;
 
@@ -51,9 +54,10 @@ class Timeline {
   SecondDifference Difference(int64_t i) const {
     const double h0 = Step(i - 1);
     const double h1 = Step(i);
-    const double ci = 2.0 / (h0 + h1);
-    const double a = ci / h0;
-    const double c = ci / h1;
+    // a = 2 / ((h0 + h1) h0), c = 2 / ((h0 + h1) h1), with one division: it runs per row.
+    const double r = 2.0 / (h0 * h1 * (h0 + h1));
+    const double a = r * h1;
+    const double c = r * h0;
     return {a, -(a + c), c};
   }
 
@@ -63,6 +67,7 @@ class Timeline {
   std::vector<double> owned_instants_;
   std::vector<int64_t> frame_begin_;  // m + 1 entries when times repeat, else empty
   bool uniform_ = true;
+  double uniform_step_ = 0;
 };
 
 }  // namespace posefair

@@ -239,7 +239,9 @@ TEST(OrientationFairingTest, FillsMissingFramesWhateverTheirValues) {
   const Curve z = Smooth(with_nan, Beta(0), &s);
   for (int k = 0; k < 300; ++k) {
     ASSERT_TRUE(std::isfinite(z.orientation[4 * k]));
-    if (k < 100 || k >= 140) EXPECT_LT(AngleBetween(z.q(k), in.q(k)), 1e-15);
+    if (k < 100 || k >= 140) {
+      EXPECT_LT(AngleBetween(z.q(k), in.q(k)), 1e-15);
+    }
   }
   EXPECT_TRUE(s.orientation.converged);
 }

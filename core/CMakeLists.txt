@@ -8,13 +8,15 @@ add_library(posefair_core
   orientation_objective.cc
   position_fairing.cc
   position_objective.cc
-  quaternion.cc
   sign.cc
   smoother.cc
   timeline.cc
   validation.cc
 )
 target_include_directories(posefair_core PUBLIC ${PROJECT_SOURCE_DIR})
+# Let the compiler fuse a*b+c into FMA where the target has it (ISO C++ mode turns this off);
+# it rounds once instead of twice.
+target_compile_options(posefair_core PRIVATE -ffp-contract=fast)
 target_link_libraries(posefair_core PUBLIC
   Eigen3::Eigen
   absl::status

@@ -60,11 +60,15 @@ class PentadiagonalFactor {
 };
 
 // Row j of a symmetric block-pentadiagonal matrix with 3x3 blocks; after factorisation the
-// slots hold D_j^-1, L(j,j-1) and L(j,j-2).
+// slots hold D_j^-1, L(j,j-1) and L(j,j-2). Left uninitialised by default on purpose: solvers
+// allocate a million of these and write each before reading it, and zero-filling 216 MB cost
+// more than a Gauss-Newton iteration. Use Zero() where a cleared row is meant.
 struct BlockBandRow {
-  Mat3 diag = Mat3::Zero();
-  Mat3 sub1 = Mat3::Zero();
-  Mat3 sub2 = Mat3::Zero();
+  Mat3 diag;
+  Mat3 sub1;
+  Mat3 sub2;
+
+  static BlockBandRow Zero() { return {Mat3::Zero(), Mat3::Zero(), Mat3::Zero()}; }
 };
 
 // Factors row j in place given the already factored rows j-1 and j-2 (null where they do not

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/banded.h"
+#include "core/large_buffer.h"
 #include "core/quaternion.h"
 
 namespace posefair {
@@ -18,14 +19,21 @@ namespace {
 constexpr double kInitialDamping = 1e-4;
 constexpr double kDampingGrowth = 10;
 constexpr double kMaxDamping = 1e12;
+// A step that cut the gradient by this much or more earns the next one a kept factor: the
+// iterates then move so little that the old normal matrix is as good as a new one.
+constexpr double kChordRatio = 1e-3;
 
 // Takes the rows as the objective's sweep produces them and factors them on the spot, so the
 // normal matrix is never stored unfactored nor read back (memory traffic dominates otherwise).
+// With refactor = false it keeps the factor it finds (a chord step: the normal matrix of an
+// earlier iterate, which is fine because only the gradient must be exact) and skips assembly.
 class FactoringSink : public OrientationRowSink {
  public:
-  FactoringSink(absl::Span<const uint8_t> fixed, double lambda, absl::Span<BlockBandRow> factor,
-                absl::Span<double> y)
-      : fixed_(fixed), lambda_(lambda), factor_(factor), y_(y) {}
+  FactoringSink(absl::Span<const uint8_t> fixed, double lambda, bool refactor,
+                absl::Span<BlockBandRow> factor, absl::Span<double> y)
+      : fixed_(fixed), lambda_(lambda), refactor_(refactor), factor_(factor), y_(y) {}
+
+  bool wants_normal() const override { return refactor_; }
 
   void Row(int64_t j, const Vec3& grad, BlockBandRow& row) override {
     Vec3 g = grad;
@@ -42,12 +50,15 @@ class FactoringSink : public OrientationRowSink {
     }
     grad_squared_ += g.squaredNorm();
     if (failed_) return;
-    if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
     BlockBandRow& f = factor_[j];
-    f = row;
-    if (!FactorBlockRow(f, j >= 1 ? &factor_[j - 1] : nullptr, j >= 2 ? &factor_[j - 2] : nullptr)) {
-      failed_ = true;
-      return;
+    if (refactor_) {
+      if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
+      f = row;
+      if (!FactorBlockRow(f, j >= 1 ? &factor_[j - 1] : nullptr,
+                          j >= 2 ? &factor_[j - 2] : nullptr)) {
+        failed_ = true;
+        return;
+      }
     }
     double* y = &y_[3 * j];
     y[0] = -g[0];
@@ -62,6 +73,7 @@ class FactoringSink : public OrientationRowSink {
  private:
   absl::Span<const uint8_t> fixed_;
   double lambda_;
+  bool refactor_;
   absl::Span<BlockBandRow> factor_;
   absl::Span<double> y_;
   double grad_squared_ = 0;
@@ -75,22 +87,28 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
                                                    const SolverControl& control,
                                                    absl::Span<double> x) {
   const int64_t m = problem.timeline->size();
-  std::vector<BlockBandRow> factor(m);
-  std::vector<double> y(3 * m);
-  std::vector<double> backup(4 * m);
+  // Uninitialised on purpose (every entry is written before it is read): zero-filling these
+  // costs as much as an iteration on long tracks.
+  LargeBuffer<BlockBandRow> factor_storage(m);
+  LargeBuffer<double> y_storage(3 * m);
+  LargeBuffer<double> backup_storage(4 * m);
+  const absl::Span<BlockBandRow> factor = factor_storage.span();
+  const absl::Span<double> y = y_storage.span();
+  const absl::Span<double> backup = backup_storage.span();
 
   struct Sweep {
     ObjectiveTerms terms;
     double gradient_norm;
     bool factored;
   };
-  auto sweep = [&](double lambda) {
-    FactoringSink sink(fixed, lambda, absl::MakeSpan(factor), absl::MakeSpan(y));
+  auto sweep = [&](double lambda, bool refactor = true) {
+    FactoringSink sink(fixed, lambda, refactor, factor, y);
     const ObjectiveTerms t = SweepOrientation(problem, x, &sink);
     return Sweep{t, sink.gradient_norm(), !sink.failed()};
   };
 
   double lambda = 0;
+  bool chord_ok = false;
   Sweep current = sweep(lambda);
   SolverReport report;
   report.start = report.end = current.terms;
@@ -107,25 +125,33 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
     ++report.iterations;
     bool accepted = false;
     if (current.factored) {
-      BackSubstituteBlock(factor, absl::MakeSpan(y), [&](int64_t j) {
+      BackSubstituteBlock(factor, y, [&](int64_t j) {
         double* q = &x[4 * j];
         std::copy_n(q, 4, &backup[4 * j]);
         const Vec3 step(y[3 * j], y[3 * j + 1], y[3 * j + 2]);
         StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
       });
       const double next_lambda = lambda > kInitialDamping ? lambda / kDampingGrowth : 0;
-      const Sweep candidate = sweep(next_lambda);
+      // Keep the factor while the last step cut the gradient well: a chord step then costs a
+      // gradient sweep, not an assembly and a factorisation.
+      const bool refactor = !(chord_ok && lambda == 0 && next_lambda == 0);
+      const Sweep candidate = sweep(next_lambda, refactor);
       // Rounding can raise G by an ulp or so at the optimum; that is no reason to damp.
       const double slack = 8 * std::numeric_limits<double>::epsilon() * report.end.objective;
       if (std::isfinite(candidate.terms.objective) &&
           candidate.terms.objective <= report.end.objective + slack) {
         accepted = true;
+        // Not after the first step: that one moves x by the whole noise amplitude, so the
+        // normal matrix at the start no longer describes the new point well.
+        chord_ok = report.iterations >= 2 &&
+                   candidate.gradient_norm <= kChordRatio * report.gradient_norm;
         lambda = next_lambda;
         current = candidate;
         report.end = candidate.terms;
         report.gradient_norm = candidate.gradient_norm;
       } else {
         std::copy(backup.begin(), backup.end(), x.begin());
+        chord_ok = false;
       }
     }
     if (!accepted) {

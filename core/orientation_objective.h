@@ -30,7 +30,9 @@ struct OrientationProblem {
 class OrientationRowSink {
  public:
   virtual ~OrientationRowSink() = default;
+  // row is left zero when wants_normal() is false (the gradient alone is cheaper to sweep).
   virtual void Row(int64_t j, const Vec3& grad, BlockBandRow& row) = 0;
+  virtual bool wants_normal() const { return true; }
 };
 
 // One sweep over the instants evaluating D(x) = sum_k w_k |log(q_k^-1 x_{j(k)})|^2 (eq. 21 with

@@ -123,7 +123,7 @@ TEST(BandedTest, BlockSolveMatchesDense) {
       }
     }
     a += n * Eigen::MatrixXd::Identity(n, n);  // stays SPD after the zeroing
-    std::vector<BlockBandRow> rows(m);
+    std::vector<BlockBandRow> rows(m, BlockBandRow::Zero());
     for (int j = 0; j < m; ++j) {
       rows[j].diag = a.block<3, 3>(3 * j, 3 * j);
       if (j >= 1) rows[j].sub1 = a.block<3, 3>(3 * j, 3 * (j - 1));
@@ -152,7 +152,7 @@ TEST(BandedTest, BlockSolveStaysAccurateOnStiffNearlyIsotropicSystems) {
     j.block<3, 3>(0, 3 * i + 3) = Mat3::Identity() + 0.01 * Mat3::Random();
     a += kappa * j.transpose() * j;
   }
-  std::vector<BlockBandRow> rows(m);
+  std::vector<BlockBandRow> rows(m, BlockBandRow::Zero());
   for (int r = 0; r < m; ++r) {
     rows[r].diag = a.block<3, 3>(3 * r, 3 * r);
     if (r >= 1) rows[r].sub1 = a.block<3, 3>(3 * r, 3 * (r - 1));
@@ -166,7 +166,7 @@ TEST(BandedTest, BlockSolveStaysAccurateOnStiffNearlyIsotropicSystems) {
 }
 
 TEST(BandedTest, BlockFactorRefusesIndefinitePivots) {
-  std::vector<BlockBandRow> rows(2);
+  std::vector<BlockBandRow> rows(2, BlockBandRow::Zero());
   rows[0].diag = Mat3::Identity();
   rows[1].diag = -Mat3::Identity();
   const absl::Status s = FactorBlockPentadiagonal(absl::MakeSpan(rows));

@@ -25,23 +25,37 @@ std::atomic<size_t> g_current{0};
 std::atomic<size_t> g_peak{0};
 }  // namespace
 
-void* operator new(size_t size) {
-  void* p = std::malloc(size + 16);
-  if (p == nullptr) throw std::bad_alloc();
-  *static_cast<size_t*>(p) = size;
+namespace {
+// Each block carries its size and base in a header of `align` bytes (>= 16) before the user
+// pointer, so plain and aligned allocations are counted alike.
+void* CountedAlloc(size_t size, size_t align) {
+  align = align < 16 ? 16 : align;
+  void* base = std::aligned_alloc(align, (size + 2 * align - 1) / align * align);
+  if (base == nullptr) throw std::bad_alloc();
+  char* user = static_cast<char*>(base) + align;
+  reinterpret_cast<size_t*>(user)[-1] = size;
+  reinterpret_cast<void**>(user)[-2] = base;
   const size_t now = g_current.fetch_add(size) + size;
   size_t peak = g_peak.load();
   while (now > peak && !g_peak.compare_exchange_weak(peak, now)) {
   }
-  return static_cast<char*>(p) + 16;
+  return user;
 }
-void operator delete(void* p) noexcept {
+void CountedFree(void* p) {
   if (p == nullptr) return;
-  void* base = static_cast<char*>(p) - 16;
-  g_current.fetch_sub(*static_cast<size_t*>(base));
-  std::free(base);
+  g_current.fetch_sub(reinterpret_cast<size_t*>(p)[-1]);
+  std::free(reinterpret_cast<void**>(p)[-2]);
 }
-void operator delete(void* p, size_t) noexcept { operator delete(p); }
+}  // namespace
+
+void* operator new(size_t size) { return CountedAlloc(size, 16); }
+void* operator new(size_t size, std::align_val_t a) {
+  return CountedAlloc(size, static_cast<size_t>(a));
+}
+void operator delete(void* p) noexcept { CountedFree(p); }
+void operator delete(void* p, size_t) noexcept { CountedFree(p); }
+void operator delete(void* p, std::align_val_t) noexcept { CountedFree(p); }
+void operator delete(void* p, size_t, std::align_val_t) noexcept { CountedFree(p); }
 
 namespace posefair {
 namespace {

@@ -4,7 +4,6 @@
 #define POSEFAIR_CORE_LARGE_BUFFER_H_
 
 #include <cstddef>
-#include <cstdlib>
 #include <new>
 #include <type_traits>
 
@@ -22,20 +21,15 @@ class LargeBuffer {
  public:
   explicit LargeBuffer(size_t size) : size_(size) {
     const size_t bytes = size * sizeof(T);
-    if (bytes >= kHugeThreshold) {
-      // Round up to whole huge pages so the kernel can back the buffer with them.
-      const size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
-      data_ = static_cast<T*>(std::aligned_alloc(kHugePage, rounded));
+    // Aligned to a huge page when large, so the kernel can back it with them.
+    alignment_ = bytes >= kHugeThreshold ? kHugePage : alignof(std::max_align_t);
+    data_ = static_cast<T*>(::operator new(bytes > 0 ? bytes : 1, std::align_val_t(alignment_)));
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
-      if (data_ != nullptr) madvise(data_, rounded, MADV_HUGEPAGE);
+    if (alignment_ == kHugePage) madvise(data_, bytes / kHugePage * kHugePage, MADV_HUGEPAGE);
 #endif
-    } else {
-      data_ = static_cast<T*>(std::malloc(bytes > 0 ? bytes : 1));
-    }
-    if (data_ == nullptr) throw std::bad_alloc();
     for (size_t i = 0; i < size; ++i) new (data_ + i) T;  // no-op for the types used here
   }
-  ~LargeBuffer() { std::free(data_); }
+  ~LargeBuffer() { ::operator delete(data_, std::align_val_t(alignment_)); }
   LargeBuffer(const LargeBuffer&) = delete;
   LargeBuffer& operator=(const LargeBuffer&) = delete;
 
@@ -47,6 +41,7 @@ class LargeBuffer {
   static constexpr size_t kHugeThreshold = size_t{4} << 20;
   T* data_ = nullptr;
   size_t size_;
+  size_t alignment_;
 };
 
 }  // namespace posefair

@@ -1,1 +1,159 @@
+// The core entry point end to end: real motion-capture data, short and one-curve tracks, the
+// summary's figures, cancellation, and every file in ../shared/data as it is.
+#include "core/smoother.h"
+
+#include <atomic>
+#include <cmath>
+
 #include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+// The bundled copy is the same file as ../shared/data/freiburg1_xyz-groundtruth.txt.
+Curve Freiburg() {
+  const std::string shared = SharedDataPath("freiburg1_xyz-groundtruth.txt");
+  return LoadTum(shared.empty() ? BundledDataPath("freiburg1_xyz-groundtruth.txt") : shared);
+}
+
+TEST(SmootherTest, RealMotionCaptureWithNoiseComesOutCloser) {
+  const Curve clean = Freiburg();
+  ASSERT_EQ(clean.frames(), 3000u);
+  Curve noisy = clean;
+  AddNoise(noisy, 2026, 0.002, 0.5 / kDeg);
+  TrackSummary s;
+  const Curve out = Smooth(noisy, SmoothingOptions(), &s);  // the default 6 Hz cutoff
+  const double pos_in = PositionRmse(noisy, clean), pos_out = PositionRmse(out, clean);
+  const double ang_in = AngleRms(noisy, clean), ang_out = AngleRms(out, clean);
+  std::printf("position RMSE %.3f -> %.3f mm, angle RMS %.3f -> %.3f deg\n", pos_in * 1e3,
+              pos_out * 1e3, ang_in * kDeg, ang_out * kDeg);
+  EXPECT_LT(pos_out, pos_in / 2);
+  EXPECT_LT(ang_out, ang_in / 2);
+  EXPECT_TRUE(s.orientation.converged);
+  EXPECT_TRUE(s.position.converged);
+}
+
+TEST(SmootherTest, SummaryFiguresAreConsistent) {
+  Curve in = SyntheticCurve(500, 0.01);
+  AddNoise(in, 3, 0.002, 0.01);
+  SmoothingOptions o;
+  o.position_cutoff_hz = 5;
+  o.orientation_cutoff_hz = 4;
+  TrackSummary s;
+  const Curve out = Smooth(in, o, &s);
+  EXPECT_EQ(s.frames, 500);
+  EXPECT_EQ(s.instants, 500);
+  EXPECT_GT(s.solve_seconds, 0);
+  for (const CurveSummary* c : {&s.position, &s.orientation}) {
+    EXPECT_TRUE(c->present);
+    EXPECT_LT(c->energy_after, c->energy_before / 10);
+    EXPECT_NEAR(c->objective, c->distance + c->smoothing_weight * c->energy_after,
+                1e-12 * c->objective);
+    EXPECT_GT(c->rms_correction, 0);
+    EXPECT_GE(c->max_correction, c->rms_correction);
+    EXPECT_TRUE(c->converged);
+    EXPECT_GE(c->iterations, 1);
+  }
+  EXPECT_NEAR(s.position.cutoff_hz, 5, 1e-9);
+  EXPECT_NEAR(s.orientation.cutoff_hz, 4, 1e-9);
+  // D is the squared distance the summary's rms correction describes (unit weights).
+  EXPECT_NEAR(s.position.distance, 500 * std::pow(s.position.rms_correction, 2),
+              1e-9 * s.position.distance);
+  EXPECT_NEAR(s.position.rms_correction, PositionRmse(in, out), 1e-15);
+}
+
+TEST(SmootherTest, ShortTracksComeBackUnchanged) {
+  for (int n : {0, 1, 2}) {
+    Curve in = SyntheticCurve(n, 0.01);
+    AddNoise(in, 4, 0.002, 0.01);
+    TrackSummary s;
+    const Curve out = Smooth(in, SmoothingOptions(), &s);
+    EXPECT_EQ(out.position, in.position);
+    for (size_t k = 0; k < in.frames(); ++k) EXPECT_LT(AngleBetween(out.q(k), in.q(k)), 1e-15);
+  }
+  // Three frames at two distinct times are still two instants.
+  Curve in = SyntheticCurve(3, 0.01);
+  in.time[2] = in.time[1];
+  const Curve out = Smooth(in, SmoothingOptions());
+  EXPECT_EQ(out.position, in.position);
+}
+
+TEST(SmootherTest, PositionOnlyAndOrientationOnlyTracks) {
+  Curve both = SyntheticCurve(200, 0.01);
+  AddNoise(both, 5, 0.002, 0.01);
+  const Curve out_both = Smooth(both, SmoothingOptions());
+  Curve positions = both, orientations = both;
+  positions.orientation.clear();
+  orientations.position.clear();
+  TrackSummary sp, so;
+  const Curve out_p = Smooth(positions, SmoothingOptions(), &sp);
+  const Curve out_o = Smooth(orientations, SmoothingOptions(), &so);
+  EXPECT_EQ(out_p.position, out_both.position);
+  EXPECT_EQ(out_o.orientation, out_both.orientation);
+  EXPECT_FALSE(sp.orientation.present);
+  EXPECT_FALSE(so.position.present);
+}
+
+TEST(SmootherTest, CancellationStopsTheSolve) {
+  Curve in = SyntheticCurve(2000, 0.01);
+  AddNoise(in, 6, 0.002, 0.05);
+  SmoothingOptions o;
+  std::atomic<int> polls{0};
+  o.cancelled = [&polls] { return ++polls > 1; };
+  std::vector<double> p(in.position.size()), q(in.orientation.size());
+  const absl::StatusOr<TrackSummary> s =
+      SmoothTrack(in.view(), o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)});
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
+}
+
+TEST(SmootherTest, GradientDescentHonoursMaxIterations) {
+  Curve in = SyntheticCurve(300, 0.01);
+  AddNoise(in, 7, 0.002, 0.01);
+  SmoothingOptions o;
+  o.method = Method::kGradientDescent;
+  o.max_iterations = 50;
+  TrackSummary s;
+  Smooth(in, o, &s);
+  EXPECT_EQ(s.position.iterations, 50);
+  EXPECT_FALSE(s.position.converged);
+  EXPECT_EQ(s.orientation.iterations, 50);
+  EXPECT_FALSE(s.orientation.converged);
+  EXPECT_LT(s.orientation.energy_after, s.orientation.energy_before);
+}
+
+// Real tracker files as they are: repeated timestamps (fr2_desk), noisy SLAM estimates, 4-digit
+// quaternions that are not quite unit. Every frame must come back, finite.
+TEST(SmootherTest, EverySharedFileSmoothsAsItIs) {
+  for (const char* name :
+       {"freiburg1_xyz-groundtruth.txt", "fr2_desk_groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"}) {
+    const std::string path = SharedDataPath(name);
+    if (path.empty()) {
+      GTEST_SKIP() << "../shared/data is not here";
+    }
+    const Curve in = LoadTum(path);
+    ASSERT_GT(in.frames(), 100u) << name;
+    TrackSummary s;
+    const Curve out = Smooth(in, SmoothingOptions(), &s);
+    ASSERT_EQ(out.frames(), in.frames());
+    for (double v : out.position) ASSERT_TRUE(std::isfinite(v)) << name;
+    for (double v : out.orientation) ASSERT_TRUE(std::isfinite(v)) << name;
+    EXPECT_TRUE(s.orientation.converged) << name;
+    EXPECT_LT(s.orientation.energy_after, s.orientation.energy_before) << name;
+    EXPECT_LT(s.position.energy_after, s.position.energy_before) << name;
+    // Frames that share a timestamp share the output.
+    for (size_t k = 1; k < in.frames(); ++k) {
+      if (in.time[k] == in.time[k - 1]) {
+        for (int d = 0; d < 3; ++d) EXPECT_EQ(out.position[3 * k + d], out.position[3 * k - 3 + d]);
+      }
+    }
+    std::printf("%s: %lld frames, %lld instants, %d orientation iterations\n", name,
+                static_cast<long long>(s.frames), static_cast<long long>(s.instants),
+                s.orientation.iterations);
+  }
+}
+
+}  // namespace
+}  // namespace posefair::testing

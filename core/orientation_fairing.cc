@@ -136,10 +136,16 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       // gradient sweep, not an assembly and a factorisation.
       const bool refactor = !(chord_ok && lambda == 0 && next_lambda == 0);
       const Sweep candidate = sweep(next_lambda, refactor);
-      // Rounding can raise G by an ulp or so at the optimum; that is no reason to damp.
-      const double slack = 8 * std::numeric_limits<double>::epsilon() * report.end.objective;
-      if (std::isfinite(candidate.terms.objective) &&
-          candidate.terms.objective <= report.end.objective + slack) {
+      // G is a sum of m terms, so its rounding noise grows like sqrt(m) eps |G|; near the
+      // optimum of a long track the true decrease is far below that (at m = 1e6 a step that
+      // cuts the gradient 1e4-fold changes G by 1e-14 of 140). Within the noise, the gradient
+      // decides: it is computed term by term and stays meaningful.
+      const double noise = 16 * std::numeric_limits<double>::epsilon() *
+                           std::abs(report.end.objective) * std::sqrt(static_cast<double>(m));
+      const bool lower = candidate.terms.objective <= report.end.objective;
+      const bool within_noise = candidate.terms.objective <= report.end.objective + noise &&
+                                candidate.gradient_norm < report.gradient_norm;
+      if (std::isfinite(candidate.terms.objective) && (lower || within_noise)) {
         accepted = true;
         // Not after the first step: that one moves x by the whole noise amplitude, so the
         // normal matrix at the start no longer describes the new point well.

@@ -280,15 +280,21 @@ TEST(OrientationFairingTest, OutputSigns) {
   }
 }
 
-TEST(OrientationFairingTest, MillionFramesStayFinite) {
+// Also a regression test: at a million frames G's rounding noise (~1e-11 of ~140) exceeds the
+// last steps' true decrease, and an objective-only acceptance test stalled at 100 iterations.
+TEST(OrientationFairingTest, MillionFramesStayFiniteAndConverge) {
   const int n = 1000000;
   Curve in = SyntheticCurve(n, 0.001, false, true);
-  AddNoise(in, 14, 0, 0.005);
-  TrackSummary s;
-  const Curve out = Smooth(in, Beta(1e3 * std::pow(0.001, 4)), &s);
-  for (double v : out.orientation) ASSERT_TRUE(std::isfinite(v));
-  EXPECT_TRUE(s.orientation.converged);
-  EXPECT_LT(AngleRms(out, SyntheticCurve(n, 0.001, false, true)), 0.005);
+  AddNoise(in, 14, 0, 0.5 * 3.14159265358979 / 180);
+  const Curve clean = SyntheticCurve(n, 0.001, false, true);
+  for (double kappa : {1.0, 1e3}) {
+    TrackSummary s;
+    const Curve out = Smooth(in, Beta(kappa * std::pow(0.001, 4)), &s);
+    for (double v : out.orientation) ASSERT_TRUE(std::isfinite(v));
+    EXPECT_TRUE(s.orientation.converged) << kappa;
+    EXPECT_LE(s.orientation.iterations, 5) << kappa;
+    EXPECT_LT(AngleRms(out, clean), AngleRms(in, clean)) << kappa;
+  }
 }
 
 TEST(OrientationFairingTest, MaxIterationsIsHonouredAndReported) {

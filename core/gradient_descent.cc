@@ -46,15 +46,9 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
   // and let backtracking find the scale, which later iterations then reuse.
   double step = 1.0;
   while (true) {
-    if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm ||
-        report.end.objective <= control.target_objective) {
-      report.converged = true;
-      break;
-    }
-    if (report.iterations >= control.max_iterations) break;
-    if (control.cancelled && control.cancelled()) {
-      return absl::CancelledError("gradient descent cancelled");
-    }
+    const absl::StatusOr<bool> stop = ShouldStop(control, report);
+    if (!stop.ok()) return stop.status();
+    if (*stop) break;
     ++report.iterations;
     bool accepted = false;
     for (int b = 0; b < kMaxBacktracks && !accepted; ++b) {

@@ -114,14 +114,9 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
   report.start = report.end = current.terms;
   report.gradient_norm = report.initial_gradient_norm = current.gradient_norm;
   while (true) {
-    if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm) {
-      report.converged = true;
-      break;
-    }
-    if (report.iterations >= control.max_iterations) break;
-    if (control.cancelled && control.cancelled()) {
-      return absl::CancelledError("orientation solve cancelled");
-    }
+    const absl::StatusOr<bool> stop = ShouldStop(control, report);
+    if (!stop.ok()) return stop.status();
+    if (*stop) break;
     ++report.iterations;
     bool accepted = false;
     if (current.factored) {

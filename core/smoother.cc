@@ -91,6 +91,18 @@ void Corrections(absl::Span<const double> weight, size_t frames, PerFrame error,
   s.rms_correction = count > 0 ? std::sqrt(sum / count) : 0;
 }
 
+// The weight a curve is smoothed with, recorded in its summary with its cutoff.
+absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
+                                  const std::optional<double>& cutoff_hz, double h,
+                                  const char* cutoff_name, CurveSummary& s) {
+  absl::StatusOr<double> w = ResolveSmoothingWeight(weight, cutoff_hz, h, cutoff_name);
+  if (!w.ok()) return w.status();
+  s.present = true;
+  s.smoothing_weight = *w;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(*w, h) : 0;
+  return w;
+}
+
 void CopySolverReport(const SolverReport& r, CurveSummary& s) {
   s.iterations = r.iterations;
   s.converged = r.converged;
@@ -103,12 +115,9 @@ void CopySolverReport(const SolverReport& r, CurveSummary& s) {
 
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                            double h, absl::Span<double> out, CurveSummary& s) {
-  absl::StatusOr<double> alpha =
-      ResolveSmoothingWeight(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz");
+  const absl::StatusOr<double> alpha =
+      BeginCurve(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz", s);
   if (!alpha.ok()) return alpha.status();
-  s.present = true;
-  s.smoothing_weight = *alpha;
-  s.cutoff_hz = h > 0 ? CutoffFromWeight(*alpha, h) : 0;
   const PositionProblem problem{&tl, in.position, in.weight, *alpha};
   InstantBuffer buffer(tl, 3, out);
   absl::Span<double> x = buffer.values();
@@ -151,12 +160,9 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
 
 absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                               double h, absl::Span<double> out, CurveSummary& s) {
-  absl::StatusOr<double> beta =
-      ResolveSmoothingWeight(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz");
+  const absl::StatusOr<double> beta =
+      BeginCurve(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz", s);
   if (!beta.ok()) return beta.status();
-  s.present = true;
-  s.smoothing_weight = *beta;
-  s.cutoff_hz = h > 0 ? CutoffFromWeight(*beta, h) : 0;
   const OrientationProblem problem{&tl, in.orientation, in.weight, *beta};
   InstantBuffer buffer(tl, 4, out);
   absl::Span<double> x = buffer.values();

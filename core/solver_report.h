@@ -5,6 +5,7 @@
 
 #include <functional>
 
+#include "absl/status/statusor.h"
 #include "core/objective_terms.h"
 
 namespace posefair {
@@ -27,6 +28,22 @@ struct SolverReport {
   double gradient_norm = 0;
   double initial_gradient_norm = 0;
 };
+
+// The checks at the top of every iteration, shared by the solvers: true when the gradient rule
+// (or the target objective) is met, which sets report.converged, or when the iterations are
+// used up; CANCELLED when control.cancelled says so.
+inline absl::StatusOr<bool> ShouldStop(const SolverControl& control, SolverReport& report) {
+  if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm ||
+      report.end.objective <= control.target_objective) {
+    report.converged = true;
+    return true;
+  }
+  if (report.iterations >= control.max_iterations) return true;
+  if (control.cancelled && control.cancelled()) {
+    return absl::CancelledError("smoothing cancelled");
+  }
+  return false;
+}
 
 }  // namespace posefair
 

@@ -10,6 +10,18 @@
 namespace posefair {
 namespace {
 
+// The band rows of a dense symmetric block-pentadiagonal matrix.
+std::vector<BlockBandRow> BlockRows(const Eigen::MatrixXd& a) {
+  const int m = static_cast<int>(a.rows() / 3);
+  std::vector<BlockBandRow> rows(m, BlockBandRow::Zero());
+  for (int r = 0; r < m; ++r) {
+    rows[r].diag = a.block<3, 3>(3 * r, 3 * r);
+    if (r >= 1) rows[r].sub1 = a.block<3, 3>(3 * r, 3 * (r - 1));
+    if (r >= 2) rows[r].sub2 = a.block<3, 3>(3 * r, 3 * (r - 2));
+  }
+  return rows;
+}
+
 // A random SPD pentadiagonal matrix: B^T B + I for a random banded B.
 Eigen::MatrixXd RandomPentadiagonal(int m, std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-1, 1);
@@ -123,12 +135,7 @@ TEST(BandedTest, BlockSolveMatchesDense) {
       }
     }
     a += n * Eigen::MatrixXd::Identity(n, n);  // stays SPD after the zeroing
-    std::vector<BlockBandRow> rows(m, BlockBandRow::Zero());
-    for (int j = 0; j < m; ++j) {
-      rows[j].diag = a.block<3, 3>(3 * j, 3 * j);
-      if (j >= 1) rows[j].sub1 = a.block<3, 3>(3 * j, 3 * (j - 1));
-      if (j >= 2) rows[j].sub2 = a.block<3, 3>(3 * j, 3 * (j - 2));
-    }
+    std::vector<BlockBandRow> rows = BlockRows(a);
     ASSERT_TRUE(FactorBlockPentadiagonal(absl::MakeSpan(rows)).ok());
     Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
     Eigen::VectorXd x = rhs;
@@ -152,12 +159,7 @@ TEST(BandedTest, BlockSolveStaysAccurateOnStiffNearlyIsotropicSystems) {
     j.block<3, 3>(0, 3 * i + 3) = Mat3::Identity() + 0.01 * Mat3::Random();
     a += kappa * j.transpose() * j;
   }
-  std::vector<BlockBandRow> rows(m, BlockBandRow::Zero());
-  for (int r = 0; r < m; ++r) {
-    rows[r].diag = a.block<3, 3>(3 * r, 3 * r);
-    if (r >= 1) rows[r].sub1 = a.block<3, 3>(3 * r, 3 * (r - 1));
-    if (r >= 2) rows[r].sub2 = a.block<3, 3>(3 * r, 3 * (r - 2));
-  }
+  std::vector<BlockBandRow> rows = BlockRows(a);
   ASSERT_TRUE(FactorBlockPentadiagonal(absl::MakeSpan(rows)).ok());
   Eigen::VectorXd rhs = Eigen::VectorXd::Random(n);
   Eigen::VectorXd x = rhs;

@@ -1,3 +1,11 @@
 # Benchmarks print ratios measured in one run (never timed unit tests).
 add_executable(posefair_core_bench core_bench.cc)
 target_link_libraries(posefair_core_bench PRIVATE posefair_core)
+
+# The comparison against Ceres Solver on the same objectives, when Ceres is installed
+# (scripts/bench.sh installs it; the product and the tests do not need it).
+find_package(Ceres QUIET)
+if(Ceres_FOUND)
+  add_executable(posefair_ceres_bench ceres_bench.cc)
+  target_link_libraries(posefair_ceres_bench PRIVATE posefair_core Ceres::ceres)
+endif()

@@ -142,10 +142,9 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
                                 candidate.gradient_norm < report.gradient_norm;
       if (std::isfinite(candidate.terms.objective) && (lower || within_noise)) {
         accepted = true;
-        // Not after the first step: that one moves x by the whole noise amplitude, so the
-        // normal matrix at the start no longer describes the new point well.
-        chord_ok = report.iterations >= 2 &&
-                   candidate.gradient_norm <= kChordRatio * report.gradient_norm;
+        // Measured, not assumed: a step that fell short of the ratio (chord or not) sends the
+        // next one back to a fresh factor.
+        chord_ok = candidate.gradient_norm <= kChordRatio * report.gradient_norm;
         lambda = next_lambda;
         current = candidate;
         report.end = candidate.terms;

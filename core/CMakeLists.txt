@@ -14,7 +14,8 @@ add_library(posefair_core
   validation.cc
 )
 target_include_directories(posefair_core PUBLIC ${PROJECT_SOURCE_DIR})
-# Let the compiler fuse a*b+c into FMA where the target has it (ISO C++ mode turns this off);
+# Let the compiler fuse a*b+c into FMA where the target has it (aarch64; not the x86-64
+# baseline). ISO C++ mode turns this off by default;
 # it rounds once instead of twice.
 target_compile_options(posefair_core PRIVATE -ffp-contract=fast)
 target_link_libraries(posefair_core PUBLIC

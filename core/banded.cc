@@ -8,7 +8,6 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
-#include "core/cpu_dispatch.h"
 
 namespace posefair {
 namespace {
@@ -190,7 +189,6 @@ void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
 template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;
 template void PentadiagonalFactor::Solve<3>(double*, int64_t) const;
 
-POSEFAIR_HOT_PATH
 bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandRow* prev2) {
   // Same recurrence as FactorRow, with 3x3 blocks: A(j,j-2) = L(j,j-2) D_{j-2} gives
   // L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2)^T and

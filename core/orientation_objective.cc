@@ -4,7 +4,6 @@
 
 #include <algorithm>
 
-#include "core/cpu_dispatch.h"
 
 namespace posefair {
 namespace {
@@ -89,7 +88,6 @@ class StoringSink : public OrientationRowSink {
 
 }  // namespace
 
-POSEFAIR_HOT_PATH
 ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const double> x,
                                 OrientationRowSink* sink) {
   const Timeline& tl = *p.timeline;
@@ -115,7 +113,9 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
         const double w = p.weight.empty() ? 1.0 : p.weight[k];
         if (w == 0) continue;
         const Vec3 r = Log(LoadQuat(&p.data[4 * k]).conjugate() * xi);
-        terms.distance += w * r.squaredNorm();
+        const double r2 = r.squaredNorm();
+        terms.distance += w * r2;
+        terms.AddResidual(r2);
         if (!jacobians) continue;
         // dr/dw_i = Jr^-1(r), and Jr^-1(r)^T r = r (both [r]x terms vanish on r).
         here.grad.noalias() += (2 * w) * r;

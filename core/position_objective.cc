@@ -44,11 +44,14 @@ ObjectiveTerms Evaluate(const PositionProblem& p, absl::Span<const double> x,
       for (int64_t k = begin; k < end; ++k) {
         const double w = p.weight.empty() ? 1.0 : p.weight[k];
         if (w == 0) continue;
+        double r2 = 0;
         for (int d = 0; d < 3; ++d) {
           const double r = x[3 * j + d] - p.data[3 * k + d];
-          terms.distance += w * r * r;
+          r2 += r * r;
           if (kGradient) g[d] += 2 * w * r;
         }
+        terms.distance += w * r2;
+        terms.AddResidual(r2);
       }
     }
     for (int d = 0; d < 3; ++d) {

@@ -78,18 +78,6 @@ absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight
   return absl::OkStatus();
 }
 
-template <typename PerFrame>
-void Corrections(absl::Span<const double> weight, size_t frames, PerFrame error, CurveSummary& s) {
-  double sum = 0, count = 0;
-  for (size_t k = 0; k < frames; ++k) {
-    if (!weight.empty() && weight[k] == 0) continue;
-    const double e = error(k);
-    sum += e * e;
-    count += 1;
-    s.max_correction = std::max(s.max_correction, e);
-  }
-  s.rms_correction = count > 0 ? std::sqrt(sum / count) : 0;
-}
 
 // The weight a curve is smoothed with, recorded in its summary with its cutoff.
 absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
@@ -103,14 +91,21 @@ absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
   return w;
 }
 
+// D, E and the corrections at the output.
+void TakeTerms(const ObjectiveTerms& t, CurveSummary& s) {
+  s.distance = t.distance;
+  s.energy_after = t.energy;
+  s.objective = t.objective;
+  s.rms_correction = t.rms_residual();
+  s.max_correction = t.max_residual;
+}
+
 void CopySolverReport(const SolverReport& r, CurveSummary& s) {
   s.iterations = r.iterations;
   s.converged = r.converged;
   s.energy_before = r.start.energy;
-  s.distance = r.end.distance;
-  s.energy_after = r.end.energy;
-  s.objective = r.end.objective;
   s.gradient_norm = r.gradient_norm;
+  TakeTerms(r.end, s);
 }
 
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
@@ -139,9 +134,7 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     const ObjectiveTerms t = EvaluatePositions(problem, x, {}, &s.gradient_norm);
     s.iterations = 1;
     s.converged = true;
-    s.distance = t.distance;
-    s.energy_after = t.energy;
-    s.objective = t.objective;
+    TakeTerms(t, s);
     buffer.Scatter();
   } else {
     absl::StatusOr<SolverReport> r = DescendPositions(problem, {}, ControlFor(o), x);
@@ -149,12 +142,6 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     CopySolverReport(*r, s);
     buffer.Scatter();
   }
-  Corrections(in.weight, in.frames(), [&](size_t k) {
-    const double dx = out[3 * k] - in.position[3 * k];
-    const double dy = out[3 * k + 1] - in.position[3 * k + 1];
-    const double dz = out[3 * k + 2] - in.position[3 * k + 2];
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
-  }, s);
   return absl::OkStatus();
 }
 
@@ -205,15 +192,10 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
     std::vector<double> grad(3 * tl.size());
     const ObjectiveTerms t = LinearizeOrientation(problem, x, absl::MakeSpan(grad));
     s.gradient_norm = Norm(grad);
-    s.distance = t.distance;
-    s.energy_after = t.energy;
-    s.objective = t.objective;
+    TakeTerms(t, s);
     buffer.Scatter();
   }
   ApplyOutputSign(o.output_sign, in.orientation, in.weight, out);
-  Corrections(in.weight, in.frames(), [&](size_t k) {
-    return AngleBetween(LoadQuat(&in.orientation[4 * k]), LoadQuat(&out[4 * k]));
-  }, s);
   return absl::OkStatus();
 }
 

@@ -214,7 +214,9 @@ TEST(PositionFairingTest, FillsMissingFramesWhateverTheirValues) {
   for (int k = 0; k < 300; ++k) {
     for (int d = 0; d < 3; ++d) {
       ASSERT_TRUE(std::isfinite(z.position[3 * k + d]));
-      if (k < 100 || k >= 140) EXPECT_EQ(z.position[3 * k + d], in.position[3 * k + d]);
+      if (k < 100 || k >= 140) {
+        EXPECT_EQ(z.position[3 * k + d], in.position[3 * k + d]);
+      }
     }
   }
 }

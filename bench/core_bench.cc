@@ -68,16 +68,18 @@ struct Track {
   std::vector<double> time, position, orientation;
 };
 
-// 1 kHz-like synthetic motion with 2 mm / 0.5 degree noise; h = 1 ms.
-Track MakeTrack(int n, double h) {
+// 1 kHz-like synthetic motion with 2 mm / 0.5 degree noise; h = 1 ms, or jittered by up to
+// 20% per frame like a real tracker's clock (the general, non-Toeplitz path).
+Track MakeTrack(int n, double h, bool jitter = false) {
   Track t;
   std::mt19937 rng(42);
+  std::uniform_real_distribution<double> wobble(-0.2 * h, 0.2 * h);
   std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 * 3.14159265358979 / 180);
   t.time.resize(n);
   t.position.resize(3 * n);
   t.orientation.resize(4 * n);
   for (int k = 0; k < n; ++k) {
-    const double s = k * h;
+    const double s = k * h + (jitter ? wobble(rng) : 0.0);
     t.time[k] = s;
     t.position[3 * k] = 0.3 * std::sin(1.1 * s) + pos(rng);
     t.position[3 * k + 1] = 0.2 * std::cos(0.7 * s) + pos(rng);
@@ -205,6 +207,19 @@ int main(int argc, char** argv) {
                     c.converged ? "yes" : "no");
       }
     }
+  }
+
+  std::printf("\njittered steps (the general path), strong smoothing\n");
+  for (bool positions : {true, false}) {
+    const int n = quick ? 100000 : 1000000;
+    const Track t = MakeTrack(n, h, true);
+    const Measurement m = Run(t, positions, 1e3 * h4, 3);
+    const CurveSummary& c = positions ? m.summary.position : m.summary.orientation;
+    char solve[32] = "-";
+    if (positions) std::snprintf(solve, sizeof(solve), "%.1f", PositionSolveNsPerFrame(t, 1e3 * h4, 3));
+    std::printf("%-12s %-7s %9d %12.1f %10s %14.1f %6d %10s\n",
+                positions ? "position" : "orientation", "strong", n, m.ns_per_frame, solve,
+                m.peak_bytes_per_frame, c.iterations, c.converged ? "yes" : "no");
   }
 
   std::printf("\nspeed-up over the paper's gradient descent, run to the same objective "

@@ -105,85 +105,38 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
 template <int K>
 void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
   const int64_t m = size_;
-  // Steady rows [steady_begin, steady_end) share one factor row: those loops keep it in
-  // registers and carry no branches; the uniform case spends nearly all its time there.
-  const int64_t steady_begin = static_cast<int64_t>(head_.size());
-  const int64_t steady_end = m - static_cast<int64_t>(tail_.size());
-  auto forward = [b, stride](int64_t j, const BandRow& r) {
+  // Both passes are bound by the latency of the row just computed, so the previous two rows are
+  // carried in registers (re-reading them right after the store would add a store-forwarding
+  // delay to the chain) and only one multiply and one subtract depend on them. Row 0 has zero
+  // sub1/sub2 and row 1 zero sub2 (FactorRow), so the same formula serves every row.
+  double p1[K] = {}, p2[K] = {};
+  for (int64_t j = 0; j < m; ++j) {
+    const BandRow& r = Row(j);
     double* y = b + j * stride;
-    const double* y1 = y - stride;
-    if (j >= 2) {
-      const double* y2 = y1 - stride;
-      for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k] + r.sub2 * y2[k];
-    } else if (j == 1) {
-      for (int k = 0; k < K; ++k) y[k] -= r.sub1 * y1[k];
-    }
-  };
-  for (int64_t j = 0; j < std::min(m, steady_begin); ++j) forward(j, head_[j]);
-  {
-    const double l1 = steady_.sub1, l2 = steady_.sub2;
-    // The previous two rows stay in registers (re-reading them just after storing costs a
-    // store-forwarding delay on the critical path), and only one multiply and one subtract
-    // depend on the row just computed: the loop is bound by that latency.
-    const int64_t first = std::max<int64_t>(steady_begin, 2);
-    if (first < steady_end) {
-      double p1[K], p2[K];
-      for (int k = 0; k < K; ++k) {
-        p1[k] = b[(first - 1) * stride + k];
-        p2[k] = b[(first - 2) * stride + k];
-      }
-      for (int64_t j = first; j < steady_end; ++j) {
-        double* y = b + j * stride;
-        for (int k = 0; k < K; ++k) {
-          const double v = (y[k] - l2 * p2[k]) - l1 * p1[k];
-          y[k] = v;
-          p2[k] = p1[k];
-          p1[k] = v;
-        }
-      }
+    for (int k = 0; k < K; ++k) {
+      const double v = (y[k] - r.sub2 * p2[k]) - r.sub1 * p1[k];
+      y[k] = v;
+      p2[k] = p1[k];
+      p1[k] = v;
     }
   }
-  for (int64_t j = std::max(steady_end, steady_begin); j < m; ++j) forward(j, Row(j));
-
-  // Diagonal and backward: L^T x = D^-1 y.
-  auto backward = [this, b, stride, m](int64_t j) {
+  // L^T x = D^-1 y, last row first: x_j = y_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}.
+  double n1[K] = {}, n2[K] = {};
+  double l1 = 0, l2 = 0;  // L(j+1,j) and L(j+2,j)
+  double next_sub2 = 0;   // L(j+1,j-1), which becomes l2 one row up
+  for (int64_t j = m - 1; j >= 0; --j) {
+    const BandRow& r = Row(j);
     double* x = b + j * stride;
-    const double d_inv = Row(j).diag;
-    if (j + 2 < m) {
-      const double l1 = Row(j + 1).sub1;
-      const double l2 = Row(j + 2).sub2;
-      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x[k + stride] - l2 * x[k + 2 * stride];
-    } else if (j + 1 < m) {
-      const double l1 = Row(j + 1).sub1;
-      for (int k = 0; k < K; ++k) x[k] = x[k] * d_inv - l1 * x[k + stride];
-    } else {
-      for (int k = 0; k < K; ++k) x[k] *= d_inv;
+    for (int k = 0; k < K; ++k) {
+      const double v = (x[k] * r.diag - l2 * n2[k]) - l1 * n1[k];
+      x[k] = v;
+      n2[k] = n1[k];
+      n1[k] = v;
     }
-  };
-  // Rows whose own and two following factor rows are all the steady one.
-  const int64_t pure_end = steady_end - 2;
-  int64_t j = m - 1;
-  for (; j >= std::max(pure_end, steady_begin); --j) backward(j);
-  {
-    const double d_inv = steady_.diag, l1 = steady_.sub1, l2 = steady_.sub2;
-    if (j >= steady_begin) {
-      double n1[K], n2[K];
-      for (int k = 0; k < K; ++k) {
-        n1[k] = b[(j + 1) * stride + k];
-        n2[k] = b[(j + 2) * stride + k];
-      }
-      for (; j >= steady_begin; --j) {
-        double* x = b + j * stride;
-        for (int k = 0; k < K; ++k) {
-          const double v = (x[k] * d_inv - l2 * n2[k]) - l1 * n1[k];
-          x[k] = v;
-          n2[k] = n1[k];
-          n1[k] = v;
-        }
-      }
-    }
+    l2 = next_sub2;
+    next_sub2 = r.sub2;
+    l1 = r.sub1;
   }
-  for (; j >= 0; --j) backward(j);
 }
 
 template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;

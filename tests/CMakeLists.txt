@@ -1,4 +1,7 @@
 include(GoogleTest)
 add_library(posefair_test_support STATIC support/test_support.cc support/reference_objective.cc)
 target_link_libraries(posefair_test_support PUBLIC posefair_core posefair_formats GTest::gtest)
+# Where the tests find data, whatever directory ctest runs them in.
+target_compile_definitions(posefair_test_support PRIVATE
+  POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_subdirectory(core)

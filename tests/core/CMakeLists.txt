@@ -10,5 +10,5 @@ set(POSEFAIR_CORE_TESTS
 foreach(t ${POSEFAIR_CORE_TESTS})
   add_executable(${t} ${t}.cc)
   target_link_libraries(${t} PRIVATE posefair_core posefair_test_support GTest::gtest_main GTest::gmock)
-  gtest_discover_tests(${t} PROPERTIES ENVIRONMENT "POSEFAIR_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data;POSEFAIR_BUNDLED_DATA=${PROJECT_SOURCE_DIR}/data")
+  gtest_discover_tests(${t})
 endforeach()

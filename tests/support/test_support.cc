@@ -13,14 +13,14 @@ namespace posefair::testing {
 
 std::string SharedDataPath(const std::string& name) {
   const char* dir = std::getenv("POSEFAIR_SHARED_DATA");
-  if (dir == nullptr) return "";
-  const std::string path = std::string(dir) + "/" + name;
+  const std::string path =
+      (dir != nullptr ? std::string(dir) : std::string(POSEFAIR_SOURCE_DIR) + "/../shared/data") +
+      "/" + name;
   return std::ifstream(path).good() ? path : "";
 }
 
 std::string BundledDataPath(const std::string& name) {
-  const char* dir = std::getenv("POSEFAIR_BUNDLED_DATA");
-  return std::string(dir != nullptr ? dir : "data") + "/" + name;
+  return std::string(POSEFAIR_SOURCE_DIR) + "/data/" + name;
 }
 
 Curve LoadTum(const std::string& path) {

@@ -25,7 +25,7 @@ struct Curve {
   Quat q(size_t k) const { return LoadQuat(&orientation[4 * k]); }
 };
 
-// ../shared/data/NAME (via POSEFAIR_SHARED_DATA), or "" when ../shared is absent.
+// ../shared/data/NAME beside the repository (or in $POSEFAIR_SHARED_DATA), or "" when absent.
 std::string SharedDataPath(const std::string& name);
 // data/NAME in the repository (always present).
 std::string BundledDataPath(const std::string& name);

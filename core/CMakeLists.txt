@@ -2,6 +2,7 @@
 add_library(posefair_core
   banded.cc
   cutoff.cc
+  energy_band.cc
   gradient_descent.cc
   initial_guess.cc
   orientation_fairing.cc

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/banded.h"
+#include "core/energy_band.h"
 #include "core/large_buffer.h"
 #include "core/quaternion.h"
 
@@ -22,6 +23,10 @@ constexpr double kMaxDamping = 1e12;
 // A step that cut the gradient by this much or more earns the next one a kept factor: the
 // iterates then move so little that the old normal matrix is as good as a new one.
 constexpr double kChordRatio = 1e-3;
+// Model steps before the first factorisation (see SolveOrientationsExact).
+constexpr int kModelSteps = 2;
+// ... each of which must cut the gradient at least this much to be kept.
+constexpr double kModelRatio = 0.1;
 
 // Takes the rows as the objective's sweep produces them and factors them on the spot, so the
 // normal matrix is never stored unfactored nor read back (memory traffic dominates otherwise).
@@ -80,6 +85,22 @@ class FactoringSink : public OrientationRowSink {
   bool failed_ = false;
 };
 
+// Collects -grad into y and |grad|, without assembling the normal matrix.
+class GradientSink : public OrientationRowSink {
+ public:
+  explicit GradientSink(absl::Span<double> y) : y_(y) {}
+  bool wants_normal() const override { return false; }
+  void Row(int64_t j, const Vec3& grad, BlockBandRow&) override {
+    for (int d = 0; d < 3; ++d) y_[3 * j + d] = -grad[d];
+    grad_squared_ += grad.squaredNorm();
+  }
+  double gradient_norm() const { return std::sqrt(grad_squared_); }
+
+ private:
+  absl::Span<double> y_;
+  double grad_squared_ = 0;
+};
+
 }  // namespace
 
 absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
@@ -107,12 +128,80 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
     return Sweep{t, sink.gradient_norm(), !sink.failed()};
   };
 
+  // Whether a candidate point may replace the current one. G is a sum of m terms, so its
+  // rounding noise grows like sqrt(m) eps |G|; near the optimum of a long track the true
+  // decrease is far below that (at m = 1e6 a step that cuts the gradient 1e4-fold changes G by
+  // 1e-14 of 140). Within the noise, the gradient decides: it is computed term by term and
+  // stays meaningful.
+  SolverReport report;
+  auto better = [&](const ObjectiveTerms& t, double gradient_norm) {
+    const double noise = 16 * std::numeric_limits<double>::epsilon() *
+                         std::abs(report.end.objective) * std::sqrt(static_cast<double>(m));
+    return std::isfinite(t.objective) &&
+           (t.objective <= report.end.objective ||
+            (t.objective <= report.end.objective + noise &&
+             gradient_norm < report.gradient_norm));
+  };
+  auto step_from_y = [&](double scale) {
+    for (int64_t j = 0; j < m; ++j) {
+      double* q = &x[4 * j];
+      std::copy_n(q, 4, &backup[4 * j]);
+      const Vec3 step(scale * y[3 * j], scale * y[3 * j + 1], scale * y[3 * j + 2]);
+      StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
+    }
+  };
+
   double lambda = 0;
   bool chord_ok = false;
-  Sweep current = sweep(lambda);
-  SolverReport report;
-  report.start = report.end = current.terms;
-  report.gradient_norm = report.initial_gradient_norm = current.gradient_norm;
+  Sweep current;
+  if (fixed.empty() && problem.beta > 0 && m >= 3) {
+    // Cheap first steps: the exact gradient with the per-axis model H ~ 2 (W + beta D2^T D2) of
+    // the normal matrix (right as u -> 0, and O(1) to factor on uniform steps). Each cuts the
+    // gradient ~200-fold for the price of a gradient sweep; after them the iterate is close
+    // enough that one real factorisation serves every later step as a chord (after a single
+    // model step it is not, at strong smoothing: the chord rate there was 5e-2).
+    GradientSink start(y);
+    report.start = report.end = SweepOrientation(problem, x, &start);
+    report.gradient_norm = report.initial_gradient_norm = start.gradient_norm();
+    absl::StatusOr<PentadiagonalFactor> model =
+        FactorEnergyBand(*problem.timeline, problem.weight, problem.beta);
+    bool factored_here = false;
+    for (int s = 0; s < kModelSteps && model.ok(); ++s) {
+      const absl::StatusOr<bool> stop = ShouldStop(control, report);
+      if (!stop.ok()) return stop.status();
+      if (*stop) return report;
+      ++report.iterations;
+      model->Solve<3>(y.data(), 3);
+      step_from_y(0.5);  // H = 2 (W + beta D2^T D2)
+      const bool last = s + 1 == kModelSteps;
+      Sweep candidate;
+      if (last) {
+        candidate = sweep(lambda);
+      } else {
+        GradientSink next(y);
+        candidate = Sweep{SweepOrientation(problem, x, &next), next.gradient_norm(), false};
+      }
+      // A model step must also earn its keep: where the per-axis model is poor (very strong
+      // smoothing of fast rotations) it can lower G a little yet lead Gauss-Newton astray.
+      if (!better(candidate.terms, candidate.gradient_norm) ||
+          candidate.gradient_norm > kModelRatio * report.gradient_norm) {
+        std::copy(backup.begin(), backup.end(), x.begin());
+        break;
+      }
+      report.end = candidate.terms;
+      report.gradient_norm = candidate.gradient_norm;
+      if (last) {
+        current = candidate;
+        factored_here = true;
+        chord_ok = true;
+      }
+    }
+    if (!factored_here) current = sweep(lambda);
+  } else {
+    current = sweep(lambda);
+    report.start = report.end = current.terms;
+    report.gradient_norm = report.initial_gradient_norm = current.gradient_norm;
+  }
   while (true) {
     const absl::StatusOr<bool> stop = ShouldStop(control, report);
     if (!stop.ok()) return stop.status();
@@ -131,16 +220,7 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       // gradient sweep, not an assembly and a factorisation.
       const bool refactor = !(chord_ok && lambda == 0 && next_lambda == 0);
       const Sweep candidate = sweep(next_lambda, refactor);
-      // G is a sum of m terms, so its rounding noise grows like sqrt(m) eps |G|; near the
-      // optimum of a long track the true decrease is far below that (at m = 1e6 a step that
-      // cuts the gradient 1e4-fold changes G by 1e-14 of 140). Within the noise, the gradient
-      // decides: it is computed term by term and stays meaningful.
-      const double noise = 16 * std::numeric_limits<double>::epsilon() *
-                           std::abs(report.end.objective) * std::sqrt(static_cast<double>(m));
-      const bool lower = candidate.terms.objective <= report.end.objective;
-      const bool within_noise = candidate.terms.objective <= report.end.objective + noise &&
-                                candidate.gradient_norm < report.gradient_norm;
-      if (std::isfinite(candidate.terms.objective) && (lower || within_noise)) {
+      if (better(candidate.terms, candidate.gradient_norm)) {
         accepted = true;
         // Measured, not assumed: a step that fell short of the ratio (chord or not) sends the
         // next one back to a fresh factor.

@@ -7,30 +7,18 @@
 
 #include "absl/status/statusor.h"
 #include "core/banded.h"
+#include "core/energy_band.h"
 
 namespace posefair {
-namespace {
-
-// The common case of a regular tracker: uniform steps, no repeated times, one weight for all,
-// nothing fixed. Returns that weight, or 0 when the general path is needed.
-double UniformWeight(const PositionProblem& p, absl::Span<const uint8_t> fixed) {
-  const Timeline& tl = *p.timeline;
-  if (!fixed.empty() || !tl.uniform() || tl.has_repeated_times() || p.alpha == 0) return 0;
-  if (p.weight.empty()) return 1;
-  for (double w : p.weight) {
-    if (w != p.weight[0]) return 0;
-  }
-  return p.weight[0];
-}
-
-}  // namespace
 
 absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
                                  absl::Span<double> x) {
   const Timeline& tl = *p.timeline;
   const int64_t m = tl.size();
 
-  if (const double w = UniformWeight(p, fixed_in); w > 0) {
+  // The common case of a regular tracker: uniform steps, one weight for all, nothing fixed.
+  if (const double w = CommonWeight(tl, p.weight);
+      w > 0 && fixed_in.empty() && tl.uniform() && p.alpha > 0) {
     // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
     const double h = tl.UniformStep();
     const double kappa = p.alpha / (w * h * h * h * h);
@@ -83,15 +71,7 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
     for (int64_t j = 0; j < m; ++j) rows[j].diag = 0;
     std::fill(x.begin(), x.end(), 0.0);
   }
-  for (int64_t i = 1; i + 1 < m; ++i) {
-    const SecondDifference s = tl.Difference(i);
-    rows[i - 1].diag += alpha * s.a * s.a;
-    rows[i].diag += alpha * s.b * s.b;
-    rows[i + 1].diag += alpha * s.c * s.c;
-    rows[i].sub1 += alpha * s.a * s.b;
-    rows[i + 1].sub1 += alpha * s.b * s.c;
-    rows[i + 1].sub2 += alpha * s.a * s.c;
-  }
+  AddEnergyBand(tl, alpha, absl::MakeSpan(rows));
   if (!fixed.empty()) {
     // Move the fixed columns to the right-hand side, then make their rows identities.
     for (int64_t j = 0; j < m; ++j) {

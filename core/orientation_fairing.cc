@@ -1,6 +1,7 @@
 // Levenberg-Marquardt on SO(3)^m: the step solves (H + lambda diag H) w = -grad with H the
 // Gauss-Newton band from orientation_objective, then x_j <- x_j exp(w_j). Each iteration is two
-// streaming passes: assemble + factor + forward-substitute, then back-substitute + update.
+// streaming passes: assemble + factor + forward-substitute, then back-substitute + update;
+// cheap model steps come first and chord steps reuse the factor once it has done its job.
 #include "core/orientation_fairing.h"
 
 #include <cmath>
@@ -142,13 +143,12 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
             (t.objective <= report.end.objective + noise &&
              gradient_norm < report.gradient_norm));
   };
-  auto step_from_y = [&](double scale) {
-    for (int64_t j = 0; j < m; ++j) {
-      double* q = &x[4 * j];
-      std::copy_n(q, 4, &backup[4 * j]);
-      const Vec3 step(scale * y[3 * j], scale * y[3 * j + 1], scale * y[3 * j + 2]);
-      StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
-    }
+  // x_j <- x_j exp(scale y_j), keeping the old value in case the step is rejected.
+  auto move = [&](int64_t j, double scale) {
+    double* q = &x[4 * j];
+    std::copy_n(q, 4, &backup[4 * j]);
+    const Vec3 step(scale * y[3 * j], scale * y[3 * j + 1], scale * y[3 * j + 2]);
+    StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
   };
 
   double lambda = 0;
@@ -172,7 +172,7 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       if (*stop) return report;
       ++report.iterations;
       model->Solve<3>(y.data(), 3);
-      step_from_y(0.5);  // H = 2 (W + beta D2^T D2)
+      for (int64_t j = 0; j < m; ++j) move(j, 0.5);  // H = 2 (W + beta D2^T D2)
       const bool last = s + 1 == kModelSteps;
       Sweep candidate;
       if (last) {
@@ -209,12 +209,7 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
     ++report.iterations;
     bool accepted = false;
     if (current.factored) {
-      BackSubstituteBlock(factor, y, [&](int64_t j) {
-        double* q = &x[4 * j];
-        std::copy_n(q, 4, &backup[4 * j]);
-        const Vec3 step(y[3 * j], y[3 * j + 1], y[3 * j + 2]);
-        StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
-      });
+      BackSubstituteBlock(factor, y, [&](int64_t j) { move(j, 1.0); });
       const double next_lambda = lambda > kInitialDamping ? lambda / kDampingGrowth : 0;
       // Keep the factor while the last step cut the gradient well: a chord step then costs a
       // gradient sweep, not an assembly and a factorisation.

@@ -14,9 +14,10 @@ namespace posefair {
 
 // Improves x (4 per instant, unit quaternions, the start on entry) until the gradient is
 // below control.tolerance relative to its start, or max_iterations. Instants with
-// fixed[j] != 0 (fixed may be empty) do not move. Every accepted step lowers G; converged is
-// true only when the gradient rule was met. CANCELLED when control.cancelled says so. Extra
-// memory: 272 bytes per instant.
+// fixed[j] != 0 (fixed may be empty) do not move. Every accepted step lowers G (or, within G's
+// rounding noise, the gradient); converged is true only when the gradient rule was met.
+// CANCELLED when control.cancelled says so. Extra memory: 272 bytes per instant (296 while the
+// model steps' band is held on non-uniform steps).
 absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
                                                    absl::Span<const uint8_t> fixed,
                                                    const SolverControl& control,

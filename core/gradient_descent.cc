@@ -52,6 +52,10 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
     ++report.iterations;
     bool accepted = false;
     for (int b = 0; b < kMaxBacktracks && !accepted; ++b) {
+      // Backtracking can take dozens of evaluations in one iteration: poll here too.
+      if (b > 0 && control.cancelled && control.cancelled()) {
+        return absl::CancelledError("smoothing cancelled");
+      }
       retract(x, grad, step, absl::MakeSpan(trial));
       const ObjectiveTerms f = evaluate(trial, absl::MakeSpan(trial_grad));
       if (!(std::isfinite(f.objective) && f.objective <= report.end.objective - kArmijo * step * g2)) {

@@ -5,3 +5,4 @@ target_link_libraries(posefair_test_support PUBLIC posefair_core posefair_format
 target_compile_definitions(posefair_test_support PRIVATE
   POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_subdirectory(core)
+add_subdirectory(server)

@@ -1,0 +1,27 @@
+# The wire contract compiled for C++: posefair.v1 messages and service stubs, plus the standard
+# grpc.health.v1 messages (from Debian's grpc-proto) for the health client.
+find_program(POSEFAIR_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
+set(POSEFAIR_HEALTH_PROTO_DIR /usr/share/grpc-proto CACHE PATH "Where grpc/health/v1/health.proto lives")
+set(gen ${CMAKE_CURRENT_BINARY_DIR})
+
+function(posefair_grpc_proto out_srcs root rel)
+  get_filename_component(stem ${rel} NAME_WE)
+  get_filename_component(dir ${rel} DIRECTORY)
+  set(outputs ${gen}/${dir}/${stem}.pb.cc ${gen}/${dir}/${stem}.pb.h
+              ${gen}/${dir}/${stem}.grpc.pb.cc ${gen}/${dir}/${stem}.grpc.pb.h)
+  add_custom_command(
+    OUTPUT ${outputs}
+    COMMAND protobuf::protoc --proto_path=${root} --cpp_out=${gen} --grpc_out=${gen}
+            --plugin=protoc-gen-grpc=${POSEFAIR_GRPC_CPP_PLUGIN} ${root}/${rel}
+    DEPENDS ${root}/${rel}
+    COMMENT "protoc ${rel}")
+  set(${out_srcs} ${${out_srcs}} ${gen}/${dir}/${stem}.pb.cc ${gen}/${dir}/${stem}.grpc.pb.cc
+      PARENT_SCOPE)
+endfunction()
+
+set(srcs)
+posefair_grpc_proto(srcs ${CMAKE_CURRENT_SOURCE_DIR} posefair/v1/posefair.proto)
+posefair_grpc_proto(srcs ${POSEFAIR_HEALTH_PROTO_DIR} grpc/health/v1/health.proto)
+add_library(posefair_proto ${srcs})
+target_include_directories(posefair_proto PUBLIC ${gen})
+target_link_libraries(posefair_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)

@@ -1,0 +1,8 @@
+# gRPC adapters: the MotionSmoother service over the core, and the posefair-server binary.
+add_library(posefair_service track_codec.cc motion_smoother_service.cc worker_pool.cc)
+target_include_directories(posefair_service PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posefair_service PUBLIC posefair_core posefair_proto gRPC::grpc++)
+
+add_executable(posefair-server server_main.cc)
+target_link_libraries(posefair-server PRIVATE posefair_service gRPC::grpc++_reflection
+                      absl::flags absl::flags_parse absl::flags_usage absl::flags_usage_internal absl::strings)

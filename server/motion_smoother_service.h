@@ -1,0 +1,35 @@
+// The posefair.v1.MotionSmoother service: small handlers that check limits, convert with the
+// codec, run the core per track on the shared pool and map errors to gRPC status codes.
+#ifndef POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
+#define POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
+
+#include <cstdint>
+
+#include "posefair/v1/posefair.grpc.pb.h"
+#include "server/worker_pool.h"
+
+namespace posefair {
+
+struct ServiceLimits {
+  // Frames in one request, summed over its tracks; beyond: RESOURCE_EXHAUSTED.
+  int64_t max_frames_per_request = 10'000'000;
+  // Tracks in one request; beyond: RESOURCE_EXHAUSTED.
+  int max_tracks_per_request = 1000;
+};
+
+class MotionSmootherService final : public v1::MotionSmoother::Service {
+ public:
+  // `pool` smooths the tracks of each request in parallel; it must outlive the service.
+  MotionSmootherService(WorkerPool& pool, ServiceLimits limits) : pool_(pool), limits_(limits) {}
+
+  grpc::Status Smooth(grpc::ServerContext* context, const v1::SmoothRequest* request,
+                      v1::SmoothResponse* response) override;
+
+ private:
+  WorkerPool& pool_;
+  ServiceLimits limits_;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_

@@ -1,0 +1,71 @@
+// Field-by-field mapping between posefair.v1 messages and core views, options and summaries.
+#include "server/track_codec.h"
+
+#include <algorithm>
+
+namespace posefair {
+namespace {
+
+absl::Span<const double> View(const google::protobuf::RepeatedField<double>& f) {
+  return absl::MakeConstSpan(f.data(), f.size());
+}
+
+absl::Span<double> Allocate(int size, google::protobuf::RepeatedField<double>* f) {
+  f->Resize(size, 0.0);
+  return absl::MakeSpan(f->mutable_data(), f->size());
+}
+
+void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
+  d->set_distance(c.distance);
+  d->set_energy_before(c.energy_before);
+  d->set_energy_after(c.energy_after);
+  d->set_objective(c.objective);
+  d->set_gradient_norm(c.gradient_norm);
+  d->set_iterations(c.iterations);
+  d->set_converged(c.converged);
+  d->set_rms_correction(c.rms_correction);
+  d->set_max_correction(c.max_correction);
+  d->set_smoothing_weight(c.smoothing_weight);
+  d->set_cutoff_hz(c.cutoff_hz);
+}
+
+}  // namespace
+
+TrackView ViewOf(const v1::Track& t) {
+  return TrackView{View(t.time()), View(t.position()), View(t.orientation()), View(t.weight())};
+}
+
+TrackOutput PrepareOutput(const v1::Track& in, v1::Track& out) {
+  out.set_name(in.name());
+  *out.mutable_time() = in.time();
+  return TrackOutput{Allocate(in.position_size(), out.mutable_position()),
+                     Allocate(in.orientation_size(), out.mutable_orientation())};
+}
+
+SmoothingOptions FromProto(const v1::SmoothingOptions& p) {
+  SmoothingOptions o;
+  if (p.has_alpha()) o.alpha = p.alpha();
+  if (p.has_beta()) o.beta = p.beta();
+  if (p.has_position_cutoff_hz()) o.position_cutoff_hz = p.position_cutoff_hz();
+  if (p.has_orientation_cutoff_hz()) o.orientation_cutoff_hz = p.orientation_cutoff_hz();
+  o.method = p.method() == v1::METHOD_GRADIENT_DESCENT ? Method::kGradientDescent : Method::kExact;
+  o.tolerance = p.tolerance();
+  o.max_iterations = p.max_iterations();
+  o.output_sign = p.output_sign() == v1::OUTPUT_SIGN_MATCH_INPUT ? OutputSign::kMatchInput
+                                                                 : OutputSign::kContinuous;
+  return o;
+}
+
+v1::TrackDiagnostics ToProto(const std::string& name, const TrackSummary& s) {
+  v1::TrackDiagnostics d;
+  d.set_name(name);
+  if (s.position.present) ToProto(s.position, d.mutable_position());
+  if (s.orientation.present) ToProto(s.orientation, d.mutable_orientation());
+  d.set_input_sign_flips(static_cast<int32_t>(std::min<int64_t>(s.input_sign_flips, INT32_MAX)));
+  d.set_solve_seconds(s.solve_seconds);
+  d.set_frames(s.frames);
+  d.set_instants(s.instants);
+  return d;
+}
+
+}  // namespace posefair

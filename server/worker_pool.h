@@ -1,0 +1,38 @@
+// A fixed set of worker threads that runs batches of independent jobs: the bounded pool on
+// which the tracks of a request are smoothed in parallel, shared by all calls.
+#ifndef POSEFAIR_SERVER_WORKER_POOL_H_
+#define POSEFAIR_SERVER_WORKER_POOL_H_
+
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace posefair {
+
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // Runs every job, on the pool's threads and the caller's, and returns when all are done.
+  // The caller works too, so a batch finishes even when every worker is busy with others.
+  void RunAll(std::vector<std::function<void()>> jobs);
+
+ private:
+  void Work();
+
+  std::mutex mu_;
+  std::condition_variable ready_;
+  std::deque<std::function<void()>> queue_;
+  bool stopping_ = false;
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_SERVER_WORKER_POOL_H_

@@ -1,0 +1,175 @@
+// The service over a real loopback server: round trips equal the core's own results, every
+// error maps to its status code with track, frame and field named, limits and deadlines hold.
+#include "server/motion_smoother_service.h"
+
+#include <chrono>
+#include <memory>
+
+#include "core/smoother.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/grpcpp.h"
+#include "grpcpp/health_check_service_interface.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+v1::Track ToTrack(const Curve& c, const std::string& name) {
+  v1::Track t;
+  t.set_name(name);
+  t.mutable_time()->Add(c.time.begin(), c.time.end());
+  t.mutable_position()->Add(c.position.begin(), c.position.end());
+  t.mutable_orientation()->Add(c.orientation.begin(), c.orientation.end());
+  t.mutable_weight()->Add(c.weight.begin(), c.weight.end());
+  return t;
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override { Start(ServiceLimits()); }
+
+  void Start(ServiceLimits limits) {
+    server_.reset();
+    service_ = std::make_unique<MotionSmootherService>(pool_, limits);
+    grpc::EnableDefaultHealthCheckService(true);
+    grpc::ServerBuilder builder;
+    int port = 0;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    builder.RegisterService(service_.get());
+    server_ = builder.BuildAndStart();
+    ASSERT_NE(server_, nullptr);
+    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                                   grpc::InsecureChannelCredentials());
+    stub_ = v1::MotionSmoother::NewStub(channel_);
+  }
+
+  grpc::Status Call(const v1::SmoothRequest& request, v1::SmoothResponse* response,
+                    std::chrono::milliseconds timeout = std::chrono::seconds(60)) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + timeout);
+    return stub_->Smooth(&context, request, response);
+  }
+
+  WorkerPool pool_{2};
+  std::unique_ptr<MotionSmootherService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::MotionSmoother::Stub> stub_;
+};
+
+TEST_F(ServiceTest, MultiTrackRoundTripEqualsTheCore) {
+  Curve a = SyntheticCurve(500, 0.01);
+  AddNoise(a, 1, 0.002, 0.01);
+  const Curve b = LoadTum(BundledDataPath("freiburg1_xyz-groundtruth.txt"));
+  Curve c = SyntheticCurve(300, 0.004, false, true);  // orientation only
+  AddNoise(c, 2, 0, 0.01);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(a, "head");
+  *request.add_tracks() = ToTrack(b, "camera");
+  *request.add_tracks() = ToTrack(c, "controller");
+  request.mutable_options()->set_position_cutoff_hz(5);
+  v1::SmoothResponse response;
+  const grpc::Status status = Call(request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.tracks_size(), 3);
+  ASSERT_EQ(response.diagnostics_size(), 3);
+  SmoothingOptions o;
+  o.position_cutoff_hz = 5;
+  const Curve* inputs[3] = {&a, &b, &c};
+  for (int i = 0; i < 3; ++i) {
+    const v1::Track& out = response.tracks(i);
+    EXPECT_EQ(out.name(), request.tracks(i).name());
+    ASSERT_EQ(out.time_size(), static_cast<int>(inputs[i]->frames()));
+    for (int k = 0; k < out.time_size(); ++k) EXPECT_EQ(out.time(k), inputs[i]->time[k]);
+    TrackSummary s;
+    const Curve expected = Smooth(*inputs[i], o, &s);
+    ASSERT_EQ(out.position_size(), static_cast<int>(expected.position.size()));
+    ASSERT_EQ(out.orientation_size(), static_cast<int>(expected.orientation.size()));
+    for (int k = 0; k < out.position_size(); ++k) EXPECT_EQ(out.position(k), expected.position[k]);
+    for (int k = 0; k < out.orientation_size(); ++k) {
+      EXPECT_EQ(out.orientation(k), expected.orientation[k]);
+    }
+    const v1::TrackDiagnostics& d = response.diagnostics(i);
+    EXPECT_EQ(d.name(), out.name());
+    EXPECT_EQ(d.frames(), s.frames);
+    EXPECT_EQ(d.orientation().converged(), s.orientation.converged);
+    EXPECT_DOUBLE_EQ(d.orientation().objective(), s.orientation.objective);
+    EXPECT_EQ(d.has_position(), s.position.present);
+  }
+}
+
+TEST_F(ServiceTest, BadInputIsInvalidArgumentNamingTrackFrameAndField) {
+  Curve a = SyntheticCurve(50, 0.01);
+  a.orientation[4 * 17] = 0.5;  // not unit
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(SyntheticCurve(50, 0.01), "fine");
+  *request.add_tracks() = ToTrack(a, "broken");
+  v1::SmoothResponse response;
+  const grpc::Status status = Call(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("track \"broken\""));
+  EXPECT_THAT(status.error_message(), HasSubstr("frame 17"));
+  EXPECT_THAT(status.error_message(), HasSubstr("orientation"));
+
+  request.Clear();
+  *request.add_tracks() = ToTrack(SyntheticCurve(50, 0.01), "x");
+  request.mutable_options()->set_alpha(1e-6);
+  request.mutable_options()->set_position_cutoff_hz(3);
+  EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ServiceTest, LimitsAreResourceExhausted) {
+  ServiceLimits limits;
+  limits.max_frames_per_request = 100;
+  limits.max_tracks_per_request = 2;
+  Start(limits);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(SyntheticCurve(101, 0.01), "long");
+  v1::SmoothResponse response;
+  EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  request.Clear();
+  for (int i = 0; i < 3; ++i) *request.add_tracks() = ToTrack(SyntheticCurve(10, 0.01), "t");
+  EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(ServiceTest, DeadlineStopsTheSolver) {
+  Curve big = SyntheticCurve(80000, 0.001, false, true);  // 3.2 MB: under the 4 MiB limit
+  AddNoise(big, 3, 0, 0.01);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(big, "big");
+  request.mutable_options()->set_method(v1::METHOD_GRADIENT_DESCENT);  // slow on purpose
+  v1::SmoothResponse response;
+  const auto t0 = std::chrono::steady_clock::now();
+  const grpc::Status status = Call(request, &response, std::chrono::milliseconds(300));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_LT(seconds, 5.0);
+  // The server is free again: a small call goes through at once.
+  v1::SmoothRequest small;
+  *small.add_tracks() = ToTrack(SyntheticCurve(100, 0.01), "small");
+  EXPECT_TRUE(Call(small, &response, std::chrono::seconds(5)).ok());
+}
+
+TEST_F(ServiceTest, HealthServiceAnswersServing) {
+  auto health = grpc::health::v1::Health::NewStub(channel_);
+  grpc::ClientContext context;
+  grpc::health::v1::HealthCheckRequest request;
+  grpc::health::v1::HealthCheckResponse response;
+  ASSERT_TRUE(health->Check(&context, request, &response).ok());
+  EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+}
+
+TEST_F(ServiceTest, StreamingIsNotYetImplemented) {
+  grpc::ClientContext context;
+  auto stream = stub_->SmoothStream(&context);
+  stream->WritesDone();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNIMPLEMENTED);
+}
+
+}  // namespace
+}  // namespace posefair::testing

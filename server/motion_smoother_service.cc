@@ -1,8 +1,10 @@
 // Handlers of MotionSmoother; one log line per call on stderr.
 #include "server/motion_smoother_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -36,75 +38,208 @@ const char* CodeName(grpc::StatusCode code) {
   }
 }
 
+// One log line per call: method, tracks, frames, duration, status.
+class CallLog {
+ public:
+  explicit CallLog(const char* method) : method_(method) {}
+  void Count(int tracks, int64_t frames) {
+    tracks_ += tracks;
+    frames_ += frames;
+  }
+  grpc::Status Finish(grpc::Status status) const {
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
+            .count();
+    std::fprintf(stderr, "posefair-server: %s tracks=%d frames=%lld %.3f ms %s%s%s\n", method_,
+                 tracks_, static_cast<long long>(frames_), ms, CodeName(status.error_code()),
+                 status.ok() ? "" : ": ", status.error_message().c_str());
+    return status;
+  }
+
+ private:
+  const char* method_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  int tracks_ = 0;
+  int64_t frames_ = 0;
+};
+
+bool Expired(const gpr_timespec& deadline) {
+  return gpr_time_cmp(gpr_now(deadline.clock_type), deadline) >= 0;
+}
+
+grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* hint = "") {
+  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                      absl::StrCat(got, " ", what, " in one call; the limit is ", limit, hint));
+}
+
+// Frames per response chunk: 64 bytes of payload per frame keeps a chunk near 3.2 MB, under
+// the default 4 MiB message limit with room for names and diagnostics.
+constexpr int kFramesPerChunk = 50000;
+
+template <typename T>
+void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int end,
+                 google::protobuf::RepeatedField<T>* to) {
+  to->Add(from.begin() + begin, from.begin() + end);
+}
+
 }  // namespace
+
+grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
+                                                 const v1::SmoothingOptions& proto_options,
+                                                 const std::vector<const v1::Track*>& in,
+                                                 const std::vector<v1::Track*>& out,
+                                                 std::vector<v1::TrackDiagnostics>& diagnostics) {
+  SmoothingOptions options = FromProto(proto_options);
+  const gpr_timespec deadline = context->raw_deadline();
+  options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
+  const size_t n = in.size();
+  std::vector<TrackOutput> outputs(n);
+  for (size_t i = 0; i < n; ++i) outputs[i] = PrepareOutput(*in[i], *out[i]);
+  std::vector<absl::StatusOr<TrackSummary>> results(n, absl::UnknownError("not run"));
+  std::vector<std::function<void()>> jobs;
+  for (size_t i = 0; i < n; ++i) {
+    jobs.push_back([&, i] { results[i] = SmoothTrack(ViewOf(*in[i]), options, outputs[i]); });
+  }
+  pool_.RunAll(std::move(jobs));
+  diagnostics.clear();
+  for (size_t i = 0; i < n; ++i) {
+    if (!results[i].ok()) {
+      const absl::Status& s = results[i].status();
+      if (s.code() == absl::StatusCode::kCancelled) {
+        return Expired(deadline)
+                   ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                                  "deadline exceeded while smoothing")
+                   : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while smoothing");
+      }
+      return grpc::Status(ToGrpc(s.code()), absl::StrCat("track \"", in[i]->name(), "\" (index ",
+                                                         i, "): ", s.message()));
+    }
+    diagnostics.push_back(ToProto(in[i]->name(), *results[i]));
+  }
+  return grpc::Status::OK;
+}
 
 grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
                                            const v1::SmoothRequest* request,
                                            v1::SmoothResponse* response) {
-  const auto start = std::chrono::steady_clock::now();
+  CallLog log("Smooth");
   int64_t frames = 0;
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
-  auto finish = [&](grpc::Status status) {
-    std::fprintf(stderr, "posefair-server: Smooth tracks=%d frames=%lld %.3f ms %s%s%s\n",
-                 request->tracks_size(), static_cast<long long>(frames),
-                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                           start)
-                     .count(),
-                 CodeName(status.error_code()), status.ok() ? "" : ": ",
-                 status.error_message().c_str());
-    return status;
-  };
+  log.Count(request->tracks_size(), frames);
   if (request->tracks_size() > limits_.max_tracks_per_request) {
-    return finish(grpc::Status(
-        grpc::StatusCode::RESOURCE_EXHAUSTED,
-        absl::StrCat(request->tracks_size(), " tracks in one request; the limit is ",
-                     limits_.max_tracks_per_request)));
+    return log.Finish(Exhausted(request->tracks_size(), limits_.max_tracks_per_request, "tracks"));
   }
   if (frames > limits_.max_frames_per_request) {
-    return finish(grpc::Status(
-        grpc::StatusCode::RESOURCE_EXHAUSTED,
-        absl::StrCat(frames, " frames in one request; the limit is ",
-                     limits_.max_frames_per_request, " (use SmoothChunked for long captures)")));
+    return log.Finish(Exhausted(frames, limits_.max_frames_per_request, "frames",
+                                " (SmoothChunked takes long captures)"));
   }
+  std::vector<const v1::Track*> in;
+  std::vector<v1::Track*> out;
+  for (const v1::Track& t : request->tracks()) {
+    in.push_back(&t);
+    out.push_back(response->add_tracks());
+  }
+  std::vector<v1::TrackDiagnostics> diagnostics;
+  const grpc::Status status = SmoothTracks(context, request->options(), in, out, diagnostics);
+  if (!status.ok()) {
+    response->Clear();
+    return log.Finish(status);
+  }
+  for (v1::TrackDiagnostics& d : diagnostics) *response->add_diagnostics() = std::move(d);
+  return log.Finish(status);
+}
 
-  SmoothingOptions options = FromProto(request->options());
-  const auto deadline = context->raw_deadline();
-  options.cancelled = [context, deadline] {
-    return context->IsCancelled() ||
-           gpr_time_cmp(gpr_now(deadline.clock_type), deadline) >= 0;
-  };
-  const int n = request->tracks_size();
-  std::vector<TrackOutput> outputs(n);
-  for (int i = 0; i < n; ++i) {
-    outputs[i] = PrepareOutput(request->tracks(i), *response->add_tracks());
-  }
-  std::vector<absl::StatusOr<TrackSummary>> results(n, absl::UnknownError("not run"));
-  std::vector<std::function<void()>> jobs;
-  for (int i = 0; i < n; ++i) {
-    jobs.push_back([&, i] {
-      results[i] = SmoothTrack(ViewOf(request->tracks(i)), options, outputs[i]);
-    });
-  }
-  pool_.RunAll(std::move(jobs));
-
-  for (int i = 0; i < n; ++i) {
-    const std::string& name = request->tracks(i).name();
-    if (!results[i].ok()) {
-      response->Clear();
-      const absl::Status& s = results[i].status();
-      if (s.code() == absl::StatusCode::kCancelled) {
-        const bool expired = gpr_time_cmp(gpr_now(deadline.clock_type), deadline) >= 0;
-        return finish(grpc::Status(
-            expired ? grpc::StatusCode::DEADLINE_EXCEEDED : grpc::StatusCode::CANCELLED,
-            expired ? "deadline exceeded while smoothing" : "call cancelled while smoothing"));
-      }
-      return finish(grpc::Status(ToGrpc(s.code()),
-                                 absl::StrCat("track \"", name, "\" (index ", i, "): ",
-                                              s.message())));
+grpc::Status MotionSmootherService::SmoothChunked(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) {
+  CallLog log("SmoothChunked");
+  // Runs of consecutive frames arrive per track; a track's chunks are consecutive and its
+  // name identifies it. They are gathered whole: the objective couples every frame.
+  std::vector<v1::Track> tracks;
+  std::map<std::string, size_t> seen;
+  v1::SmoothingOptions options;
+  int64_t frames = 0;
+  v1::SmoothChunk chunk;
+  for (int64_t index = 0; stream->Read(&chunk); ++index) {
+    if (index == 0) {
+      options = chunk.options();
+    } else if (chunk.has_options()) {
+      return log.Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                     absl::StrCat("chunk ", index,
+                                                  ": options belong in the first chunk only")));
     }
-    *response->add_diagnostics() = ToProto(name, *results[i]);
+    const v1::Track& part = chunk.track();
+    const bool continues = !tracks.empty() && tracks.back().name() == part.name();
+    if (!continues) {
+      if (!seen.emplace(part.name(), tracks.size()).second) {
+        return log.Finish(grpc::Status(
+            grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrCat("chunk ", index, ": track \"", part.name(),
+                         "\" continues after another track (send each track's chunks together)")));
+      }
+      if (static_cast<int>(tracks.size()) >= limits_.max_tracks_per_request) {
+        return log.Finish(
+            Exhausted(tracks.size() + 1, limits_.max_tracks_per_request, "tracks"));
+      }
+      tracks.emplace_back();
+      tracks.back().set_name(part.name());
+    }
+    v1::Track& t = tracks.back();
+    // Columns present in one chunk of a track must be present in all of them.
+    if (continues && ((t.position_size() > 0) != (part.position_size() > 0) ||
+                      (t.orientation_size() > 0) != (part.orientation_size() > 0) ||
+                      (t.weight_size() > 0) != (part.weight_size() > 0))) {
+      return log.Finish(grpc::Status(
+          grpc::StatusCode::INVALID_ARGUMENT,
+          absl::StrCat("chunk ", index, ", track \"", part.name(), "\" (frame ", t.time_size(),
+                       "): it carries other columns than the track's earlier chunks")));
+    }
+    frames += part.time_size();
+    log.Count(continues ? 0 : 1, part.time_size());
+    if (frames > limits_.max_frames_per_chunked_call) {
+      return log.Finish(Exhausted(frames, limits_.max_frames_per_chunked_call, "frames"));
+    }
+    t.mutable_time()->MergeFrom(part.time());
+    t.mutable_position()->MergeFrom(part.position());
+    t.mutable_orientation()->MergeFrom(part.orientation());
+    t.mutable_weight()->MergeFrom(part.weight());
   }
-  return finish(grpc::Status::OK);
+  if (context->IsCancelled()) {
+    return log.Finish(grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled"));
+  }
+
+  std::vector<const v1::Track*> in;
+  std::vector<v1::Track> results(tracks.size());
+  std::vector<v1::Track*> out;
+  for (size_t i = 0; i < tracks.size(); ++i) {
+    in.push_back(&tracks[i]);
+    out.push_back(&results[i]);
+  }
+  std::vector<v1::TrackDiagnostics> diagnostics;
+  const grpc::Status status = SmoothTracks(context, options, in, out, diagnostics);
+  if (!status.ok()) return log.Finish(status);
+
+  for (size_t i = 0; i < results.size(); ++i) {
+    const v1::Track& r = results[i];
+    const int n = r.time_size();
+    const bool has_p = r.position_size() > 0, has_q = r.orientation_size() > 0;
+    int begin = 0;
+    do {  // at least one chunk, so even an empty track gets its diagnostics
+      const int end = std::min(n, begin + kFramesPerChunk);
+      v1::SmoothChunk reply;
+      v1::Track* t = reply.mutable_track();
+      t->set_name(r.name());
+      AppendRange(r.time(), begin, end, t->mutable_time());
+      if (has_p) AppendRange(r.position(), 3 * begin, 3 * end, t->mutable_position());
+      if (has_q) AppendRange(r.orientation(), 4 * begin, 4 * end, t->mutable_orientation());
+      if (end == n) *reply.mutable_diagnostics() = diagnostics[i];
+      if (!stream->Write(reply)) {
+        return log.Finish(grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
+      }
+      begin = end;
+    } while (begin < n);
+  }
+  return log.Finish(grpc::Status::OK);
 }
 
 }  // namespace posefair

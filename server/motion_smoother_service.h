@@ -4,6 +4,7 @@
 #define POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
 
 #include <cstdint>
+#include <vector>
 
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/worker_pool.h"
@@ -13,8 +14,10 @@ namespace posefair {
 struct ServiceLimits {
   // Frames in one request, summed over its tracks; beyond: RESOURCE_EXHAUSTED.
   int64_t max_frames_per_request = 10'000'000;
-  // Tracks in one request; beyond: RESOURCE_EXHAUSTED.
+  // Tracks in one request or chunked call; beyond: RESOURCE_EXHAUSTED.
   int max_tracks_per_request = 1000;
+  // Frames in one SmoothChunked call, summed over its tracks (the server holds them all).
+  int64_t max_frames_per_chunked_call = 50'000'000;
 };
 
 class MotionSmootherService final : public v1::MotionSmoother::Service {
@@ -25,7 +28,18 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
   grpc::Status Smooth(grpc::ServerContext* context, const v1::SmoothRequest* request,
                       v1::SmoothResponse* response) override;
 
+  grpc::Status SmoothChunked(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) override;
+
  private:
+  // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
+  // track decides the status (its name and index in the message).
+  grpc::Status SmoothTracks(grpc::ServerContext* context, const v1::SmoothingOptions& options,
+                            const std::vector<const v1::Track*>& in,
+                            const std::vector<v1::Track*>& out,
+                            std::vector<v1::TrackDiagnostics>& diagnostics);
+
   WorkerPool& pool_;
   ServiceLimits limits_;
 };

@@ -155,6 +155,85 @@ TEST_F(ServiceTest, DeadlineStopsTheSolver) {
   EXPECT_TRUE(Call(small, &response, std::chrono::seconds(5)).ok());
 }
 
+// Splits a track into runs of `per_chunk` frames, as a client must for long captures.
+std::vector<v1::SmoothChunk> Chunks(const v1::Track& t, int per_chunk) {
+  std::vector<v1::SmoothChunk> chunks;
+  for (int begin = 0; begin < t.time_size(); begin += per_chunk) {
+    const int end = std::min(t.time_size(), begin + per_chunk);
+    v1::SmoothChunk c;
+    v1::Track* part = c.mutable_track();
+    part->set_name(t.name());
+    part->mutable_time()->Add(t.time().begin() + begin, t.time().begin() + end);
+    if (t.position_size() > 0) {
+      part->mutable_position()->Add(t.position().begin() + 3 * begin,
+                                    t.position().begin() + 3 * end);
+    }
+    if (t.orientation_size() > 0) {
+      part->mutable_orientation()->Add(t.orientation().begin() + 4 * begin,
+                                       t.orientation().begin() + 4 * end);
+    }
+    chunks.push_back(std::move(c));
+  }
+  return chunks;
+}
+
+TEST_F(ServiceTest, MillionFramesThroughSmoothChunkedWithDefaultLimits) {
+  const int n = 1000000;
+  Curve c = SyntheticCurve(n, 0.001);
+  AddNoise(c, 4, 0.002, 0.005);
+  const v1::Track track = ToTrack(c, "mocap");
+  std::vector<v1::SmoothChunk> chunks = Chunks(track, 40000);
+  chunks[0].mutable_options()->set_orientation_cutoff_hz(8);
+  grpc::ClientContext context;
+  auto stream = stub_->SmoothChunked(&context);
+  for (const v1::SmoothChunk& chunk : chunks) ASSERT_TRUE(stream->Write(chunk));
+  stream->WritesDone();
+  v1::Track back;
+  v1::SmoothChunk reply;
+  int replies = 0;
+  bool diagnostics = false;
+  while (stream->Read(&reply)) {
+    ++replies;
+    EXPECT_EQ(reply.track().name(), "mocap");
+    EXPECT_LT(reply.ByteSizeLong(), 4u << 20);
+    back.mutable_time()->MergeFrom(reply.track().time());
+    back.mutable_position()->MergeFrom(reply.track().position());
+    back.mutable_orientation()->MergeFrom(reply.track().orientation());
+    diagnostics = reply.has_diagnostics();  // only the last chunk carries them
+  }
+  const grpc::Status status = stream->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_GT(replies, 1);
+  EXPECT_TRUE(diagnostics);
+  ASSERT_EQ(back.time_size(), n);
+  for (int k = 0; k < n; ++k) ASSERT_EQ(back.time(k), c.time[k]);
+  SmoothingOptions o;
+  o.orientation_cutoff_hz = 8;
+  const Curve expected = Smooth(c, o);
+  ASSERT_EQ(back.position_size(), 3 * n);
+  ASSERT_EQ(back.orientation_size(), 4 * n);
+  for (int i = 0; i < 3 * n; i += 9973) EXPECT_EQ(back.position(i), expected.position[i]);
+  for (int i = 0; i < 4 * n; i += 9973) EXPECT_EQ(back.orientation(i), expected.orientation[i]);
+}
+
+TEST_F(ServiceTest, ChunkedCallsRejectInterleavedTracks) {
+  const v1::Track a = ToTrack(SyntheticCurve(100, 0.01), "a");
+  const v1::Track b = ToTrack(SyntheticCurve(100, 0.01), "b");
+  std::vector<v1::SmoothChunk> ca = Chunks(a, 50), cb = Chunks(b, 50);
+  grpc::ClientContext context;
+  auto stream = stub_->SmoothChunked(&context);
+  stream->Write(ca[0]);
+  stream->Write(cb[0]);
+  stream->Write(ca[1]);  // "a" again after "b"
+  stream->WritesDone();
+  v1::SmoothChunk reply;
+  while (stream->Read(&reply)) {
+  }
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("chunk 2"));
+}
+
 TEST_F(ServiceTest, HealthServiceAnswersServing) {
   auto health = grpc::health::v1::Health::NewStub(channel_);
   grpc::ClientContext context;

@@ -1,8 +1,13 @@
-# File formats (and, with the service issue, the client library and CLI).
+# File formats, the client library and the posefair CLI.
 add_library(posefair_formats tum_format.cc)
 target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings)
 
-# The main job until the service exists: smooth a bundled real trajectory with the core.
-add_executable(posefair_demo demo_main.cc)
-target_link_libraries(posefair_demo PRIVATE posefair_core posefair_formats)
+add_library(posefair_client client.cc)
+target_include_directories(posefair_client PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posefair_client PUBLIC posefair_proto gRPC::grpc++ absl::statusor absl::time
+                      absl::strings)
+
+# The command-line client; it embeds the service for the default, in-process path.
+add_executable(posefair posefair_main.cc)
+target_link_libraries(posefair PRIVATE posefair_client posefair_formats posefair_service)

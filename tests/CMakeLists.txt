@@ -6,3 +6,4 @@ target_compile_definitions(posefair_test_support PRIVATE
   POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_subdirectory(core)
 add_subdirectory(server)
+add_subdirectory(client)

@@ -1,0 +1,117 @@
+// Client: Smooth for requests that fit one message, SmoothChunked runs otherwise.
+#include "client/client.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+
+#include "absl/strings/str_cat.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/client_context.h"
+
+namespace posefair {
+namespace {
+
+// Frames per request chunk: 64 bytes of payload per frame (time, x y z, w x y z, weight).
+constexpr int kFramesPerChunk = 40000;
+
+absl::Status FromGrpc(const grpc::Status& s) {
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+}
+
+void SetDeadline(grpc::ClientContext& context, absl::Duration timeout) {
+  context.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(timeout));
+}
+
+template <typename T>
+void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int end,
+                 google::protobuf::RepeatedField<T>* to) {
+  if (from.empty()) return;
+  to->Add(from.begin() + begin, from.begin() + end);
+}
+
+}  // namespace
+
+Client::Client(std::shared_ptr<grpc::Channel> channel)
+    : stub_(v1::MotionSmoother::NewStub(std::move(channel))) {}
+
+absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& tracks,
+                                                  const v1::SmoothingOptions& options,
+                                                  absl::Duration timeout) {
+  v1::SmoothRequest request;
+  *request.mutable_options() = options;
+  for (const v1::Track& t : tracks) *request.add_tracks() = t;
+  if (request.ByteSizeLong() > max_message_bytes_) {
+    return SmoothChunked(tracks, options, timeout);
+  }
+  grpc::ClientContext context;
+  SetDeadline(context, timeout);
+  v1::SmoothResponse response;
+  const grpc::Status status = stub_->Smooth(&context, request, &response);
+  if (!status.ok()) return FromGrpc(status);
+  return response;
+}
+
+absl::StatusOr<v1::SmoothResponse> Client::SmoothChunked(const std::vector<v1::Track>& tracks,
+                                                         const v1::SmoothingOptions& options,
+                                                         absl::Duration timeout) {
+  grpc::ClientContext context;
+  SetDeadline(context, timeout);
+  auto stream = stub_->SmoothChunked(&context);
+  bool first = true;
+  for (const v1::Track& t : tracks) {
+    const int n = t.time_size();
+    int begin = 0;
+    do {
+      const int end = std::min(n, begin + kFramesPerChunk);
+      v1::SmoothChunk chunk;
+      if (first) *chunk.mutable_options() = options;
+      first = false;
+      v1::Track* part = chunk.mutable_track();
+      part->set_name(t.name());
+      AppendRange(t.time(), begin, end, part->mutable_time());
+      AppendRange(t.position(), 3 * begin, 3 * end, part->mutable_position());
+      AppendRange(t.orientation(), 4 * begin, 4 * end, part->mutable_orientation());
+      AppendRange(t.weight(), begin, end, part->mutable_weight());
+      if (!stream->Write(chunk)) break;  // the server ended the call; Finish says why
+      begin = end;
+    } while (begin < n);
+  }
+  stream->WritesDone();
+  v1::SmoothResponse response;
+  std::map<std::string, int> index;
+  v1::SmoothChunk reply;
+  while (stream->Read(&reply)) {
+    const v1::Track& part = reply.track();
+    auto [it, added] = index.emplace(part.name(), response.tracks_size());
+    v1::Track* t = added ? response.add_tracks() : response.mutable_tracks(it->second);
+    if (added) t->set_name(part.name());
+    t->mutable_time()->MergeFrom(part.time());
+    t->mutable_position()->MergeFrom(part.position());
+    t->mutable_orientation()->MergeFrom(part.orientation());
+    if (reply.has_diagnostics()) *response.add_diagnostics() = reply.diagnostics();
+  }
+  const grpc::Status status = stream->Finish();
+  if (!status.ok()) return FromGrpc(status);
+  if (response.tracks_size() != static_cast<int>(tracks.size())) {
+    return absl::InternalError(absl::StrCat("the server returned ", response.tracks_size(),
+                                            " tracks for ", tracks.size()));
+  }
+  return response;
+}
+
+absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout) {
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  grpc::ClientContext context;
+  SetDeadline(context, timeout);
+  grpc::health::v1::HealthCheckRequest request;
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status status = health->Check(&context, request, &response);
+  if (!status.ok()) return FromGrpc(status);
+  if (response.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
+    return absl::UnavailableError("the server is not SERVING");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace posefair

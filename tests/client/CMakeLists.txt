@@ -1,0 +1,10 @@
+add_executable(cli_test cli_test.cc)
+target_link_libraries(cli_test PRIVATE posefair_test_support GTest::gtest_main GTest::gmock)
+target_compile_definitions(cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(cli_test posefair)
+gtest_discover_tests(cli_test)
+
+add_executable(client_test client_test.cc)
+target_link_libraries(client_test PRIVATE posefair_client posefair_service posefair_test_support
+                      GTest::gtest_main)
+gtest_discover_tests(client_test)

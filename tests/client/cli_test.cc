@@ -1,0 +1,124 @@
+// The posefair CLI as a user runs it: real tracker files keep every frame and their timestamp
+// text, malformed files fail with the line named, bad options with exit code 2.
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct CliRun {
+  int exit_code;
+  std::string err;
+};
+
+CliRun Posefair(const std::string& args) {
+  const std::string err_file = ::testing::TempDir() + "/posefair_cli_err.txt";
+  const std::string command = std::string(POSEFAIR_CLI) + " " + args + " 2>" + err_file;
+  const int status = std::system(command.c_str());
+  std::ifstream in(err_file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return CliRun{WEXITSTATUS(status), ss.str()};
+}
+
+std::string Write(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::string FirstField(const std::string& line) { return line.substr(0, line.find(' ')); }
+
+void ExpectSameFramesAndTimestamps(const std::string& input, const std::string& output) {
+  const std::vector<std::string> a = Lines(input), b = Lines(output);
+  std::vector<std::string> ta, tb;
+  for (const std::string& l : a) {
+    if (!l.empty() && l[0] != '#') ta.push_back(FirstField(l));
+  }
+  for (const std::string& l : b) {
+    if (!l.empty() && l[0] != '#') tb.push_back(FirstField(l));
+  }
+  EXPECT_EQ(ta, tb) << input;  // every frame, in order, its timestamp text as written
+  EXPECT_GT(ta.size(), 0u);
+}
+
+TEST(CliTest, SmoothsTheBundledFileKeepingTimestampsAndComments) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string out = ::testing::TempDir() + "/smoothed.txt";
+  const std::string report = ::testing::TempDir() + "/report.json";
+  const CliRun r = Posefair("smooth " + in + " -o " + out + " --report " + report);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("3000 frames"));
+  EXPECT_THAT(r.err, HasSubstr("converged yes"));
+  ExpectSameFramesAndTimestamps(in, out);
+  EXPECT_EQ(Lines(out)[0], Lines(in)[0]);  // comments kept
+  const Curve smoothed = LoadTum(out), original = LoadTum(in);
+  EXPECT_GT(PositionRmse(smoothed, original), 0);
+  EXPECT_LT(PositionRmse(smoothed, original), 0.001);
+  std::ifstream json(report);
+  std::stringstream ss;
+  ss << json.rdbuf();
+  EXPECT_THAT(ss.str(), HasSubstr("\"rmsCorrection\""));  // protobuf's JSON mapping
+}
+
+TEST(CliTest, EverySharedFileAsItIs) {
+  for (const char* name :
+       {"freiburg1_xyz-groundtruth.txt", "fr2_desk_groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"}) {
+    const std::string in = SharedDataPath(name);
+    if (in.empty()) GTEST_SKIP() << "../shared/data is not here";
+    const std::string out = ::testing::TempDir() + "/shared_out.txt";
+    const CliRun r = Posefair("smooth " + in + " -o " + out + " --position-cutoff 5");
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
+    ExpectSameFramesAndTimestamps(in, out);
+  }
+}
+
+TEST(CliTest, MalformedFilesNameTheLine) {
+  const std::string truncated = Write("truncated.txt", "# c\n1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0\n");
+  CliRun r = Posefair("smooth " + truncated + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 3"));
+  const std::string text = Write("text.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 zero 0 0 0 0 1\n");
+  r = Posefair("smooth " + text + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 2, column ty"));
+  const std::string empty = Write("empty.txt", "");
+  r = Posefair("smooth " + empty + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("no frames"));
+  const std::string unit = Write("unit.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.2 0 0 0 0 0 0 0.5\n");
+  r = Posefair("smooth " + unit + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("INVALID_ARGUMENT"));
+  EXPECT_THAT(r.err, HasSubstr("frame 2"));
+  r = Posefair("smooth /nonexistent/file.txt");
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST(CliTest, BadOptionsExitWithUsage) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  EXPECT_EQ(Posefair("smooth " + in + " --alpha lots").exit_code, 2);
+  EXPECT_EQ(Posefair("smooth " + in + " --method magic").exit_code, 2);
+  EXPECT_EQ(Posefair("smooth " + in + " --frobnicate 1").exit_code, 2);
+  EXPECT_EQ(Posefair("explode").exit_code, 2);
+  EXPECT_EQ(Posefair("health").exit_code, 2);
+}
+
+}  // namespace
+}  // namespace posefair::testing

@@ -1,5 +1,5 @@
 # File formats, the client library and the posefair CLI.
-add_library(posefair_formats tum_format.cc)
+add_library(posefair_formats trajectory_file.cc)
 target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings)
 

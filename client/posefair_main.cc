@@ -12,7 +12,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
-#include "client/tum_format.h"
+#include "client/trajectory_file.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -24,14 +24,17 @@ namespace {
 
 constexpr char kUsage[] =
     "usage:\n"
-    "  posefair smooth INPUT [-o OUTPUT] [--format tum] [--alpha A] [--beta B]\n"
+    "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv] [--alpha A] [--beta B]\n"
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ]\n"
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
     "                  [--server HOST:PORT] [--report FILE]\n"
     "  posefair health --server HOST:PORT\n"
-    "INPUT is a TUM trajectory (timestamp tx ty tz qx qy qz qw). Without --server the service\n"
-    "runs in this process. The output keeps every frame, the timestamps as written, and the\n"
-    "comments; a summary goes to stderr and --report writes the diagnostics as JSON.\n";
+    "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
+    "scalar first, extra columns kept) or CSV with a header naming time, x,y,z and/or\n"
+    "qw,qx,qy,qz; detected when --format is not given. Without --server the service runs in\n"
+    "this process. The output, in the input's format, keeps every frame, the timestamps as\n"
+    "written, comments and other columns; a summary goes to stderr and --report writes the\n"
+    "diagnostics as JSON.\n";
 
 // Arguments as `--name value`, `--name=value` or `-o value`, plus positionals. Hand-written
 // because Abseil flags cannot have dashes in their names, and these are the documented ones.
@@ -135,8 +138,11 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
 int SmoothCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
-  if (const auto f = Get(a, "format"); f && *f != "tum") {
-    return Fail(absl::StrCat("--format ", *f, ": only tum is supported so far"), 2);
+  std::optional<FileFormat> format;
+  if (const auto f = Get(a, "format")) {
+    absl::StatusOr<FileFormat> parsed = FormatFromName(*f);
+    if (!parsed.ok()) return Fail(absl::StrCat("--format: ", parsed.status().message()), 2);
+    format = *parsed;
   }
   v1::SmoothingOptions options;
   if (!NumberOption(a, "alpha", [&](double v) { options.set_alpha(v); }) ||
@@ -165,7 +171,7 @@ int SmoothCommand(const Args& a) {
     }
   }
 
-  absl::StatusOr<TumTrajectory> trajectory = ReadTumFile(input);
+  absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format);
   if (!trajectory.ok()) return Fail(absl::StrCat(input, ": ", trajectory.status().message()));
   if (trajectory->time.empty()) return Fail(absl::StrCat(input, ": no frames"));
   v1::Track track;
@@ -198,10 +204,9 @@ int SmoothCommand(const Args& a) {
                              ": ", response.status().message()));
   }
   const v1::Track& out = response->tracks(0);
-  TumTrajectory smoothed = *trajectory;
-  std::copy(out.position().begin(), out.position().end(), smoothed.position.begin());
-  std::copy(out.orientation().begin(), out.orientation().end(), smoothed.orientation.begin());
-  const std::string text = FormatTum(smoothed);
+  const std::string text = FormatTrajectory(
+      *trajectory, absl::MakeConstSpan(out.position().data(), out.position_size()),
+      absl::MakeConstSpan(out.orientation().data(), out.orientation_size()));
   if (const auto o = Get(a, "o")) {
     std::ofstream file(*o, std::ios::binary);
     file << text;

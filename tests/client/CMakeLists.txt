@@ -8,3 +8,7 @@ add_executable(client_test client_test.cc)
 target_link_libraries(client_test PRIVATE posefair_client posefair_service posefair_test_support
                       GTest::gtest_main)
 gtest_discover_tests(client_test)
+
+add_executable(trajectory_file_test trajectory_file_test.cc)
+target_link_libraries(trajectory_file_test PRIVATE posefair_formats GTest::gtest_main GTest::gmock)
+gtest_discover_tests(trajectory_file_test)

@@ -1,6 +1,8 @@
 // The posefair CLI as a user runs it: real tracker files keep every frame and their timestamp
 // text, malformed files fail with the line named, bad options with exit code 2.
 #include <array>
+#include <cmath>
+#include <utility>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -89,6 +91,34 @@ TEST(CliTest, EverySharedFileAsItIs) {
   }
 }
 
+TEST(CliTest, EurocAndCsvKeepTheirOtherColumns) {
+  std::string euroc = "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], "
+                      "q_RS_y [], q_RS_z [], v_RS_R_x [m s^-1]\n";
+  std::string csv = "time,x,y,z,label\n";
+  for (int k = 0; k < 200; ++k) {
+    const double a = 0.01 * k;
+    const std::string stamp = std::to_string(1403636580838555648LL + 5000000LL * k);
+    euroc += stamp + "," + std::to_string(std::sin(a)) + ",0.5,0.25," + std::to_string(std::cos(a / 2)) +
+             ",0,0," + std::to_string(std::sin(a / 2)) + ",extra" + std::to_string(k) + "\n";
+    csv += std::to_string(0.005 * k) + "," + std::to_string(std::cos(a)) + ",1,2,tag" +
+           std::to_string(k) + "\n";
+  }
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"e.csv", euroc},
+                                   {"c.csv", csv}}) {
+    const std::string in = Write(name, text);
+    const std::string out = ::testing::TempDir() + "/out_" + name;
+    const CliRun r = Posefair("smooth " + in + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::vector<std::string> a = Lines(in), b = Lines(out);
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(a[0], b[0]);  // header
+    for (size_t i = 1; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].substr(0, a[i].find(',')), b[i].substr(0, b[i].find(',')));  // timestamp
+      EXPECT_EQ(a[i].substr(a[i].rfind(',')), b[i].substr(b[i].rfind(',')));     // extra column
+    }
+  }
+}
+
 TEST(CliTest, MalformedFilesNameTheLine) {
   const std::string truncated = Write("truncated.txt", "# c\n1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0\n");
   CliRun r = Posefair("smooth " + truncated + " -o /dev/null");
@@ -97,7 +127,7 @@ TEST(CliTest, MalformedFilesNameTheLine) {
   const std::string text = Write("text.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 zero 0 0 0 0 1\n");
   r = Posefair("smooth " + text + " -o /dev/null");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("line 2, column ty"));
+  EXPECT_THAT(r.err, HasSubstr("line 2: column ty"));
   const std::string empty = Write("empty.txt", "");
   r = Posefair("smooth " + empty + " -o /dev/null");
   EXPECT_EQ(r.exit_code, 1);

@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "client/tum_format.h"
+#include "client/trajectory_file.h"
 #include "core/smoother.h"
 #include "gtest/gtest.h"
 
@@ -24,7 +24,7 @@ std::string BundledDataPath(const std::string& name) {
 }
 
 Curve LoadTum(const std::string& path) {
-  absl::StatusOr<TumTrajectory> t = ReadTumFile(path);
+  absl::StatusOr<TrajectoryFile> t = ReadTrajectoryFile(path, FileFormat::kTum);
   EXPECT_TRUE(t.ok()) << t.status();
   Curve c;
   if (!t.ok()) return c;

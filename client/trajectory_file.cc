@@ -1,0 +1,248 @@
+// One reader and writer for the three formats: they differ only in separator, header, column
+// map and the unit of time, which `Layout` captures.
+#include "client/trajectory_file.h"
+
+#include <charconv>
+#include <cstdint>
+#include <fstream>
+#include <sstream>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+
+namespace posefair {
+namespace {
+
+std::vector<std::string> SplitFields(absl::string_view line, FileFormat format) {
+  if (format == FileFormat::kTum) {
+    return absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
+  }
+  return absl::StrSplit(line, ',');
+}
+
+bool ParseDouble(absl::string_view field, double& out) {
+  field = absl::StripAsciiWhitespace(field);
+  const char* b = field.data();
+  const char* e = b + field.size();
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && !field.empty();
+}
+
+bool ParseInt64(absl::string_view field, int64_t& out) {
+  field = absl::StripAsciiWhitespace(field);
+  const char* b = field.data();
+  const char* e = b + field.size();
+  const auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && !field.empty();
+}
+
+void AppendShortest(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  out.append(buf, r.ptr);
+}
+
+// Column names of a CSV header, trimmed and lower-cased.
+std::vector<std::string> HeaderNames(absl::string_view header) {
+  std::vector<std::string> names = absl::StrSplit(header, ',');
+  for (std::string& n : names) {
+    n = absl::AsciiStrToLower(absl::StripAsciiWhitespace(n));
+    if (!n.empty() && n[0] == '#') n = std::string(absl::StripAsciiWhitespace(n.substr(1)));
+  }
+  return names;
+}
+
+int Find(const std::vector<std::string>& names, std::initializer_list<const char*> wanted) {
+  for (const char* w : wanted) {
+    for (size_t i = 0; i < names.size(); ++i) {
+      if (names[i] == w || absl::StartsWith(names[i], absl::StrCat(w, " "))) {
+        return static_cast<int>(i);
+      }
+    }
+  }
+  return -1;
+}
+
+FileFormat Detect(absl::string_view text) {
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty()) continue;
+    if (absl::StrContains(line, "p_RS_R_x")) return FileFormat::kEuroc;
+    if (line[0] == '#') continue;
+    return absl::StrContains(line, ",") ? FileFormat::kCsv : FileFormat::kTum;
+  }
+  return FileFormat::kTum;
+}
+
+absl::Status LineError(int line, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("line ", line, ": ", what));
+}
+
+}  // namespace
+
+absl::StatusOr<FileFormat> FormatFromName(absl::string_view name) {
+  if (name == "tum") return FileFormat::kTum;
+  if (name == "euroc") return FileFormat::kEuroc;
+  if (name == "csv") return FileFormat::kCsv;
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown format '", name, "' (use tum, euroc or csv)"));
+}
+
+const char* FormatName(FileFormat format) {
+  switch (format) {
+    case FileFormat::kTum: return "tum";
+    case FileFormat::kEuroc: return "euroc";
+    case FileFormat::kCsv: return "csv";
+  }
+  return "?";
+}
+
+absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
+                                               std::optional<FileFormat> format) {
+  TrajectoryFile f;
+  f.format = format ? *format : Detect(text);
+  if (f.format == FileFormat::kTum) {
+    f.time_column = 0;
+    f.position_columns[0] = 1, f.position_columns[1] = 2, f.position_columns[2] = 3;
+    f.orientation_columns[0] = 7, f.orientation_columns[1] = 4;
+    f.orientation_columns[2] = 5, f.orientation_columns[3] = 6;
+  }
+  bool header_seen = f.format == FileFormat::kTum;
+  size_t width = f.format == FileFormat::kTum ? 8 : 0;
+  int64_t first_ns = 0;
+  int line_number = 0;
+  std::vector<absl::string_view> raw = absl::StrSplit(text, '\n');
+  if (!raw.empty() && raw.back().empty()) raw.pop_back();  // the final newline
+  for (absl::string_view line_text : raw) {
+    ++line_number;
+    TrajectoryFile::Line line;
+    line.text = std::string(line_text);
+    const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
+    if (!header_seen && !stripped.empty()) {
+      // The header: EuRoC's starts with '#', a plain CSV's is its first line.
+      const std::vector<std::string> names = HeaderNames(stripped);
+      f.time_column = Find(names, {"timestamp", "time", "t"});
+      const bool euroc = f.format == FileFormat::kEuroc;
+      f.position_columns[0] = Find(names, {euroc ? "p_rs_r_x" : "x"});
+      f.position_columns[1] = Find(names, {euroc ? "p_rs_r_y" : "y"});
+      f.position_columns[2] = Find(names, {euroc ? "p_rs_r_z" : "z"});
+      f.orientation_columns[0] = Find(names, {euroc ? "q_rs_w" : "qw"});
+      f.orientation_columns[1] = Find(names, {euroc ? "q_rs_x" : "qx"});
+      f.orientation_columns[2] = Find(names, {euroc ? "q_rs_y" : "qy"});
+      f.orientation_columns[3] = Find(names, {euroc ? "q_rs_z" : "qz"});
+      if (f.time_column < 0) {
+        return LineError(line_number, "the header names no time column (time, t or timestamp)");
+      }
+      const int p = (f.position_columns[0] >= 0) + (f.position_columns[1] >= 0) +
+                    (f.position_columns[2] >= 0);
+      const int q = (f.orientation_columns[0] >= 0) + (f.orientation_columns[1] >= 0) +
+                    (f.orientation_columns[2] >= 0) + (f.orientation_columns[3] >= 0);
+      if ((p != 0 && p != 3) || (q != 0 && q != 4) || p + q == 0) {
+        return LineError(line_number,
+                         "the header needs x,y,z and/or qw,qx,qy,qz (all of a group or none)");
+      }
+      if (p == 0) f.position_columns[0] = -1;
+      if (q == 0) f.orientation_columns[0] = -1;
+      width = names.size();
+      header_seen = true;
+      f.lines.push_back(std::move(line));
+      continue;
+    }
+    if (stripped.empty() || stripped[0] == '#') {
+      f.lines.push_back(std::move(line));
+      continue;
+    }
+    line.fields = SplitFields(f.format == FileFormat::kTum ? stripped : line_text, f.format);
+    if (line.fields.size() != width) {
+      return LineError(line_number, absl::StrCat("expected ", width, " columns, found ",
+                                                 line.fields.size()));
+    }
+    const std::string& time_text = line.fields[f.time_column];
+    if (f.format == FileFormat::kEuroc) {
+      int64_t ns;
+      if (!ParseInt64(time_text, ns)) {
+        return LineError(line_number, absl::StrCat("column timestamp: '", time_text,
+                                                   "' is not an integer of nanoseconds"));
+      }
+      if (f.time.empty()) first_ns = ns;
+      f.time.push_back(static_cast<double>(ns - first_ns) * 1e-9);
+    } else {
+      double t;
+      if (!ParseDouble(time_text, t)) {
+        return LineError(line_number,
+                         absl::StrCat("column timestamp: '", time_text, "' is not a number"));
+      }
+      f.time.push_back(t);
+    }
+    auto read = [&](const int* columns, int count, const char* const* names,
+                    std::vector<double>& to) -> absl::Status {
+      if (columns[0] < 0) return absl::OkStatus();
+      for (int c = 0; c < count; ++c) {
+        double v;
+        if (!ParseDouble(line.fields[columns[c]], v)) {
+          return LineError(line_number, absl::StrCat("column ", names[c], ": '",
+                                                     line.fields[columns[c]],
+                                                     "' is not a number"));
+        }
+        to.push_back(v);
+      }
+      return absl::OkStatus();
+    };
+    static const char* const kTumPosition[] = {"tx", "ty", "tz"};
+    static const char* const kTumOrientation[] = {"qw", "qx", "qy", "qz"};
+    static const char* const kPosition[] = {"x", "y", "z"};
+    const char* const* pnames = f.format == FileFormat::kTum ? kTumPosition : kPosition;
+    if (absl::Status s = read(f.position_columns, 3, pnames, f.position); !s.ok()) return s;
+    if (absl::Status s = read(f.orientation_columns, 4, kTumOrientation, f.orientation);
+        !s.ok()) {
+      return s;
+    }
+    line.data = true;
+    f.lines.push_back(std::move(line));
+  }
+  if (!header_seen) return absl::InvalidArgumentError("no header line");
+  return f;
+}
+
+absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
+                                                  std::optional<FileFormat> format) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ParseTrajectory(ss.str(), format);
+}
+
+std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
+                             absl::Span<const double> orientation) {
+  std::string out;
+  const absl::string_view separator = f.format == FileFormat::kTum ? " " : ",";
+  size_t frame = 0;
+  std::vector<std::string> fields;
+  for (const TrajectoryFile::Line& line : f.lines) {
+    if (!line.data) {
+      absl::StrAppend(&out, line.text, "\n");
+      continue;
+    }
+    fields = line.fields;
+    auto put = [&](int column, double v) {
+      std::string s;
+      AppendShortest(s, v);
+      fields[column] = std::move(s);
+    };
+    if (f.position_columns[0] >= 0 && !position.empty()) {
+      for (int c = 0; c < 3; ++c) put(f.position_columns[c], position[3 * frame + c]);
+    }
+    if (f.orientation_columns[0] >= 0 && !orientation.empty()) {
+      for (int c = 0; c < 4; ++c) put(f.orientation_columns[c], orientation[4 * frame + c]);
+    }
+    absl::StrAppend(&out, absl::StrJoin(fields, separator), "\n");
+    ++frame;
+  }
+  return out;
+}
+
+}  // namespace posefair

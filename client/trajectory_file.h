@@ -1,0 +1,67 @@
+// Tracker files as the CLI reads and writes them: TUM, EuRoC ground-truth CSV and plain CSV
+// with a header, parsed into packed columns and written back with everything else untouched.
+#ifndef POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
+#define POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/types/span.h"
+
+namespace posefair {
+
+enum class FileFormat {
+  // `timestamp tx ty tz qx qy qz qw`, spaces, seconds, scalar last, `#` comments.
+  kTum,
+  // EuRoC ground truth: `#timestamp, p_RS_R_x [m], ..., q_RS_w [], q_RS_x [], ...` header,
+  // nanosecond integer timestamps, scalar first, further columns (velocities, biases) kept.
+  kEuroc,
+  // A header line naming the columns: `time` (or `t`, `timestamp`) in seconds, and `x,y,z`
+  // and/or `qw,qx,qy,qz`; any other columns are kept.
+  kCsv,
+};
+
+// Parses "tum", "euroc" or "csv".
+absl::StatusOr<FileFormat> FormatFromName(absl::string_view name);
+const char* FormatName(FileFormat format);
+
+struct TrajectoryFile {
+  FileFormat format = FileFormat::kTum;
+  // Every line as read; data lines also as fields, so unchanged fields are written back as
+  // they were (timestamps byte for byte).
+  struct Line {
+    std::string text;
+    bool data = false;
+    std::vector<std::string> fields;
+  };
+  std::vector<Line> lines;
+  int time_column = -1;
+  int position_columns[3] = {-1, -1, -1};     // x, y, z
+  int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
+
+  // Per data frame, in file order. EuRoC times are seconds after the first frame, computed in
+  // integer nanoseconds so equal and ordered stamps stay so.
+  std::vector<double> time;
+  std::vector<double> position;     // x, y, z per frame, or empty
+  std::vector<double> orientation;  // w, x, y, z per frame, or empty
+};
+
+// Reads `text` in `format`, or the format detected from the first lines when none is given.
+// Errors are InvalidArgument naming the line number and the column.
+absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
+                                               std::optional<FileFormat> format = std::nullopt);
+absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
+                                                  std::optional<FileFormat> format = std::nullopt);
+
+// The file again with its pose columns replaced by `position` and `orientation` (sized like the
+// file's columns; empty leaves a curve as it was), in the shortest text that reads back to the
+// same double; every other byte of a line is kept.
+std::string FormatTrajectory(const TrajectoryFile& file, absl::Span<const double> position,
+                             absl::Span<const double> orientation);
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CLIENT_TRAJECTORY_FILE_H_

@@ -1,0 +1,109 @@
+// The three file formats: detection, columns, nanosecond times, errors with line numbers, and
+// writing back with timestamps, comments and other columns untouched.
+#include "client/trajectory_file.h"
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace posefair {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr char kEuroc[] =
+    "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
+    "q_RS_z [], v_RS_R_x [m s^-1]\n"
+    "1403636580838555648,4.688319,-1.786938,0.783338,0.534108,-0.153029,-0.827383,-0.082152,0.5\n"
+    "1403636580843555328,4.688177,-1.786770,0.787350,0.534640,-0.152990,-0.826976,-0.082863,0.25\n"
+    "1403636580848555520,4.688028,-1.786598,0.791382,0.535178,-0.152945,-0.826562,-0.083605,1e-3\n";
+
+constexpr char kCsv[] =
+    "time,label,qw,qx,qy,qz\n"
+    "0.000,a,1,0,0,0\n"
+    "0.010,b,0.9999875,0.005,0,0\n"
+    "0.020,c,0.99995,0.01,0,0\n";
+
+constexpr char kTum[] =
+    "# ground truth\n"
+    "1305031098.6659 1.3563 0.6305 1.6380 0.6132 0.5962 -0.3311 -0.3986\n"
+    "# a comment between frames\n"
+    "1305031098.6758 1.3543 0.6306 1.6360 0.6129 0.5966 -0.3316 -0.3980\n";
+
+TEST(TrajectoryFileTest, DetectsEachFormat) {
+  EXPECT_EQ(ParseTrajectory(kEuroc)->format, FileFormat::kEuroc);
+  EXPECT_EQ(ParseTrajectory(kCsv)->format, FileFormat::kCsv);
+  EXPECT_EQ(ParseTrajectory(kTum)->format, FileFormat::kTum);
+}
+
+TEST(TrajectoryFileTest, EurocColumnsAndNanosecondTimes) {
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(kEuroc);
+  ASSERT_TRUE(f.ok()) << f.status();
+  ASSERT_EQ(f->time.size(), 3u);
+  EXPECT_EQ(f->time[0], 0);
+  EXPECT_NEAR(f->time[1], 0.004999680, 1e-12);  // integer ns difference, then seconds
+  EXPECT_EQ(f->position[0], 4.688319);
+  EXPECT_EQ(f->orientation[0], 0.534108);  // scalar first
+  EXPECT_EQ(f->orientation[1], -0.153029);
+}
+
+TEST(TrajectoryFileTest, TumIsScalarLastOnDiskScalarFirstInMemory) {
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(kTum);
+  ASSERT_TRUE(f.ok());
+  ASSERT_EQ(f->time.size(), 2u);
+  EXPECT_EQ(f->orientation[0], -0.3986);
+  EXPECT_EQ(f->orientation[1], 0.6132);
+}
+
+TEST(TrajectoryFileTest, CsvWithOrientationOnlyAndAnExtraColumn) {
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(kCsv);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_TRUE(f->position.empty());
+  ASSERT_EQ(f->orientation.size(), 12u);
+  EXPECT_EQ(f->orientation[4], 0.9999875);
+}
+
+TEST(TrajectoryFileTest, WritingBackKeepsEverythingButThePoses) {
+  for (const char* text : {kEuroc, kCsv, kTum}) {
+    absl::StatusOr<TrajectoryFile> f = ParseTrajectory(text);
+    ASSERT_TRUE(f.ok());
+    std::vector<double> p = f->position, q = f->orientation;
+    for (double& v : p) v += 1;
+    for (double& v : q) v = -v;
+    const std::string out = FormatTrajectory(*f, p, q);
+    absl::StatusOr<TrajectoryFile> back = ParseTrajectory(out, f->format);
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_EQ(back->position, p);  // shortest round-trip text: exact
+    EXPECT_EQ(back->orientation, q);
+    ASSERT_EQ(back->lines.size(), f->lines.size());
+    for (size_t i = 0; i < f->lines.size(); ++i) {
+      if (!f->lines[i].data) {
+        EXPECT_EQ(back->lines[i].text, f->lines[i].text);
+        continue;
+      }
+      EXPECT_EQ(back->lines[i].fields[f->time_column], f->lines[i].fields[f->time_column]);
+    }
+  }
+  // Unchanged values write back byte for byte where they were already shortest, and columns
+  // that are not poses (the velocity's "1e-3") exactly as they were.
+  absl::StatusOr<TrajectoryFile> e = ParseTrajectory(kEuroc);
+  const std::string again = FormatTrajectory(*e, e->position, e->orientation);
+  EXPECT_THAT(again, HasSubstr("1403636580838555648,4.688319,-1.786938,0.783338,0.534108,"
+                               "-0.153029,-0.827383,-0.082152,0.5\n"));
+  EXPECT_THAT(again, HasSubstr(",1e-3\n"));
+}
+
+TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {
+  EXPECT_THAT(std::string(ParseTrajectory("1 2 3\n").status().message()), HasSubstr("line 1"));
+  EXPECT_THAT(std::string(ParseTrajectory("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 x 1\n").status().message()),
+              HasSubstr("line 2: column qz"));
+  EXPECT_THAT(std::string(ParseTrajectory("time,a,b\n0,1,2\n").status().message()),
+              HasSubstr("x,y,z"));
+  EXPECT_THAT(std::string(ParseTrajectory("x,y,z\n0,1,2\n").status().message()),
+              HasSubstr("no time column"));
+  EXPECT_THAT(
+      std::string(ParseTrajectory(std::string(kEuroc) + "12.5,0,0,0,1,0,0,0,0\n").status().message()),
+      HasSubstr("line 5: column timestamp"));
+}
+
+}  // namespace
+}  // namespace posefair

@@ -5,6 +5,7 @@
 #include "core/orientation_fairing.h"
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -29,6 +30,21 @@ constexpr int kModelSteps = 2;
 // ... each of which must cut the gradient at least this much to be kept.
 constexpr double kModelRatio = 0.1;
 
+// Polls SolverControl::cancelled for the sinks below, remembering once it fired.
+class Canceller {
+ public:
+  explicit Canceller(const std::function<bool()>& cancelled) : cancelled_(cancelled) {}
+  bool Poll() {
+    if (!fired_ && cancelled_ && cancelled_()) fired_ = true;
+    return fired_;
+  }
+  bool fired() const { return fired_; }
+
+ private:
+  const std::function<bool()>& cancelled_;
+  bool fired_ = false;
+};
+
 // Takes the rows as the objective's sweep produces them and factors them on the spot, so the
 // normal matrix is never stored unfactored nor read back (memory traffic dominates otherwise).
 // With refactor = false it keeps the factor it finds (a chord step: the normal matrix of an
@@ -36,10 +52,16 @@ constexpr double kModelRatio = 0.1;
 class FactoringSink : public OrientationRowSink {
  public:
   FactoringSink(absl::Span<const uint8_t> fixed, double lambda, bool refactor,
-                absl::Span<BlockBandRow> factor, absl::Span<double> y)
-      : fixed_(fixed), lambda_(lambda), refactor_(refactor), factor_(factor), y_(y) {}
+                absl::Span<BlockBandRow> factor, absl::Span<double> y, Canceller& canceller)
+      : fixed_(fixed),
+        lambda_(lambda),
+        refactor_(refactor),
+        factor_(factor),
+        y_(y),
+        canceller_(canceller) {}
 
   bool wants_normal() const override { return refactor_; }
+  bool Abandon() override { return canceller_.Poll(); }
 
   void Row(int64_t j, const Vec3& grad, BlockBandRow& row) override {
     Vec3 g = grad;
@@ -82,6 +104,7 @@ class FactoringSink : public OrientationRowSink {
   bool refactor_;
   absl::Span<BlockBandRow> factor_;
   absl::Span<double> y_;
+  Canceller& canceller_;
   double grad_squared_ = 0;
   bool failed_ = false;
 };
@@ -89,8 +112,9 @@ class FactoringSink : public OrientationRowSink {
 // Collects -grad into y and |grad|, without assembling the normal matrix.
 class GradientSink : public OrientationRowSink {
  public:
-  explicit GradientSink(absl::Span<double> y) : y_(y) {}
+  GradientSink(absl::Span<double> y, Canceller& canceller) : y_(y), canceller_(canceller) {}
   bool wants_normal() const override { return false; }
+  bool Abandon() override { return canceller_.Poll(); }
   void Row(int64_t j, const Vec3& grad, BlockBandRow&) override {
     for (int d = 0; d < 3; ++d) y_[3 * j + d] = -grad[d];
     grad_squared_ += grad.squaredNorm();
@@ -99,6 +123,7 @@ class GradientSink : public OrientationRowSink {
 
  private:
   absl::Span<double> y_;
+  Canceller& canceller_;
   double grad_squared_ = 0;
 };
 
@@ -123,8 +148,10 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
     double gradient_norm;
     bool factored;
   };
+  Canceller canceller(control.cancelled);
+  const absl::Status cancelled = absl::CancelledError("smoothing cancelled");
   auto sweep = [&](double lambda, bool refactor = true) {
-    FactoringSink sink(fixed, lambda, refactor, factor, y);
+    FactoringSink sink(fixed, lambda, refactor, factor, y, canceller);
     const ObjectiveTerms t = SweepOrientation(problem, x, &sink);
     return Sweep{t, sink.gradient_norm(), !sink.failed()};
   };
@@ -160,8 +187,9 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
     // gradient ~200-fold for the price of a gradient sweep; after them the iterate is close
     // enough that one real factorisation serves every later step as a chord (after a single
     // model step it is not, at strong smoothing: the chord rate there was 5e-2).
-    GradientSink start(y);
+    GradientSink start(y, canceller);
     report.start = report.end = SweepOrientation(problem, x, &start);
+    if (canceller.fired()) return cancelled;
     report.gradient_norm = report.initial_gradient_norm = start.gradient_norm();
     absl::StatusOr<PentadiagonalFactor> model =
         FactorEnergyBand(*problem.timeline, problem.weight, problem.beta);
@@ -178,9 +206,10 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       if (last) {
         candidate = sweep(lambda);
       } else {
-        GradientSink next(y);
+        GradientSink next(y, canceller);
         candidate = Sweep{SweepOrientation(problem, x, &next), next.gradient_norm(), false};
       }
+      if (canceller.fired()) return cancelled;
       // A model step must also earn its keep: where the per-axis model is poor (very strong
       // smoothing of fast rotations) it can lower G a little yet lead Gauss-Newton astray.
       if (!better(candidate.terms, candidate.gradient_norm) ||
@@ -215,6 +244,7 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       // gradient sweep, not an assembly and a factorisation.
       const bool refactor = !(chord_ok && lambda == 0 && next_lambda == 0);
       const Sweep candidate = sweep(next_lambda, refactor);
+      if (canceller.fired()) return cancelled;
       if (better(candidate.terms, candidate.gradient_norm)) {
         accepted = true;
         // Measured, not assumed: a step that fell short of the ratio (chord or not) sends the
@@ -235,6 +265,7 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       if (lambda > kMaxDamping) break;
       current = sweep(lambda);
     }
+    if (canceller.fired()) return cancelled;
   }
   return report;
 }

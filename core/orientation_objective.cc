@@ -102,6 +102,7 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
   auto slot = [&ring](int64_t j) -> PartialRow& { return ring[j % 3]; };
   RelativeRotation prev;  // u_{i-1}
   for (int64_t i = 0; i < m; ++i) {
+    if ((i & 4095) == 4095 && jacobians && sink->Abandon()) return terms;
     if (i + 1 < m) slot(i + 1) = PartialRow();
     if (i == 0) slot(0) = PartialRow();
     PartialRow& here = slot(i);

@@ -33,6 +33,9 @@ class OrientationRowSink {
   // row is left zero when wants_normal() is false (the gradient alone is cheaper to sweep).
   virtual void Row(int64_t j, const Vec3& grad, BlockBandRow& row) = 0;
   virtual bool wants_normal() const { return true; }
+  // Polled every 4096 instants; true abandons the sweep (its results are then meaningless).
+  // A million-frame sweep takes ~0.2 s, too long to wait for a cancelled call.
+  virtual bool Abandon() { return false; }
 };
 
 // One sweep over the instants evaluating D(x) = sum_k w_k |log(q_k^-1 x_{j(k)})|^2 (eq. 21 with

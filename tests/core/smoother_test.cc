@@ -109,6 +109,22 @@ TEST(SmootherTest, CancellationStopsTheSolve) {
   EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
 }
 
+// A server must stop a cancelled call's solver within 50 ms; a million-frame sweep takes
+// ~0.2 s, so the solver polls every 4096 instants, not once per iteration. Counted, not timed:
+// a whole solve polls a handful of times per iteration without that, hundreds with it.
+TEST(SmootherTest, LongSolvesPollCancellationWithinSweeps) {
+  Curve in = SyntheticCurve(1000000, 0.001, false, true);
+  AddNoise(in, 8, 0, 0.01);
+  SmoothingOptions o;
+  int polls = 0;
+  o.cancelled = [&polls] { return ++polls >= 100; };
+  std::vector<double> q(in.orientation.size());
+  const absl::StatusOr<TrackSummary> s =
+      SmoothTrack(in.view(), o, TrackOutput{{}, absl::MakeSpan(q)});
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
+  EXPECT_EQ(polls, 100);
+}
+
 TEST(SmootherTest, GradientDescentHonoursMaxIterations) {
   Curve in = SyntheticCurve(300, 0.01);
   AddNoise(in, 7, 0.002, 0.01);

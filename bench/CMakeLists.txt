@@ -9,3 +9,6 @@ if(Ceres_FOUND)
   add_executable(posefair_ceres_bench ceres_bench.cc)
   target_link_libraries(posefair_ceres_bench PRIVATE posefair_core Ceres::ceres)
 endif()
+
+add_executable(posefair_service_bench service_bench.cc)
+target_link_libraries(posefair_service_bench PRIVATE posefair_service)

@@ -1,0 +1,124 @@
+// posefair_service_bench: what the service adds to the core (serialisation, copies,
+// validation, transport) for 1k-100k-frame tracks over loopback, and throughput with 32
+// concurrent clients sending 1k-frame requests; core and service measured in the same run.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <thread>
+#include <vector>
+
+#include "core/quaternion.h"
+#include "core/smoother.h"
+#include "grpcpp/grpcpp.h"
+#include "server/motion_smoother_service.h"
+#include "server/track_codec.h"
+
+namespace posefair {
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+v1::Track MakeTrack(int n) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 * 3.14159265358979 / 180);
+  v1::Track t;
+  t.set_name("bench");
+  for (int k = 0; k < n; ++k) {
+    const double s = k * 0.01;
+    t.add_time(s);
+    t.add_position(0.3 * std::sin(1.1 * s) + pos(rng));
+    t.add_position(0.2 * std::cos(0.7 * s) + pos(rng));
+    t.add_position(1.5 + pos(rng));
+    const Quat q = Exp(Vec3(0.8 * std::sin(0.9 * s), 0.5 * std::cos(1.3 * s), 0.6 * s)) *
+                   Exp(Vec3(ang(rng), ang(rng), ang(rng)));
+    t.add_orientation(q.w());
+    t.add_orientation(q.x());
+    t.add_orientation(q.y());
+    t.add_orientation(q.z());
+  }
+  return t;
+}
+
+}  // namespace
+}  // namespace posefair
+
+int main() {
+  using namespace posefair;
+  WorkerPool pool(1);
+  MotionSmootherService service(pool, ServiceLimits());
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.SetMaxReceiveMessageSize(64 << 20);
+  builder.SetMaxSendMessageSize(64 << 20);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  args.SetMaxSendMessageSize(64 << 20);
+  auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
+                                           grpc::InsecureChannelCredentials(), args);
+  auto stub = v1::MotionSmoother::NewStub(channel);
+  std::fprintf(stderr, "(the server logs each call; its lines are on stderr)\n");
+
+  std::printf("service overhead over loopback: Smooth (client to response) vs SmoothTrack alone\n");
+  std::printf("%9s %12s %12s %10s\n", "frames", "core ms", "Smooth ms", "overhead");
+  for (int n : {1000, 10000, 100000}) {
+    v1::SmoothRequest request;
+    *request.add_tracks() = MakeTrack(n);
+    const v1::Track& t = request.tracks(0);
+    double core = 1e300, rpc = 1e300;
+    for (int r = 0; r < 7; ++r) {
+      v1::Track out;
+      const double a = Now();
+      TrackOutput o = PrepareOutput(t, out);
+      if (!SmoothTrack(ViewOf(t), SmoothingOptions(), o).ok()) return 1;
+      core = std::min(core, Now() - a);
+      grpc::ClientContext context;
+      v1::SmoothResponse response;
+      const double b = Now();
+      if (!stub->Smooth(&context, request, &response).ok()) return 1;
+      rpc = std::min(rpc, Now() - b);
+    }
+    std::printf("%9d %12.3f %12.3f %9.1f%%\n", n, core * 1e3, rpc * 1e3,
+                100 * (rpc - core) / core);
+  }
+
+  std::printf("\nthroughput: 32 concurrent clients, 1000-frame requests, 5 s\n");
+  v1::SmoothRequest small;
+  *small.add_tracks() = MakeTrack(1000);
+  std::atomic<bool> stop{false};
+  std::vector<std::vector<double>> latencies(32);
+  std::vector<std::thread> clients;
+  const double start = Now();
+  for (int c = 0; c < 32; ++c) {
+    clients.emplace_back([&, c] {
+      while (!stop) {
+        grpc::ClientContext context;
+        v1::SmoothResponse response;
+        const double a = Now();
+        if (!stub->Smooth(&context, small, &response).ok()) continue;
+        latencies[c].push_back(Now() - a);
+      }
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  stop = true;
+  for (std::thread& t : clients) t.join();
+  const double elapsed = Now() - start;
+  std::vector<double> all;
+  for (const auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
+  std::sort(all.begin(), all.end());
+  auto pct = [&](double p) { return all[std::min(all.size() - 1, size_t(p * all.size()))]; };
+  std::printf("%zu requests, %.0f requests/s, %.0f frames/s, latency p50 %.2f ms p99 %.2f ms\n",
+              all.size(), all.size() / elapsed, 1000 * all.size() / elapsed, pct(0.5) * 1e3,
+              pct(0.99) * 1e3);
+  server->Shutdown();
+  return 0;
+}

@@ -122,6 +122,7 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
                                            const v1::SmoothRequest* request,
                                            v1::SmoothResponse* response) {
+  const InFlight in_flight(in_flight_);
   CallLog log("Smooth");
   int64_t frames = 0;
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
@@ -152,6 +153,7 @@ grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::SmoothChunked(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) {
+  const InFlight in_flight(in_flight_);
   CallLog log("SmoothChunked");
   // Runs of consecutive frames arrive per track; a track's chunks are consecutive and its
   // name identifies it. They are gathered whole: the objective couples every frame.

@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
 #define POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
 
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -32,7 +33,21 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) override;
 
+  // Calls inside a handler right now; a draining server waits for this to reach 0.
+  int in_flight() const { return in_flight_.load(); }
+
  private:
+  // Counts a handler for in_flight() while it runs.
+  class InFlight {
+   public:
+    explicit InFlight(std::atomic<int>& n) : n_(n) { ++n_; }
+    ~InFlight() { --n_; }
+
+   private:
+    std::atomic<int>& n_;
+  };
+  std::atomic<int> in_flight_{0};
+
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).
   grpc::Status SmoothTracks(grpc::ServerContext* context, const v1::SmoothingOptions& options,

@@ -83,12 +83,20 @@ int main(int argc, char** argv) {
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   std::fprintf(stderr, "posefair-server: stopping; draining for up to %.1f s\n",
                absl::GetFlag(FLAGS_grace_seconds));
+  // Drain: report NOT_SERVING so orchestrators send no more, let the calls inside handlers
+  // finish and their responses leave, and only then shut down. (Shutting down with calls in
+  // flight, even with a deadline, lost the last responses: their clients saw a reset.)
   server->GetHealthCheckService()->SetServingStatus(false);
-  const auto grace = std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(
-                         static_cast<int64_t>(absl::GetFlag(FLAGS_grace_seconds) * 1000));
-  server->Shutdown(grace);
+  const auto grace_end = std::chrono::steady_clock::now() +
+                         std::chrono::milliseconds(static_cast<int64_t>(
+                             absl::GetFlag(FLAGS_grace_seconds) * 1000));
+  while (service.in_flight() > 0 && std::chrono::steady_clock::now() < grace_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // responses on the wire
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
   server->Wait();
+  server.reset();
   std::fprintf(stderr, "posefair-server: stopped\n");
   return 0;
 }

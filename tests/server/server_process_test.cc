@@ -1,0 +1,123 @@
+// posefair-server as a process: it reports its port, answers health, and on SIGTERM stops
+// accepting, lets an in-flight call finish and exits 0.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+
+#include "client/client.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+class ServerProcess {
+ public:
+  ServerProcess() {
+    int fds[2];
+    if (pipe(fds) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fds[1], 2);
+      close(fds[0]);
+      execl(POSEFAIR_SERVER, POSEFAIR_SERVER, "--listen=127.0.0.1:0", "--grace_seconds=20",
+            static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(fds[1]);
+    err_ = fdopen(fds[0], "r");
+    // The first line says where it listens: "... (port N) ...".
+    char line[512];
+    while (fgets(line, sizeof(line), err_) != nullptr) {
+      const char* p = strstr(line, "(port ");
+      if (p != nullptr) {
+        port_ = atoi(p + 6);
+        break;
+      }
+    }
+    // Keep draining the log so the server never blocks on a full pipe.
+    reader_ = std::thread([this] {
+      char buf[512];
+      while (fgets(buf, sizeof(buf), err_) != nullptr) log_ += buf;
+    });
+  }
+  ~ServerProcess() {
+    if (pid_ > 0 && !waited_) {
+      kill(pid_, SIGKILL);
+      Wait();
+    }
+    if (reader_.joinable()) reader_.join();
+  }
+  int port() const { return port_; }
+  void Signal(int sig) { kill(pid_, sig); }
+  int Wait() {
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    waited_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  std::string log() {
+    if (reader_.joinable()) reader_.join();
+    return log_;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  FILE* err_ = nullptr;
+  int port_ = 0;
+  bool waited_ = false;
+  std::thread reader_;
+  std::string log_;
+};
+
+v1::Track ToTrack(const Curve& c) {
+  v1::Track t;
+  t.set_name("t");
+  t.mutable_time()->Add(c.time.begin(), c.time.end());
+  t.mutable_orientation()->Add(c.orientation.begin(), c.orientation.end());
+  return t;
+}
+
+TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
+  ServerProcess server;
+  ASSERT_GT(server.port(), 0);
+  const std::string target = "127.0.0.1:" + std::to_string(server.port());
+  auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
+  ASSERT_TRUE(CheckHealth(channel, absl::Seconds(5)).ok());
+
+  // A call that takes a while (the paper's method, 300 iterations on 20k frames).
+  Curve c = SyntheticCurve(20000, 0.01, false, true);
+  AddNoise(c, 1, 0, 0.01);
+  v1::SmoothingOptions options;
+  options.set_method(v1::METHOD_GRADIENT_DESCENT);
+  options.set_max_iterations(300);
+  absl::StatusOr<v1::SmoothResponse> result;
+  std::thread call([&] { result = Client(channel).Smooth({ToTrack(c)}, options); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  server.Signal(SIGTERM);
+  call.join();
+  EXPECT_TRUE(result.ok()) << result.status();  // the accepted call completed
+  if (result.ok()) {
+    EXPECT_EQ(result->tracks(0).time_size(), 20000);
+  }
+  EXPECT_EQ(server.Wait(), 0);
+  const std::string log = server.log();
+  EXPECT_NE(log.find("stopping"), std::string::npos) << log;
+  EXPECT_NE(log.find("Smooth tracks=1 frames=20000"), std::string::npos) << log;
+  // And nothing listens any more.
+  EXPECT_FALSE(CheckHealth(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()),
+                           absl::Milliseconds(500))
+                   .ok());
+}
+
+}  // namespace
+}  // namespace posefair::testing

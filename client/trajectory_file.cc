@@ -23,15 +23,8 @@ std::vector<std::string> SplitFields(absl::string_view line, FileFormat format) 
   return absl::StrSplit(line, ',');
 }
 
-bool ParseDouble(absl::string_view field, double& out) {
-  field = absl::StripAsciiWhitespace(field);
-  const char* b = field.data();
-  const char* e = b + field.size();
-  const auto r = std::from_chars(b, e, out);
-  return r.ec == std::errc() && r.ptr == e && !field.empty();
-}
-
-bool ParseInt64(absl::string_view field, int64_t& out) {
+template <typename T>  // double or int64_t
+bool ParseNumber(absl::string_view field, T& out) {
   field = absl::StripAsciiWhitespace(field);
   const char* b = field.data();
   const char* e = b + field.size();
@@ -163,7 +156,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
     const std::string& time_text = line.fields[f.time_column];
     if (f.format == FileFormat::kEuroc) {
       int64_t ns;
-      if (!ParseInt64(time_text, ns)) {
+      if (!ParseNumber(time_text, ns)) {
         return LineError(line_number, absl::StrCat("column timestamp: '", time_text,
                                                    "' is not an integer of nanoseconds"));
       }
@@ -171,7 +164,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
       f.time.push_back(static_cast<double>(ns - first_ns) * 1e-9);
     } else {
       double t;
-      if (!ParseDouble(time_text, t)) {
+      if (!ParseNumber(time_text, t)) {
         return LineError(line_number,
                          absl::StrCat("column timestamp: '", time_text, "' is not a number"));
       }
@@ -182,7 +175,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
       if (columns[0] < 0) return absl::OkStatus();
       for (int c = 0; c < count; ++c) {
         double v;
-        if (!ParseDouble(line.fields[columns[c]], v)) {
+        if (!ParseNumber(line.fields[columns[c]], v)) {
           return LineError(line_number, absl::StrCat("column ", names[c], ": '",
                                                      line.fields[columns[c]],
                                                      "' is not a number"));

@@ -5,7 +5,7 @@ add_dependencies(cli_test posefair)
 gtest_discover_tests(cli_test)
 
 add_executable(client_test client_test.cc)
-target_link_libraries(client_test PRIVATE posefair_client posefair_service posefair_test_support
+target_link_libraries(client_test PRIVATE posefair_client posefair_service posefair_proto_support
                       GTest::gtest_main)
 gtest_discover_tests(client_test)
 

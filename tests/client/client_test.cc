@@ -5,19 +5,12 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "server/motion_smoother_service.h"
+#include "tests/support/proto_support.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
 namespace {
 
-v1::Track ToTrack(const Curve& c, const std::string& name) {
-  v1::Track t;
-  t.set_name(name);
-  t.mutable_time()->Add(c.time.begin(), c.time.end());
-  t.mutable_position()->Add(c.position.begin(), c.position.end());
-  t.mutable_orientation()->Add(c.orientation.begin(), c.orientation.end());
-  return t;
-}
 
 class ClientTest : public ::testing::Test {
  protected:

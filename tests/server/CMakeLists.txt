@@ -1,10 +1,10 @@
 add_executable(motion_smoother_service_test motion_smoother_service_test.cc)
-target_link_libraries(motion_smoother_service_test PRIVATE posefair_service posefair_test_support
+target_link_libraries(motion_smoother_service_test PRIVATE posefair_service posefair_proto_support
                       GTest::gtest_main GTest::gmock)
 gtest_discover_tests(motion_smoother_service_test)
 
 add_executable(server_process_test server_process_test.cc)
-target_link_libraries(server_process_test PRIVATE posefair_client posefair_test_support
+target_link_libraries(server_process_test PRIVATE posefair_client posefair_proto_support
                       GTest::gtest_main)
 target_compile_definitions(server_process_test PRIVATE
   POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")

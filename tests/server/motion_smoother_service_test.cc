@@ -11,6 +11,7 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/support/proto_support.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -18,15 +19,6 @@ namespace {
 
 using ::testing::HasSubstr;
 
-v1::Track ToTrack(const Curve& c, const std::string& name) {
-  v1::Track t;
-  t.set_name(name);
-  t.mutable_time()->Add(c.time.begin(), c.time.end());
-  t.mutable_position()->Add(c.position.begin(), c.position.end());
-  t.mutable_orientation()->Add(c.orientation.begin(), c.orientation.end());
-  t.mutable_weight()->Add(c.weight.begin(), c.weight.end());
-  return t;
-}
 
 class ServiceTest : public ::testing::Test {
  protected:

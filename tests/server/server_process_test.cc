@@ -15,6 +15,7 @@
 #include "client/client.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "tests/support/proto_support.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -79,13 +80,6 @@ class ServerProcess {
   std::string log_;
 };
 
-v1::Track ToTrack(const Curve& c) {
-  v1::Track t;
-  t.set_name("t");
-  t.mutable_time()->Add(c.time.begin(), c.time.end());
-  t.mutable_orientation()->Add(c.orientation.begin(), c.orientation.end());
-  return t;
-}
 
 TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   ServerProcess server;
@@ -101,7 +95,7 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   options.set_method(v1::METHOD_GRADIENT_DESCENT);
   options.set_max_iterations(300);
   absl::StatusOr<v1::SmoothResponse> result;
-  std::thread call([&] { result = Client(channel).Smooth({ToTrack(c)}, options); });
+  std::thread call([&] { result = Client(channel).Smooth({ToTrack(c, "t")}, options); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   server.Signal(SIGTERM);
   call.join();

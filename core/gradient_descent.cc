@@ -52,12 +52,12 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
     ++report.iterations;
     bool accepted = false;
     for (int b = 0; b < kMaxBacktracks && !accepted; ++b) {
-      // Backtracking can take dozens of evaluations in one iteration: poll here too.
-      if (b > 0 && control.cancelled && control.cancelled()) {
-        return absl::CancelledError("smoothing cancelled");
-      }
       retract(x, grad, step, absl::MakeSpan(trial));
       const ObjectiveTerms f = evaluate(trial, absl::MakeSpan(trial_grad));
+      // An evaluation abandoned for cancellation returns garbage: check before using it.
+      if (control.cancelled && control.cancelled()) {
+        return absl::CancelledError("smoothing cancelled");
+      }
       if (!(std::isfinite(f.objective) && f.objective <= report.end.objective - kArmijo * step * g2)) {
         step *= kShrink;
       } else {
@@ -99,7 +99,7 @@ absl::StatusOr<SolverReport> DescendOrientations(const OrientationProblem& probl
   return Descend(
       fixed, control, x, problem.timeline->size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {
-        return LinearizeOrientation(problem, at, grad);
+        return LinearizeOrientation(problem, at, grad, {}, control.cancelled);
       },
       [](absl::Span<const double> from, const std::vector<double>& grad, double step,
          absl::Span<double> to) {

@@ -74,8 +74,10 @@ struct PartialRow {
 
 class StoringSink : public OrientationRowSink {
  public:
-  StoringSink(absl::Span<double> grad, absl::Span<BlockBandRow> normal)
-      : grad_(grad), normal_(normal) {}
+  StoringSink(absl::Span<double> grad, absl::Span<BlockBandRow> normal,
+              const std::function<bool()>& cancelled)
+      : grad_(grad), normal_(normal), cancelled_(cancelled) {}
+  bool Abandon() override { return cancelled_ && cancelled_(); }
   void Row(int64_t j, const Vec3& g, BlockBandRow& row) override {
     if (!grad_.empty()) std::copy_n(g.data(), 3, &grad_[3 * j]);
     if (!normal_.empty()) normal_[j] = row;
@@ -84,6 +86,7 @@ class StoringSink : public OrientationRowSink {
  private:
   absl::Span<double> grad_;
   absl::Span<BlockBandRow> normal_;
+  const std::function<bool()>& cancelled_;
 };
 
 }  // namespace
@@ -182,9 +185,10 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
 }
 
 ObjectiveTerms LinearizeOrientation(const OrientationProblem& p, absl::Span<const double> x,
-                                    absl::Span<double> grad, absl::Span<BlockBandRow> normal) {
+                                    absl::Span<double> grad, absl::Span<BlockBandRow> normal,
+                                    const std::function<bool()>& cancelled) {
   if (grad.empty() && normal.empty()) return SweepOrientation(p, x, nullptr);
-  StoringSink sink(grad, normal);
+  StoringSink sink(grad, normal, cancelled);
   return SweepOrientation(p, x, &sink);
 }
 

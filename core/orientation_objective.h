@@ -4,6 +4,7 @@
 #define POSEFAIR_CORE_ORIENTATION_OBJECTIVE_H_
 
 #include <cstdint>
+#include <functional>
 
 #include "absl/types/span.h"
 #include "core/banded.h"
@@ -46,10 +47,12 @@ class OrientationRowSink {
 ObjectiveTerms SweepOrientation(const OrientationProblem& problem, absl::Span<const double> x,
                                 OrientationRowSink* sink);
 
-// The same, storing the gradient (3 per instant) and, if normal is non-empty, the rows.
+// The same, storing the gradient (3 per instant) and, if normal is non-empty, the rows. A
+// `cancelled` that fires abandons the sweep (the results are then meaningless: poll it again).
 ObjectiveTerms LinearizeOrientation(const OrientationProblem& problem, absl::Span<const double> x,
                                     absl::Span<double> grad = {},
-                                    absl::Span<BlockBandRow> normal = {});
+                                    absl::Span<BlockBandRow> normal = {},
+                                    const std::function<bool()>& cancelled = {});
 
 }  // namespace posefair
 

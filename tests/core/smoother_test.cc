@@ -115,14 +115,18 @@ TEST(SmootherTest, CancellationStopsTheSolve) {
 TEST(SmootherTest, LongSolvesPollCancellationWithinSweeps) {
   Curve in = SyntheticCurve(1000000, 0.001, false, true);
   AddNoise(in, 8, 0, 0.01);
-  SmoothingOptions o;
-  int polls = 0;
-  o.cancelled = [&polls] { return ++polls >= 100; };
-  std::vector<double> q(in.orientation.size());
-  const absl::StatusOr<TrackSummary> s =
-      SmoothTrack(in.view(), o, TrackOutput{{}, absl::MakeSpan(q)});
-  EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
-  EXPECT_EQ(polls, 100);
+  for (Method method : {Method::kExact, Method::kGradientDescent}) {
+    SmoothingOptions o;
+    o.method = method;
+    int polls = 0;
+    o.cancelled = [&polls] { return ++polls >= 100; };
+    std::vector<double> q(in.orientation.size());
+    const absl::StatusOr<TrackSummary> s =
+        SmoothTrack(in.view(), o, TrackOutput{{}, absl::MakeSpan(q)});
+    EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
+    EXPECT_GE(polls, 100);
+    EXPECT_LE(polls, 102);  // stopped at once, not after more sweeps
+  }
 }
 
 TEST(SmootherTest, GradientDescentHonoursMaxIterations) {

@@ -7,6 +7,6 @@ add_executable(server_process_test server_process_test.cc)
 target_link_libraries(server_process_test PRIVATE posefair_client posefair_proto_support
                       GTest::gtest_main)
 target_compile_definitions(server_process_test PRIVATE
-  POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
-add_dependencies(server_process_test posefair-server)
+  POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>" POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(server_process_test posefair-server posefair)
 gtest_discover_tests(server_process_test)

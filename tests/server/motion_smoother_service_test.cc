@@ -3,6 +3,7 @@
 #include "server/motion_smoother_service.h"
 
 #include <chrono>
+#include <thread>
 #include <memory>
 
 #include "core/smoother.h"
@@ -224,6 +225,30 @@ TEST_F(ServiceTest, ChunkedCallsRejectInterleavedTracks) {
   const grpc::Status status = stream->Finish();
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("chunk 2"));
+}
+
+TEST_F(ServiceTest, ClientCancellationStopsTheSolver) {
+  Curve big = SyntheticCurve(80000, 0.001, false, true);
+  AddNoise(big, 5, 0, 0.01);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(big, "big");
+  request.mutable_options()->set_method(v1::METHOD_GRADIENT_DESCENT);  // slow on purpose
+  grpc::ClientContext context;
+  v1::SmoothResponse response;
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    context.TryCancel();
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  const grpc::Status status = stub_->Smooth(&context, request, &response);
+  canceller.join();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED);
+  // The server's worker comes free: the next call is served at once (a generous bound; the
+  // solver itself polls every 4096 instants).
+  v1::SmoothRequest small;
+  *small.add_tracks() = ToTrack(SyntheticCurve(100, 0.01), "small");
+  EXPECT_TRUE(Call(small, &response, std::chrono::seconds(5)).ok());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
 }
 
 TEST_F(ServiceTest, HealthServiceAnswersServing) {

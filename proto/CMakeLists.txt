@@ -25,3 +25,11 @@ posefair_grpc_proto(srcs ${POSEFAIR_HEALTH_PROTO_DIR} grpc/health/v1/health.prot
 add_library(posefair_proto ${srcs})
 target_include_directories(posefair_proto PUBLIC ${gen})
 target_link_libraries(posefair_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+
+# The reflection protocol, for a test that asks a running posefair-server what it serves. Only
+# test binaries link it, never together with gRPC::grpc++_reflection (which embeds its own copy).
+set(reflection_srcs)
+posefair_grpc_proto(reflection_srcs ${POSEFAIR_HEALTH_PROTO_DIR} grpc/reflection/v1alpha/reflection.proto)
+add_library(posefair_reflection_proto_for_tests ${reflection_srcs})
+target_include_directories(posefair_reflection_proto_for_tests PUBLIC ${gen})
+target_link_libraries(posefair_reflection_proto_for_tests PUBLIC gRPC::grpc++ protobuf::libprotobuf)

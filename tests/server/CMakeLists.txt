@@ -5,7 +5,7 @@ gtest_discover_tests(motion_smoother_service_test)
 
 add_executable(server_process_test server_process_test.cc)
 target_link_libraries(server_process_test PRIVATE posefair_client posefair_proto_support
-                      GTest::gtest_main)
+                      posefair_reflection_proto_for_tests GTest::gtest_main GTest::gmock)
 target_compile_definitions(server_process_test PRIVATE
   POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>" POSEFAIR_CLI="$<TARGET_FILE:posefair>")
 add_dependencies(server_process_test posefair-server posefair)

@@ -13,7 +13,9 @@
 #include <thread>
 
 #include "client/client.h"
+#include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"
 #include "tests/support/test_support.h"
@@ -120,6 +122,39 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   EXPECT_FALSE(CheckHealth(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()),
                            absl::Milliseconds(500))
                    .ok());
+}
+
+TEST(ServerProcessTest, ReflectionListsTheServices) {
+  ServerProcess server;
+  ASSERT_GT(server.port(), 0);
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server.port()),
+                                     grpc::InsecureChannelCredentials());
+  auto stub = grpc::reflection::v1alpha::ServerReflection::NewStub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto stream = stub->ServerReflectionInfo(&context);
+  grpc::reflection::v1alpha::ServerReflectionRequest request;
+  request.set_list_services("");
+  ASSERT_TRUE(stream->Write(request));
+  // And the contract itself: the file that defines the service.
+  request.set_file_containing_symbol("posefair.v1.MotionSmoother");
+  ASSERT_TRUE(stream->Write(request));
+  stream->WritesDone();
+  std::vector<std::string> services;
+  bool got_file = false;
+  grpc::reflection::v1alpha::ServerReflectionResponse response;
+  while (stream->Read(&response)) {
+    for (const auto& s : response.list_services_response().service()) services.push_back(s.name());
+    if (response.has_file_descriptor_response()) {
+      got_file = response.file_descriptor_response().file_descriptor_proto_size() > 0;
+    }
+  }
+  EXPECT_TRUE(stream->Finish().ok());
+  EXPECT_THAT(services, ::testing::Contains("posefair.v1.MotionSmoother"));
+  EXPECT_THAT(services, ::testing::Contains("grpc.health.v1.Health"));
+  EXPECT_TRUE(got_file);
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(), 0);
 }
 
 }  // namespace

@@ -72,6 +72,10 @@ grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char*
                       absl::StrCat(got, " ", what, " in one call; the limit is ", limit, hint));
 }
 
+grpc::Status Draining() {
+  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down");
+}
+
 // Frames per response chunk: 64 bytes of payload per frame keeps a chunk near 3.2 MB, under
 // the default 4 MiB message limit with room for names and diagnostics.
 constexpr int kFramesPerChunk = 50000;
@@ -122,8 +126,9 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
                                            const v1::SmoothRequest* request,
                                            v1::SmoothResponse* response) {
-  const InFlight in_flight(in_flight_);
   CallLog log("Smooth");
+  if (draining_) return log.Finish(Draining());
+  const InFlight in_flight(in_flight_);
   int64_t frames = 0;
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
   log.Count(request->tracks_size(), frames);
@@ -153,8 +158,9 @@ grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::SmoothChunked(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) {
-  const InFlight in_flight(in_flight_);
   CallLog log("SmoothChunked");
+  if (draining_) return log.Finish(Draining());
+  const InFlight in_flight(in_flight_);
   // Runs of consecutive frames arrive per track; a track's chunks are consecutive and its
   // name identifies it. They are gathered whole: the objective couples every frame.
   std::vector<v1::Track> tracks;

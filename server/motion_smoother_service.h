@@ -35,6 +35,9 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
 
   // Calls inside a handler right now; a draining server waits for this to reach 0.
   int in_flight() const { return in_flight_.load(); }
+  // From now on new calls get UNAVAILABLE ("shutting down") at once, so clients retry
+  // elsewhere while the calls already in flight finish.
+  void StartDraining() { draining_ = true; }
 
  private:
   // Counts a handler for in_flight() while it runs.
@@ -47,6 +50,7 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
     std::atomic<int>& n_;
   };
   std::atomic<int> in_flight_{0};
+  std::atomic<bool> draining_{false};
 
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).

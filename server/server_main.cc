@@ -83,10 +83,12 @@ int main(int argc, char** argv) {
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   std::fprintf(stderr, "posefair-server: stopping; draining for up to %.1f s\n",
                absl::GetFlag(FLAGS_grace_seconds));
-  // Drain: report NOT_SERVING so orchestrators send no more, let the calls inside handlers
-  // finish and their responses leave, and only then shut down. (Shutting down with calls in
+  // Drain: report NOT_SERVING so orchestrators send no more, refuse new calls with
+  // UNAVAILABLE (clients retry elsewhere), let the calls inside handlers finish and their
+  // responses leave, and only then shut down. (Shutting down with calls in
   // flight, even with a deadline, lost the last responses: their clients saw a reset.)
   server->GetHealthCheckService()->SetServingStatus(false);
+  service.StartDraining();
   const auto grace_end = std::chrono::steady_clock::now() +
                          std::chrono::milliseconds(static_cast<int64_t>(
                              absl::GetFlag(FLAGS_grace_seconds) * 1000));

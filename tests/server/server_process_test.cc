@@ -109,6 +109,11 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   std::thread call([&] { result = Client(channel).Smooth({ToTrack(c, "t")}, options); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   server.Signal(SIGTERM);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  // New calls are refused while the accepted one finishes.
+  absl::StatusOr<v1::SmoothResponse> late =
+      Client(channel).Smooth({ToTrack(SyntheticCurve(100, 0.01), "late")}, {});
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kUnavailable) << late.status();
   call.join();
   EXPECT_TRUE(result.ok()) << result.status();  // the accepted call completed
   if (result.ok()) {

@@ -68,26 +68,32 @@ int main() {
   std::fprintf(stderr, "(the server logs each call; its lines are on stderr)\n");
 
   std::printf("service overhead over loopback: Smooth (client to response) vs SmoothTrack alone\n");
-  std::printf("%9s %12s %12s %10s\n", "frames", "core ms", "Smooth ms", "overhead");
+  std::printf("%9s %12s %12s %10s %10s\n", "frames", "core ms", "Smooth ms", "best", "median");
   for (int n : {1000, 10000, 100000}) {
     v1::SmoothRequest request;
     *request.add_tracks() = MakeTrack(n);
     const v1::Track& t = request.tracks(0);
-    double core = 1e300, rpc = 1e300;
-    for (int r = 0; r < 7; ++r) {
+    // Paired runs, so both sides see the same machine state; the best and the median pair.
+    std::vector<double> cores, rpcs, ratios;
+    const int reps = n >= 100000 ? 9 : 31;
+    for (int r = 0; r < reps; ++r) {
       v1::Track out;
       const double a = Now();
       TrackOutput o = PrepareOutput(t, out);
       if (!SmoothTrack(ViewOf(t), SmoothingOptions(), o).ok()) return 1;
-      core = std::min(core, Now() - a);
+      cores.push_back(Now() - a);
       grpc::ClientContext context;
       v1::SmoothResponse response;
       const double b = Now();
       if (!stub->Smooth(&context, request, &response).ok()) return 1;
-      rpc = std::min(rpc, Now() - b);
+      rpcs.push_back(Now() - b);
+      ratios.push_back(rpcs.back() / cores.back() - 1);
     }
-    std::printf("%9d %12.3f %12.3f %9.1f%%\n", n, core * 1e3, rpc * 1e3,
-                100 * (rpc - core) / core);
+    std::sort(cores.begin(), cores.end());
+    std::sort(rpcs.begin(), rpcs.end());
+    std::sort(ratios.begin(), ratios.end());
+    std::printf("%9d %12.3f %12.3f %9.1f%% %9.1f%%\n", n, cores[0] * 1e3, rpcs[0] * 1e3,
+                100 * (rpcs[0] - cores[0]) / cores[0], 100 * ratios[ratios.size() / 2]);
   }
 
   std::printf("\nthroughput: 32 concurrent clients, 1000-frame requests, 5 s\n");

@@ -32,7 +32,7 @@ class ServerProcess {
     if (pid_ == 0) {
       dup2(fds[1], 2);
       close(fds[0]);
-      execl(POSEFAIR_SERVER, POSEFAIR_SERVER, "--listen=127.0.0.1:0", "--grace_seconds=20",
+      execl(POSEFAIR_SERVER, POSEFAIR_SERVER, "--listen=127.0.0.1:0", "--grace_seconds=120",
             static_cast<char*>(nullptr));
       _exit(127);
     }

@@ -1,5 +1,7 @@
 // The posefair CLI as a user runs it: real tracker files keep every frame and their timestamp
 // text, malformed files fail with the line named, bad options with exit code 2.
+#include <unistd.h>
+
 #include <array>
 #include <cmath>
 #include <utility>
@@ -22,8 +24,13 @@ struct CliRun {
   std::string err;
 };
 
+// ctest runs the tests of this file in parallel processes: every scratch file is per process.
+std::string Scratch(const std::string& name) {
+  return ::testing::TempDir() + "/posefair_cli_" + std::to_string(getpid()) + "_" + name;
+}
+
 CliRun Posefair(const std::string& args) {
-  const std::string err_file = ::testing::TempDir() + "/posefair_cli_err.txt";
+  const std::string err_file = Scratch("stderr.txt");
   const std::string command = std::string(POSEFAIR_CLI) + " " + args + " 2>" + err_file;
   const int status = std::system(command.c_str());
   std::ifstream in(err_file);
@@ -33,7 +40,7 @@ CliRun Posefair(const std::string& args) {
 }
 
 std::string Write(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/" + name;
+  const std::string path = Scratch(name);
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }
@@ -62,8 +69,8 @@ void ExpectSameFramesAndTimestamps(const std::string& input, const std::string& 
 
 TEST(CliTest, SmoothsTheBundledFileKeepingTimestampsAndComments) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
-  const std::string out = ::testing::TempDir() + "/smoothed.txt";
-  const std::string report = ::testing::TempDir() + "/report.json";
+  const std::string out = Scratch("smoothed.txt");
+  const std::string report = Scratch("report.json");
   const CliRun r = Posefair("smooth " + in + " -o " + out + " --report " + report);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("3000 frames"));
@@ -84,7 +91,7 @@ TEST(CliTest, EverySharedFileAsItIs) {
        {"freiburg1_xyz-groundtruth.txt", "fr2_desk_groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"}) {
     const std::string in = SharedDataPath(name);
     if (in.empty()) GTEST_SKIP() << "../shared/data is not here";
-    const std::string out = ::testing::TempDir() + "/shared_out.txt";
+    const std::string out = Scratch("shared_out.txt");
     const CliRun r = Posefair("smooth " + in + " -o " + out + " --position-cutoff 5");
     ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
     ExpectSameFramesAndTimestamps(in, out);
@@ -106,7 +113,7 @@ TEST(CliTest, EurocAndCsvKeepTheirOtherColumns) {
   for (const auto& [name, text] : {std::pair<std::string, std::string>{"e.csv", euroc},
                                    {"c.csv", csv}}) {
     const std::string in = Write(name, text);
-    const std::string out = ::testing::TempDir() + "/out_" + name;
+    const std::string out = Scratch("out_" + name);
     const CliRun r = Posefair("smooth " + in + " -o " + out);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::vector<std::string> a = Lines(in), b = Lines(out);

@@ -91,7 +91,7 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   ASSERT_TRUE(CheckHealth(channel, absl::Seconds(5)).ok());
   // The CLI's health command, and smoothing through --server.
   EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " health --server " + target).c_str()), 0);
-  const std::string out = ::testing::TempDir() + "/remote_out.txt";
+  const std::string out = ::testing::TempDir() + "/remote_out_" + std::to_string(getpid()) + ".txt";
   EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " smooth " +
                          BundledDataPath("freiburg1_xyz-groundtruth.txt") + " --server " + target +
                          " -o " + out + " 2>/dev/null")

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/numbers.h"
@@ -105,6 +106,24 @@ bool NumberOption(const Args& a, const std::string& name, Set set) {
   return true;
 }
 
+// Reads an option whose value is one of `choices` into `set`; false (with a message) otherwise.
+template <typename E, typename Set>
+bool EnumOption(const Args& a, const std::string& name,
+                std::initializer_list<std::pair<const char*, E>> choices, Set set) {
+  const std::optional<std::string> v = Get(a, name);
+  if (!v) return true;
+  std::string names;
+  for (const auto& [text, value] : choices) {
+    if (*v == text) {
+      set(value);
+      return true;
+    }
+    absl::StrAppend(&names, names.empty() ? "" : " or ", text);
+  }
+  Fail(absl::StrCat("--", name, " ", *v, ": use ", names), 2);
+  return false;
+}
+
 std::string Basename(const std::string& path) {
   const size_t slash = path.find_last_of('/');
   return slash == std::string::npos ? path : path.substr(slash + 1);
@@ -152,23 +171,15 @@ int SmoothCommand(const Args& a) {
                     [&](double v) { options.set_orientation_cutoff_hz(v); })) {
     return 2;
   }
-  if (const auto m = Get(a, "method")) {
-    if (*m == "exact") {
-      options.set_method(v1::METHOD_EXACT);
-    } else if (*m == "gradient-descent") {
-      options.set_method(v1::METHOD_GRADIENT_DESCENT);
-    } else {
-      return Fail(absl::StrCat("--method ", *m, ": use exact or gradient-descent"), 2);
-    }
-  }
-  if (const auto s = Get(a, "output-sign")) {
-    if (*s == "continuous") {
-      options.set_output_sign(v1::OUTPUT_SIGN_CONTINUOUS);
-    } else if (*s == "match-input") {
-      options.set_output_sign(v1::OUTPUT_SIGN_MATCH_INPUT);
-    } else {
-      return Fail(absl::StrCat("--output-sign ", *s, ": use continuous or match-input"), 2);
-    }
+  if (!EnumOption<v1::Method>(a, "method",
+                              {{"exact", v1::METHOD_EXACT},
+                               {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
+                              [&](v1::Method m) { options.set_method(m); }) ||
+      !EnumOption<v1::OutputSign>(a, "output-sign",
+                                  {{"continuous", v1::OUTPUT_SIGN_CONTINUOUS},
+                                   {"match-input", v1::OUTPUT_SIGN_MATCH_INPUT}},
+                                  [&](v1::OutputSign o) { options.set_output_sign(o); })) {
+    return 2;
   }
 
   absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format);

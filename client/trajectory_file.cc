@@ -84,15 +84,6 @@ absl::StatusOr<FileFormat> FormatFromName(absl::string_view name) {
       absl::StrCat("unknown format '", name, "' (use tum, euroc or csv)"));
 }
 
-const char* FormatName(FileFormat format) {
-  switch (format) {
-    case FileFormat::kTum: return "tum";
-    case FileFormat::kEuroc: return "euroc";
-    case FileFormat::kCsv: return "csv";
-  }
-  return "?";
-}
-
 absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
                                                std::optional<FileFormat> format) {
   TrajectoryFile f;

@@ -26,7 +26,6 @@ enum class FileFormat {
 
 // Parses "tum", "euroc" or "csv".
 absl::StatusOr<FileFormat> FormatFromName(absl::string_view name);
-const char* FormatName(FileFormat format);
 
 struct TrajectoryFile {
   FileFormat format = FileFormat::kTum;

@@ -34,14 +34,6 @@ Timeline::Timeline(absl::Span<const double> time)
   }
 }
 
-int64_t Timeline::InstantOf(int64_t frame) const {
-  if (frame_begin_.empty()) return frame;
-  return static_cast<int64_t>(
-             std::upper_bound(frame_begin_.begin(), frame_begin_.end(), frame) -
-             frame_begin_.begin()) -
-         1;
-}
-
 double Timeline::MedianStep() const {
   if (size() < 2) return 0;
   if (uniform_) return uniform_step_;

@@ -37,8 +37,6 @@ class Timeline {
   absl::Span<const double> instants() const { return instants_; }
   // Frames [FrameBegin(j), FrameBegin(j + 1)) are the measurements of instant j.
   int64_t FrameBegin(int64_t j) const { return frame_begin_.empty() ? j : frame_begin_[j]; }
-  // The instant of frame k, O(log m) with repeated times, O(1) without.
-  int64_t InstantOf(int64_t frame) const;
 
   // h_j = t_{j+1} - t_j > 0 over instants.
   double Step(int64_t j) const { return instants_[j + 1] - instants_[j]; }

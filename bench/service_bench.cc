@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <thread>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "core/quaternion.h"
 #include "core/smoother.h"
 #include "grpcpp/grpcpp.h"
+#include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"
 #include "server/track_codec.h"
 
@@ -50,6 +52,9 @@ v1::Track MakeTrack(int n) {
 
 int main() {
   using namespace posefair;
+  // As posefair-server does by default (--retained_heap_mb=256); BENCH_GLIBC_HEAP=1 shows
+  // the difference.
+  if (std::getenv("BENCH_GLIBC_HEAP") == nullptr) RetainFreedHeap(size_t{256} << 20);
   WorkerPool pool(1);
   MotionSmootherService service(pool, ServiceLimits());
   grpc::ServerBuilder builder;
@@ -75,7 +80,7 @@ int main() {
     const v1::Track& t = request.tracks(0);
     // Paired runs, so both sides see the same machine state; the best and the median pair.
     std::vector<double> cores, rpcs, ratios;
-    const int reps = n >= 100000 ? 9 : 31;
+    const int reps = n >= 100000 ? 15 : 31;
     for (int r = 0; r < reps; ++r) {
       v1::Track out;
       const double a = Now();

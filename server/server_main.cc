@@ -18,6 +18,7 @@
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/resource_quota.h"
+#include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "Address to listen on (host:port).");
@@ -32,6 +33,9 @@ ABSL_FLAG(int, max_concurrent_rpcs, 64,
           "Calls served at once (gRPC's thread limit); more wait or get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(double, grace_seconds, 10,
           "On SIGTERM/SIGINT, how long in-flight calls may take to finish before being cancelled.");
+ABSL_FLAG(int, retained_heap_mb, 256,
+          "Free heap kept mapped per allocator arena for the next calls (0: glibc's default, "
+          "which returns it to the kernel and makes each large call fault its memory back in).");
 
 namespace {
 
@@ -49,6 +53,8 @@ int main(int argc, char** argv) {
   absl::SetFlagsUsageConfig(usage);
   absl::SetProgramUsageMessage("posefair-server --listen=HOST:PORT [flags]");
   absl::ParseCommandLine(argc, argv);
+  const size_t retained_mb = static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_retained_heap_mb)));
+  posefair::RetainFreedHeap(retained_mb << 20);
 
   int threads = absl::GetFlag(FLAGS_worker_threads);
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

@@ -16,20 +16,24 @@ bool Usable(absl::Span<const double> weight, size_t k) { return weight.empty() |
 
 }  // namespace
 
+void SignOutput(OutputSign mode, const double* input, const double* previous, double* q) {
+  double reference_dot;
+  if (mode == OutputSign::kMatchInput && input != nullptr) {
+    reference_dot = Dot(q, input);
+  } else if (previous != nullptr) {
+    reference_dot = Dot(q, previous);
+  } else {
+    reference_dot = q[0];  // the first frame: w >= 0
+  }
+  if (reference_dot < 0) Negate(q);
+}
+
 void ApplyOutputSign(OutputSign mode, absl::Span<const double> in, absl::Span<const double> weight,
                      absl::Span<double> out) {
   const size_t n = out.size() / 4;
   for (size_t k = 0; k < n; ++k) {
-    double* q = &out[4 * k];
-    double reference_dot;
-    if (mode == OutputSign::kMatchInput && Usable(weight, k)) {
-      reference_dot = Dot(q, &in[4 * k]);
-    } else if (k > 0) {
-      reference_dot = Dot(q, &out[4 * (k - 1)]);
-    } else {
-      reference_dot = q[0];  // the first frame: w >= 0
-    }
-    if (reference_dot < 0) Negate(q);
+    SignOutput(mode, Usable(weight, k) ? &in[4 * k] : nullptr,
+               k > 0 ? &out[4 * (k - 1)] : nullptr, &out[4 * k]);
   }
 }
 

@@ -16,6 +16,11 @@ namespace posefair {
 void ApplyOutputSign(OutputSign mode, absl::Span<const double> in, absl::Span<const double> weight,
                      absl::Span<double> out);
 
+// The same rule for one output quaternion q (w, x, y, z): `input` is its usable input or
+// nullptr (missing), `previous` the previous output or nullptr (first frame). Streams sign each
+// frame as they emit it.
+void SignOutput(OutputSign mode, const double* input, const double* previous, double* q);
+
 // Frames k whose input quaternion has a negative dot product with frame k-1's (both with
 // weight > 0).
 int64_t CountSignFlips(absl::Span<const double> in, absl::Span<const double> weight);

@@ -8,11 +8,9 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/curve_fairing.h"
 #include "core/cutoff.h"
-#include "core/gradient_descent.h"
 #include "core/initial_guess.h"
-#include "core/orientation_fairing.h"
-#include "core/position_fairing.h"
 #include "core/quaternion.h"
 #include "core/sign.h"
 #include "core/timeline.h"
@@ -29,12 +27,6 @@ SolverControl ControlFor(const SmoothingOptions& o) {
                                                   : kDefaultGradientDescentIterations;
   c.cancelled = o.cancelled;
   return c;
-}
-
-double Norm(absl::Span<const double> v) {
-  double s = 0;
-  for (double e : v) s += e * e;
-  return std::sqrt(s);
 }
 
 // Where the unknowns live: the output itself when every frame is its own instant (no copy),
@@ -128,16 +120,8 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     for (size_t k = 0; k < in.frames(); ++k) {
       if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
     }
-  } else if (o.method == Method::kExact) {
-    s.energy_before = EvaluatePositions(PositionProblem{&tl, {}, {}, 0}, x).energy;
-    if (absl::Status st = SolvePositionsExact(problem, {}, x); !st.ok()) return st;
-    const ObjectiveTerms t = EvaluatePositions(problem, x, {}, &s.gradient_norm);
-    s.iterations = 1;
-    s.converged = true;
-    TakeTerms(t, s);
-    buffer.Scatter();
   } else {
-    absl::StatusOr<SolverReport> r = DescendPositions(problem, {}, ControlFor(o), x);
+    absl::StatusOr<SolverReport> r = FairPositionInstants(problem, {}, o.method, ControlFor(o), x);
     if (!r.ok()) return r.status();
     CopySolverReport(*r, s);
     buffer.Scatter();
@@ -161,38 +145,11 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
         StoreQuat(LoadQuat(&in.orientation[4 * k]).normalized(), &out[4 * k]);
       }
     }
-  } else if (*beta > 0) {
-    const SolverControl control = ControlFor(o);
-    absl::StatusOr<SolverReport> r = o.method == Method::kExact
-                                         ? SolveOrientationsExact(problem, {}, control, x)
-                                         : DescendOrientations(problem, {}, control, x);
+  } else {
+    absl::StatusOr<SolverReport> r =
+        FairOrientationInstants(problem, {}, o.method, ControlFor(o), x);
     if (!r.ok()) return r.status();
     CopySolverReport(*r, s);
-    buffer.Scatter();
-  } else {
-    // beta = 0: observed instants are their own data (or the mean of their frames) and only
-    // missing instants move, minimising the energy between them (the beta -> 0 limit).
-    const SolverControl control = ControlFor(o);
-    s.energy_before = LinearizeOrientation(problem, x).energy;
-    std::vector<uint8_t> fixed = ObservedInstants(tl, in.weight);
-    if (tl.has_repeated_times()) {
-      // First the per-instant means: D alone, missing instants held still.
-      std::vector<uint8_t> missing(fixed.size());
-      for (size_t j = 0; j < fixed.size(); ++j) missing[j] = !fixed[j];
-      absl::StatusOr<SolverReport> r = SolveOrientationsExact(problem, missing, control, x);
-      if (!r.ok()) return r.status();
-    }
-    const OrientationProblem fill{&tl, {}, {}, 1.0};
-    absl::StatusOr<SolverReport> r = o.method == Method::kExact
-                                         ? SolveOrientationsExact(fill, fixed, control, x)
-                                         : DescendOrientations(fill, fixed, control, x);
-    if (!r.ok()) return r.status();
-    s.iterations = r->iterations;
-    s.converged = r->converged;
-    std::vector<double> grad(3 * tl.size());
-    const ObjectiveTerms t = LinearizeOrientation(problem, x, absl::MakeSpan(grad));
-    s.gradient_norm = Norm(grad);
-    TakeTerms(t, s);
     buffer.Scatter();
   }
   ApplyOutputSign(o.output_sign, in.orientation, in.weight, out);

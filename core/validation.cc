@@ -38,6 +38,49 @@ absl::Status CheckCutoff(const std::optional<double>& value, const char* name) {
 
 }  // namespace
 
+absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous_time,
+                           double w, const double* position, const double* orientation) {
+  if (!std::isfinite(time)) {
+    return FrameError(k, "time", absl::StrCat("not finite (", time, ")"));
+  }
+  if (previous_time && time < *previous_time) {
+    return FrameError(k, "time",
+                      absl::StrCat(time, " s is before the previous frame's ", *previous_time,
+                                   " s (times must not decrease)"));
+  }
+  if (!std::isfinite(w) || w < 0) {
+    return FrameError(k, "weight", absl::StrCat("must be finite and >= 0, got ", w));
+  }
+  if (w == 0) return absl::OkStatus();  // a missing frame: its values are ignored
+  if (position != nullptr) {
+    for (int d = 0; d < 3; ++d) {
+      if (!std::isfinite(position[d])) {
+        return FrameError(k, "position", absl::StrCat("component ", std::string(1, "xyz"[d]),
+                                                      " not finite (", position[d], ")"));
+      }
+    }
+  }
+  if (orientation != nullptr) {
+    double n2 = 0;
+    for (int d = 0; d < 4; ++d) {
+      const double v = orientation[d];
+      if (!std::isfinite(v)) {
+        return FrameError(k, "orientation", absl::StrCat("component ", std::string(1, "wxyz"[d]),
+                                                         " not finite (", v, ")"));
+      }
+      n2 += v * v;
+    }
+    if (n2 == 0) return FrameError(k, "orientation", "zero quaternion");
+    const double norm = std::sqrt(n2);
+    if (std::abs(norm - 1) > kQuaternionNormTolerance) {
+      return FrameError(k, "orientation",
+                        absl::StrCat("norm ", norm, " is off from 1 by more than ",
+                                     kQuaternionNormTolerance, " (not a unit quaternion)"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateTrack(const TrackView& t) {
   const size_t n = t.frames();
   if (!t.position.empty() && t.position.size() != 3 * n) {
@@ -53,45 +96,11 @@ absl::Status ValidateTrack(const TrackView& t) {
     return absl::InvalidArgumentError("track has neither position nor orientation values");
   }
   for (size_t k = 0; k < n; ++k) {
-    if (!std::isfinite(t.time[k])) {
-      return FrameError(k, "time", absl::StrCat("not finite (", t.time[k], ")"));
-    }
-    if (k > 0 && t.time[k] < t.time[k - 1]) {
-      return FrameError(k, "time",
-                        absl::StrCat(t.time[k], " s is before the previous frame's ",
-                                     t.time[k - 1], " s (times must not decrease)"));
-    }
-    const double w = t.weight.empty() ? 1.0 : t.weight[k];
-    if (!std::isfinite(w) || w < 0) {
-      return FrameError(k, "weight", absl::StrCat("must be finite and >= 0, got ", w));
-    }
-    if (w == 0) continue;  // a missing frame: its values are ignored
-    if (!t.position.empty()) {
-      for (int d = 0; d < 3; ++d) {
-        if (!std::isfinite(t.position[3 * k + d])) {
-          return FrameError(k, "position", absl::StrCat("component ", std::string(1, "xyz"[d]), " not finite (",
-                                                        t.position[3 * k + d], ")"));
-        }
-      }
-    }
-    if (!t.orientation.empty()) {
-      double n2 = 0;
-      for (int d = 0; d < 4; ++d) {
-        const double v = t.orientation[4 * k + d];
-        if (!std::isfinite(v)) {
-          return FrameError(k, "orientation",
-                            absl::StrCat("component ", std::string(1, "wxyz"[d]), " not finite (", v, ")"));
-        }
-        n2 += v * v;
-      }
-      if (n2 == 0) return FrameError(k, "orientation", "zero quaternion");
-      const double norm = std::sqrt(n2);
-      if (std::abs(norm - 1) > kQuaternionNormTolerance) {
-        return FrameError(k, "orientation",
-                          absl::StrCat("norm ", norm, " is off from 1 by more than ",
-                                       kQuaternionNormTolerance, " (not a unit quaternion)"));
-      }
-    }
+    const absl::Status s = ValidateFrame(
+        k, t.time[k], k > 0 ? std::optional<double>(t.time[k - 1]) : std::nullopt,
+        t.weight.empty() ? 1.0 : t.weight[k], t.position.empty() ? nullptr : &t.position[3 * k],
+        t.orientation.empty() ? nullptr : &t.orientation[4 * k]);
+    if (!s.ok()) return s;
   }
   return absl::OkStatus();
 }

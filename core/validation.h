@@ -3,6 +3,9 @@
 #ifndef POSEFAIR_CORE_VALIDATION_H_
 #define POSEFAIR_CORE_VALIDATION_H_
 
+#include <cstddef>
+#include <optional>
+
 #include "absl/status/status.h"
 #include "core/options.h"
 #include "core/track.h"
@@ -17,6 +20,13 @@ inline constexpr double kQuaternionNormTolerance = 1e-3;
 // and quaternions finite and quaternions of unit norm (within tolerance) wherever the weight is
 // positive (weight-0 frames may hold anything, NaN included: they are missing).
 absl::Status ValidateTrack(const TrackView& track);
+
+// The per-frame rules of ValidateTrack for frame `index` (its number in the message): time
+// finite and not before previous_time, weight, and where the weight is positive the position
+// (3 values, or nullptr when the track has none) and orientation (w, x, y, z, or nullptr).
+// Streams check each frame as it arrives with it.
+absl::Status ValidateFrame(size_t index, double time, std::optional<double> previous_time,
+                           double weight, const double* position, const double* orientation);
 
 // Weights and cutoffs finite and >= 0 (cutoffs > 0), not both a weight and a cutoff for one
 // curve, tolerance >= 0, max_iterations >= 0. Nyquist limits need the track's steps and are

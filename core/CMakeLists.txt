@@ -1,16 +1,20 @@
 # posefair_core: the fairing math (Eigen + Abseil only; no gRPC, protobuf or files).
 add_library(posefair_core
   banded.cc
+  curve_fairing.cc
   cutoff.cc
   energy_band.cc
+  fixed_lag_smoother.cc
   gradient_descent.cc
   initial_guess.cc
+  one_euro_filter.cc
   orientation_fairing.cc
   orientation_objective.cc
   position_fairing.cc
   position_objective.cc
   sign.cc
   smoother.cc
+  stream_smoother.cc
   timeline.cc
   validation.cc
 )

@@ -1,6 +1,8 @@
 set(POSEFAIR_CORE_TESTS
   banded_test
   cutoff_test
+  fixed_lag_smoother_test
+  one_euro_filter_test
   orientation_fairing_test
   position_fairing_test
   quaternion_test

@@ -13,14 +13,8 @@ namespace {
 
 constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
-// The bundled copy is the same file as ../shared/data/freiburg1_xyz-groundtruth.txt.
-Curve Freiburg() {
-  const std::string shared = SharedDataPath("freiburg1_xyz-groundtruth.txt");
-  return LoadTum(shared.empty() ? BundledDataPath("freiburg1_xyz-groundtruth.txt") : shared);
-}
-
 TEST(SmootherTest, RealMotionCaptureWithNoiseComesOutCloser) {
-  const Curve clean = Freiburg();
+  const Curve clean = FreiburgXyz();
   ASSERT_EQ(clean.frames(), 3000u);
   Curve noisy = clean;
   AddNoise(noisy, 2026, 0.002, 0.5 / kDeg);

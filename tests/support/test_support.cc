@@ -1,6 +1,7 @@
 // Test helpers: data paths from the environment ctest sets, noise, quality measures.
 #include "tests/support/test_support.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -32,6 +33,11 @@ Curve LoadTum(const std::string& path) {
   c.position = t->position;
   c.orientation = t->orientation;
   return c;
+}
+
+Curve FreiburgXyz() {
+  const std::string shared = SharedDataPath("freiburg1_xyz-groundtruth.txt");
+  return LoadTum(shared.empty() ? BundledDataPath("freiburg1_xyz-groundtruth.txt") : shared);
 }
 
 Curve SyntheticCurve(int n, double h, bool position, bool orientation) {
@@ -70,6 +76,35 @@ Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summ
       TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)});
   EXPECT_TRUE(s.ok()) << s.status();
   if (s.ok() && summary != nullptr) *summary = *s;
+  return out;
+}
+
+StreamFrame FrameOf(const Curve& c, size_t k) {
+  StreamFrame f;
+  f.time = c.time[k];
+  f.weight = c.weight.empty() ? 1.0 : c.weight[k];
+  if (!c.position.empty()) std::copy_n(&c.position[3 * k], 3, f.position.data());
+  if (!c.orientation.empty()) std::copy_n(&c.orientation[4 * k], 4, f.orientation.data());
+  return f;
+}
+
+Curve RunStream(StreamSmoother& smoother, const Curve& c) {
+  Curve out = c;
+  std::vector<StreamFrame> frames;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const absl::Status s = smoother.Push(FrameOf(c, k), frames);
+    EXPECT_TRUE(s.ok()) << s;
+    if (!s.ok()) return out;
+  }
+  const absl::Status s = smoother.Flush(frames);
+  EXPECT_TRUE(s.ok()) << s;
+  EXPECT_EQ(frames.size(), c.frames());
+  EXPECT_EQ(smoother.pending(), 0);
+  for (size_t k = 0; k < std::min(frames.size(), c.frames()); ++k) {
+    EXPECT_EQ(frames[k].time, c.time[k]) << "frame " << k;  // own time, in order
+    if (!c.position.empty()) std::copy_n(frames[k].position.data(), 3, &out.position[3 * k]);
+    if (!c.orientation.empty()) std::copy_n(frames[k].orientation.data(), 4, &out.orientation[4 * k]);
+  }
   return out;
 }
 

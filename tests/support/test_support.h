@@ -9,6 +9,7 @@
 
 #include "core/options.h"
 #include "core/quaternion.h"
+#include "core/stream_smoother.h"
 #include "core/summary.h"
 #include "core/track.h"
 
@@ -32,6 +33,10 @@ std::string BundledDataPath(const std::string& name);
 // Reads a TUM file; fails the calling test on error.
 Curve LoadTum(const std::string& path);
 
+// freiburg1_xyz ground truth (3000 frames): ../shared/data's copy, else the bundled one (the
+// same file).
+Curve FreiburgXyz();
+
 // A smooth synthetic motion of n frames at step h: positions in metres, rotations of a few
 // radians in total, both with curvature everywhere.
 Curve SyntheticCurve(int n, double h, bool position = true, bool orientation = true);
@@ -42,6 +47,12 @@ void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad);
 
 // Smooths c with the core, failing the test on error; summary optional.
 Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summary = nullptr);
+
+// Frame k of c as a live frame.
+StreamFrame FrameOf(const Curve& c, size_t k);
+// Pushes every frame of c, flushes, and returns what came out as a curve; fails the test on an
+// error, a lost or duplicated frame, or a frame out of order or with another time.
+Curve RunStream(StreamSmoother& smoother, const Curve& c);
 
 double PositionRmse(const Curve& a, const Curve& b);
 double AngleRms(const Curve& a, const Curve& b);  // radians

@@ -15,10 +15,6 @@ namespace {
 // Frames per request chunk: 64 bytes of payload per frame (time, x y z, w x y z, weight).
 constexpr int kFramesPerChunk = 40000;
 
-absl::Status FromGrpc(const grpc::Status& s) {
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
-}
-
 void SetDeadline(grpc::ClientContext& context, absl::Duration timeout) {
   context.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(timeout));
 }
@@ -31,6 +27,10 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
 }
 
 }  // namespace
+
+absl::Status FromGrpcStatus(const grpc::Status& s) {
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+}
 
 Client::Client(std::shared_ptr<grpc::Channel> channel)
     : stub_(v1::MotionSmoother::NewStub(std::move(channel))) {}
@@ -48,7 +48,7 @@ absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& 
   SetDeadline(context, timeout);
   v1::SmoothResponse response;
   const grpc::Status status = stub_->Smooth(&context, request, &response);
-  if (!status.ok()) return FromGrpc(status);
+  if (!status.ok()) return FromGrpcStatus(status);
   return response;
 }
 
@@ -92,7 +92,7 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunked(const std::vector<v1::T
     if (reply.has_diagnostics()) *response.add_diagnostics() = reply.diagnostics();
   }
   const grpc::Status status = stream->Finish();
-  if (!status.ok()) return FromGrpc(status);
+  if (!status.ok()) return FromGrpcStatus(status);
   if (response.tracks_size() != static_cast<int>(tracks.size())) {
     return absl::InternalError(absl::StrCat("the server returned ", response.tracks_size(),
                                             " tracks for ", tracks.size()));
@@ -107,7 +107,7 @@ absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Du
   grpc::health::v1::HealthCheckRequest request;
   grpc::health::v1::HealthCheckResponse response;
   const grpc::Status status = health->Check(&context, request, &response);
-  if (!status.ok()) return FromGrpc(status);
+  if (!status.ok()) return FromGrpcStatus(status);
   if (response.status() != grpc::health::v1::HealthCheckResponse::SERVING) {
     return absl::UnavailableError("the server is not SERVING");
   }

@@ -37,6 +37,9 @@ class Client {
   size_t max_message_bytes_ = 3u << 20;  // margin under 4 MiB for framing
 };
 
+// A gRPC status as the absl status of the same code and message.
+absl::Status FromGrpcStatus(const grpc::Status& status);
+
 // Asks the grpc.health.v1 service whether the server is SERVING.
 absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout);
 

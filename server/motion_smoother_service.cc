@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/smoother.h"
+#include "server/stream_session.h"
 #include "server/track_codec.h"
 
 namespace posefair {
@@ -34,6 +35,7 @@ const char* CodeName(grpc::StatusCode code) {
     case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
     case grpc::StatusCode::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
     case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
+    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
     default: return "INTERNAL";
   }
 }
@@ -84,6 +86,23 @@ template <typename T>
 void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int end,
                  google::protobuf::RepeatedField<T>* to) {
   to->Add(from.begin() + begin, from.begin() + end);
+}
+
+grpc::Status FromAbsl(const absl::Status& s) {
+  return grpc::Status(ToGrpc(s.code()), std::string(s.message()));
+}
+
+// Sends what the session has queued; false when the client has gone.
+bool WriteQueued(StreamSession& session, std::chrono::steady_clock::time_point received,
+                 grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) {
+  v1::StreamResponse response;
+  while (session.NextResponse(kFramesPerChunk, &response)) {
+    response.mutable_stats()->set_handling_seconds(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - received).count());
+    if (!stream->Write(response)) return false;
+    response.Clear();
+  }
+  return true;
 }
 
 }  // namespace
@@ -247,6 +266,58 @@ grpc::Status MotionSmootherService::SmoothChunked(
       begin = end;
     } while (begin < n);
   }
+  return log.Finish(grpc::Status::OK);
+}
+
+grpc::Status MotionSmootherService::SmoothStream(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) {
+  CallLog log("SmoothStream");
+  if (draining_) return log.Finish(Draining());
+  const InFlight in_flight(in_flight_);
+  const gpr_timespec deadline = context->raw_deadline();
+  auto ended = [&](const StreamSession* session) {
+    if (session != nullptr) log.Count(session->tracks(), session->frames_in());
+    return Expired(deadline) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
+                             : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  };
+  v1::StreamRequest request;
+  if (!stream->Read(&request)) {
+    return log.Finish(context->IsCancelled() ? ended(nullptr) : grpc::Status::OK);
+  }
+  if (!request.has_config()) {
+    return log.Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                   "message 0: the first message must carry the config"));
+  }
+  absl::StatusOr<std::unique_ptr<StreamSession>> created = StreamSession::Create(
+      request.config(), limits_.max_tracks_per_request,
+      [context, deadline] { return context->IsCancelled() || Expired(deadline); });
+  if (!created.ok()) return log.Finish(FromAbsl(created.status()));
+  StreamSession& session = **created;
+  int64_t index = 0;
+  do {
+    const auto received = std::chrono::steady_clock::now();
+    if (index > 0 && request.has_config()) {
+      log.Count(session.tracks(), session.frames_in());
+      return log.Finish(grpc::Status(
+          grpc::StatusCode::INVALID_ARGUMENT,
+          absl::StrCat("message ", index, ": the config belongs in the first message only")));
+    }
+    const absl::Status taken = session.Take(request);
+    // Frames that became final before a bad one still go out, then the error.
+    if (!WriteQueued(session, received, stream)) return log.Finish(ended(&session));
+    if (!taken.ok()) {
+      log.Count(session.tracks(), session.frames_in());
+      if (taken.code() == absl::StatusCode::kCancelled) return log.Finish(ended(nullptr));
+      return log.Finish(FromAbsl(taken));
+    }
+    ++index;
+  } while (stream->Read(&request));
+  log.Count(session.tracks(), session.frames_in());
+  if (context->IsCancelled()) return log.Finish(ended(nullptr));
+  const auto finished = std::chrono::steady_clock::now();
+  if (absl::Status s = session.Finish(); !s.ok()) return log.Finish(FromAbsl(s));
+  if (!WriteQueued(session, finished, stream)) return log.Finish(ended(nullptr));
   return log.Finish(grpc::Status::OK);
 }
 

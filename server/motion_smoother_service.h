@@ -33,6 +33,13 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
       grpc::ServerContext* context,
       grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) override;
 
+  // Live smoothing; see the proto. Frames are read, smoothed and written back in turn, so a
+  // client that stops reading stops the server reading too (gRPC flow control), and nothing
+  // queues without bound.
+  grpc::Status SmoothStream(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) override;
+
   // Calls inside a handler right now; a draining server waits for this to reach 0.
   int in_flight() const { return in_flight_.load(); }
   // From now on new calls get UNAVAILABLE ("shutting down") at once, so clients retry

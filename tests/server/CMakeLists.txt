@@ -10,3 +10,8 @@ target_compile_definitions(server_process_test PRIVATE
   POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>" POSEFAIR_CLI="$<TARGET_FILE:posefair>")
 add_dependencies(server_process_test posefair-server posefair)
 gtest_discover_tests(server_process_test)
+
+add_executable(smooth_stream_test smooth_stream_test.cc)
+target_link_libraries(smooth_stream_test PRIVATE posefair_service posefair_client
+                      posefair_proto_support GTest::gtest_main GTest::gmock)
+gtest_discover_tests(smooth_stream_test)

@@ -13,6 +13,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"
+#include "tests/support/service_fixture.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -20,38 +21,14 @@ namespace {
 
 using ::testing::HasSubstr;
 
-
-class ServiceTest : public ::testing::Test {
+class ServiceTest : public ServiceFixture {
  protected:
-  void SetUp() override { Start(ServiceLimits()); }
-
-  void Start(ServiceLimits limits) {
-    server_.reset();
-    service_ = std::make_unique<MotionSmootherService>(pool_, limits);
-    grpc::EnableDefaultHealthCheckService(true);
-    grpc::ServerBuilder builder;
-    int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    builder.RegisterService(service_.get());
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(server_, nullptr);
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                   grpc::InsecureChannelCredentials());
-    stub_ = v1::MotionSmoother::NewStub(channel_);
-  }
-
   grpc::Status Call(const v1::SmoothRequest& request, v1::SmoothResponse* response,
                     std::chrono::milliseconds timeout = std::chrono::seconds(60)) {
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() + timeout);
     return stub_->Smooth(&context, request, response);
   }
-
-  WorkerPool pool_{2};
-  std::unique_ptr<MotionSmootherService> service_;
-  std::unique_ptr<grpc::Server> server_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::MotionSmoother::Stub> stub_;
 };
 
 TEST_F(ServiceTest, MultiTrackRoundTripEqualsTheCore) {
@@ -258,13 +235,6 @@ TEST_F(ServiceTest, HealthServiceAnswersServing) {
   grpc::health::v1::HealthCheckResponse response;
   ASSERT_TRUE(health->Check(&context, request, &response).ok());
   EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING);
-}
-
-TEST_F(ServiceTest, StreamingIsNotYetImplemented) {
-  grpc::ClientContext context;
-  auto stream = stub_->SmoothStream(&context);
-  stream->WritesDone();
-  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNIMPLEMENTED);
 }
 
 }  // namespace

@@ -1,0 +1,278 @@
+// SmoothStream over a real loopback server: exactly-once per track in order with own times,
+// results equal to the core's live smoothers, the flush on half-close, errors naming track and
+// frame, invalid frames as missing, stats, flow control against a slow reader, cancellation.
+#include <atomic>
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "client/live_stream.h"
+#include "core/fixed_lag_smoother.h"
+#include "core/one_euro_filter.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/proto_support.h"
+#include "tests/support/service_fixture.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+// What came back: frames per track in arrival order, and the last stats per track.
+struct Received {
+  std::mutex mu;
+  std::map<std::string, v1::Track> tracks;
+  std::map<std::string, v1::TrackStreamStats> stats;
+  int responses = 0;
+
+  LiveStream::ResponseHandler Handler() {
+    return [this](const v1::StreamResponse& r) {
+      std::lock_guard<std::mutex> lock(mu);
+      ++responses;
+      for (const v1::Track& t : r.frames()) {
+        v1::Track& all = tracks[t.name()];
+        all.set_name(t.name());
+        all.mutable_time()->MergeFrom(t.time());
+        all.mutable_position()->MergeFrom(t.position());
+        all.mutable_orientation()->MergeFrom(t.orientation());
+      }
+      for (const v1::TrackStreamStats& s : r.stats().tracks()) stats[s.name()] = s;
+    };
+  }
+};
+
+// Frames [begin, end) of c as one run of track `name`.
+v1::Track FramesOf(const Curve& c, const std::string& name, size_t begin, size_t end) {
+  v1::Track t;
+  t.set_name(name);
+  for (size_t k = begin; k < end; ++k) {
+    t.add_time(c.time[k]);
+    if (!c.position.empty()) t.mutable_position()->Add(&c.position[3 * k], &c.position[3 * k + 3]);
+    if (!c.orientation.empty()) {
+      t.mutable_orientation()->Add(&c.orientation[4 * k], &c.orientation[4 * k + 4]);
+    }
+    if (!c.weight.empty()) t.add_weight(c.weight[k]);
+  }
+  return t;
+}
+
+class StreamTest : public ServiceFixture {
+ protected:
+  // Sends the curves interleaved in runs of 1, 2, 3, ... frames, then finishes.
+  absl::Status Stream(const v1::StreamConfig& config,
+                      const std::vector<std::pair<std::string, const Curve*>>& curves,
+                      Received& received) {
+    absl::StatusOr<std::unique_ptr<LiveStream>> s =
+        LiveStream::Open(*stub_, config, received.Handler());
+    if (!s.ok()) return s.status();
+    std::vector<size_t> next(curves.size(), 0);
+    for (size_t run = 1, more = 1; more;) {
+      more = 0;
+      v1::StreamRequest request;
+      for (size_t i = 0; i < curves.size(); ++i) {
+        const size_t end = std::min(curves[i].second->frames(), next[i] + run);
+        if (end > next[i]) *request.add_frames() = FramesOf(*curves[i].second, curves[i].first, next[i], end);
+        next[i] = end;
+        more |= end < curves[i].second->frames();
+      }
+      run = run % 5 + 1;
+      if (!(*s)->Send(request)) break;
+    }
+    return (*s)->Finish();
+  }
+};
+
+v1::StreamConfig FixedLag(double lag) {
+  v1::StreamConfig c;
+  c.set_method(v1::STREAM_METHOD_FIXED_LAG);
+  c.set_lag_seconds(lag);
+  c.mutable_options()->set_alpha(1e-6);
+  c.mutable_options()->set_beta(2e-6);
+  return c;
+}
+
+void ExpectSameFrames(const v1::Track& got, const Curve& sent, const Curve& expected) {
+  ASSERT_EQ(got.time_size(), static_cast<int>(sent.frames())) << got.name();
+  for (int k = 0; k < got.time_size(); ++k) ASSERT_EQ(got.time(k), sent.time[k]) << k;
+  ASSERT_EQ(got.position_size(), static_cast<int>(expected.position.size()));
+  ASSERT_EQ(got.orientation_size(), static_cast<int>(expected.orientation.size()));
+  for (size_t i = 0; i < expected.position.size(); ++i) {
+    EXPECT_NEAR(got.position(i), expected.position[i], 1e-12) << got.name() << " " << i;
+  }
+  for (size_t i = 0; i < expected.orientation.size(); ++i) {
+    EXPECT_NEAR(got.orientation(i), expected.orientation[i], 1e-12) << got.name() << " " << i;
+  }
+}
+
+TEST_F(StreamTest, EveryFrameOnceInOrderAndEqualToTheCore) {
+  Curve head = SyntheticCurve(400, 0.01);
+  AddNoise(head, 1, 0.002, 0.01);
+  Curve hand = SyntheticCurve(250, 0.004, false, true);  // orientation only, another rate
+  AddNoise(hand, 2, 0, 0.02);
+  Received got;
+  const v1::StreamConfig config = FixedLag(0.05);
+  ASSERT_TRUE(Stream(config, {{"head", &head}, {"hand", &hand}}, got).ok());
+  FixedLagOptions o;
+  o.smoothing.alpha = 1e-6;
+  o.smoothing.beta = 2e-6;
+  o.lag_seconds = 0.05;
+  auto core_head = FixedLagSmoother::Create({true, true}, o);
+  auto core_hand = FixedLagSmoother::Create({false, true}, o);
+  ExpectSameFrames(got.tracks["head"], head, RunStream(**core_head, head));
+  ExpectSameFrames(got.tracks["hand"], hand, RunStream(**core_hand, hand));
+  const v1::TrackStreamStats& s = got.stats["head"];
+  EXPECT_EQ(s.frames_in(), 400);
+  EXPECT_EQ(s.frames_out(), 400);
+  EXPECT_EQ(s.pending_frames(), 0);
+  EXPECT_EQ(s.alpha(), 1e-6);
+  EXPECT_GT(s.solve_seconds_per_frame(), 0);
+}
+
+TEST_F(StreamTest, OneEuroEqualsTheCoreAndAnswersEveryMessage) {
+  Curve head = SyntheticCurve(300, 0.01);
+  AddNoise(head, 3, 0.002, 0.01);
+  v1::StreamConfig config;
+  config.set_method(v1::STREAM_METHOD_ONE_EURO);
+  config.set_one_euro_min_cutoff_hz(2);
+  config.add_track_names("head");
+  Received got;
+  ASSERT_TRUE(Stream(config, {{"head", &head}}, got).ok());
+  OneEuroOptions o;
+  o.min_cutoff_hz = 2;
+  auto core = OneEuroFilter::Create({true, true}, o);
+  ExpectSameFrames(got.tracks["head"], head, RunStream(**core, head));
+}
+
+TEST_F(StreamTest, BadFrameEndsTheStreamNamingTrackFrameAndField) {
+  Curve head = SyntheticCurve(100, 0.01);
+  head.position[3 * 57 + 1] = NAN;
+  Received got;
+  const absl::Status s = Stream(FixedLag(0.05), {{"head", &head}}, got);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("track \"head\", frame 57, field position"));
+  // The frames final before it came back (57 - 5 of them at a 0.05 s lag), none twice.
+  EXPECT_EQ(got.tracks["head"].time_size(), 52);
+}
+
+TEST_F(StreamTest, InvalidFramesAsMissingAreCountedAndStillComeBack) {
+  Curve head = SyntheticCurve(100, 0.01);
+  head.position[3 * 20] = INFINITY;
+  head.orientation[4 * 40] = 7;  // not unit
+  v1::StreamConfig config = FixedLag(0.05);
+  config.set_invalid_frames_as_missing(true);
+  Received got;
+  ASSERT_TRUE(Stream(config, {{"head", &head}}, got).ok());
+  EXPECT_EQ(got.tracks["head"].time_size(), 100);
+  EXPECT_EQ(got.stats["head"].invalid_frames(), 2);
+  for (double v : got.tracks["head"].position()) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST_F(StreamTest, ConfigAndFramingErrors) {
+  Curve head = SyntheticCurve(20, 0.01);
+  Received got;
+  v1::StreamConfig bad = FixedLag(-1);
+  EXPECT_THAT(Stream(bad, {{"head", &head}}, got).message(), HasSubstr("lag_seconds"));
+  bad = FixedLag(0.05);
+  bad.add_track_names("left");
+  const absl::Status unknown = Stream(bad, {{"head", &head}}, got);
+  EXPECT_EQ(unknown.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(unknown.message(), HasSubstr("\"head\": not among the config's track_names"));
+  bad = FixedLag(0.05);
+  bad.set_one_euro_min_cutoff_hz(-2);
+  bad.set_method(v1::STREAM_METHOD_ONE_EURO);
+  EXPECT_THAT(Stream(bad, {{"head", &head}}, got).message(), HasSubstr("one_euro_min_cutoff_hz"));
+
+  // Columns that change within a track, and a config sent twice.
+  absl::StatusOr<std::unique_ptr<LiveStream>> s =
+      LiveStream::Open(*stub_, FixedLag(0.05), got.Handler());
+  ASSERT_TRUE(s.ok());
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(head, "head", 0, 5);
+  ASSERT_TRUE((*s)->Send(request));
+  request.clear_frames();
+  v1::Track no_position = FramesOf(head, "head", 5, 8);
+  no_position.clear_position();
+  *request.add_frames() = no_position;
+  (*s)->Send(request);
+  const absl::Status columns = (*s)->Finish();
+  EXPECT_EQ(columns.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(columns.message(), HasSubstr("track \"head\", frame 5: carries other columns"));
+
+  s = LiveStream::Open(*stub_, FixedLag(0.05), got.Handler());
+  ASSERT_TRUE(s.ok());
+  v1::StreamRequest again;
+  *again.mutable_config() = FixedLag(0.05);
+  (*s)->Send(again);
+  EXPECT_THAT((*s)->Finish().message(), HasSubstr("message 1: the config belongs in the first"));
+}
+
+TEST_F(StreamTest, FirstMessageWithoutConfigIsRefused) {
+  grpc::ClientContext context;
+  auto call = stub_->SmoothStream(&context);
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(SyntheticCurve(5, 0.01), "head", 0, 5);
+  call->Write(request);
+  call->WritesDone();
+  const grpc::Status s = call->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("first message must carry the config"));
+}
+
+// A client that does not read stalls the server's writes, which stalls its reads, which stalls
+// the client's writes: what is in flight stays bounded by the transport's windows.
+TEST_F(StreamTest, SlowReaderIsHeldBackByFlowControl) {
+  const Curve c = SyntheticCurve(1000, 0.001);
+  v1::StreamConfig config;
+  config.set_method(v1::STREAM_METHOD_ONE_EURO);  // every message answered at once
+  std::atomic<bool> reading{false};
+  std::atomic<int> frames_back{0};
+  absl::StatusOr<std::unique_ptr<LiveStream>> s =
+      LiveStream::Open(*stub_, config, [&](const v1::StreamResponse& r) {
+        while (!reading) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        for (const v1::Track& t : r.frames()) frames_back += t.time_size();
+      });
+  ASSERT_TRUE(s.ok());
+  constexpr int kMessages = 600;  // ~38 MB of responses, far beyond any window or buffer
+  std::atomic<int> sent{0};
+  std::thread writer([&] {
+    for (int m = 0; m < kMessages; ++m) {
+      v1::StreamRequest request;
+      v1::Track t = FramesOf(c, "head", 0, c.frames());
+      for (double& time : *t.mutable_time()) time += m;  // consecutive seconds
+      *request.add_frames() = std::move(t);
+      if (!(*s)->Send(request)) return;
+      ++sent;
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const int sent_while_stalled = sent;
+  EXPECT_LT(sent_while_stalled, kMessages / 2) << "the writer was never held back";
+  std::printf("messages sent while the reader stalled: %d of %d\n", sent_while_stalled, kMessages);
+  reading = true;
+  writer.join();
+  ASSERT_TRUE((*s)->Finish().ok());
+  EXPECT_EQ(frames_back, kMessages * 1000);
+}
+
+TEST_F(StreamTest, CancelledStreamEndsItsHandler) {
+  const Curve c = SyntheticCurve(200, 0.01);
+  Received got;
+  absl::StatusOr<std::unique_ptr<LiveStream>> s = LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
+  ASSERT_TRUE(s.ok());
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(c, "head", 0, 100);
+  ASSERT_TRUE((*s)->Send(request));
+  (*s)->Cancel();
+  EXPECT_EQ((*s)->Finish().code(), absl::StatusCode::kCancelled);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (service_->in_flight() > 0 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(service_->in_flight(), 0);
+}
+
+}  // namespace
+}  // namespace posefair::testing

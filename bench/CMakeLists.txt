@@ -12,3 +12,7 @@ endif()
 
 add_executable(posefair_service_bench service_bench.cc)
 target_link_libraries(posefair_service_bench PRIVATE posefair_service)
+
+add_executable(posefair_stream_bench stream_bench.cc)
+target_link_libraries(posefair_stream_bench PRIVATE posefair_service posefair_client posefair_formats)
+target_compile_definitions(posefair_stream_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,4 @@
-// One writer (the caller) and one reader thread on the sync ClientReaderWriter, which gRPC
-// allows at the same time.
+// One write and one read outstanding at most; Send and Finish wait on the reactions.
 #include "client/live_stream.h"
 
 #include "client/client.h"
@@ -10,23 +9,12 @@ absl::StatusOr<std::unique_ptr<LiveStream>> LiveStream::Open(v1::MotionSmoother:
                                                              const v1::StreamConfig& config,
                                                              ResponseHandler on_response) {
   std::unique_ptr<LiveStream> s(new LiveStream(std::move(on_response)));
-  s->call_ = stub.SmoothStream(&s->context_);
-  v1::StreamRequest first;
-  *first.mutable_config() = config;
-  const bool sent = s->call_->Write(first);
-  LiveStream* self = s.get();
-  s->reader_ = std::thread([self] {
-    v1::StreamResponse response;
-    while (self->call_->Read(&response)) {
-      self->on_response_(response);
-      response.Clear();
-    }
-  });
-  if (!sent) {
-    const absl::Status status = s->Finish();
-    return status.ok() ? absl::UnavailableError("the call ended before its config was sent")
-                       : status;
-  }
+  stub.async()->SmoothStream(&s->context_, s.get());
+  *s->outgoing_.mutable_config() = config;
+  s->writing_ = true;
+  s->StartWrite(&s->outgoing_);
+  s->StartRead(&s->incoming_);
+  s->StartCall();
   return s;
 }
 
@@ -37,14 +25,48 @@ LiveStream::~LiveStream() {
   }
 }
 
-bool LiveStream::Send(const v1::StreamRequest& request) { return call_->Write(request); }
+bool LiveStream::WaitWritable(std::unique_lock<std::mutex>& lock) {
+  changed_.wait(lock, [this] { return !writing_ || done_; });
+  return !done_ && !write_failed_;
+}
+
+bool LiveStream::Send(const v1::StreamRequest& request) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (!WaitWritable(lock)) return false;
+  outgoing_ = request;
+  writing_ = true;
+  StartWrite(&outgoing_);
+  return true;
+}
 
 absl::Status LiveStream::Finish() {
+  std::unique_lock<std::mutex> lock(mu_);
   if (finished_) return absl::FailedPreconditionError("Finish was called already");
   finished_ = true;
-  call_->WritesDone();
-  reader_.join();
-  return FromGrpcStatus(call_->Finish());
+  if (WaitWritable(lock)) StartWritesDone();
+  changed_.wait(lock, [this] { return done_; });
+  return FromGrpcStatus(status_);
+}
+
+void LiveStream::OnWriteDone(bool ok) {
+  std::lock_guard<std::mutex> lock(mu_);
+  writing_ = false;
+  write_failed_ = write_failed_ || !ok;
+  changed_.notify_all();
+}
+
+void LiveStream::OnReadDone(bool ok) {
+  if (!ok) return;  // the stream is over; OnDone follows
+  on_response_(incoming_);
+  incoming_.Clear();
+  StartRead(&incoming_);
+}
+
+void LiveStream::OnDone(const grpc::Status& status) {
+  std::lock_guard<std::mutex> lock(mu_);
+  status_ = status;
+  done_ = true;
+  changed_.notify_all();
 }
 
 }  // namespace posefair

@@ -1,11 +1,12 @@
 // posefair::LiveStream: the client side of one SmoothStream call. Frames go out as the caller
-// sends them; smoothed frames come back on a reader thread, in order, to a callback.
+// sends them; smoothed frames come back, in order, to a callback on gRPC's threads.
 #ifndef POSEFAIR_CLIENT_LIVE_STREAM_H_
 #define POSEFAIR_CLIENT_LIVE_STREAM_H_
 
+#include <condition_variable>
 #include <functional>
 #include <memory>
-#include <thread>
+#include <mutex>
 
 #include "absl/status/statusor.h"
 #include "grpcpp/grpcpp.h"
@@ -13,34 +14,47 @@
 
 namespace posefair {
 
-class LiveStream {
+// On gRPC's callback API: a capture rig's process may run many streams, and a reader thread
+// per stream with the sync API cost two thread hand-offs per message.
+class LiveStream final : public grpc::ClientBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
   using ResponseHandler = std::function<void(const v1::StreamResponse&)>;
 
-  // Opens the call and sends `config` as its first message. `on_response` runs on the reader
-  // thread for every response until the call ends; it must not block for long (the server
-  // stops reading frames while its responses are not read).
+  // Opens the call and sends `config` as its first message. `on_response` runs for every
+  // response until the call ends, one at a time; it must not block for long (the server stops
+  // reading frames while its responses are not read).
   static absl::StatusOr<std::unique_ptr<LiveStream>> Open(v1::MotionSmoother::Stub& stub,
                                                           const v1::StreamConfig& config,
                                                           ResponseHandler on_response);
-  ~LiveStream();  // cancels the call if Finish was not called
+  ~LiveStream() override;  // cancels the call if Finish was not called
 
-  // Sends frames; false once the call has ended (Finish tells why). Blocks while the server's
-  // flow-control window is full.
+  // Sends frames; false once the call has ended (Finish tells why). Blocks while the previous
+  // message is not yet written (flow control: the server is behind).
   bool Send(const v1::StreamRequest& request);
   // Half-closes, waits for the last responses (the server's flush) and returns the call's status.
   absl::Status Finish();
   // Ends the call now; Finish then returns CANCELLED.
   void Cancel() { context_.TryCancel(); }
 
+  void OnWriteDone(bool ok) override;
+  void OnReadDone(bool ok) override;
+  void OnDone(const grpc::Status& status) override;
+
  private:
   explicit LiveStream(ResponseHandler on_response) : on_response_(std::move(on_response)) {}
+  bool WaitWritable(std::unique_lock<std::mutex>& lock);
 
   grpc::ClientContext context_;
   ResponseHandler on_response_;
-  std::unique_ptr<grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>> call_;
-  std::thread reader_;
-  bool finished_ = false;
+  v1::StreamRequest outgoing_;
+  v1::StreamResponse incoming_;
+  std::mutex mu_;
+  std::condition_variable changed_;
+  bool writing_ = false;     // a write is outstanding
+  bool write_failed_ = false;
+  bool done_ = false;        // OnDone ran
+  bool finished_ = false;    // Finish was called
+  grpc::Status status_;
 };
 
 }  // namespace posefair

@@ -1,5 +1,7 @@
 // posefair: the command-line client. `posefair smooth` fairs a tracker file through the service
-// (an in-process server by default, so one command works on a fresh machine; or --server).
+// (an in-process server by default, so one command works on a fresh machine; or --server);
+// `posefair stream` replays one through live smoothing.
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -7,12 +9,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
+#include "client/live_stream.h"
 #include "client/trajectory_file.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
@@ -29,13 +33,21 @@ constexpr char kUsage[] =
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ]\n"
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
     "                  [--server HOST:PORT] [--report FILE]\n"
+    "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv] [--server HOST:PORT]\n"
+    "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
+    "                  [--window S] [--alpha A] [--beta B] [--position-cutoff HZ]\n"
+    "                  [--orientation-cutoff HZ] [--output-sign continuous|match-input]\n"
+    "                  [--one-euro-min-cutoff HZ] [--one-euro-speed K]\n"
+    "                  [--one-euro-orientation-speed K] [--one-euro-derivative-cutoff HZ]\n"
+    "                  [--invalid-as-missing]\n"
     "  posefair health --server HOST:PORT\n"
     "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
     "scalar first, extra columns kept) or CSV with a header naming time, x,y,z and/or\n"
     "qw,qx,qy,qz; detected when --format is not given. Without --server the service runs in\n"
     "this process. The output, in the input's format, keeps every frame, the timestamps as\n"
     "written, comments and other columns; a summary goes to stderr and --report writes the\n"
-    "diagnostics as JSON.\n";
+    "diagnostics as JSON. `stream` replays INPUT frame by frame through SmoothStream (at its\n"
+    "own timestamps with --realtime) and writes what comes back the same way.\n";
 
 // Arguments as `--name value`, `--name=value` or `-o value`, plus positionals. Hand-written
 // because Abseil flags cannot have dashes in their names, and these are the documented ones.
@@ -46,9 +58,13 @@ struct Args {
 };
 
 Args Parse(int argc, char** argv) {
-  static const char* kNamed[] = {"o",      "format", "alpha",       "beta",   "position-cutoff",
-                                 "orientation-cutoff", "method", "output-sign", "server",
-                                 "report"};
+  static const char* kNamed[] = {"o",          "format",      "alpha",
+                                 "beta",       "position-cutoff", "orientation-cutoff",
+                                 "method",     "output-sign", "server",
+                                 "report",     "lag",         "lag-frames",
+                                 "window",     "one-euro-min-cutoff", "one-euro-speed",
+                                 "one-euro-orientation-speed", "one-euro-derivative-cutoff"};
+  static const char* kSwitches[] = {"realtime", "invalid-as-missing"};
   Args a;
   for (int i = 2; i < argc; ++i) {
     std::string arg = argv[i];
@@ -63,9 +79,14 @@ Args Parse(int argc, char** argv) {
       value = name.substr(eq + 1);
       name = name.substr(0, eq);
     }
-    bool known = false;
+    bool known = false, is_switch = false;
     for (const char* k : kNamed) known = known || name == k;
-    if (!known) {
+    for (const char* k : kSwitches) is_switch = is_switch || name == k;
+    if (is_switch && !inline_value) {
+      a.named[name] = "true";
+      continue;
+    }
+    if (!known && !is_switch) {
       a.error = absl::StrCat("unknown option ", arg);
       return a;
     }
@@ -154,37 +175,98 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
   }
 }
 
-int SmoothCommand(const Args& a) {
-  if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
-  const std::string input = a.positional[0];
+// The input file, with --format honoured; exit code in `code` on failure.
+std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input, int& code) {
   std::optional<FileFormat> format;
   if (const auto f = Get(a, "format")) {
     absl::StatusOr<FileFormat> parsed = FormatFromName(*f);
-    if (!parsed.ok()) return Fail(absl::StrCat("--format: ", parsed.status().message()), 2);
+    if (!parsed.ok()) {
+      code = Fail(absl::StrCat("--format: ", parsed.status().message()), 2);
+      return std::nullopt;
+    }
     format = *parsed;
   }
-  v1::SmoothingOptions options;
-  if (!NumberOption(a, "alpha", [&](double v) { options.set_alpha(v); }) ||
-      !NumberOption(a, "beta", [&](double v) { options.set_beta(v); }) ||
-      !NumberOption(a, "position-cutoff", [&](double v) { options.set_position_cutoff_hz(v); }) ||
-      !NumberOption(a, "orientation-cutoff",
-                    [&](double v) { options.set_orientation_cutoff_hz(v); })) {
-    return 2;
+  absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format);
+  if (!trajectory.ok()) {
+    code = Fail(absl::StrCat(input, ": ", trajectory.status().message()));
+    return std::nullopt;
   }
-  if (!EnumOption<v1::Method>(a, "method",
+  if (trajectory->time.empty()) {
+    code = Fail(absl::StrCat(input, ": no frames"));
+    return std::nullopt;
+  }
+  return *std::move(trajectory);
+}
+
+// The batch options both commands take; false (message printed) on a bad value.
+bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options) {
+  return NumberOption(a, "alpha", [&](double v) { options.set_alpha(v); }) &&
+         NumberOption(a, "beta", [&](double v) { options.set_beta(v); }) &&
+         NumberOption(a, "position-cutoff", [&](double v) { options.set_position_cutoff_hz(v); }) &&
+         NumberOption(a, "orientation-cutoff",
+                      [&](double v) { options.set_orientation_cutoff_hz(v); }) &&
+         EnumOption<v1::OutputSign>(a, "output-sign",
+                                    {{"continuous", v1::OUTPUT_SIGN_CONTINUOUS},
+                                     {"match-input", v1::OUTPUT_SIGN_MATCH_INPUT}},
+                                    [&](v1::OutputSign o) { options.set_output_sign(o); });
+}
+
+// The service: --server's, or one in this process behind gRPC's in-process channel, which is
+// the same service behind the same client code as a remote one.
+struct Connection {
+  std::unique_ptr<WorkerPool> pool;
+  std::unique_ptr<MotionSmootherService> service;
+  std::unique_ptr<grpc::Server> server;
+  std::shared_ptr<grpc::Channel> channel;
+};
+
+std::optional<Connection> Connect(const Args& a) {
+  Connection c;
+  if (const auto target = Get(a, "server")) {
+    c.channel = grpc::CreateChannel(*target, grpc::InsecureChannelCredentials());
+    return c;
+  }
+  c.pool = std::make_unique<WorkerPool>(1);
+  c.service = std::make_unique<MotionSmootherService>(*c.pool, ServiceLimits());
+  grpc::ServerBuilder builder;
+  builder.RegisterService(c.service.get());
+  c.server = builder.BuildAndStart();
+  if (c.server == nullptr) {
+    Fail("cannot start the in-process service");
+    return std::nullopt;
+  }
+  c.channel = c.server->InProcessChannel(grpc::ChannelArguments());
+  return c;
+}
+
+// Writes the file with the smoothed columns to -o (or stdout); exit code.
+int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<const double> position,
+                absl::Span<const double> orientation) {
+  const std::string text = FormatTrajectory(trajectory, position, orientation);
+  if (const auto o = Get(a, "o")) {
+    std::ofstream file(*o, std::ios::binary);
+    file << text;
+    if (!file) return Fail(absl::StrCat("cannot write ", *o));
+  } else {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+  }
+  return 0;
+}
+
+int SmoothCommand(const Args& a) {
+  if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
+  const std::string input = a.positional[0];
+  v1::SmoothingOptions options;
+  if (!ReadSmoothingOptions(a, options) ||
+      !EnumOption<v1::Method>(a, "method",
                               {{"exact", v1::METHOD_EXACT},
                                {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
-                              [&](v1::Method m) { options.set_method(m); }) ||
-      !EnumOption<v1::OutputSign>(a, "output-sign",
-                                  {{"continuous", v1::OUTPUT_SIGN_CONTINUOUS},
-                                   {"match-input", v1::OUTPUT_SIGN_MATCH_INPUT}},
-                                  [&](v1::OutputSign o) { options.set_output_sign(o); })) {
+                              [&](v1::Method m) { options.set_method(m); })) {
     return 2;
   }
-
-  absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format);
-  if (!trajectory.ok()) return Fail(absl::StrCat(input, ": ", trajectory.status().message()));
-  if (trajectory->time.empty()) return Fail(absl::StrCat(input, ": no frames"));
+  int code = 0;
+  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  if (!trajectory) return code;
   v1::Track track;
   track.set_name(Basename(input));
   track.mutable_time()->Add(trajectory->time.begin(), trajectory->time.end());
@@ -192,38 +274,20 @@ int SmoothCommand(const Args& a) {
   track.mutable_orientation()->Add(trajectory->orientation.begin(),
                                    trajectory->orientation.end());
 
-  // The in-process server is the same service behind the same client code as a remote one.
-  std::unique_ptr<WorkerPool> pool;
-  std::unique_ptr<MotionSmootherService> service;
-  std::unique_ptr<grpc::Server> server;
-  std::shared_ptr<grpc::Channel> channel;
-  if (const auto target = Get(a, "server")) {
-    channel = grpc::CreateChannel(*target, grpc::InsecureChannelCredentials());
-  } else {
-    pool = std::make_unique<WorkerPool>(1);
-    service = std::make_unique<MotionSmootherService>(*pool, ServiceLimits());
-    grpc::ServerBuilder builder;
-    builder.RegisterService(service.get());
-    server = builder.BuildAndStart();
-    if (server == nullptr) return Fail("cannot start the in-process service");
-    channel = server->InProcessChannel(grpc::ChannelArguments());
-  }
-  Client client(channel);
+  std::optional<Connection> connection = Connect(a);
+  if (!connection) return 1;
+  Client client(connection->channel);
   absl::StatusOr<v1::SmoothResponse> response = client.Smooth({track}, options);
   if (!response.ok()) {
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()),
                              ": ", response.status().message()));
   }
   const v1::Track& out = response->tracks(0);
-  const std::string text = FormatTrajectory(
-      *trajectory, absl::MakeConstSpan(out.position().data(), out.position_size()),
-      absl::MakeConstSpan(out.orientation().data(), out.orientation_size()));
-  if (const auto o = Get(a, "o")) {
-    std::ofstream file(*o, std::ios::binary);
-    file << text;
-    if (!file) return Fail(absl::StrCat("cannot write ", *o));
-  } else {
-    std::fwrite(text.data(), 1, text.size(), stdout);
+  if (int c = WriteOutput(a, *trajectory,
+                          absl::MakeConstSpan(out.position().data(), out.position_size()),
+                          absl::MakeConstSpan(out.orientation().data(), out.orientation_size()));
+      c != 0) {
+    return c;
   }
   for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
   if (const auto report = Get(a, "report")) {
@@ -239,6 +303,93 @@ int SmoothCommand(const Args& a) {
     file << json;
     if (!file) return Fail(absl::StrCat("cannot write ", *report));
   }
+  return 0;
+}
+
+int StreamCommand(const Args& a) {
+  if (a.positional.size() != 1) return Fail(absl::StrCat("stream takes one INPUT\n", kUsage), 2);
+  const std::string input = a.positional[0];
+  v1::StreamConfig config;
+  if (!ReadSmoothingOptions(a, *config.mutable_options()) ||
+      !EnumOption<v1::StreamMethod>(a, "method",
+                                    {{"fixed-lag", v1::STREAM_METHOD_FIXED_LAG},
+                                     {"one-euro", v1::STREAM_METHOD_ONE_EURO}},
+                                    [&](v1::StreamMethod m) { config.set_method(m); }) ||
+      !NumberOption(a, "lag", [&](double v) { config.set_lag_seconds(v); }) ||
+      !NumberOption(a, "lag-frames", [&](double v) { config.set_lag_frames(static_cast<int>(v)); }) ||
+      !NumberOption(a, "window", [&](double v) { config.set_window_seconds(v); }) ||
+      !NumberOption(a, "one-euro-min-cutoff",
+                    [&](double v) { config.set_one_euro_min_cutoff_hz(v); }) ||
+      !NumberOption(a, "one-euro-speed", [&](double v) { config.set_one_euro_speed_coefficient(v); }) ||
+      !NumberOption(a, "one-euro-orientation-speed",
+                    [&](double v) { config.set_one_euro_orientation_speed_coefficient(v); }) ||
+      !NumberOption(a, "one-euro-derivative-cutoff",
+                    [&](double v) { config.set_one_euro_derivative_cutoff_hz(v); })) {
+    return 2;
+  }
+  config.set_invalid_frames_as_missing(Get(a, "invalid-as-missing").has_value());
+  const bool realtime = Get(a, "realtime").has_value();
+  int code = 0;
+  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  if (!trajectory) return code;
+  std::optional<Connection> connection = Connect(a);
+  if (!connection) return 1;
+  auto stub = v1::MotionSmoother::NewStub(connection->channel);
+
+  const std::string name = Basename(input);
+  const size_t n = trajectory->time.size();
+  const bool has_p = !trajectory->position.empty(), has_q = !trajectory->orientation.empty();
+  std::vector<double> position(trajectory->position.size()), orientation(trajectory->orientation.size());
+  size_t received = 0;  // written by the reader thread only until Finish returns
+  bool times_match = true;
+  v1::TrackStreamStats stats;
+  absl::StatusOr<std::unique_ptr<LiveStream>> stream =
+      LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
+        for (const v1::Track& t : r.frames()) {
+          for (int k = 0; k < t.time_size() && received < n; ++k, ++received) {
+            times_match = times_match && t.time(k) == trajectory->time[received];
+            if (has_p) std::copy_n(t.position().data() + 3 * k, 3, &position[3 * received]);
+            if (has_q) std::copy_n(t.orientation().data() + 4 * k, 4, &orientation[4 * received]);
+          }
+        }
+        for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
+      });
+  if (!stream.ok()) return Fail(absl::StrCat(input, ": ", stream.status().message()));
+  const auto start = std::chrono::steady_clock::now();
+  for (size_t k = 0; k < n; ++k) {
+    if (realtime) {
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
+    }
+    v1::StreamRequest request;
+    v1::Track* t = request.add_frames();
+    t->set_name(name);
+    t->add_time(trajectory->time[k]);
+    if (has_p) t->mutable_position()->Add(&trajectory->position[3 * k], &trajectory->position[3 * k + 3]);
+    if (has_q) {
+      t->mutable_orientation()->Add(&trajectory->orientation[4 * k],
+                                    &trajectory->orientation[4 * k + 4]);
+    }
+    if (!(*stream)->Send(request)) break;
+  }
+  const absl::Status status = (*stream)->Finish();
+  if (!status.ok()) {
+    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
+                             status.message()));
+  }
+  if (received != n || !times_match) {
+    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n,
+                             " frames", times_match ? "" : " with other timestamps"));
+  }
+  if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
+  std::fprintf(stderr,
+               "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per "
+               "frame\n",
+               name.c_str(), n,
+               config.method() == v1::STREAM_METHOD_ONE_EURO ? "one-euro" : "fixed-lag",
+               static_cast<long long>(stats.invalid_frames()),
+               stats.solve_seconds_per_frame() * 1e6);
   return 0;
 }
 
@@ -265,6 +416,7 @@ int main(int argc, char** argv) {
   if (!args.error.empty()) return Fail(absl::StrCat(args.error, "\n", kUsage), 2);
   const std::string command = argv[1];
   if (command == "smooth") return SmoothCommand(args);
+  if (command == "stream") return StreamCommand(args);
   if (command == "health") return HealthCommand(args);
   return Fail(absl::StrCat("unknown command ", command, "\n", kUsage), 2);
 }

@@ -10,73 +10,18 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/smoother.h"
-#include "server/stream_session.h"
+#include "server/call_support.h"
+#include "server/smooth_stream_reactor.h"
 #include "server/track_codec.h"
 
 namespace posefair {
 namespace {
-
-grpc::StatusCode ToGrpc(absl::StatusCode code) {
-  switch (code) {
-    case absl::StatusCode::kInvalidArgument: return grpc::StatusCode::INVALID_ARGUMENT;
-    case absl::StatusCode::kCancelled: return grpc::StatusCode::CANCELLED;
-    case absl::StatusCode::kDeadlineExceeded: return grpc::StatusCode::DEADLINE_EXCEEDED;
-    case absl::StatusCode::kResourceExhausted: return grpc::StatusCode::RESOURCE_EXHAUSTED;
-    case absl::StatusCode::kFailedPrecondition: return grpc::StatusCode::FAILED_PRECONDITION;
-    default: return grpc::StatusCode::INTERNAL;
-  }
-}
-
-const char* CodeName(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::StatusCode::OK: return "OK";
-    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::StatusCode::CANCELLED: return "CANCELLED";
-    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
-    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
-    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
-    default: return "INTERNAL";
-  }
-}
-
-// One log line per call: method, tracks, frames, duration, status.
-class CallLog {
- public:
-  explicit CallLog(const char* method) : method_(method) {}
-  void Count(int tracks, int64_t frames) {
-    tracks_ += tracks;
-    frames_ += frames;
-  }
-  grpc::Status Finish(grpc::Status status) const {
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
-            .count();
-    std::fprintf(stderr, "posefair-server: %s tracks=%d frames=%lld %.3f ms %s%s%s\n", method_,
-                 tracks_, static_cast<long long>(frames_), ms, CodeName(status.error_code()),
-                 status.ok() ? "" : ": ", status.error_message().c_str());
-    return status;
-  }
-
- private:
-  const char* method_;
-  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-  int tracks_ = 0;
-  int64_t frames_ = 0;
-};
-
-bool Expired(const gpr_timespec& deadline) {
-  return gpr_time_cmp(gpr_now(deadline.clock_type), deadline) >= 0;
-}
 
 grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* hint = "") {
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                       absl::StrCat(got, " ", what, " in one call; the limit is ", limit, hint));
 }
 
-grpc::Status Draining() {
-  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down");
-}
 
 // Frames per response chunk: 64 bytes of payload per frame keeps a chunk near 3.2 MB, under
 // the default 4 MiB message limit with room for names and diagnostics.
@@ -88,22 +33,6 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
   to->Add(from.begin() + begin, from.begin() + end);
 }
 
-grpc::Status FromAbsl(const absl::Status& s) {
-  return grpc::Status(ToGrpc(s.code()), std::string(s.message()));
-}
-
-// Sends what the session has queued; false when the client has gone.
-bool WriteQueued(StreamSession& session, std::chrono::steady_clock::time_point received,
-                 grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) {
-  v1::StreamResponse response;
-  while (session.NextResponse(kFramesPerChunk, &response)) {
-    response.mutable_stats()->set_handling_seconds(
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - received).count());
-    if (!stream->Write(response)) return false;
-    response.Clear();
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -269,56 +198,9 @@ grpc::Status MotionSmootherService::SmoothChunked(
   return log.Finish(grpc::Status::OK);
 }
 
-grpc::Status MotionSmootherService::SmoothStream(
-    grpc::ServerContext* context,
-    grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) {
-  CallLog log("SmoothStream");
-  if (draining_) return log.Finish(Draining());
-  const InFlight in_flight(in_flight_);
-  const gpr_timespec deadline = context->raw_deadline();
-  auto ended = [&](const StreamSession* session) {
-    if (session != nullptr) log.Count(session->tracks(), session->frames_in());
-    return Expired(deadline) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
-                             : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
-  };
-  v1::StreamRequest request;
-  if (!stream->Read(&request)) {
-    return log.Finish(context->IsCancelled() ? ended(nullptr) : grpc::Status::OK);
-  }
-  if (!request.has_config()) {
-    return log.Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                                   "message 0: the first message must carry the config"));
-  }
-  absl::StatusOr<std::unique_ptr<StreamSession>> created = StreamSession::Create(
-      request.config(), limits_.max_tracks_per_request,
-      [context, deadline] { return context->IsCancelled() || Expired(deadline); });
-  if (!created.ok()) return log.Finish(FromAbsl(created.status()));
-  StreamSession& session = **created;
-  int64_t index = 0;
-  do {
-    const auto received = std::chrono::steady_clock::now();
-    if (index > 0 && request.has_config()) {
-      log.Count(session.tracks(), session.frames_in());
-      return log.Finish(grpc::Status(
-          grpc::StatusCode::INVALID_ARGUMENT,
-          absl::StrCat("message ", index, ": the config belongs in the first message only")));
-    }
-    const absl::Status taken = session.Take(request);
-    // Frames that became final before a bad one still go out, then the error.
-    if (!WriteQueued(session, received, stream)) return log.Finish(ended(&session));
-    if (!taken.ok()) {
-      log.Count(session.tracks(), session.frames_in());
-      if (taken.code() == absl::StatusCode::kCancelled) return log.Finish(ended(nullptr));
-      return log.Finish(FromAbsl(taken));
-    }
-    ++index;
-  } while (stream->Read(&request));
-  log.Count(session.tracks(), session.frames_in());
-  if (context->IsCancelled()) return log.Finish(ended(nullptr));
-  const auto finished = std::chrono::steady_clock::now();
-  if (absl::Status s = session.Finish(); !s.ok()) return log.Finish(FromAbsl(s));
-  if (!WriteQueued(session, finished, stream)) return log.Finish(ended(nullptr));
-  return log.Finish(grpc::Status::OK);
+grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
+MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
+  return new SmoothStreamReactor(context, limits_.max_tracks_per_request, in_flight_, draining_);
 }
 
 }  // namespace posefair

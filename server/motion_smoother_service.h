@@ -21,7 +21,10 @@ struct ServiceLimits {
   int64_t max_frames_per_chunked_call = 50'000'000;
 };
 
-class MotionSmootherService final : public v1::MotionSmoother::Service {
+// Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);
+// SmoothStream on the callback API (smooth_stream_reactor.h).
+class MotionSmootherService final
+    : public v1::MotionSmoother::WithCallbackMethod_SmoothStream<v1::MotionSmoother::Service> {
  public:
   // `pool` smooths the tracks of each request in parallel; it must outlive the service.
   MotionSmootherService(WorkerPool& pool, ServiceLimits limits) : pool_(pool), limits_(limits) {}
@@ -36,9 +39,8 @@ class MotionSmootherService final : public v1::MotionSmoother::Service {
   // Live smoothing; see the proto. Frames are read, smoothed and written back in turn, so a
   // client that stops reading stops the server reading too (gRPC flow control), and nothing
   // queues without bound.
-  grpc::Status SmoothStream(
-      grpc::ServerContext* context,
-      grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* stream) override;
+  grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* SmoothStream(
+      grpc::CallbackServerContext* context) override;
 
   // Calls inside a handler right now; a draining server waits for this to reach 0.
   int in_flight() const { return in_flight_.load(); }

@@ -1,0 +1,311 @@
+// posefair_stream_bench: live smoothing figures. Per-frame work of the fixed-lag smoother and
+// the 1-euro filter (and that it does not grow with the stream), quality on freiburg1_xyz
+// with seeded noise beside batch, and the server's added latency with 16 streams at 1 kHz.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "client/live_stream.h"
+#include "client/trajectory_file.h"
+#include "core/fixed_lag_smoother.h"
+#include "core/one_euro_filter.h"
+#include "core/quaternion.h"
+#include "core/smoother.h"
+#include "grpcpp/grpcpp.h"
+#include "server/heap_retention.h"
+#include "server/motion_smoother_service.h"
+
+namespace posefair {
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+struct Motion {
+  std::vector<double> time, position, orientation;
+  size_t frames() const { return time.size(); }
+  StreamFrame Frame(size_t k) const {
+    StreamFrame f;
+    f.time = time[k];
+    std::copy_n(&position[3 * k], 3, f.position.data());
+    std::copy_n(&orientation[4 * k], 4, f.orientation.data());
+    return f;
+  }
+};
+
+// A head-like motion at `rate` Hz with 2 mm / 0.5 degree noise.
+Motion Synthetic(size_t n, double rate, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 / kDeg);
+  Motion m;
+  for (size_t k = 0; k < n; ++k) {
+    const double s = k / rate;
+    m.time.push_back(s);
+    for (double v : {0.3 * std::sin(1.1 * s), 0.2 * std::cos(0.7 * s), 1.5 + 0.05 * std::sin(3 * s)}) {
+      m.position.push_back(v + pos(rng));
+    }
+    const Quat q = Exp(Vec3(0.8 * std::sin(0.9 * s), 0.5 * std::cos(1.3 * s), 0.6 * s)) *
+                   Exp(Vec3(ang(rng), ang(rng), ang(rng)));
+    for (double v : {q.w(), q.x(), q.y(), q.z()}) m.orientation.push_back(v);
+  }
+  return m;
+}
+
+// Pushes every frame and flushes; the output frames.
+std::vector<StreamFrame> RunAll(StreamSmoother& s, const Motion& m) {
+  std::vector<StreamFrame> out;
+  out.reserve(m.frames());
+  for (size_t k = 0; k < m.frames(); ++k) {
+    if (!s.Push(m.Frame(k), out).ok()) std::abort();
+  }
+  if (!s.Flush(out).ok() || out.size() != m.frames()) std::abort();
+  return out;
+}
+
+std::unique_ptr<StreamSmoother> FixedLag(double lag) {
+  FixedLagOptions o;
+  o.lag_seconds = lag;
+  return *FixedLagSmoother::Create({true, true}, o);
+}
+
+std::unique_ptr<StreamSmoother> OneEuro(const OneEuroOptions& o) {
+  return *OneEuroFilter::Create({true, true}, o);
+}
+
+void PerFrameWork() {
+  std::printf("per-frame work, 1 kHz head-like motion with noise (one thread)\n");
+  std::printf("%-22s %10s %14s\n", "method", "frames", "us per frame");
+  for (size_t n : {10000, 100000}) {
+    for (double lag : {0.01, 0.03, 0.1}) {
+      const Motion m = Synthetic(n, 1000, 1);
+      auto s = FixedLag(lag);
+      const double t = Now();
+      RunAll(*s, m);
+      char name[64];
+      std::snprintf(name, sizeof name, "fixed-lag %.0f ms", lag * 1e3);
+      std::printf("%-22s %10zu %14.2f\n", name, n, (Now() - t) / n * 1e6);
+    }
+    const Motion m = Synthetic(n, 1000, 1);
+    auto s = OneEuro(OneEuroOptions());
+    const double t = Now();
+    RunAll(*s, m);
+    std::printf("%-22s %10zu %14.3f\n", "one-euro", n, (Now() - t) / n * 1e6);
+  }
+}
+
+struct Errors {
+  double position, angle;
+};
+
+Errors ErrorTo(const std::vector<StreamFrame>& out, const Motion& clean) {
+  double p = 0, a = 0;
+  for (size_t k = 0; k < out.size(); ++k) {
+    p += (Vec3(out[k].position.data()) - Vec3(&clean.position[3 * k])).squaredNorm();
+    const double d = AngleBetween(LoadQuat(out[k].orientation.data()), LoadQuat(&clean.orientation[4 * k]));
+    a += d * d;
+  }
+  return {std::sqrt(p / out.size()), std::sqrt(a / out.size())};
+}
+
+void Quality(const std::string& path) {
+  absl::StatusOr<TrajectoryFile> file = ReadTrajectoryFile(path);
+  if (!file.ok()) {
+    std::printf("\nquality: %s not readable, skipped\n", path.c_str());
+    return;
+  }
+  Motion clean{file->time, file->position, file->orientation};
+  Motion noisy = clean;
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 / kDeg);
+  for (size_t k = 0; k < noisy.frames(); ++k) {
+    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += pos(rng);
+    const Quat q = (LoadQuat(&noisy.orientation[4 * k]).normalized() *
+                    Exp(Vec3(ang(rng), ang(rng), ang(rng))));
+    StoreQuat(q, &noisy.orientation[4 * k]);
+  }
+  std::vector<StreamFrame> raw;
+  for (size_t k = 0; k < noisy.frames(); ++k) raw.push_back(noisy.Frame(k));
+  std::printf("\nquality: %s (%zu frames) + 2 mm / 0.5 deg noise, RMSE to the clean file\n",
+              path.c_str(), clean.frames());
+  std::printf("%-44s %9s %9s\n", "method", "mm", "deg");
+  auto row = [](const char* name, Errors e) {
+    std::printf("%-44s %9.3f %9.3f\n", name, e.position * 1e3, e.angle * kDeg);
+  };
+  row("input (noisy)", ErrorTo(raw, clean));
+  // Batch, the default 6 Hz cutoff, via the same frames.
+  std::vector<double> bp(noisy.position.size()), bq(noisy.orientation.size());
+  if (!SmoothTrack(TrackView{noisy.time, noisy.position, noisy.orientation, {}}, SmoothingOptions(),
+                   TrackOutput{absl::MakeSpan(bp), absl::MakeSpan(bq)})
+           .ok()) {
+    std::abort();
+  }
+  std::vector<StreamFrame> batch = raw;
+  for (size_t k = 0; k < batch.size(); ++k) {
+    std::copy_n(&bp[3 * k], 3, batch[k].position.data());
+    std::copy_n(&bq[4 * k], 4, batch[k].orientation.data());
+  }
+  const Errors b = ErrorTo(batch, clean);
+  row("batch (6 Hz default cutoff)", b);
+  for (double lag : {0.03, 0.05, 0.1, 0.2}) {
+    auto s = FixedLag(lag);
+    const Errors e = ErrorTo(RunAll(*s, noisy), clean);
+    char name[80];
+    std::snprintf(name, sizeof name, "fixed-lag %.0f ms (%.1f%% / %.1f%% over batch)", lag * 1e3,
+                  100 * (e.position / b.position - 1), 100 * (e.angle / b.angle - 1));
+    row(name, e);
+  }
+  row("one-euro, defaults", ErrorTo(RunAll(*OneEuro(OneEuroOptions()), noisy), clean));
+  // Best-tuned 1-euro: a grid over its three parameters, best per curve (tuned on the clean
+  // file, so an upper bound on what tuning can reach).
+  Errors best{1e9, 1e9};
+  OneEuroOptions best_p, best_q;
+  for (double mc : {0.25, 0.5, 1.0, 2.0, 4.0}) {
+    for (double beta : {2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0}) {
+      for (double dc : {1.0, 3.0, 10.0}) {
+        OneEuroOptions o;
+        o.min_cutoff_hz = mc;
+        o.speed_coefficient = o.orientation_speed_coefficient = beta;
+        o.derivative_cutoff_hz = dc;
+        const Errors e = ErrorTo(RunAll(*OneEuro(o), noisy), clean);
+        if (e.position < best.position) best.position = e.position, best_p = o;
+        if (e.angle < best.angle) best.angle = e.angle, best_q = o;
+      }
+    }
+  }
+  row("one-euro, best of a 120-point grid per curve", best);
+  std::printf("  best position: min cutoff %.2f Hz, speed %.0f Hz/(m/s), derivative %.0f Hz\n",
+              best_p.min_cutoff_hz, best_p.speed_coefficient, best_p.derivative_cutoff_hz);
+  std::printf("  best orientation: min cutoff %.2f Hz, speed %.0f Hz/(rad/s), derivative %.0f Hz\n",
+              best_q.min_cutoff_hz, best_q.orientation_speed_coefficient,
+              best_q.derivative_cutoff_hz);
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
+}
+
+// 16 streams, one frame per message at 1000 frames/s each, over loopback to a server in this
+// process. Server-added time per frame: receive to send (the stats' handling_seconds of the
+// response that carried it); client-observed: the frame back minus the frame sent, minus the
+// configured lag (the time until the frame `lag` later is sent).
+void Latency(const char* label, const v1::StreamConfig& config, double lag, double seconds) {
+  WorkerPool pool(1);
+  MotionSmootherService service(pool, ServiceLimits());
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                                     grpc::InsecureChannelCredentials());
+  static const int kStreams = std::getenv("BENCH_STREAMS") ? std::atoi(std::getenv("BENCH_STREAMS")) : 16;
+  constexpr double kRate = 1000;
+  const size_t frames = static_cast<size_t>(seconds * kRate);
+  std::vector<std::vector<double>> handling(kStreams), beyond(kStreams);
+  std::vector<std::thread> clients;
+  std::atomic<int> failures{0};
+  const double start = Now() + 0.2;
+  for (int c = 0; c < kStreams; ++c) {
+    clients.emplace_back([&, c] {
+      // Devices are not synchronised: each stream's frames come at its own phase.
+      const double phase = c / (kStreams * kRate);
+      const Motion m = Synthetic(frames, kRate, 100 + c);
+      auto stub = v1::MotionSmoother::NewStub(channel);
+      std::vector<double> sent_at(frames, 0);
+      std::mutex mu;
+      size_t back = 0;
+      auto stream = LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
+        const double now = Now();
+        std::lock_guard<std::mutex> lock(mu);
+        for (const v1::Track& t : r.frames()) {
+          for (int k = 0; k < t.time_size(); ++k, ++back) {
+            // Frames are sent at start + t; frame k is due once frame k + lag is in.
+            const double due = start + phase + m.time[back] + lag;
+            if (back < frames - static_cast<size_t>(lag * kRate) - 1) {
+              beyond[c].push_back(now - std::max(due, sent_at[back]));
+              handling[c].push_back(r.stats().handling_seconds());
+            }
+          }
+        }
+      });
+      if (!stream.ok()) {
+        ++failures;
+        return;
+      }
+      for (size_t k = 0; k < frames; ++k) {
+        std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(start + phase + m.time[k]))));
+        v1::StreamRequest request;
+        v1::Track* t = request.add_frames();
+        t->set_name("device");
+        t->add_time(m.time[k]);
+        t->mutable_position()->Add(&m.position[3 * k], &m.position[3 * k + 3]);
+        t->mutable_orientation()->Add(&m.orientation[4 * k], &m.orientation[4 * k + 4]);
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          sent_at[k] = Now();
+        }
+        if (!(*stream)->Send(request)) break;
+      }
+      if (!(*stream)->Finish().ok()) ++failures;
+    });
+  }
+  for (std::thread& t : clients) t.join();
+  server->Shutdown();
+  std::vector<double> h, b;
+  for (int c = 0; c < kStreams; ++c) {
+    h.insert(h.end(), handling[c].begin(), handling[c].end());
+    b.insert(b.end(), beyond[c].begin(), beyond[c].end());
+  }
+  std::printf("%-18s %8zu %10.3f %10.3f %12.3f %12.3f %6d\n", label, h.size(),
+              Percentile(h, 0.5) * 1e3, Percentile(h, 0.99) * 1e3, Percentile(b, 0.5) * 1e3,
+              Percentile(b, 0.99) * 1e3, failures.load());
+}
+
+}  // namespace
+}  // namespace posefair
+
+int main(int argc, char** argv) {
+  using namespace posefair;
+  RetainFreedHeap(size_t{256} << 20);
+  const std::string data = argc > 1 ? argv[1] : POSEFAIR_SOURCE_DIR "/data/freiburg1_xyz-groundtruth.txt";
+  if (!std::getenv("BENCH_SKIP_WORK")) PerFrameWork();
+  if (!std::getenv("BENCH_SKIP_QUALITY")) Quality(data);
+  const double seconds = std::getenv("BENCH_STREAM_SECONDS") ? std::atof(std::getenv("BENCH_STREAM_SECONDS")) : 5;
+  std::printf("\nlatency: 16 streams x 1000 frames/s, one frame per message, loopback, %.0f s\n", seconds);
+  std::printf("%-18s %8s %10s %10s %12s %12s %6s\n", "method", "frames", "server p50",
+              "server p99", "beyond-lag p50", "beyond-lag p99", "failed");
+  std::printf("%-18s %8s %10s %10s %12s %12s\n", "", "", "ms", "ms", "ms", "ms");
+  const char* only = std::getenv("BENCH_STREAM_ONLY");  // "fixed" or "euro"
+  v1::StreamConfig fixed;
+  fixed.set_lag_seconds(0.1);
+  if (!only || std::string(only) == "fixed") {
+    for (double lag : {0.01, 0.03, 0.1}) {
+      fixed.set_lag_seconds(lag);
+      char label[32];
+      std::snprintf(label, sizeof label, "fixed-lag %.0f ms", lag * 1e3);
+      Latency(label, fixed, lag, seconds);
+    }
+  }
+  v1::StreamConfig euro;
+  euro.set_method(v1::STREAM_METHOD_ONE_EURO);
+  if (!only || std::string(only) == "euro") Latency("one-euro", euro, 0, seconds);
+  return 0;
+}

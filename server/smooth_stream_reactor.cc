@@ -1,0 +1,101 @@
+// The read -> smooth -> write -> read cycle of one SmoothStream call.
+#include "server/smooth_stream_reactor.h"
+
+#include "absl/strings/str_cat.h"
+
+namespace posefair {
+namespace {
+
+// Frames per response message (64 bytes each), under the default 4 MiB limit.
+constexpr int kFramesPerResponse = 50000;
+
+}  // namespace
+
+SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
+                                         std::atomic<int>& in_flight, bool draining)
+    : context_(context),
+      deadline_(context->raw_deadline()),
+      max_tracks_(max_tracks),
+      in_flight_(in_flight) {
+  ++in_flight_;
+  if (draining) {
+    End(Draining());
+    return;
+  }
+  StartRead(&request_);
+}
+
+grpc::Status SmoothStreamReactor::Stopped() const {
+  return Expired(deadline_)
+             ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
+             : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+}
+
+void SmoothStreamReactor::OnReadDone(bool ok) {
+  received_ = std::chrono::steady_clock::now();
+  if (!ok) {  // the client half-closed, or the call is over
+    if (context_->IsCancelled()) return End(Stopped());
+    if (session_ == nullptr) return End(grpc::Status::OK);  // an empty stream
+    if (absl::Status s = session_->Finish(); !s.ok()) return End(FromAbsl(s));
+    after_writes_ = grpc::Status::OK;
+    ending_ = true;
+    return WriteNext();
+  }
+  const int64_t index = messages_++;
+  if (index == 0) {
+    if (!request_.has_config()) {
+      return End(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                              "message 0: the first message must carry the config"));
+    }
+    absl::StatusOr<std::unique_ptr<StreamSession>> created =
+        StreamSession::Create(request_.config(), max_tracks_, [this] {
+          return context_->IsCancelled() || Expired(deadline_);
+        });
+    if (!created.ok()) return End(FromAbsl(created.status()));
+    session_ = std::move(*created);
+  } else if (request_.has_config()) {
+    return End(grpc::Status(
+        grpc::StatusCode::INVALID_ARGUMENT,
+        absl::StrCat("message ", index, ": the config belongs in the first message only")));
+  }
+  const absl::Status taken = session_->Take(request_);
+  if (!taken.ok()) {
+    // Frames that became final before the bad one still go out, then the error.
+    after_writes_ = taken.code() == absl::StatusCode::kCancelled ? Stopped() : FromAbsl(taken);
+    ending_ = true;
+  }
+  WriteNext();
+}
+
+void SmoothStreamReactor::WriteNext() {
+  response_.Clear();
+  if (session_->NextResponse(kFramesPerResponse, &response_)) {
+    response_.mutable_stats()->set_handling_seconds(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - received_).count());
+    StartWrite(&response_);
+    return;
+  }
+  if (ending_) return End(after_writes_);
+  StartRead(&request_);
+}
+
+void SmoothStreamReactor::OnWriteDone(bool ok) {
+  if (!ok) return End(context_->IsCancelled() ? Stopped()
+                                              : grpc::Status(grpc::StatusCode::CANCELLED,
+                                                             "client went away"));
+  WriteNext();
+}
+
+void SmoothStreamReactor::End(const grpc::Status& status) {
+  if (ended_) return;
+  ended_ = true;
+  if (session_ != nullptr) log_.Count(session_->tracks(), session_->frames_in());
+  Finish(log_.Finish(status));
+}
+
+void SmoothStreamReactor::OnDone() {
+  --in_flight_;
+  delete this;
+}
+
+}  // namespace posefair

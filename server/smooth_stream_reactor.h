@@ -1,0 +1,55 @@
+// SmoothStream on gRPC's callback API: one reactor per call that reads a request, smooths it,
+// writes what became final and only then reads again, so flow control reaches the client.
+#ifndef POSEFAIR_SERVER_SMOOTH_STREAM_REACTOR_H_
+#define POSEFAIR_SERVER_SMOOTH_STREAM_REACTOR_H_
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+
+#include "grpcpp/grpcpp.h"
+#include "posefair/v1/posefair.grpc.pb.h"
+#include "server/call_support.h"
+#include "server/stream_session.h"
+
+namespace posefair {
+
+// Why callbacks: with the sync API every message cost two thread hand-offs on each side, and
+// at 16 streams x 1 kHz those hand-offs alone took most of this 2-core machine. At most one
+// read or one write is outstanding at a time, so reactions never overlap.
+class SmoothStreamReactor final
+    : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
+ public:
+  // Starts the call (or ends it at once with UNAVAILABLE when `draining`); deletes itself
+  // when done. `in_flight` counts it until then.
+  SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
+                      std::atomic<int>& in_flight, bool draining);
+
+  void OnReadDone(bool ok) override;
+  void OnWriteDone(bool ok) override;
+  void OnDone() override;
+
+ private:
+  // Writes the next queued response, or when none is left ends the call or reads again.
+  void WriteNext();
+  void End(const grpc::Status& status);
+  grpc::Status Stopped() const;  // CANCELLED or DEADLINE_EXCEEDED
+
+  grpc::CallbackServerContext* context_;
+  const gpr_timespec deadline_;
+  const int max_tracks_;
+  std::atomic<int>& in_flight_;
+  CallLog log_{"SmoothStream"};
+  v1::StreamRequest request_;
+  v1::StreamResponse response_;
+  std::unique_ptr<StreamSession> session_;
+  int64_t messages_ = 0;
+  std::chrono::steady_clock::time_point received_;
+  grpc::Status after_writes_;  // how the call ends once the queue is written
+  bool ending_ = false;        // after_writes_ is set: no more reads
+  bool ended_ = false;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_SERVER_SMOOTH_STREAM_REACTOR_H_

@@ -228,6 +228,7 @@ std::optional<Connection> Connect(const Args& a) {
   }
   c.pool = std::make_unique<WorkerPool>(1);
   c.service = std::make_unique<MotionSmootherService>(*c.pool, ServiceLimits());
+  c.service->set_log_calls(false);  // the command prints its own summary
   grpc::ServerBuilder builder;
   builder.RegisterService(c.service.get());
   c.server = builder.BuildAndStart();
@@ -383,13 +384,16 @@ int StreamCommand(const Args& a) {
                              " frames", times_match ? "" : " with other timestamps"));
   }
   if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
-  std::fprintf(stderr,
-               "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per "
-               "frame\n",
-               name.c_str(), n,
-               config.method() == v1::STREAM_METHOD_ONE_EURO ? "one-euro" : "fixed-lag",
+  const bool one_euro = config.method() == v1::STREAM_METHOD_ONE_EURO;
+  std::fprintf(stderr, "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per frame",
+               name.c_str(), n, one_euro ? "one-euro" : "fixed-lag",
                static_cast<long long>(stats.invalid_frames()),
                stats.solve_seconds_per_frame() * 1e6);
+  if (!one_euro) {
+    std::fprintf(stderr, " (%.1f iterations), alpha %.3g beta %.3g", stats.iterations_per_solve(),
+                 stats.alpha(), stats.beta());
+  }
+  std::fprintf(stderr, "\n");
   return 0;
 }
 

@@ -109,6 +109,7 @@ bool FixedLagSmoother::EmissionDue() const {
 
 absl::Status FixedLagSmoother::Solve() {
   const auto start = std::chrono::steady_clock::now();
+  int iterations = 0;
   const size_t b = boundary_.size();
   const size_t n = b + frames_.size();
   std::vector<double> time(n), weight(n), position, orientation;
@@ -188,12 +189,14 @@ absl::Status FixedLagSmoother::Solve() {
       absl::StatusOr<SolverReport> r =
           FairOrientationInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x));
       if (!r.ok()) return r.status();
+      iterations = r->iterations;
     }
     for (size_t i = 0; i < instants_.size(); ++i) std::copy_n(&x[4 * (b + i)], 4, instants_[i].q.data());
   }
   warm_instants_ = solvable ? instants_.size() : 0;
   solved_ = true;
-  RecordSolve(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  RecordSolve(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+              iterations);
   return absl::OkStatus();
 }
 

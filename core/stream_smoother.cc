@@ -48,8 +48,9 @@ void StreamSmoother::NoteOut(const std::vector<StreamFrame>& out, size_t before)
   }
 }
 
-void StreamSmoother::RecordSolve(double seconds) {
+void StreamSmoother::RecordSolve(double seconds, int iterations) {
   ++counters_.solves;
+  counters_.iterations += iterations;
   counters_.solve_seconds += seconds;
   counters_.last_solve_seconds = seconds;
 }

@@ -37,6 +37,7 @@ struct StreamCounters {
   int64_t solves = 0;
   double solve_seconds = 0;       // summed over all solves
   double last_solve_seconds = 0;  // of the latest solve
+  int64_t iterations = 0;         // solver iterations over all solves (orientations)
 };
 
 // Base of the live smoothers. Push takes frames in arrival order and appends to `out` those
@@ -68,8 +69,8 @@ class StreamSmoother {
   virtual absl::Status Accept(const StreamFrame& frame, double instant,
                               std::vector<StreamFrame>& out) = 0;
   virtual absl::Status Drain(std::vector<StreamFrame>& out) = 0;
-  // Subclasses record each solve's duration here.
-  void RecordSolve(double seconds);
+  // Subclasses record each solve's duration (and solver iterations) here.
+  void RecordSolve(double seconds, int iterations = 0);
 
  private:
   void NoteOut(const std::vector<StreamFrame>& out, size_t before);

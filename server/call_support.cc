@@ -46,6 +46,7 @@ grpc::Status Draining() {
 }
 
 grpc::Status CallLog::Finish(grpc::Status status) const {
+  if (!enabled_) return status;
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
   std::fprintf(stderr, "posefair-server: %s tracks=%d frames=%lld %.3f ms %s%s%s\n", method_,

@@ -23,7 +23,8 @@ grpc::Status Draining();
 // One log line per call on stderr: method, tracks, frames, duration, status.
 class CallLog {
  public:
-  explicit CallLog(const char* method) : method_(method) {}
+  // A disabled log writes nothing (the CLI's in-process service: its user wants the summary).
+  CallLog(const char* method, bool enabled) : method_(method), enabled_(enabled) {}
   void Count(int tracks, int64_t frames) {
     tracks_ += tracks;
     frames_ += frames;
@@ -33,6 +34,7 @@ class CallLog {
 
  private:
   const char* method_;
+  bool enabled_;
   const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   int tracks_ = 0;
   int64_t frames_ = 0;

@@ -74,7 +74,7 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
                                            const v1::SmoothRequest* request,
                                            v1::SmoothResponse* response) {
-  CallLog log("Smooth");
+  CallLog log("Smooth", log_calls_);
   if (draining_) return log.Finish(Draining());
   const InFlight in_flight(in_flight_);
   int64_t frames = 0;
@@ -106,7 +106,7 @@ grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
 grpc::Status MotionSmootherService::SmoothChunked(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) {
-  CallLog log("SmoothChunked");
+  CallLog log("SmoothChunked", log_calls_);
   if (draining_) return log.Finish(Draining());
   const InFlight in_flight(in_flight_);
   // Runs of consecutive frames arrive per track; a track's chunks are consecutive and its
@@ -200,7 +200,8 @@ grpc::Status MotionSmootherService::SmoothChunked(
 
 grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
 MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
-  return new SmoothStreamReactor(context, limits_.max_tracks_per_request, in_flight_, draining_);
+  return new SmoothStreamReactor(context, limits_.max_tracks_per_request, in_flight_, draining_,
+                                 log_calls_);
 }
 
 }  // namespace posefair

@@ -47,6 +47,8 @@ class MotionSmootherService final
   // From now on new calls get UNAVAILABLE ("shutting down") at once, so clients retry
   // elsewhere while the calls already in flight finish.
   void StartDraining() { draining_ = true; }
+  // One line per call on stderr (default on); set before the server starts.
+  void set_log_calls(bool on) { log_calls_ = on; }
 
  private:
   // Counts a handler for in_flight() while it runs.
@@ -60,6 +62,7 @@ class MotionSmootherService final
   };
   std::atomic<int> in_flight_{0};
   std::atomic<bool> draining_{false};
+  bool log_calls_ = true;
 
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).

@@ -12,11 +12,13 @@ constexpr int kFramesPerResponse = 50000;
 }  // namespace
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
-                                         std::atomic<int>& in_flight, bool draining)
+                                         std::atomic<int>& in_flight, bool draining,
+                                         bool log_calls)
     : context_(context),
       deadline_(context->raw_deadline()),
       max_tracks_(max_tracks),
-      in_flight_(in_flight) {
+      in_flight_(in_flight),
+      log_("SmoothStream", log_calls) {
   ++in_flight_;
   if (draining) {
     End(Draining());

@@ -23,7 +23,7 @@ class SmoothStreamReactor final
   // Starts the call (or ends it at once with UNAVAILABLE when `draining`); deletes itself
   // when done. `in_flight` counts it until then.
   SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
-                      std::atomic<int>& in_flight, bool draining);
+                      std::atomic<int>& in_flight, bool draining, bool log_calls);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
@@ -39,7 +39,7 @@ class SmoothStreamReactor final
   const gpr_timespec deadline_;
   const int max_tracks_;
   std::atomic<int>& in_flight_;
-  CallLog log_{"SmoothStream"};
+  CallLog log_;
   v1::StreamRequest request_;
   v1::StreamResponse response_;
   std::unique_ptr<StreamSession> session_;

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <utility>
 #include <cstdio>
@@ -146,6 +147,88 @@ TEST(CliTest, MalformedFilesNameTheLine) {
   EXPECT_THAT(r.err, HasSubstr("frame 2"));
   r = Posefair("smooth /nonexistent/file.txt");
   EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string batch = Scratch("batch.txt");
+  ASSERT_EQ(Posefair("smooth " + in + " -o " + batch).exit_code, 0);
+  for (const char* method : {"fixed-lag", "one-euro"}) {
+    const std::string out = Scratch(std::string("stream_") + method + ".txt");
+    const CliRun r = Posefair("stream " + in + " -o " + out + " --method " + method);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(std::string("3000 frames streamed (") + method));
+    ExpectSameFramesAndTimestamps(in, out);
+    EXPECT_EQ(Lines(out)[0], Lines(in)[0]);  // comments kept
+    const Curve live = LoadTum(out), original = LoadTum(in), reference = LoadTum(batch);
+    EXPECT_LT(PositionRmse(live, original), 0.005) << method;
+    if (std::string(method) == "fixed-lag") {
+      // Lag 0.1 s at 100 Hz: close to the batch result of the same cutoff.
+      EXPECT_LT(PositionRmse(live, reference), 2e-4);
+      EXPECT_LT(AngleRms(live, reference), 1e-3);
+    }
+  }
+}
+
+// Replayed at its own timestamps the file takes its duration and gives the same bytes: the
+// result does not depend on when frames arrive, only on their timestamps.
+TEST(CliTest, RealtimeReplayTakesTheFileTimeAndGivesTheSameResult) {
+  std::string text;
+  for (int k = 0; k < 60; ++k) {
+    const double t = 0.01 * k;
+    text += std::to_string(100 + t) + " " + std::to_string(std::sin(t)) + " 0.5 1 0 0 " +
+            std::to_string(std::sin(t / 2)) + " " + std::to_string(std::cos(t / 2)) + "\n";
+  }
+  const std::string in = Write("short.txt", text);
+  const std::string fast = Scratch("fast.txt"), paced = Scratch("paced.txt");
+  ASSERT_EQ(Posefair("stream " + in + " -o " + fast + " --lag 0.05").exit_code, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const CliRun r = Posefair("stream " + in + " -o " + paced + " --lag 0.05 --realtime");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_GE(seconds, 0.59);
+  EXPECT_EQ(Lines(fast), Lines(paced));
+}
+
+TEST(CliTest, EverySharedFileStreams) {
+  for (const char* name :
+       {"freiburg1_xyz-groundtruth.txt", "fr2_desk_groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"}) {
+    const std::string in = SharedDataPath(name);
+    if (in.empty()) GTEST_SKIP() << "../shared/data is not here";
+    for (const char* method : {"fixed-lag", "one-euro"}) {
+      const std::string out = Scratch("shared_stream.txt");
+      const CliRun r = Posefair("stream " + in + " -o " + out + " --method " + method);
+      ASSERT_EQ(r.exit_code, 0) << name << " " << method << ": " << r.err;
+      ExpectSameFramesAndTimestamps(in, out);
+    }
+  }
+}
+
+TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  EXPECT_EQ(Posefair("stream " + in + " --method magic").exit_code, 2);
+  EXPECT_EQ(Posefair("stream " + in + " --lag soon").exit_code, 2);
+  CliRun r = Posefair("stream " + in + " -o /dev/null --lag -1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("lag_seconds"));
+  std::string text;
+  for (int k = 0; k < 30; ++k) {
+    text += std::to_string(1.0 + 0.01 * k) + (k == 17 ? " 0 0 0 0 0 0 0.5\n" : " 0 0 0 0 0 0 1\n");
+  }
+  const std::string bad = Write("bad_stream.txt", text);
+  r = Posefair("stream " + bad + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("INVALID_ARGUMENT"));
+  EXPECT_THAT(r.err, HasSubstr("frame 17, field orientation"));
+  const std::string out = Scratch("missing.txt");
+  r = Posefair("stream " + bad + " -o " + out + " --invalid-as-missing");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("1 invalid taken as missing"));
+  EXPECT_EQ(LoadTum(out).frames(), 30u);
+  const std::string truncated = Write("truncated_stream.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 0\n");
+  r = Posefair("stream " + truncated + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 2"));
 }
 
 TEST(CliTest, BadOptionsExitWithUsage) {

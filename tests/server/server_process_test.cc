@@ -98,6 +98,13 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
                             .c_str()),
             0);
   EXPECT_EQ(LoadTum(out).frames(), 3000u);
+  // And live smoothing through --server (the callback-API handler in the real binary).
+  EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " stream " +
+                         BundledDataPath("freiburg1_xyz-groundtruth.txt") + " --server " + target +
+                         " -o " + out + " 2>/dev/null")
+                            .c_str()),
+            0);
+  EXPECT_EQ(LoadTum(out).frames(), 3000u);
 
   // A call that takes a while (the paper's method, 300 iterations on 20k frames).
   Curve c = SyntheticCurve(20000, 0.01, false, true);

@@ -200,13 +200,15 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
 }
 
-// 16 streams, one frame per message at 1000 frames/s each, over loopback to a server in this
-// process. Server-added time per frame: receive to send (the stats' handling_seconds of the
-// response that carried it); client-observed: the frame back minus the frame sent, minus the
-// configured lag (the time until the frame `lag` later is sent).
-void Latency(const char* label, const v1::StreamConfig& config, double lag, double seconds) {
+// 16 streams at 1000 frames/s each, `per_message` frames per message, over loopback to a server
+// in this process. Server-added time: receive to send (the stats' handling_seconds of the
+// response that carried the frame). Beyond-lag: a frame back minus the sending of the message
+// whose frame made it due (the one `lag` later), so the configured lag itself is not counted.
+void Latency(const char* label, const v1::StreamConfig& config, double lag, int per_message,
+             double seconds) {
   WorkerPool pool(1);
   MotionSmootherService service(pool, ServiceLimits());
+  service.set_log_calls(false);
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -214,9 +216,11 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, doub
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
                                      grpc::InsecureChannelCredentials());
-  static const int kStreams = std::getenv("BENCH_STREAMS") ? std::atoi(std::getenv("BENCH_STREAMS")) : 16;
+  static const int kStreams =
+      std::getenv("BENCH_STREAMS") ? std::atoi(std::getenv("BENCH_STREAMS")) : 16;
   constexpr double kRate = 1000;
   const size_t frames = static_cast<size_t>(seconds * kRate);
+  const size_t lag_frames = static_cast<size_t>(std::lround(lag * kRate));
   std::vector<std::vector<double>> handling(kStreams), beyond(kStreams);
   std::vector<std::thread> clients;
   std::atomic<int> failures{0};
@@ -235,10 +239,8 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, doub
         std::lock_guard<std::mutex> lock(mu);
         for (const v1::Track& t : r.frames()) {
           for (int k = 0; k < t.time_size(); ++k, ++back) {
-            // Frames are sent at start + t; frame k is due once frame k + lag is in.
-            const double due = start + phase + m.time[back] + lag;
-            if (back < frames - static_cast<size_t>(lag * kRate) - 1) {
-              beyond[c].push_back(now - std::max(due, sent_at[back]));
+            if (back + lag_frames < frames && sent_at[back + lag_frames] > 0) {
+              beyond[c].push_back(now - sent_at[back + lag_frames]);
               handling[c].push_back(r.stats().handling_seconds());
             }
           }
@@ -248,19 +250,24 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, doub
         ++failures;
         return;
       }
-      for (size_t k = 0; k < frames; ++k) {
+      for (size_t k = 0; k < frames; k += per_message) {
+        const size_t end = std::min(frames, k + per_message);
+        // A message goes when its last frame has been measured.
         std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
             std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                std::chrono::duration<double>(start + phase + m.time[k]))));
+                std::chrono::duration<double>(start + phase + m.time[end - 1]))));
         v1::StreamRequest request;
         v1::Track* t = request.add_frames();
         t->set_name("device");
-        t->add_time(m.time[k]);
-        t->mutable_position()->Add(&m.position[3 * k], &m.position[3 * k + 3]);
-        t->mutable_orientation()->Add(&m.orientation[4 * k], &m.orientation[4 * k + 4]);
+        for (size_t i = k; i < end; ++i) {
+          t->add_time(m.time[i]);
+          t->mutable_position()->Add(&m.position[3 * i], &m.position[3 * i + 3]);
+          t->mutable_orientation()->Add(&m.orientation[4 * i], &m.orientation[4 * i + 4]);
+        }
         {
           std::lock_guard<std::mutex> lock(mu);
-          sent_at[k] = Now();
+          const double now = Now();
+          for (size_t i = k; i < end; ++i) sent_at[i] = now;
         }
         if (!(*stream)->Send(request)) break;
       }
@@ -274,7 +281,7 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, doub
     h.insert(h.end(), handling[c].begin(), handling[c].end());
     b.insert(b.end(), beyond[c].begin(), beyond[c].end());
   }
-  std::printf("%-18s %8zu %10.3f %10.3f %12.3f %12.3f %6d\n", label, h.size(),
+  std::printf("%-26s %8zu %10.3f %10.3f %12.3f %12.3f %6d\n", label, h.size(),
               Percentile(h, 0.5) * 1e3, Percentile(h, 0.99) * 1e3, Percentile(b, 0.5) * 1e3,
               Percentile(b, 0.99) * 1e3, failures.load());
 }
@@ -289,23 +296,25 @@ int main(int argc, char** argv) {
   if (!std::getenv("BENCH_SKIP_WORK")) PerFrameWork();
   if (!std::getenv("BENCH_SKIP_QUALITY")) Quality(data);
   const double seconds = std::getenv("BENCH_STREAM_SECONDS") ? std::atof(std::getenv("BENCH_STREAM_SECONDS")) : 5;
-  std::printf("\nlatency: 16 streams x 1000 frames/s, one frame per message, loopback, %.0f s\n", seconds);
-  std::printf("%-18s %8s %10s %10s %12s %12s %6s\n", "method", "frames", "server p50",
+  std::printf("\nlatency: 16 streams x 1000 frames/s over loopback, clients and server on this machine, %.0f s\n",
+              seconds);
+  std::printf("%-26s %8s %10s %10s %12s %12s %6s\n", "method", "frames", "server p50",
               "server p99", "beyond-lag p50", "beyond-lag p99", "failed");
-  std::printf("%-18s %8s %10s %10s %12s %12s\n", "", "", "ms", "ms", "ms", "ms");
+  std::printf("%-26s %8s %10s %10s %12s %12s\n", "", "", "ms", "ms", "ms", "ms");
   const char* only = std::getenv("BENCH_STREAM_ONLY");  // "fixed" or "euro"
   v1::StreamConfig fixed;
-  fixed.set_lag_seconds(0.1);
   if (!only || std::string(only) == "fixed") {
     for (double lag : {0.01, 0.03, 0.1}) {
       fixed.set_lag_seconds(lag);
-      char label[32];
+      char label[48];
       std::snprintf(label, sizeof label, "fixed-lag %.0f ms", lag * 1e3);
-      Latency(label, fixed, lag, seconds);
+      Latency(label, fixed, lag, 1, seconds);
     }
+    fixed.set_lag_seconds(0.1);
+    Latency("fixed-lag 100 ms, 4/message", fixed, 0.1, 4, seconds);
   }
   v1::StreamConfig euro;
   euro.set_method(v1::STREAM_METHOD_ONE_EURO);
-  if (!only || std::string(only) == "euro") Latency("one-euro", euro, 0, seconds);
+  if (!only || std::string(only) == "euro") Latency("one-euro", euro, 0, 1, seconds);
   return 0;
 }

@@ -78,6 +78,11 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
     ++instants_.back().frames;
   }
   solved_ = false;
+  return absl::OkStatus();
+}
+
+absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
+  if (solved_ || instants_.empty()) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
   if (alpha_.has_value() || beta_.has_value() || EmissionDue()) {
     if (absl::Status s = Solve(); !s.ok()) return s;

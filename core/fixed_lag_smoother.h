@@ -70,6 +70,7 @@ class FixedLagSmoother final : public StreamSmoother {
 
   absl::Status Accept(const StreamFrame& frame, double instant,
                       std::vector<StreamFrame>& out) override;
+  absl::Status EndArrival(std::vector<StreamFrame>& out) override;
   absl::Status Drain(std::vector<StreamFrame>& out) override;
 
   bool EmissionDue() const;

@@ -8,6 +8,30 @@
 namespace posefair {
 
 absl::Status StreamSmoother::Push(const StreamFrame& frame, std::vector<StreamFrame>& out) {
+  if (absl::Status s = PushOne(frame, out); !s.ok()) return s;
+  return FinishArrival(out);
+}
+
+absl::Status StreamSmoother::Push(absl::Span<const StreamFrame> frames,
+                                  std::vector<StreamFrame>& out) {
+  absl::Status first_error;
+  for (const StreamFrame& f : frames) {
+    first_error = PushOne(f, out);
+    if (!first_error.ok()) break;
+  }
+  // The frames taken before a bad one still get their arrival's solve.
+  const absl::Status s = FinishArrival(out);
+  return first_error.ok() ? s : first_error;
+}
+
+absl::Status StreamSmoother::FinishArrival(std::vector<StreamFrame>& out) {
+  const size_t before = out.size();
+  const absl::Status s = EndArrival(out);
+  NoteOut(out, before);
+  return s;
+}
+
+absl::Status StreamSmoother::PushOne(const StreamFrame& frame, std::vector<StreamFrame>& out) {
   const size_t before = out.size();
   const absl::Status valid = ValidateFrame(
       counters_.frames_in, frame.time, previous_time_, frame.weight,

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/types/span.h"
 
 namespace posefair {
 
@@ -55,6 +56,10 @@ class StreamSmoother {
   StreamSmoother& operator=(const StreamSmoother&) = delete;
 
   absl::Status Push(const StreamFrame& frame, std::vector<StreamFrame>& out);
+  // Frames that arrived together (one message): the same as pushing them one by one, except
+  // that a smoother that solves per arrival solves once, after the last. On an error the
+  // frames before the bad one are in.
+  absl::Status Push(absl::Span<const StreamFrame> frames, std::vector<StreamFrame>& out);
   // End of stream: everything still held comes out.
   absl::Status Flush(std::vector<StreamFrame>& out);
 
@@ -65,15 +70,20 @@ class StreamSmoother {
 
  protected:
   // A valid frame; `instant` is the time it is smoothed at (its own, or the previous frame's
-  // for an invalid time taken as missing). Appends what became final.
+  // for an invalid time taken as missing). May append frames that are final at once.
   virtual absl::Status Accept(const StreamFrame& frame, double instant,
                               std::vector<StreamFrame>& out) = 0;
+  // After the frames of one arrival: the per-arrival work (a re-solve), appending what
+  // became final.
+  virtual absl::Status EndArrival(std::vector<StreamFrame>& out) { return absl::OkStatus(); }
   virtual absl::Status Drain(std::vector<StreamFrame>& out) = 0;
   // Subclasses record each solve's duration (and solver iterations) here.
   void RecordSolve(double seconds, int iterations = 0);
 
  private:
   void NoteOut(const std::vector<StreamFrame>& out, size_t before);
+  absl::Status PushOne(const StreamFrame& frame, std::vector<StreamFrame>& out);
+  absl::Status FinishArrival(std::vector<StreamFrame>& out);
 
   StreamLayout layout_;
   bool invalid_as_missing_;

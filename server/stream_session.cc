@@ -139,15 +139,18 @@ absl::Status StreamSession::Take(const v1::StreamRequest& request) {
       return error("carries other columns than the track's first frames");
     }
     const TrackView view = ViewOf(run);
+    std::vector<StreamFrame> frames(n);
     for (int k = 0; k < n; ++k) {
-      StreamFrame f;
+      StreamFrame& f = frames[k];
       f.time = view.time[k];
       f.weight = view.weight.empty() ? 1.0 : view.weight[k];
       if (layout.position) std::copy_n(&view.position[3 * k], 3, f.position.data());
       if (layout.orientation) std::copy_n(&view.orientation[4 * k], 4, f.orientation.data());
-      if (absl::Status s = t.smoother->Push(f, t.out); !s.ok()) {
-        return absl::Status(s.code(), absl::StrCat("track \"", t.name, "\", ", s.message()));
-      }
+    }
+    // One arrival: the fixed-lag window is re-solved once for the run, not once per frame.
+    if (absl::Status s = t.smoother->Push(absl::MakeConstSpan(frames), t.out); !s.ok()) {
+      t.touched = true;
+      return absl::Status(s.code(), absl::StrCat("track \"", t.name, "\", ", s.message()));
     }
     t.touched = true;
   }

@@ -52,6 +52,35 @@ TEST(FixedLagSmootherTest, EmitsEachFrameOnceTheLagHasPassed) {
   EXPECT_EQ(s->counters().frames_out, 200);
 }
 
+// Frames that arrive together (one message) are one re-solve, and still come out once each,
+// in order, as soon as their lag has passed.
+TEST(FixedLagSmootherTest, FramesArrivingTogetherAreOneSolve) {
+  Curve c = SyntheticCurve(200, kStep);
+  AddNoise(c, 6, 0.002, 0.01);
+  auto s = Make(WithWeights(1e-6, 1e-6, 10 * kStep));
+  std::vector<StreamFrame> out;
+  for (size_t k = 0; k < c.frames(); k += 4) {
+    std::vector<StreamFrame> arrival;
+    for (size_t i = k; i < k + 4; ++i) arrival.push_back(FrameOf(c, i));
+    const int64_t solves = s->counters().solves;
+    ASSERT_TRUE(s->Push(absl::MakeConstSpan(arrival), out).ok());
+    EXPECT_LE(s->counters().solves, solves + 1);
+    EXPECT_EQ(out.size(), k + 4 >= 11 ? k + 4 - 10 : 0) << "after frame " << k + 3;
+  }
+  ASSERT_TRUE(s->Flush(out).ok());
+  ASSERT_EQ(out.size(), c.frames());
+  for (size_t k = 0; k < out.size(); ++k) EXPECT_EQ(out[k].time, c.time[k]);
+  // A bad frame inside an arrival: the frames before it are in and get their solve.
+  auto t = Make(WithWeights(1e-6, 1e-6, 2 * kStep));
+  out.clear();
+  std::vector<StreamFrame> arrival;
+  for (size_t i = 0; i < 6; ++i) arrival.push_back(FrameOf(c, i));
+  arrival[4].weight = -1;
+  EXPECT_THAT(t->Push(absl::MakeConstSpan(arrival), out).message(), HasSubstr("frame 4, field weight"));
+  EXPECT_EQ(t->counters().frames_in, 4);
+  EXPECT_EQ(out.size(), 2u);  // frames 0 and 1: frame 3 is two steps after frame 1
+}
+
 TEST(FixedLagSmootherTest, LagInFramesAndZeroLag) {
   Curve c = SyntheticCurve(50, kStep);
   FixedLagOptions o = WithWeights(1e-6, 1e-6, 0);

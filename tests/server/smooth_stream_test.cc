@@ -121,8 +121,9 @@ TEST_F(StreamTest, EveryFrameOnceInOrderAndEqualToTheCore) {
   o.lag_seconds = 0.05;
   auto core_head = FixedLagSmoother::Create({true, true}, o);
   auto core_hand = FixedLagSmoother::Create({false, true}, o);
-  ExpectSameFrames(got.tracks["head"], head, RunStream(**core_head, head));
-  ExpectSameFrames(got.tracks["hand"], hand, RunStream(**core_hand, hand));
+  // Stream() sends runs of 1, 2, ..., 5 frames per message: each run is one arrival.
+  ExpectSameFrames(got.tracks["head"], head, RunStream(**core_head, head, {1, 2, 3, 4, 5}));
+  ExpectSameFrames(got.tracks["hand"], hand, RunStream(**core_hand, hand, {1, 2, 3, 4, 5}));
   const v1::TrackStreamStats& s = got.stats["head"];
   EXPECT_EQ(s.frames_in(), 400);
   EXPECT_EQ(s.frames_out(), 400);
@@ -143,7 +144,7 @@ TEST_F(StreamTest, OneEuroEqualsTheCoreAndAnswersEveryMessage) {
   OneEuroOptions o;
   o.min_cutoff_hz = 2;
   auto core = OneEuroFilter::Create({true, true}, o);
-  ExpectSameFrames(got.tracks["head"], head, RunStream(**core, head));
+  ExpectSameFrames(got.tracks["head"], head, RunStream(**core, head, {1, 2, 3, 4, 5}));
 }
 
 TEST_F(StreamTest, BadFrameEndsTheStreamNamingTrackFrameAndField) {

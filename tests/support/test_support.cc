@@ -88,13 +88,18 @@ StreamFrame FrameOf(const Curve& c, size_t k) {
   return f;
 }
 
-Curve RunStream(StreamSmoother& smoother, const Curve& c) {
+Curve RunStream(StreamSmoother& smoother, const Curve& c, const std::vector<size_t>& arrivals) {
   Curve out = c;
   std::vector<StreamFrame> frames;
-  for (size_t k = 0; k < c.frames(); ++k) {
-    const absl::Status s = smoother.Push(FrameOf(c, k), frames);
+  for (size_t k = 0, a = 0; k < c.frames(); ++a) {
+    const size_t n = arrivals.empty() ? 1 : std::min(arrivals[a % arrivals.size()], c.frames() - k);
+    std::vector<StreamFrame> arrival;
+    for (size_t i = 0; i < n; ++i) arrival.push_back(FrameOf(c, k + i));
+    const absl::Status s = arrivals.empty() ? smoother.Push(arrival[0], frames)
+                                            : smoother.Push(absl::MakeConstSpan(arrival), frames);
     EXPECT_TRUE(s.ok()) << s;
     if (!s.ok()) return out;
+    k += n;
   }
   const absl::Status s = smoother.Flush(frames);
   EXPECT_TRUE(s.ok()) << s;

@@ -51,8 +51,9 @@ Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summ
 // Frame k of c as a live frame.
 StreamFrame FrameOf(const Curve& c, size_t k);
 // Pushes every frame of c, flushes, and returns what came out as a curve; fails the test on an
-// error, a lost or duplicated frame, or a frame out of order or with another time.
-Curve RunStream(StreamSmoother& smoother, const Curve& c);
+// error, a lost or duplicated frame, or a frame out of order or with another time. Frames
+// arrive one by one, or in groups of arrivals[0], arrivals[1], ... (cyclically).
+Curve RunStream(StreamSmoother& smoother, const Curve& c, const std::vector<size_t>& arrivals = {});
 
 double PositionRmse(const Curve& a, const Curve& b);
 double AngleRms(const Curve& a, const Curve& b);  // radians

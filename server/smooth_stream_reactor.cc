@@ -12,15 +12,16 @@ constexpr int kFramesPerResponse = 50000;
 }  // namespace
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
-                                         std::atomic<int>& in_flight, bool draining,
-                                         bool log_calls)
+                                         std::atomic<int>& in_flight,
+                                         const std::atomic<bool>& draining, bool log_calls)
     : context_(context),
       deadline_(context->raw_deadline()),
       max_tracks_(max_tracks),
       in_flight_(in_flight),
+      draining_(draining),
       log_("SmoothStream", log_calls) {
   ++in_flight_;
-  if (draining) {
+  if (draining_) {
     End(Draining());
     return;
   }
@@ -64,6 +65,12 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
   if (!taken.ok()) {
     // Frames that became final before the bad one still go out, then the error.
     after_writes_ = taken.code() == absl::StatusCode::kCancelled ? Stopped() : FromAbsl(taken);
+    ending_ = true;
+  } else if (draining_) {
+    if (absl::Status s = session_->Finish(); !s.ok()) return End(FromAbsl(s));
+    after_writes_ = grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                                 "the server is shutting down; every frame it received is back, "
+                                 "reconnect to send the rest");
     ending_ = true;
   }
   WriteNext();

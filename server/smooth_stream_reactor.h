@@ -21,9 +21,12 @@ class SmoothStreamReactor final
     : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
   // Starts the call (or ends it at once with UNAVAILABLE when `draining`); deletes itself
-  // when done. `in_flight` counts it until then.
+  // when done. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
+  // next message's frames and every pending one are flushed back and the stream ends with
+  // UNAVAILABLE: the client reconnects elsewhere, and every frame the server read came back.
   SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
-                      std::atomic<int>& in_flight, bool draining, bool log_calls);
+                      std::atomic<int>& in_flight, const std::atomic<bool>& draining,
+                      bool log_calls);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
@@ -39,6 +42,7 @@ class SmoothStreamReactor final
   const gpr_timespec deadline_;
   const int max_tracks_;
   std::atomic<int>& in_flight_;
+  const std::atomic<bool>& draining_;
   CallLog log_;
   v1::StreamRequest request_;
   v1::StreamResponse response_;

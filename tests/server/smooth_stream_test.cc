@@ -258,6 +258,35 @@ TEST_F(StreamTest, SlowReaderIsHeldBackByFlowControl) {
   EXPECT_EQ(frames_back, kMessages * 1000);
 }
 
+// A draining server ends live streams at their next message, after flushing every frame it
+// has read, with UNAVAILABLE: the client reconnects elsewhere and has lost nothing it knows of.
+TEST_F(StreamTest, DrainingFlushesThenEndsWithUnavailable) {
+  const Curve c = SyntheticCurve(200, 0.01);
+  Received got;
+  absl::StatusOr<std::unique_ptr<LiveStream>> s =
+      LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
+  ASSERT_TRUE(s.ok());
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(c, "head", 0, 100);
+  ASSERT_TRUE((*s)->Send(request));
+  // Once the first message is in (its final frames are back), the server starts draining.
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    {
+      std::lock_guard<std::mutex> lock(got.mu);
+      if (got.tracks["head"].time_size() >= 90) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  service_->StartDraining();
+  request.clear_frames();
+  *request.add_frames() = FramesOf(c, "head", 100, 120);
+  (*s)->Send(request);
+  const absl::Status status = (*s)->Finish();
+  EXPECT_EQ(status.code(), absl::StatusCode::kUnavailable) << status;
+  EXPECT_EQ(got.tracks["head"].time_size(), 120);
+}
+
 TEST_F(StreamTest, CancelledStreamEndsItsHandler) {
   const Curve c = SyntheticCurve(200, 0.01);
   Received got;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <random>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -105,10 +106,13 @@ TEST(FixedLagSmootherTest, LagInFramesAndZeroLag) {
 TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheEmittedFramesAsBoundary) {
   Curve c = SyntheticCurve(60, kStep);
   AddNoise(c, 2, 0.003, 0.02);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> jitter(-0.3 * kStep, 0.3 * kStep);  // uneven steps
+  for (size_t k = 1; k < c.frames(); ++k) c.time[k] += jitter(rng);
   const double alpha = 2e-6, beta = 3e-6;
   auto s = Make(WithWeights(alpha, beta, 8 * kStep));
   std::vector<StreamFrame> out;
-  int checked = 0;
+  int checked = 0;  // (with jitter the lag is met after 7 to 9 frames)
   for (size_t k = 0; k < c.frames(); ++k) {
     ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
     if (out.size() < 2) continue;
@@ -155,6 +159,9 @@ TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheEmittedFramesAsBoundary) {
 TEST(FixedLagSmootherTest, LagBeyondTheTrackIsTheBatchSolve) {
   Curve c = SyntheticCurve(300, 0.01);
   AddNoise(c, 3, 0.002, 0.01);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> jitter(-0.003, 0.003);  // non-uniform arrival times
+  for (size_t k = 1; k < c.frames(); ++k) c.time[k] += jitter(rng);
   auto s = Make(WithWeights(1e-5, 2e-5, 100));
   const Curve live = RunStream(*s, c);
   SmoothingOptions batch;

@@ -8,6 +8,9 @@
 #include "absl/strings/str_cat.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/client_context.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
+#include "grpcpp/support/channel_arguments.h"
 
 namespace posefair {
 namespace {
@@ -27,6 +30,30 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
 }
 
 }  // namespace
+
+const char* ServiceConfigJson() {
+  // Retries: up to 5 attempts, backing off 0.1 s, 0.2 s, 0.4 s, 0.8 s (jittered by gRPC).
+  return R"json({
+  "loadBalancingConfig": [{"round_robin": {}}],
+  "methodConfig": [{
+    "name": [{"service": "posefair.v1.MotionSmoother", "method": "Smooth"},
+             {"service": "grpc.health.v1.Health", "method": "Check"}],
+    "retryPolicy": {
+      "maxAttempts": 5,
+      "initialBackoff": "0.1s",
+      "maxBackoff": "1s",
+      "backoffMultiplier": 2,
+      "retryableStatusCodes": ["UNAVAILABLE"]
+    }
+  }]
+})json";
+}
+
+std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target) {
+  grpc::ChannelArguments args;
+  args.SetServiceConfigJSON(ServiceConfigJson());
+  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+}
 
 absl::Status FromGrpcStatus(const grpc::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());

@@ -37,6 +37,17 @@ class Client {
   size_t max_message_bytes_ = 3u << 20;  // margin under 4 MiB for framing
 };
 
+// A channel to `target`, any gRPC target URI ("host:port", "dns:///host:port", or a list
+// "ipv4:10.0.0.1:50051,10.0.0.2:50051"). Calls are balanced over every address the target
+// resolves to (gRPC's round_robin: a headless Kubernetes Service resolves to one address per
+// pod), and Smooth and health checks are retried on UNAVAILABLE, which is what a replica that
+// is going away answers (draining) or causes (connection lost). SmoothChunked and SmoothStream
+// are not retried: the server holds their state, so the client must start them again.
+std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target);
+
+// The service config CreateServiceChannel uses (JSON), for clients in other languages.
+const char* ServiceConfigJson();
+
 // A gRPC status as the absl status of the same code and message.
 absl::Status FromGrpcStatus(const grpc::Status& status);
 

@@ -44,10 +44,12 @@ constexpr char kUsage[] =
     "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
     "scalar first, extra columns kept) or CSV with a header naming time, x,y,z and/or\n"
     "qw,qx,qy,qz; detected when --format is not given. Without --server the service runs in\n"
-    "this process. The output, in the input's format, keeps every frame, the timestamps as\n"
-    "written, comments and other columns; a summary goes to stderr and --report writes the\n"
-    "diagnostics as JSON. `stream` replays INPUT frame by frame through SmoothStream (at its\n"
-    "own timestamps with --realtime) and writes what comes back the same way.\n";
+    "this process; HOST:PORT may be any gRPC target (dns:///name:port, ipv4:a:p,b:p), whose\n"
+    "addresses share the calls (round robin). The output, in the input's format, keeps every\n"
+    "frame, the timestamps as written, comments and other columns; a summary goes to stderr\n"
+    "and --report writes the diagnostics as JSON. `stream` replays INPUT frame by frame\n"
+    "through SmoothStream (at its own timestamps with --realtime) and writes what comes back\n"
+    "the same way.\n";
 
 // Arguments as `--name value`, `--name=value` or `-o value`, plus positionals. Hand-written
 // because Abseil flags cannot have dashes in their names, and these are the documented ones.
@@ -223,7 +225,7 @@ struct Connection {
 std::optional<Connection> Connect(const Args& a) {
   Connection c;
   if (const auto target = Get(a, "server")) {
-    c.channel = grpc::CreateChannel(*target, grpc::InsecureChannelCredentials());
+    c.channel = CreateServiceChannel(*target);
     return c;
   }
   c.pool = std::make_unique<WorkerPool>(1);
@@ -400,8 +402,7 @@ int StreamCommand(const Args& a) {
 int HealthCommand(const Args& a) {
   const auto target = Get(a, "server");
   if (!target) return Fail(absl::StrCat("health needs --server HOST:PORT\n", kUsage), 2);
-  const absl::Status s = CheckHealth(
-      grpc::CreateChannel(*target, grpc::InsecureChannelCredentials()), absl::Seconds(5));
+  const absl::Status s = CheckHealth(CreateServiceChannel(*target), absl::Seconds(5));
   if (!s.ok()) return Fail(absl::StrCat(*target, ": ", s.message()));
   std::fprintf(stderr, "%s: SERVING\n", target->c_str());
   return 0;

@@ -12,3 +12,10 @@ gtest_discover_tests(client_test)
 add_executable(trajectory_file_test trajectory_file_test.cc)
 target_link_libraries(trajectory_file_test PRIVATE posefair_formats GTest::gtest_main GTest::gmock)
 gtest_discover_tests(trajectory_file_test)
+
+add_executable(load_balancing_test load_balancing_test.cc)
+target_link_libraries(load_balancing_test PRIVATE posefair_client posefair_proto_support
+                      GTest::gtest_main)
+target_compile_definitions(load_balancing_test PRIVATE POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
+add_dependencies(load_balancing_test posefair-server)
+gtest_discover_tests(load_balancing_test)

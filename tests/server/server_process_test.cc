@@ -18,73 +18,21 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"
+#include "tests/support/server_process.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
 namespace {
 
-class ServerProcess {
+// The server under test, as built.
+class TestServer : public ServerProcess {
  public:
-  ServerProcess() {
-    int fds[2];
-    if (pipe(fds) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], 2);
-      close(fds[0]);
-      execl(POSEFAIR_SERVER, POSEFAIR_SERVER, "--listen=127.0.0.1:0", "--grace_seconds=120",
-            static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    close(fds[1]);
-    err_ = fdopen(fds[0], "r");
-    // The first line says where it listens: "... (port N) ...".
-    char line[512];
-    while (fgets(line, sizeof(line), err_) != nullptr) {
-      const char* p = strstr(line, "(port ");
-      if (p != nullptr) {
-        port_ = atoi(p + 6);
-        break;
-      }
-    }
-    // Keep draining the log so the server never blocks on a full pipe.
-    reader_ = std::thread([this] {
-      char buf[512];
-      while (fgets(buf, sizeof(buf), err_) != nullptr) log_ += buf;
-    });
-  }
-  ~ServerProcess() {
-    if (pid_ > 0 && !waited_) {
-      kill(pid_, SIGKILL);
-      Wait();
-    }
-    if (reader_.joinable()) reader_.join();
-  }
-  int port() const { return port_; }
-  void Signal(int sig) { kill(pid_, sig); }
-  int Wait() {
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    waited_ = true;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
-  std::string log() {
-    if (reader_.joinable()) reader_.join();
-    return log_;
-  }
-
- private:
-  pid_t pid_ = -1;
-  FILE* err_ = nullptr;
-  int port_ = 0;
-  bool waited_ = false;
-  std::thread reader_;
-  std::string log_;
+  TestServer() : ServerProcess(POSEFAIR_SERVER) {}
 };
 
 
 TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
-  ServerProcess server;
+  TestServer server;
   ASSERT_GT(server.port(), 0);
   const std::string target = "127.0.0.1:" + std::to_string(server.port());
   auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
@@ -137,7 +85,7 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
 }
 
 TEST(ServerProcessTest, ReflectionListsTheServices) {
-  ServerProcess server;
+  TestServer server;
   ASSERT_GT(server.port(), 0);
   auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server.port()),
                                      grpc::InsecureChannelCredentials());

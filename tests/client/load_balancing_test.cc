@@ -1,0 +1,76 @@
+// Scale-out as a client sees it: one channel to three posefair-server processes shares batch
+// calls fairly among them (round_robin), and a server killed mid-run costs no call (retries).
+#include <atomic>
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "client/client.h"
+#include "gtest/gtest.h"
+#include "tests/support/proto_support.h"
+#include "tests/support/server_process.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+int CallsIn(const std::string& log) {
+  int n = 0;
+  for (size_t at = log.find("Smooth tracks="); at != std::string::npos;
+       at = log.find("Smooth tracks=", at + 1)) {
+    ++n;
+  }
+  return n;
+}
+
+TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
+  std::vector<std::unique_ptr<ServerProcess>> servers;
+  std::string target = "ipv4:";
+  for (int i = 0; i < 3; ++i) {
+    servers.push_back(std::make_unique<ServerProcess>(POSEFAIR_SERVER));
+    ASSERT_GT(servers.back()->port(), 0);
+    target += (i > 0 ? "," : "") + servers.back()->address();
+  }
+  Client client(CreateServiceChannel(target));
+  const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(200, 0.01), "t")};
+  // Let the channel connect to all three before counting shares.
+  ASSERT_TRUE(client.Smooth(tracks, {}).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+
+  int ok = 0;
+  for (int k = 0; k < 150; ++k) ok += client.Smooth(tracks, {}).ok();
+  const int a = CallsIn(servers[0]->log_so_far()), b = CallsIn(servers[1]->log_so_far()),
+            c = CallsIn(servers[2]->log_so_far());
+  EXPECT_EQ(ok, 150);
+  // Round robin: a third each (the first call and a reconnect may tilt it by a few).
+  for (int n : {a, b, c}) {
+    EXPECT_GE(n, 40) << a << " " << b << " " << c;
+    EXPECT_LE(n, 62) << a << " " << b << " " << c;
+  }
+
+  // Kill one while calls keep coming from 4 threads: every call still succeeds.
+  std::atomic<int> succeeded{0}, failed{0};
+  std::vector<std::thread> callers;
+  for (int t = 0; t < 4; ++t) {
+    callers.emplace_back([&] {
+      for (int k = 0; k < 38; ++k) {
+        const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(tracks, {});
+        (r.ok() ? succeeded : failed)++;
+        if (!r.ok()) ADD_FAILURE() << r.status();
+      }
+    });
+  }
+  while (succeeded < 30) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  servers[1]->Signal(SIGKILL);
+  const int before_kill = succeeded;
+  for (std::thread& t : callers) t.join();
+  EXPECT_LT(before_kill, 100) << "the kill came after the run";
+  std::printf("shares %d %d %d; killed after %d of 152 calls\n", a, b, c, before_kill);
+  EXPECT_EQ(succeeded, 152);
+  EXPECT_EQ(failed, 0);
+  EXPECT_EQ(servers[1]->Wait(), 128 + SIGKILL);
+}
+
+}  // namespace
+}  // namespace posefair::testing

@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
   limits.max_tracks_per_request = absl::GetFlag(FLAGS_max_tracks_per_request);
   posefair::MotionSmootherService service(pool, limits);
 
+  // Before the server starts: a SIGTERM right after startup must drain too, not kill.
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnSignal);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -84,8 +87,6 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "posefair-server: listening on %s (port %d), %d worker threads\n",
                absl::GetFlag(FLAGS_listen).c_str(), port, threads);
 
-  std::signal(SIGTERM, OnSignal);
-  std::signal(SIGINT, OnSignal);
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   std::fprintf(stderr, "posefair-server: stopping; draining for up to %.1f s\n",
                absl::GetFlag(FLAGS_grace_seconds));

@@ -9,3 +9,12 @@ target_link_libraries(posefair_proto_support PUBLIC posefair_test_support posefa
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(client)
+
+# The deployment files against the real server (Python 3 with PyYAML; skipped without it).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME DeployManifestsTest
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/manifests_test.py
+                   ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server>)
+  set_tests_properties(DeployManifestsTest PROPERTIES SKIP_RETURN_CODE 77)
+endif()

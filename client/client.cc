@@ -3,9 +3,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <map>
+#include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/client_context.h"
 #include "grpcpp/create_channel.h"
@@ -29,6 +33,14 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
   to->Add(from.begin() + begin, from.begin() + end);
 }
 
+absl::StatusOr<std::string> ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in || text.str().empty()) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
+  return text.str();
+}
+
 }  // namespace
 
 const char* ServiceConfigJson() {
@@ -50,17 +62,60 @@ const char* ServiceConfigJson() {
 }
 
 std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target) {
+  return *CreateServiceChannel(target, ConnectionOptions());
+}
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> CreateServiceChannel(
+    const std::string& target, const ConnectionOptions& options) {
   grpc::ChannelArguments args;
   args.SetServiceConfigJSON(ServiceConfigJson());
-  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  if (options.tls_cert.empty() != options.tls_key.empty()) {
+    return absl::InvalidArgumentError("a client certificate needs its key (and the key its certificate)");
+  }
+  if (!options.tls_ca.empty()) {
+    grpc::SslCredentialsOptions ssl;
+    absl::StatusOr<std::string> ca = ReadText(options.tls_ca);
+    if (!ca.ok()) return ca.status();
+    ssl.pem_root_certs = *ca;
+    if (!options.tls_cert.empty()) {
+      absl::StatusOr<std::string> cert = ReadText(options.tls_cert);
+      if (!cert.ok()) return cert.status();
+      absl::StatusOr<std::string> key = ReadText(options.tls_key);
+      if (!key.ok()) return key.status();
+      ssl.pem_cert_chain = *cert;
+      ssl.pem_private_key = *key;
+    }
+    credentials = grpc::SslCredentials(ssl);
+    if (!options.tls_server_name.empty()) {
+      args.SetSslTargetNameOverride(options.tls_server_name);
+    }
+  } else if (!options.tls_cert.empty()) {
+    return absl::InvalidArgumentError("a client certificate needs TLS: give the CA to trust too");
+  }
+  return grpc::CreateCustomChannel(target, credentials, args);
+}
+
+absl::StatusOr<std::string> ReadAuthToken(const std::string& path) {
+  absl::StatusOr<std::string> text = ReadText(path);
+  if (!text.ok()) return text.status();
+  for (absl::string_view line : absl::StrSplit(*text, '\n')) {
+    line = absl::StripAsciiWhitespace(line);
+    if (!line.empty() && line[0] != '#') return std::string(line);
+  }
+  return absl::InvalidArgumentError(absl::StrCat(path, ": no token"));
+}
+
+void Authorize(grpc::ClientContext& context, const std::string& auth_token) {
+  if (!auth_token.empty()) context.AddMetadata("authorization", "Bearer " + auth_token);
 }
 
 absl::Status FromGrpcStatus(const grpc::Status& s) {
   return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
 }
 
-Client::Client(std::shared_ptr<grpc::Channel> channel)
-    : stub_(v1::MotionSmoother::NewStub(std::move(channel))) {}
+Client::Client(std::shared_ptr<grpc::Channel> channel, std::string auth_token)
+    : stub_(v1::MotionSmoother::NewStub(std::move(channel))), auth_token_(std::move(auth_token)) {}
 
 absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& tracks,
                                                   const v1::SmoothingOptions& options,
@@ -73,6 +128,7 @@ absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& 
   }
   grpc::ClientContext context;
   SetDeadline(context, timeout);
+  Authorize(context, auth_token_);
   v1::SmoothResponse response;
   const grpc::Status status = stub_->Smooth(&context, request, &response);
   if (!status.ok()) return FromGrpcStatus(status);
@@ -84,6 +140,7 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunked(const std::vector<v1::T
                                                          absl::Duration timeout) {
   grpc::ClientContext context;
   SetDeadline(context, timeout);
+  Authorize(context, auth_token_);
   auto stream = stub_->SmoothChunked(&context);
   bool first = true;
   for (const v1::Track& t : tracks) {

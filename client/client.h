@@ -15,7 +15,8 @@ namespace posefair {
 
 class Client {
  public:
-  explicit Client(std::shared_ptr<grpc::Channel> channel);
+  // `auth_token`, when not empty, goes with every call as 'authorization: Bearer TOKEN'.
+  explicit Client(std::shared_ptr<grpc::Channel> channel, std::string auth_token = "");
 
   // Smooths `tracks` in one call (Smooth) or, when the request would exceed
   // `max_message_bytes`, in one chunked call (SmoothChunked); either way the response has the
@@ -34,6 +35,7 @@ class Client {
                                                    absl::Duration timeout);
 
   std::unique_ptr<v1::MotionSmoother::Stub> stub_;
+  std::string auth_token_;
   size_t max_message_bytes_ = 3u << 20;  // margin under 4 MiB for framing
 };
 
@@ -44,6 +46,26 @@ class Client {
 // is going away answers (draining) or causes (connection lost). SmoothChunked and SmoothStream
 // are not retried: the server holds their state, so the client must start them again.
 std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target);
+
+// How to reach a server that has TLS: files as posefair-server's --tls_* flags take them.
+struct ConnectionOptions {
+  std::string tls_ca;           // PEM CAs to trust; set: the channel uses TLS
+  std::string tls_cert;         // PEM client certificate, for mutual TLS (with tls_key)
+  std::string tls_key;          // its private key
+  std::string tls_server_name;  // the name to expect in the server's certificate, when the
+                                // target's host is not that name (an IP address, a test)
+};
+
+// The same channel with TLS when options.tls_ca is set; InvalidArgument when a file cannot be
+// read or only one of tls_cert/tls_key is given.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> CreateServiceChannel(
+    const std::string& target, const ConnectionOptions& options);
+
+// The first token of a file of tokens (one per line, '#' comments), as a client sends it.
+absl::StatusOr<std::string> ReadAuthToken(const std::string& path);
+
+// Adds 'authorization: Bearer TOKEN' to a call (nothing for an empty token).
+void Authorize(grpc::ClientContext& context, const std::string& auth_token);
 
 // The service config CreateServiceChannel uses (JSON), for clients in other languages.
 const char* ServiceConfigJson();

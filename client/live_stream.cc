@@ -7,8 +7,10 @@ namespace posefair {
 
 absl::StatusOr<std::unique_ptr<LiveStream>> LiveStream::Open(v1::MotionSmoother::Stub& stub,
                                                              const v1::StreamConfig& config,
-                                                             ResponseHandler on_response) {
+                                                             ResponseHandler on_response,
+                                                             const std::string& auth_token) {
   std::unique_ptr<LiveStream> s(new LiveStream(std::move(on_response)));
+  Authorize(s->context_, auth_token);
   stub.async()->SmoothStream(&s->context_, s.get());
   *s->outgoing_.mutable_config() = config;
   s->writing_ = true;

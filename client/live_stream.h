@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "grpcpp/grpcpp.h"
@@ -23,9 +24,11 @@ class LiveStream final : public grpc::ClientBidiReactor<v1::StreamRequest, v1::S
   // Opens the call and sends `config` as its first message. `on_response` runs for every
   // response until the call ends, one at a time; it must not block for long (the server stops
   // reading frames while its responses are not read).
+  // `auth_token`, when not empty, goes with the call as 'authorization: Bearer TOKEN'.
   static absl::StatusOr<std::unique_ptr<LiveStream>> Open(v1::MotionSmoother::Stub& stub,
                                                           const v1::StreamConfig& config,
-                                                          ResponseHandler on_response);
+                                                          ResponseHandler on_response,
+                                                          const std::string& auth_token = "");
   ~LiveStream() override;  // cancels the call if Finish was not called
 
   // Sends frames; false once the call has ended (Finish tells why). Blocks while the previous

@@ -41,6 +41,8 @@ constexpr char kUsage[] =
     "                  [--one-euro-orientation-speed K] [--one-euro-derivative-cutoff HZ]\n"
     "                  [--invalid-as-missing]\n"
     "  posefair health --server HOST:PORT\n"
+    "with --server, also: [--tls-ca PEM [--tls-cert PEM --tls-key PEM] [--tls-server-name NAME]]\n"
+    "                     [--auth-token-file FILE]\n"
     "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
     "scalar first, extra columns kept) or CSV with a header naming time, x,y,z and/or\n"
     "qw,qx,qy,qz; detected when --format is not given. Without --server the service runs in\n"
@@ -65,7 +67,9 @@ Args Parse(int argc, char** argv) {
                                  "method",     "output-sign", "server",
                                  "report",     "lag",         "lag-frames",
                                  "window",     "one-euro-min-cutoff", "one-euro-speed",
-                                 "one-euro-orientation-speed", "one-euro-derivative-cutoff"};
+                                 "one-euro-orientation-speed", "one-euro-derivative-cutoff",
+                                 "tls-ca",     "tls-cert",    "tls-key",
+                                 "tls-server-name", "auth-token-file"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing"};
   Args a;
   for (int i = 2; i < argc; ++i) {
@@ -216,6 +220,7 @@ bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options) {
 // The service: --server's, or one in this process behind gRPC's in-process channel, which is
 // the same service behind the same client code as a remote one.
 struct Connection {
+  std::string auth_token;
   std::unique_ptr<WorkerPool> pool;
   std::unique_ptr<MotionSmootherService> service;
   std::unique_ptr<grpc::Server> server;
@@ -225,7 +230,25 @@ struct Connection {
 std::optional<Connection> Connect(const Args& a) {
   Connection c;
   if (const auto target = Get(a, "server")) {
-    c.channel = CreateServiceChannel(*target);
+    ConnectionOptions options;
+    options.tls_ca = Get(a, "tls-ca").value_or("");
+    options.tls_cert = Get(a, "tls-cert").value_or("");
+    options.tls_key = Get(a, "tls-key").value_or("");
+    options.tls_server_name = Get(a, "tls-server-name").value_or("");
+    absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = CreateServiceChannel(*target, options);
+    if (!channel.ok()) {
+      Fail(std::string(channel.status().message()));
+      return std::nullopt;
+    }
+    c.channel = *channel;
+    if (const auto file = Get(a, "auth-token-file")) {
+      absl::StatusOr<std::string> token = ReadAuthToken(*file);
+      if (!token.ok()) {
+        Fail(absl::StrCat("--auth-token-file: ", token.status().message()));
+        return std::nullopt;
+      }
+      c.auth_token = *token;
+    }
     return c;
   }
   c.pool = std::make_unique<WorkerPool>(1);
@@ -279,7 +302,7 @@ int SmoothCommand(const Args& a) {
 
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
-  Client client(connection->channel);
+  Client client(connection->channel, connection->auth_token);
   absl::StatusOr<v1::SmoothResponse> response = client.Smooth({track}, options);
   if (!response.ok()) {
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()),
@@ -356,7 +379,7 @@ int StreamCommand(const Args& a) {
           }
         }
         for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
-      });
+      }, connection->auth_token);
   if (!stream.ok()) return Fail(absl::StrCat(input, ": ", stream.status().message()));
   const auto start = std::chrono::steady_clock::now();
   for (size_t k = 0; k < n; ++k) {
@@ -402,7 +425,9 @@ int StreamCommand(const Args& a) {
 int HealthCommand(const Args& a) {
   const auto target = Get(a, "server");
   if (!target) return Fail(absl::StrCat("health needs --server HOST:PORT\n", kUsage), 2);
-  const absl::Status s = CheckHealth(CreateServiceChannel(*target), absl::Seconds(5));
+  std::optional<Connection> connection = Connect(a);
+  if (!connection) return 1;
+  const absl::Status s = CheckHealth(connection->channel, absl::Seconds(5));
   if (!s.ok()) return Fail(absl::StrCat(*target, ": ", s.message()));
   std::fprintf(stderr, "%s: SERVING\n", target->c_str());
   return 0;

@@ -35,5 +35,8 @@ EXPOSE 50051
 STOPSIGNAL SIGTERM
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s --retries=3 \
   CMD ["posefair", "health", "--server", "127.0.0.1:50051"]
+# Beyond loopback the server wants TLS (--tls_cert, --tls_key) or tokens (--auth_token_file);
+# the default command runs it open for local use and says so in its log. Pass arguments (they
+# replace this CMD) to secure it, as docker/k8s/posefair.yaml does.
 ENTRYPOINT ["posefair-server", "--listen=0.0.0.0:50051"]
-CMD ["--grace_seconds=20"]
+CMD ["--grace_seconds=20", "--insecure"]

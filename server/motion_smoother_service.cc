@@ -75,7 +75,7 @@ grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
                                            const v1::SmoothRequest* request,
                                            v1::SmoothResponse* response) {
   CallLog log("Smooth", log_calls_);
-  if (draining_) return log.Finish(Draining());
+  if (grpc::Status admitted = Admit(*context); !admitted.ok()) return log.Finish(admitted);
   const InFlight in_flight(in_flight_);
   int64_t frames = 0;
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
@@ -107,7 +107,7 @@ grpc::Status MotionSmootherService::SmoothChunked(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) {
   CallLog log("SmoothChunked", log_calls_);
-  if (draining_) return log.Finish(Draining());
+  if (grpc::Status admitted = Admit(*context); !admitted.ok()) return log.Finish(admitted);
   const InFlight in_flight(in_flight_);
   // Runs of consecutive frames arrive per track; a track's chunks are consecutive and its
   // name identifies it. They are gathered whole: the objective couples every frame.
@@ -201,7 +201,13 @@ grpc::Status MotionSmootherService::SmoothChunked(
 grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
 MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
   return new SmoothStreamReactor(context, limits_.max_tracks_per_request, in_flight_, draining_,
-                                 log_calls_);
+                                 log_calls_, Admit(*context));
+}
+
+grpc::Status MotionSmootherService::Admit(const grpc::ServerContextBase& context) const {
+  if (draining_) return Draining();
+  if (authenticator_ != nullptr) return authenticator_->Check(context);
+  return grpc::Status::OK;
 }
 
 }  // namespace posefair

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "posefair/v1/posefair.grpc.pb.h"
+#include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
 namespace posefair {
@@ -49,6 +50,9 @@ class MotionSmootherService final
   void StartDraining() { draining_ = true; }
   // One line per call on stderr (default on); set before the server starts.
   void set_log_calls(bool on) { log_calls_ = on; }
+  // Calls must carry one of its tokens (UNAUTHENTICATED otherwise); null (default): open.
+  // It must outlive the service; set before the server starts.
+  void set_authenticator(const TokenAuthenticator* a) { authenticator_ = a; }
 
  private:
   // Counts a handler for in_flight() while it runs.
@@ -63,6 +67,10 @@ class MotionSmootherService final
   std::atomic<int> in_flight_{0};
   std::atomic<bool> draining_{false};
   bool log_calls_ = true;
+  const TokenAuthenticator* authenticator_ = nullptr;
+
+  // OK, or why a new call is refused: draining (UNAVAILABLE) or its token (UNAUTHENTICATED).
+  grpc::Status Admit(const grpc::ServerContextBase& context) const;
 
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).

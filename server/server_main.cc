@@ -7,6 +7,9 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <fstream>
+#include <optional>
+#include <sstream>
 #include <thread>
 
 #include "absl/flags/flag.h"
@@ -14,12 +17,14 @@
 #include "absl/flags/usage.h"
 #include "absl/flags/usage_config.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/resource_quota.h"
 #include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"
+#include "server/token_authenticator.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "Address to listen on (host:port).");
 ABSL_FLAG(int, worker_threads, 0,
@@ -33,6 +38,17 @@ ABSL_FLAG(int, max_concurrent_rpcs, 64,
           "Calls served at once (gRPC's thread limit); more wait or get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(double, grace_seconds, 10,
           "On SIGTERM/SIGINT, how long in-flight calls may take to finish before being cancelled.");
+ABSL_FLAG(std::string, tls_cert, "",
+          "PEM certificate chain of the server; with --tls_key, serve TLS only.");
+ABSL_FLAG(std::string, tls_key, "", "PEM private key of --tls_cert.");
+ABSL_FLAG(std::string, tls_client_ca, "",
+          "PEM CA certificates; when set, clients must present a certificate they signed (mutual "
+          "TLS) or are refused.");
+ABSL_FLAG(std::string, auth_token_file, "",
+          "File of bearer tokens, one per line; calls must send 'authorization: Bearer TOKEN' or "
+          "get UNAUTHENTICATED (health checks stay open).");
+ABSL_FLAG(bool, insecure, false,
+          "Allow listening on a non-loopback address with neither TLS nor a token.");
 ABSL_FLAG(int, retained_heap_mb, 256,
           "Free heap kept mapped per allocator arena for the next calls (0: glibc's default, "
           "which returns it to the kernel and makes each large call fault its memory back in).");
@@ -41,6 +57,50 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
+
+absl::StatusOr<std::string> ReadFile(const std::string& path, const char* flag) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  if (!in || text.str().empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("--", flag, ": cannot read ", path));
+  }
+  return text.str();
+}
+
+// 127.0.0.1:P, localhost:P, [::1]:P: only this machine can connect.
+bool IsLoopback(absl::string_view address) {
+  const size_t colon = address.rfind(':');
+  const absl::string_view host = address.substr(0, colon);
+  return host == "localhost" || host == "[::1]" || absl::StartsWith(host, "127.");
+}
+
+// Insecure credentials, or TLS (mutual with --tls_client_ca) from the flags.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
+  const std::string cert = absl::GetFlag(FLAGS_tls_cert), key = absl::GetFlag(FLAGS_tls_key);
+  const std::string ca = absl::GetFlag(FLAGS_tls_client_ca);
+  if (cert.empty() != key.empty()) {
+    return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
+  }
+  if (cert.empty()) {
+    if (!ca.empty()) return absl::InvalidArgumentError("--tls_client_ca needs --tls_cert and --tls_key");
+    return grpc::InsecureServerCredentials();
+  }
+  grpc::SslServerCredentialsOptions options(
+      ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                 : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  absl::StatusOr<std::string> cert_pem = ReadFile(cert, "tls_cert");
+  if (!cert_pem.ok()) return cert_pem.status();
+  absl::StatusOr<std::string> key_pem = ReadFile(key, "tls_key");
+  if (!key_pem.ok()) return key_pem.status();
+  options.pem_key_cert_pairs.push_back({*key_pem, *cert_pem});
+  if (!ca.empty()) {
+    absl::StatusOr<std::string> ca_pem = ReadFile(ca, "tls_client_ca");
+    if (!ca_pem.ok()) return ca_pem.status();
+    options.pem_root_certs = *ca_pem;
+  }
+  return grpc::SslServerCredentials(options);
+}
 
 }  // namespace
 
@@ -64,6 +124,40 @@ int main(int argc, char** argv) {
   limits.max_tracks_per_request = absl::GetFlag(FLAGS_max_tracks_per_request);
   posefair::MotionSmootherService service(pool, limits);
 
+  const std::string listen = absl::GetFlag(FLAGS_listen);
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
+  if (!credentials.ok()) {
+    std::fprintf(stderr, "posefair-server: %s\n", std::string(credentials.status().message()).c_str());
+    return 2;
+  }
+  std::optional<posefair::TokenAuthenticator> authenticator;
+  if (const std::string file = absl::GetFlag(FLAGS_auth_token_file); !file.empty()) {
+    absl::StatusOr<posefair::TokenAuthenticator> a = posefair::TokenAuthenticator::FromFile(file);
+    if (!a.ok()) {
+      std::fprintf(stderr, "posefair-server: %s\n", std::string(a.status().message()).c_str());
+      return 2;
+    }
+    authenticator = *std::move(a);
+    service.set_authenticator(&*authenticator);
+  }
+  const bool tls = !absl::GetFlag(FLAGS_tls_cert).empty();
+  if (!tls && !authenticator && !IsLoopback(listen)) {
+    if (!absl::GetFlag(FLAGS_insecure)) {
+      std::fprintf(stderr,
+                   "posefair-server: refusing to listen on %s with neither TLS (--tls_cert, "
+                   "--tls_key) nor a token (--auth_token_file); --insecure allows it\n",
+                   listen.c_str());
+      return 2;
+    }
+    std::fprintf(stderr,
+                 "posefair-server: WARNING: listening on %s without TLS or token (--insecure): "
+                 "anyone who reaches the port can call\n",
+                 listen.c_str());
+  }
+  std::fprintf(stderr, "posefair-server: TLS %s, token authentication %s\n",
+               !tls ? "off" : absl::GetFlag(FLAGS_tls_client_ca).empty() ? "on" : "on (mutual)",
+               authenticator ? "on" : "off");
+
   // Before the server starts: a SIGTERM right after startup must drain too, not kill.
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
@@ -71,7 +165,7 @@ int main(int argc, char** argv) {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(absl::GetFlag(FLAGS_listen), grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(listen, *credentials, &port);
   builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
   builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
   grpc::ResourceQuota quota("posefair");

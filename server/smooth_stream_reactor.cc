@@ -13,7 +13,8 @@ constexpr int kFramesPerResponse = 50000;
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
                                          std::atomic<int>& in_flight,
-                                         const std::atomic<bool>& draining, bool log_calls)
+                                         const std::atomic<bool>& draining, bool log_calls,
+                                         const grpc::Status& admitted)
     : context_(context),
       deadline_(context->raw_deadline()),
       max_tracks_(max_tracks),
@@ -21,8 +22,8 @@ SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, i
       draining_(draining),
       log_("SmoothStream", log_calls) {
   ++in_flight_;
-  if (draining_) {
-    End(Draining());
+  if (!admitted.ok()) {
+    End(admitted);
     return;
   }
   StartRead(&request_);

@@ -20,13 +20,13 @@ namespace posefair {
 class SmoothStreamReactor final
     : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
-  // Starts the call (or ends it at once with UNAVAILABLE when `draining`); deletes itself
-  // when done. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
+  // Starts the call (or ends it at once with `admitted` when that is not OK: draining,
+  // unauthenticated); deletes itself when done. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
   // next message's frames and every pending one are flushed back and the stream ends with
   // UNAVAILABLE: the client reconnects elsewhere, and every frame the server read came back.
   SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
                       std::atomic<int>& in_flight, const std::atomic<bool>& draining,
-                      bool log_calls);
+                      bool log_calls, const grpc::Status& admitted);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;

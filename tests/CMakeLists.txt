@@ -18,3 +18,13 @@ if(Python3_Interpreter_FOUND)
                    ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server>)
   set_tests_properties(DeployManifestsTest PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# The container image end to end (docker/test-image.sh: build, health, smooth through the port,
+# SIGTERM). About 4 minutes from scratch, seconds when the layers are cached; skipped where
+# neither Docker nor root podman with ../shared/tools/container-build.sh is available.
+option(POSEFAIR_IMAGE_TEST "Build and test the container image in the test suite" ON)
+if(POSEFAIR_IMAGE_TEST)
+  add_test(NAME DockerImageTest COMMAND bash ${PROJECT_SOURCE_DIR}/docker/test-image.sh)
+  set_tests_properties(DockerImageTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200
+                       ENVIRONMENT "CLI=$<TARGET_FILE:posefair>")
+endif()

@@ -18,6 +18,27 @@ data:
     --max_concurrent_rpcs=64
     --grace_seconds=20
     --retained_heap_mb=128
+    --auth_token_file=/etc/posefair/secrets/tokens
+---
+# Tokens clients must send ('authorization: Bearer TOKEN'; several lines let a new one roll
+# out before the old is dropped), and slots for TLS material. Replace the values:
+#   kubectl create secret generic posefair-secrets --from-file=tokens=./tokens \
+#     --from-file=tls.crt=./server.pem --from-file=tls.key=./server.key --dry-run=client -o yaml
+# TLS is left off at the pod here because the kubelet's native gRPC probes speak plaintext:
+# terminate TLS at the mesh or ingress, or add --tls_cert=/etc/posefair/secrets/tls.crt and
+# --tls_key=/etc/posefair/secrets/tls.key to the flags and turn the probes into exec probes
+# running `posefair health --server 127.0.0.1:50051 --tls-ca ...`.
+apiVersion: v1
+kind: Secret
+metadata:
+  name: posefair-secrets
+  labels: {app: posefair}
+type: Opaque
+stringData:
+  tokens: |
+    CHANGE-ME-to-a-long-random-token
+  tls.crt: ""
+  tls.key: ""
 ---
 apiVersion: apps/v1
 kind: Deployment
@@ -43,7 +64,7 @@ spec:
         - name: posefair
           image: posefair:latest
           imagePullPolicy: IfNotPresent
-          args: ["--flagfile=/etc/posefair/server.flags"]
+          args: ["--flagfile=/etc/posefair/flags/server.flags"]
           ports:
             - name: grpc
               containerPort: 50051
@@ -68,12 +89,18 @@ spec:
             capabilities: {drop: ["ALL"]}
           volumeMounts:
             - name: flags
-              mountPath: /etc/posefair
+              mountPath: /etc/posefair/flags
+              readOnly: true
+            - name: secrets
+              mountPath: /etc/posefair/secrets
               readOnly: true
       volumes:
         - name: flags
           configMap:
             name: posefair-flags
+        - name: secrets
+          secret:
+            secretName: posefair-secrets
 ---
 # Headless: DNS answers one address per ready pod, so clients with round_robin
 # (dns:///posefair-headless:50051) spread batch calls over every replica.

@@ -48,7 +48,7 @@ for path in sorted(glob.glob(os.path.join(SOURCE, "docker", "k8s", "*.yaml"))):
 by_kind = {}
 for d in docs:
     by_kind.setdefault(d["kind"], []).append(d)
-for kind in ["ConfigMap", "Deployment", "Service", "HorizontalPodAutoscaler",
+for kind in ["ConfigMap", "Secret", "Deployment", "Service", "HorizontalPodAutoscaler",
              "PodDisruptionBudget"]:
     check(kind in by_kind, f"a {kind} in docker/k8s")
 
@@ -93,20 +93,45 @@ known = set(re.findall(r"^\s+--(\w+) \(", helpfull, re.M))
 for name in flags:
     check(name in known, f"--{name} is a posefair-server flag")
 check(flags.get("listen", "").endswith(f":{expose}"), "the flagfile listens on the exposed port")
+# Files the flags name are in the mounted Secret.
+secret = by_kind["Secret"][0]
+secret_mount = [m for m in container["volumeMounts"] if m["name"] == "secrets"][0]["mountPath"]
+check([v for v in pod["volumes"] if v["name"] == "secrets"][0]["secret"]["secretName"]
+      == secret["metadata"]["name"], "the secrets volume is the Secret")
+for name in ["auth_token_file", "tls_cert", "tls_key", "tls_client_ca"]:
+    if name in flags:
+        path = flags[name]
+        check(path.startswith(secret_mount + "/") and
+              path[len(secret_mount) + 1:] in secret.get("stringData", secret.get("data", {})),
+              f"--{name}={path} is a key of the mounted Secret")
+check("auth_token_file" in flags or "tls_cert" in flags,
+      "beyond loopback the server runs with a token or TLS (not --insecure)")
+check("insecure" not in flags, "the cluster flags do not pass --insecure")
 grace = float(flags.get("grace_seconds", "10"))
 check(pod["terminationGracePeriodSeconds"] > grace,
       f"terminationGracePeriodSeconds > --grace_seconds ({grace})")
 
-# The real server takes the flagfile (on a free loopback port instead of 0.0.0.0:50051).
-with tempfile.NamedTemporaryFile("w", suffix=".flags", delete=False) as f:
-    f.write(re.sub(r"^--listen=.*$", "--listen=127.0.0.1:0", flagfile, flags=re.M))
-proc = subprocess.Popen([SERVER, f"--flagfile={f.name}"], stderr=subprocess.PIPE, text=True)
-line = proc.stderr.readline()
-proc.terminate()
-proc.wait(timeout=30)
-os.unlink(f.name)
-check("listening on 127.0.0.1:0" in line and "2 worker threads" in line,
-      f"posefair-server starts with the flagfile: {line.strip()}")
+# The real server takes the flagfile as the pod has it (0.0.0.0, so the token is what lets it
+# listen), with the Secret's files written where the flags expect them.
+with tempfile.TemporaryDirectory() as tmp:
+    text = flagfile.replace(":50051", ":0").replace(secret_mount, tmp)
+    for key, value in secret.get("stringData", {}).items():
+        with open(os.path.join(tmp, key), "w") as out:
+            out.write(value)
+    with open(os.path.join(tmp, "server.flags"), "w") as out:
+        out.write(text)
+    proc = subprocess.Popen([SERVER, f"--flagfile={tmp}/server.flags"], stderr=subprocess.PIPE,
+                            text=True)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if "listening on" in line or len(lines) > 5:
+            break
+    proc.terminate()
+    proc.wait(timeout=30)
+log = "".join(lines)
+check("listening on 0.0.0.0:0" in log and "2 worker threads" in log and
+      "token authentication on" in log, f"posefair-server starts with the flagfile: {log.strip()}")
 check(proc.returncode == 0, f"and stops cleanly on SIGTERM (exit {proc.returncode})")
 
 compose = load_all(os.path.join(SOURCE, "docker", "compose.yaml"))[0]

@@ -15,3 +15,11 @@ add_executable(smooth_stream_test smooth_stream_test.cc)
 target_link_libraries(smooth_stream_test PRIVATE posefair_service posefair_client
                       posefair_proto_support GTest::gtest_main GTest::gmock)
 gtest_discover_tests(smooth_stream_test)
+
+add_executable(security_test security_test.cc)
+target_link_libraries(security_test PRIVATE posefair_client posefair_proto_support
+                      GTest::gtest_main GTest::gmock)
+target_compile_definitions(security_test PRIVATE
+  POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>" POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(security_test posefair-server posefair)
+gtest_discover_tests(security_test)

@@ -41,6 +41,7 @@ class ServerProcess {
     // The first line says where it listens: "... (port N) ...".
     char line[512];
     while (fgets(line, sizeof(line), err_) != nullptr) {
+      log_ += line;
       const char* p = strstr(line, "(port ");
       if (p != nullptr) {
         port_ = atoi(p + 6);

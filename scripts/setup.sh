@@ -10,7 +10,7 @@ PACKAGES=(
   libeigen3-dev libabsl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc grpc-proto
-  python3 python3-yaml
+  python3 python3-yaml openssl
 )
 # Callers may add packages of their own (scripts/bench.sh adds Ceres for its comparison).
 read -r -a EXTRA <<< "${EXTRA_PACKAGES:-}"

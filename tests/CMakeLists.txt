@@ -25,6 +25,7 @@ endif()
 option(POSEFAIR_IMAGE_TEST "Build and test the container image in the test suite" ON)
 if(POSEFAIR_IMAGE_TEST)
   add_test(NAME DockerImageTest COMMAND bash ${PROJECT_SOURCE_DIR}/docker/test-image.sh)
-  set_tests_properties(DockerImageTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200
+  # Alone: its build takes both cores, and the timing tests should not share them.
+  set_tests_properties(DockerImageTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 RUN_SERIAL TRUE
                        ENVIRONMENT "CLI=$<TARGET_FILE:posefair>")
 endif()

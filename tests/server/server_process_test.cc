@@ -37,22 +37,19 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   const std::string target = "127.0.0.1:" + std::to_string(server.port());
   auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
   ASSERT_TRUE(CheckHealth(channel, absl::Seconds(5)).ok());
-  // The CLI's health command, and smoothing through --server.
+  // The CLI's health command.
   EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " health --server " + target).c_str()), 0);
   const std::string out = ::testing::TempDir() + "/remote_out_" + std::to_string(getpid()) + ".txt";
-  EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " smooth " +
-                         BundledDataPath("freiburg1_xyz-groundtruth.txt") + " --server " + target +
-                         " -o " + out + " 2>/dev/null")
-                            .c_str()),
-            0);
-  EXPECT_EQ(LoadTum(out).frames(), 3000u);
-  // And live smoothing through --server (the callback-API handler in the real binary).
-  EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " stream " +
-                         BundledDataPath("freiburg1_xyz-groundtruth.txt") + " --server " + target +
-                         " -o " + out + " 2>/dev/null")
-                            .c_str()),
-            0);
-  EXPECT_EQ(LoadTum(out).frames(), 3000u);
+  // Batch and live smoothing (the callback-API handler in the real binary) through --server.
+  for (const char* command : {"smooth", "stream"}) {
+    EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " " + command + " " +
+                           BundledDataPath("freiburg1_xyz-groundtruth.txt") + " --server " +
+                           target + " -o " + out + " 2>/dev/null")
+                              .c_str()),
+              0)
+        << command;
+    EXPECT_EQ(LoadTum(out).frames(), 3000u) << command;
+  }
 
   // A call that takes a while (the paper's method, 300 iterations on 20k frames).
   Curve c = SyntheticCurve(20000, 0.01, false, true);

@@ -75,7 +75,7 @@ class StreamSmoother {
                               std::vector<StreamFrame>& out) = 0;
   // After the frames of one arrival: the per-arrival work (a re-solve), appending what
   // became final.
-  virtual absl::Status EndArrival(std::vector<StreamFrame>& out) { return absl::OkStatus(); }
+  virtual absl::Status EndArrival(std::vector<StreamFrame>& /*out*/) { return absl::OkStatus(); }
   virtual absl::Status Drain(std::vector<StreamFrame>& out) = 0;
   // Subclasses record each solve's duration (and solver iterations) here.
   void RecordSolve(double seconds, int iterations = 0);

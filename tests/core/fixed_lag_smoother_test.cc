@@ -190,7 +190,9 @@ TEST(FixedLagSmootherTest, RepeatedTimesMissingFramesAndSignFlips) {
     for (int d = 0; d < 3; ++d) EXPECT_TRUE(std::isfinite(out.position[3 * k + d]));
     EXPECT_NEAR(out.q(k).norm(), 1, 1e-12);
     EXPECT_LT(AngleBetween(out.q(k), out_flipped.q(k)), 1e-9) << "frame " << k;
-    if (k > 0) EXPECT_GE(out.q(k).dot(out.q(k - 1)), 0) << "continuous signs, frame " << k;
+    if (k > 0) {
+      EXPECT_GE(out.q(k).dot(out.q(k - 1)), 0) << "continuous signs, frame " << k;
+    }
   }
   for (int d = 0; d < 3; ++d) EXPECT_EQ(out.position[3 * 60 + d], out.position[3 * 61 + d]);
   // The gap is filled smoothly between its ends.

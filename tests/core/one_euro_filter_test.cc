@@ -97,7 +97,9 @@ TEST(OneEuroFilterTest, SignFlipsMissingAndRepeatedFrames) {
   const Curve out = RunStream(*f, c), out_flipped = RunStream(*g, flipped);
   for (size_t k = 0; k < c.frames(); ++k) {
     EXPECT_LT(AngleBetween(out.q(k), out_flipped.q(k)), 1e-12) << "frame " << k;
-    if (k > 0) EXPECT_GE(out.q(k).dot(out.q(k - 1)), 0);
+    if (k > 0) {
+      EXPECT_GE(out.q(k).dot(out.q(k - 1)), 0);
+    }
   }
   for (int d = 0; d < 3; ++d) {
     EXPECT_EQ(out.position[d], c.position[6 + d]);  // frames 0, 1 take frame 2's value

@@ -1,6 +1,9 @@
 // posefair-server as a process: it reports its port, answers health, and on SIGTERM stops
 // accepting, lets an in-flight call finish and exits 0.
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -9,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <random>
 #include <string>
 #include <thread>
 
@@ -79,6 +83,38 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   EXPECT_FALSE(CheckHealth(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()),
                            absl::Milliseconds(500))
                    .ok());
+}
+
+// Bytes that are not gRPC on the port: random garbage, and the HTTP/2 preface followed by a
+// truncated frame, each on its own connection that then goes away. The server stays up and
+// keeps answering.
+TEST(ServerProcessTest, GarbageAndTruncatedFramesLeaveTheServerServing) {
+  TestServer server;
+  ASSERT_GT(server.port(), 0);
+  auto send_and_close = [&](const std::string& bytes) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(server.port()));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+    EXPECT_EQ(write(fd, bytes.data(), bytes.size()), static_cast<ssize_t>(bytes.size()));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    close(fd);
+  };
+  std::mt19937 rng(11);
+  std::string garbage(64 << 10, '\0');
+  for (char& c : garbage) c = static_cast<char>(rng());
+  send_and_close(garbage);
+  const std::string preface = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+  send_and_close(preface + std::string("\x00\x40\x00\x01", 4));  // a HEADERS frame cut short
+  send_and_close(preface + std::string("\x00\x00\x06\x04\x00\x00\x00\x00\x00\x00\x03", 11));
+  send_and_close("GET / HTTP/1.1\r\nHost: x\r\n\r\n");
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  EXPECT_TRUE(CheckHealth(channel, absl::Seconds(5)).ok());
+  EXPECT_TRUE(Client(channel).Smooth({ToTrack(SyntheticCurve(100, 0.01), "t")}, {}).ok());
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(), 0);
 }
 
 TEST(ServerProcessTest, ReflectionListsTheServices) {

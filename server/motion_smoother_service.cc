@@ -23,6 +23,12 @@ grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char*
 }
 
 
+grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames, int64_t limit) {
+  return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                      absl::StrCat("track \"", name, "\" (index ", index, "): ", frames,
+                                   " frames or more; the limit is ", limit, " per track"));
+}
+
 // Frames per response chunk: 64 bytes of payload per frame keeps a chunk near 3.2 MB, under
 // the default 4 MiB message limit with room for names and diagnostics.
 constexpr int kFramesPerChunk = 50000;
@@ -41,6 +47,11 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
                                                  const std::vector<const v1::Track*>& in,
                                                  const std::vector<v1::Track*>& out,
                                                  std::vector<v1::TrackDiagnostics>& diagnostics) {
+  if (proto_options.max_iterations() > limits_.max_iterations) {
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        absl::StrCat("option max_iterations ", proto_options.max_iterations(),
+                                     "; the limit is ", limits_.max_iterations));
+  }
   SmoothingOptions options = FromProto(proto_options);
   const gpr_timespec deadline = context->raw_deadline();
   options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
@@ -86,6 +97,12 @@ grpc::Status MotionSmootherService::Smooth(grpc::ServerContext* context,
   if (frames > limits_.max_frames_per_request) {
     return log.Finish(Exhausted(frames, limits_.max_frames_per_request, "frames",
                                 " (SmoothChunked takes long captures)"));
+  }
+  for (int i = 0; i < request->tracks_size(); ++i) {
+    if (request->tracks(i).time_size() > limits_.max_frames_per_track) {
+      return log.Finish(TrackTooLong(request->tracks(i).name(), i, request->tracks(i).time_size(),
+                                     limits_.max_frames_per_track));
+    }
   }
   std::vector<const v1::Track*> in;
   std::vector<v1::Track*> out;
@@ -152,6 +169,10 @@ grpc::Status MotionSmootherService::SmoothChunked(
     }
     frames += part.time_size();
     log.Count(continues ? 0 : 1, part.time_size());
+    if (t.time_size() + part.time_size() > limits_.max_frames_per_track) {
+      return log.Finish(TrackTooLong(t.name(), tracks.size() - 1, t.time_size() + part.time_size(),
+                                     limits_.max_frames_per_track));
+    }
     if (frames > limits_.max_frames_per_chunked_call) {
       return log.Finish(Exhausted(frames, limits_.max_frames_per_chunked_call, "frames"));
     }
@@ -200,8 +221,24 @@ grpc::Status MotionSmootherService::SmoothChunked(
 
 grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
 MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
-  return new SmoothStreamReactor(context, limits_.max_tracks_per_request, in_flight_, draining_,
-                                 log_calls_, Admit(*context));
+  StreamLimits limits;
+  limits.max_tracks = limits_.max_tracks_per_request;
+  limits.max_pending_frames = limits_.max_stream_pending_frames;
+  limits.max_iterations = limits_.max_iterations;
+  grpc::Status admitted = Admit(*context);
+  // A stream holds its slot until its reactor is done; over the limit it ends at once.
+  if (admitted.ok() && open_streams_.fetch_add(1) >= limits_.max_streams) {
+    open_streams_.fetch_sub(1);
+    admitted = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                            absl::StrCat(limits_.max_streams,
+                                         " live streams are open; the limit is ",
+                                         limits_.max_streams));
+  } else if (admitted.ok()) {
+    return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
+                                   &open_streams_);
+  }
+  return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
+                                 nullptr);
 }
 
 grpc::Status MotionSmootherService::Admit(const grpc::ServerContextBase& context) const {

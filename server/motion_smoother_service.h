@@ -20,6 +20,15 @@ struct ServiceLimits {
   int max_tracks_per_request = 1000;
   // Frames in one SmoothChunked call, summed over its tracks (the server holds them all).
   int64_t max_frames_per_chunked_call = 50'000'000;
+  // Frames in one track of a Smooth or SmoothChunked call.
+  int64_t max_frames_per_track = 5'000'000;
+  // Largest SmoothingOptions.max_iterations a call may ask for (0 asks for the default).
+  int max_iterations = 100'000;
+  // SmoothStream calls open at once; beyond: RESOURCE_EXHAUSTED.
+  int max_streams = 256;
+  // Frames a live track may hold unsent (its fixed-lag window); past it the oldest come back
+  // early. Bounds a stream's memory and its work per frame whatever lag it asks for.
+  int max_stream_pending_frames = 20'000;
 };
 
 // Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);
@@ -65,6 +74,7 @@ class MotionSmootherService final
     std::atomic<int>& n_;
   };
   std::atomic<int> in_flight_{0};
+  std::atomic<int> open_streams_{0};
   std::atomic<bool> draining_{false};
   bool log_calls_ = true;
   const TokenAuthenticator* authenticator_ = nullptr;

@@ -33,7 +33,18 @@ ABSL_FLAG(int, max_message_bytes, 4 << 20,
           "Largest request or response message; larger ones get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(int64_t, max_frames_per_request, 10'000'000,
           "Frames in one Smooth request, over all its tracks.");
-ABSL_FLAG(int, max_tracks_per_request, 1000, "Tracks in one Smooth request.");
+ABSL_FLAG(int, max_tracks_per_request, 1000,
+          "Tracks in one Smooth request, SmoothChunked call or live stream.");
+ABSL_FLAG(int64_t, max_frames_per_track, 5'000'000,
+          "Frames in one track of a Smooth or SmoothChunked call.");
+ABSL_FLAG(int64_t, max_frames_per_chunked_call, 50'000'000,
+          "Frames in one SmoothChunked call, over all its tracks (the server holds them all).");
+ABSL_FLAG(int, max_iterations, 100'000,
+          "Largest max_iterations a call's options may ask for.");
+ABSL_FLAG(int, max_streams, 256, "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(int, max_stream_pending_frames, 20'000,
+          "Frames a live track may hold unsent (its fixed-lag window); past it the oldest come "
+          "back early. Bounds a stream's memory and its work per frame.");
 ABSL_FLAG(int, max_concurrent_rpcs, 64,
           "Calls served at once (gRPC's thread limit); more wait or get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(double, grace_seconds, 10,
@@ -122,6 +133,11 @@ int main(int argc, char** argv) {
   posefair::ServiceLimits limits;
   limits.max_frames_per_request = absl::GetFlag(FLAGS_max_frames_per_request);
   limits.max_tracks_per_request = absl::GetFlag(FLAGS_max_tracks_per_request);
+  limits.max_frames_per_track = absl::GetFlag(FLAGS_max_frames_per_track);
+  limits.max_frames_per_chunked_call = absl::GetFlag(FLAGS_max_frames_per_chunked_call);
+  limits.max_iterations = absl::GetFlag(FLAGS_max_iterations);
+  limits.max_streams = absl::GetFlag(FLAGS_max_streams);
+  limits.max_stream_pending_frames = absl::GetFlag(FLAGS_max_stream_pending_frames);
   posefair::MotionSmootherService service(pool, limits);
 
   const std::string listen = absl::GetFlag(FLAGS_listen);

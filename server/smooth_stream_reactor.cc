@@ -11,15 +11,18 @@ constexpr int kFramesPerResponse = 50000;
 
 }  // namespace
 
-SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
+SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
+                                         const StreamLimits& limits,
                                          std::atomic<int>& in_flight,
                                          const std::atomic<bool>& draining, bool log_calls,
-                                         const grpc::Status& admitted)
+                                         const grpc::Status& admitted,
+                                         std::atomic<int>* stream_slot)
     : context_(context),
       deadline_(context->raw_deadline()),
-      max_tracks_(max_tracks),
+      limits_(limits),
       in_flight_(in_flight),
       draining_(draining),
+      stream_slot_(stream_slot),
       log_("SmoothStream", log_calls) {
   ++in_flight_;
   if (!admitted.ok()) {
@@ -52,7 +55,7 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
                               "message 0: the first message must carry the config"));
     }
     absl::StatusOr<std::unique_ptr<StreamSession>> created =
-        StreamSession::Create(request_.config(), max_tracks_, [this] {
+        StreamSession::Create(request_.config(), limits_, [this] {
           return context_->IsCancelled() || Expired(deadline_);
         });
     if (!created.ok()) return End(FromAbsl(created.status()));
@@ -104,6 +107,7 @@ void SmoothStreamReactor::End(const grpc::Status& status) {
 }
 
 void SmoothStreamReactor::OnDone() {
+  if (stream_slot_ != nullptr) --*stream_slot_;
   --in_flight_;
   delete this;
 }

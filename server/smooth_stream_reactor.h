@@ -21,12 +21,14 @@ class SmoothStreamReactor final
     : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
   // Starts the call (or ends it at once with `admitted` when that is not OK: draining,
-  // unauthenticated); deletes itself when done. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
+  // unauthenticated, too many streams); deletes itself when done, and then gives back
+  // `stream_slot` (a count of open streams) when not null. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
   // next message's frames and every pending one are flushed back and the stream ends with
   // UNAVAILABLE: the client reconnects elsewhere, and every frame the server read came back.
-  SmoothStreamReactor(grpc::CallbackServerContext* context, int max_tracks,
+  SmoothStreamReactor(grpc::CallbackServerContext* context, const StreamLimits& limits,
                       std::atomic<int>& in_flight, const std::atomic<bool>& draining,
-                      bool log_calls, const grpc::Status& admitted);
+                      bool log_calls, const grpc::Status& admitted,
+                      std::atomic<int>* stream_slot);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
@@ -40,9 +42,10 @@ class SmoothStreamReactor final
 
   grpc::CallbackServerContext* context_;
   const gpr_timespec deadline_;
-  const int max_tracks_;
+  const StreamLimits limits_;
   std::atomic<int>& in_flight_;
   const std::atomic<bool>& draining_;
+  std::atomic<int>* stream_slot_;
   CallLog log_;
   v1::StreamRequest request_;
   v1::StreamResponse response_;

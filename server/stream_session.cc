@@ -36,12 +36,17 @@ void FillStats(const std::string& name, const StreamSmoother& s, v1::TrackStream
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
-    const v1::StreamConfig& config, int max_tracks, std::function<bool()> cancelled) {
-  std::unique_ptr<StreamSession> s(new StreamSession(config, max_tracks, std::move(cancelled)));
-  if (config.track_names_size() > max_tracks) {
+    const v1::StreamConfig& config, const StreamLimits& limits, std::function<bool()> cancelled) {
+  std::unique_ptr<StreamSession> s(new StreamSession(config, limits, std::move(cancelled)));
+  if (config.track_names_size() > limits.max_tracks) {
     return absl::ResourceExhaustedError(absl::StrCat(config.track_names_size(),
                                                      " tracks in one stream; the limit is ",
-                                                     max_tracks));
+                                                     limits.max_tracks));
+  }
+  if (config.options().max_iterations() > limits.max_iterations) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("config options max_iterations ", config.options().max_iterations(),
+                     "; the limit is ", limits.max_iterations));
   }
   // Options are checked now, not at a track's first frames, so a bad config fails at once.
   if (absl::StatusOr<std::unique_ptr<StreamSmoother>> probe = s->MakeSmoother({true, true});
@@ -87,6 +92,7 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
   o.lag_frames = c.has_lag_frames() ? c.lag_frames() : 0;
   o.window_seconds = c.window_seconds();
   o.invalid_as_missing = c.invalid_frames_as_missing();
+  o.max_pending_frames = limits_.max_pending_frames;
   absl::StatusOr<std::unique_ptr<FixedLagSmoother>> f = FixedLagSmoother::Create(layout, o);
   if (!f.ok()) return f.status();
   return std::unique_ptr<StreamSmoother>(std::move(*f));
@@ -99,9 +105,9 @@ absl::StatusOr<StreamSession::TrackState*> StreamSession::TrackFor(const v1::Tra
       return absl::InvalidArgumentError(
           absl::StrCat("track \"", run.name(), "\": not among the config's track_names"));
     }
-    if (static_cast<int>(tracks_.size()) >= max_tracks_) {
+    if (static_cast<int>(tracks_.size()) >= limits_.max_tracks) {
       return absl::ResourceExhaustedError(absl::StrCat(
-          "track \"", run.name(), "\": more than ", max_tracks_, " tracks in one stream"));
+          "track \"", run.name(), "\": more than ", limits_.max_tracks, " tracks in one stream"));
     }
     tracks_.push_back(std::make_unique<TrackState>());
     tracks_.back()->name = run.name();

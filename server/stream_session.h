@@ -15,11 +15,19 @@
 
 namespace posefair {
 
+// What one stream may hold (the server's flags).
+struct StreamLimits {
+  int max_tracks = 1000;
+  int max_pending_frames = 20000;  // per track; the fixed-lag window emits early beyond it
+  int max_iterations = 100000;     // the largest options.max_iterations accepted
+};
+
 class StreamSession {
  public:
-  // InvalidArgument for a bad config (the option named). `cancelled` is polled by the solvers.
+  // InvalidArgument for a bad config (the option named), ResourceExhausted past the limits.
+  // `cancelled` is polled by the solvers.
   static absl::StatusOr<std::unique_ptr<StreamSession>> Create(const v1::StreamConfig& config,
-                                                               int max_tracks,
+                                                               const StreamLimits& limits,
                                                                std::function<bool()> cancelled);
 
   // Pushes the request's frames, track by track; what became final is queued. InvalidArgument
@@ -45,14 +53,15 @@ class StreamSession {
     bool touched = false;          // stats owed
   };
 
-  StreamSession(const v1::StreamConfig& config, int max_tracks, std::function<bool()> cancelled)
-      : config_(config), max_tracks_(max_tracks), cancelled_(std::move(cancelled)) {}
+  StreamSession(const v1::StreamConfig& config, const StreamLimits& limits,
+                std::function<bool()> cancelled)
+      : config_(config), limits_(limits), cancelled_(std::move(cancelled)) {}
 
   absl::StatusOr<TrackState*> TrackFor(const v1::Track& frames);
   absl::StatusOr<std::unique_ptr<StreamSmoother>> MakeSmoother(StreamLayout layout) const;
 
   v1::StreamConfig config_;
-  int max_tracks_;
+  StreamLimits limits_;
   std::function<bool()> cancelled_;
   std::vector<std::unique_ptr<TrackState>> tracks_;  // in order of first appearance
   std::map<std::string, TrackState*> by_name_;

@@ -1,5 +1,5 @@
 add_executable(motion_smoother_service_test motion_smoother_service_test.cc)
-target_link_libraries(motion_smoother_service_test PRIVATE posefair_service posefair_proto_support
+target_link_libraries(motion_smoother_service_test PRIVATE posefair_service posefair_client posefair_proto_support
                       GTest::gtest_main GTest::gmock)
 gtest_discover_tests(motion_smoother_service_test)
 

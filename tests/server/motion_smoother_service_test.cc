@@ -6,6 +6,7 @@
 #include <thread>
 #include <memory>
 
+#include "client/client.h"
 #include "core/smoother.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
@@ -104,6 +105,32 @@ TEST_F(ServiceTest, LimitsAreResourceExhausted) {
   request.Clear();
   for (int i = 0; i < 3; ++i) *request.add_tracks() = ToTrack(SyntheticCurve(10, 0.01), "t");
   EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+TEST_F(ServiceTest, PerTrackAndIterationLimits) {
+  ServiceLimits limits;
+  limits.max_frames_per_track = 50;
+  limits.max_iterations = 1000;
+  Start(limits);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(SyntheticCurve(40, 0.01), "short");
+  *request.add_tracks() = ToTrack(SyntheticCurve(60, 0.01), "long");
+  v1::SmoothResponse response;
+  grpc::Status s = Call(request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(s.error_message(), HasSubstr("track \"long\" (index 1): 60 frames"));
+  request.mutable_tracks()->RemoveLast();
+  EXPECT_TRUE(Call(request, &response).ok());
+  request.mutable_options()->set_max_iterations(5000);
+  s = Call(request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(s.error_message(), HasSubstr("max_iterations 5000; the limit is 1000"));
+  // SmoothChunked counts a track over its chunks.
+  Client client(channel_);
+  client.set_max_message_bytes(1000);  // forces chunks of a few frames
+  const absl::StatusOr<v1::SmoothResponse> chunked =
+      client.Smooth({ToTrack(SyntheticCurve(60, 0.01), "long")}, {});
+  EXPECT_EQ(chunked.status().code(), absl::StatusCode::kResourceExhausted) << chunked.status();
 }
 
 TEST_F(ServiceTest, DeadlineStopsTheSolver) {

@@ -287,6 +287,54 @@ TEST_F(StreamTest, DrainingFlushesThenEndsWithUnavailable) {
   EXPECT_EQ(got.tracks["head"].time_size(), 120);
 }
 
+TEST_F(StreamTest, StreamLimits) {
+  ServiceLimits limits;
+  limits.max_streams = 2;
+  limits.max_stream_pending_frames = 30;
+  limits.max_iterations = 1000;
+  Start(limits);
+  // Two streams open; the third is refused, and once one ends a new one gets in.
+  Received a, b, c, d;
+  auto first = LiveStream::Open(*stub_, FixedLag(0.05), a.Handler());
+  auto second = LiveStream::Open(*stub_, FixedLag(0.05), b.Handler());
+  ASSERT_TRUE(first.ok() && second.ok());
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(SyntheticCurve(10, 0.01), "head", 0, 10);
+  ASSERT_TRUE((*first)->Send(request));
+  ASSERT_TRUE((*second)->Send(request));
+  auto third = LiveStream::Open(*stub_, FixedLag(0.05), c.Handler());
+  ASSERT_TRUE(third.ok());
+  const absl::Status refused = (*third)->Finish();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted) << refused;
+  EXPECT_THAT(refused.message(), HasSubstr("2 live streams are open"));
+  ASSERT_TRUE((*first)->Finish().ok());
+  // A lag of 10 s at 100 Hz would hold 1000 frames; the limit makes them come back after 30.
+  const Curve long_lag = SyntheticCurve(200, 0.01);
+  auto fourth = LiveStream::Open(*stub_, FixedLag(10), d.Handler());
+  ASSERT_TRUE(fourth.ok());
+  request.clear_frames();
+  *request.add_frames() = FramesOf(long_lag, "head", 0, 200);
+  ASSERT_TRUE((*fourth)->Send(request));
+  int before_end = 0;  // what came back before the half-close
+  const auto t0 = std::chrono::steady_clock::now();
+  while (before_end < 170 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    std::lock_guard<std::mutex> lock(d.mu);
+    before_end = d.tracks["head"].time_size();
+  }
+  EXPECT_EQ(before_end, 170);  // 200 in, at most 30 held
+  ASSERT_TRUE((*fourth)->Finish().ok());
+  EXPECT_EQ(d.tracks["head"].time_size(), 200);
+  ASSERT_TRUE((*second)->Finish().ok());
+  // Iterations beyond the limit are refused at the config.
+  v1::StreamConfig greedy = FixedLag(0.05);
+  greedy.mutable_options()->set_max_iterations(5000);
+  Received e;
+  auto fifth = LiveStream::Open(*stub_, greedy, e.Handler());
+  ASSERT_TRUE(fifth.ok());
+  EXPECT_EQ((*fifth)->Finish().code(), absl::StatusCode::kResourceExhausted);
+}
+
 TEST_F(StreamTest, CancelledStreamEndsItsHandler) {
   const Curve c = SyntheticCurve(200, 0.01);
   Received got;

@@ -8,7 +8,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <mutex>
+#include <vector>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -17,6 +20,7 @@
 #include <thread>
 
 #include "client/client.h"
+#include "client/live_stream.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
 #include "gmock/gmock.h"
@@ -115,6 +119,104 @@ TEST(ServerProcessTest, GarbageAndTruncatedFramesLeaveTheServerServing) {
   EXPECT_TRUE(Client(channel).Smooth({ToTrack(SyntheticCurve(100, 0.01), "t")}, {}).ok());
   server.Signal(SIGTERM);
   EXPECT_EQ(server.Wait(), 0);
+}
+
+// SIGTERM while 6 threads call Smooth and 2 live streams send frames: every batch call ends OK
+// or with UNAVAILABLE (retryable, nothing half done), or, for a call that reached the port in
+// the last 100 ms when no handler takes calls any more, CANCELLED from gRPC's shutdown; every
+// live frame the server read comes back before its stream ends; the server exits 0.
+TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
+  TestServer server;
+  ASSERT_GT(server.port(), 0);
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  std::atomic<bool> stop{false}, terminated{false};
+  std::atomic<int> ok{0}, unavailable{0}, cancelled_at_shutdown{0}, other{0};
+  std::vector<std::thread> threads;
+  const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(1000, 0.01), "t")};
+  for (int t = 0; t < 6; ++t) {
+    threads.emplace_back([&] {
+      Client client(channel);
+      while (!stop) {
+        const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(tracks, {}, absl::Seconds(30));
+        if (r.ok() && r->tracks(0).time_size() == 1000) {
+          ++ok;
+        } else if (r.status().code() == absl::StatusCode::kUnavailable) {
+          ++unavailable;
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        } else if (terminated && r.status().code() == absl::StatusCode::kCancelled) {
+          ++cancelled_at_shutdown;
+        } else {
+          ++other;
+          ADD_FAILURE() << r.status();
+        }
+      }
+    });
+  }
+  std::atomic<int> streams_checked{0};
+  for (int t = 0; t < 2; ++t) {
+    threads.emplace_back([&, t] {
+      auto stub = v1::MotionSmoother::NewStub(channel);
+      std::mutex mu;
+      int64_t back = 0, last_in = -1, last_out = -1;
+      v1::StreamConfig config;
+      config.set_lag_seconds(0.05);
+      auto stream = LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
+        std::lock_guard<std::mutex> lock(mu);
+        for (const v1::Track& f : r.frames()) back += f.time_size();
+        for (const v1::TrackStreamStats& s : r.stats().tracks()) {
+          last_in = s.frames_in();
+          last_out = s.frames_out();
+        }
+      });
+      ASSERT_TRUE(stream.ok());
+      const v1::Track run = ToTrack(SyntheticCurve(100000, 0.001), "live" + std::to_string(t));
+      for (int k = 0; k < run.time_size() && !stop; k += 10) {
+        v1::StreamRequest request;
+        // Frames k .. k+9 only.
+        v1::Track part;
+        part.set_name(run.name());
+        part.mutable_time()->Add(run.time().begin() + k, run.time().begin() + k + 10);
+        part.mutable_position()->Add(run.position().begin() + 3 * k, run.position().begin() + 3 * k + 30);
+        part.mutable_orientation()->Add(run.orientation().begin() + 4 * k,
+                                        run.orientation().begin() + 4 * k + 40);
+        *request.add_frames() = std::move(part);
+        if (!(*stream)->Send(request)) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      const absl::Status end = (*stream)->Finish();
+      EXPECT_TRUE(end.ok() || end.code() == absl::StatusCode::kUnavailable) << end;
+      std::lock_guard<std::mutex> lock(mu);
+      EXPECT_EQ(back, last_in) << "every frame the server read came back";
+      EXPECT_EQ(last_out, last_in);
+      EXPECT_GT(back, 0);
+      ++streams_checked;
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  terminated = true;
+  server.Signal(SIGTERM);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(server.Wait(), 0);
+  EXPECT_GT(ok, 0);
+  EXPECT_GT(unavailable, 0) << "no call saw the drain";
+  EXPECT_EQ(other, 0);
+  EXPECT_LE(cancelled_at_shutdown, 6);  // at most one per thread, in the last instant
+  EXPECT_EQ(streams_checked, 2);
+}
+
+// A request over --max_message_bytes is refused with RESOURCE_EXHAUSTED, and the server goes on.
+TEST(ServerProcessTest, OversizedMessagesAreRefused) {
+  ServerProcess server(POSEFAIR_SERVER, {"--max_message_bytes=100000"});
+  ASSERT_GT(server.port(), 0);
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
+  Client client(channel);
+  client.set_max_message_bytes(size_t{64} << 20);  // send it whole, no chunking
+  const absl::StatusOr<v1::SmoothResponse> big =
+      client.Smooth({ToTrack(SyntheticCurve(20000, 0.01), "big")}, {});
+  EXPECT_EQ(big.status().code(), absl::StatusCode::kResourceExhausted) << big.status();
+  EXPECT_TRUE(client.Smooth({ToTrack(SyntheticCurve(100, 0.01), "small")}, {}).ok());
 }
 
 TEST(ServerProcessTest, ReflectionListsTheServices) {

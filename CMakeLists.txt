@@ -14,6 +14,9 @@ endif()
 
 option(POSEFAIR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(POSEFAIR_BUILD_BENCH "Build the benchmarks" ON)
+# libFuzzer targets in tests/fuzz (clang only; scripts/fuzz.sh): everything is built with
+# coverage instrumentation and ASan + UBSan, the tests and benchmarks are left out.
+option(POSEFAIR_FUZZ "Build the libFuzzer targets (clang)" OFF)
 set(POSEFAIR_SANITIZE "" CACHE STRING
     "Comma-separated sanitizers, e.g. address,undefined (empty: none)")
 
@@ -21,6 +24,13 @@ if(POSEFAIR_SANITIZE)
   add_compile_options(-fsanitize=${POSEFAIR_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${POSEFAIR_SANITIZE})
+endif()
+if(POSEFAIR_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+  set(POSEFAIR_BUILD_TESTS OFF)
+  set(POSEFAIR_BUILD_BENCH OFF)
 endif()
 add_compile_options(-Wall -Wextra)
 
@@ -42,4 +52,7 @@ endif()
 if(POSEFAIR_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(POSEFAIR_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -16,3 +16,12 @@ target_link_libraries(posefair_service_bench PRIVATE posefair_service)
 add_executable(posefair_stream_bench stream_bench.cc)
 target_link_libraries(posefair_stream_bench PRIVATE posefair_service posefair_client posefair_formats)
 target_compile_definitions(posefair_stream_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(posefair_load load_generator.cc)
+target_link_libraries(posefair_load PRIVATE posefair_client posefair_core absl::flags
+                      absl::flags_parse)
+if(POSEFAIR_BUILD_TESTS)
+  # A few seconds of the mixed load must end with no error and no lost frame.
+  add_test(NAME LoadSmokeTest COMMAND posefair_load --server=$<TARGET_FILE:posefair-server>
+           --clients=4 --seconds=3 --chunked_frames=20000)
+endif()

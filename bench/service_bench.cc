@@ -52,9 +52,9 @@ v1::Track MakeTrack(int n) {
 
 int main() {
   using namespace posefair;
-  // As posefair-server does by default (--retained_heap_mb=256); BENCH_GLIBC_HEAP=1 shows
+  // As posefair-server does by default (--retained_heap_mb=64); BENCH_GLIBC_HEAP=1 shows
   // the difference.
-  if (std::getenv("BENCH_GLIBC_HEAP") == nullptr) RetainFreedHeap(size_t{256} << 20);
+  if (std::getenv("BENCH_GLIBC_HEAP") == nullptr) RetainFreedHeap(size_t{64} << 20);
   WorkerPool pool(1);
   MotionSmootherService service(pool, ServiceLimits());
   grpc::ServerBuilder builder;

@@ -291,7 +291,7 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, int 
 
 int main(int argc, char** argv) {
   using namespace posefair;
-  RetainFreedHeap(size_t{256} << 20);
+  RetainFreedHeap(size_t{64} << 20);
   const std::string data = argc > 1 ? argv[1] : POSEFAIR_SOURCE_DIR "/data/freiburg1_xyz-groundtruth.txt";
   if (!std::getenv("BENCH_SKIP_WORK")) PerFrameWork();
   if (!std::getenv("BENCH_SKIP_QUALITY")) Quality(data);

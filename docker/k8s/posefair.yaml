@@ -17,7 +17,7 @@ data:
     --max_message_bytes=4194304
     --max_concurrent_rpcs=64
     --grace_seconds=20
-    --retained_heap_mb=128
+    --retained_heap_mb=32
     --auth_token_file=/etc/posefair/secrets/tokens
 ---
 # Tokens clients must send ('authorization: Bearer TOKEN'; several lines let a new one roll

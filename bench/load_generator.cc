@@ -3,8 +3,6 @@
 // SmoothChunked and SmoothStream on gRPC's callback API; reports requests/s, frames/s,
 // p50/p99/p999 latency per method, errors by status code and the server's RSS over time.
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -28,6 +26,7 @@
 #include "client/live_stream.h"
 #include "core/quaternion.h"
 #include "grpcpp/grpcpp.h"
+#include "tests/support/server_process.h"
 
 ABSL_FLAG(std::string, server, "", "posefair-server binary to start on a loopback port");
 ABSL_FLAG(std::string, server_flag, "--max_streams=1024", "One more flag for the server");
@@ -61,52 +60,14 @@ v1::Track MakeTrack(int n, unsigned seed) {
   return t;
 }
 
-// posefair-server as a child process; its port from its startup line.
-struct ServerChild {
-  pid_t pid = -1;
-  int port = 0;
-  ServerChild(const std::string& binary, const std::string& flag) {
-    int fds[2];
-    if (pipe(fds) != 0) return;
-    pid = fork();
-    if (pid == 0) {
-      dup2(fds[1], 2);
-      close(fds[0]);
-      execl(binary.c_str(), binary.c_str(), "--listen=127.0.0.1:0", flag.c_str(),
-            static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    close(fds[1]);
-    FILE* err = fdopen(fds[0], "r");
-    char line[512];
-    while (fgets(line, sizeof line, err) != nullptr) {
-      if (const char* p = strstr(line, "(port ")) {
-        port = atoi(p + 6);
-        break;
-      }
-    }
-    // Keep reading (and dropping) its per-call log so it never blocks on the pipe.
-    std::thread([err] {
-      char buf[512];
-      while (fgets(buf, sizeof buf, err) != nullptr) {
-      }
-      fclose(err);
-    }).detach();
+// The server's resident set, from /proc.
+double RssMb(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024;
   }
-  ~ServerChild() {
-    if (pid > 0) {
-      kill(pid, SIGTERM);
-      waitpid(pid, nullptr, 0);
-    }
-  }
-  double RssMb() const {
-    std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-    for (std::string line; std::getline(status, line);) {
-      if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024;
-    }
-    return 0;
-  }
-};
+  return 0;
+}
 
 struct Stats {
   std::mutex mu;
@@ -226,10 +187,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "posefair_load: --server=PATH/posefair-server is required\n");
     return 2;
   }
-  ServerChild server(binary, absl::GetFlag(FLAGS_server_flag));
-  if (server.port == 0) return 1;
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server.port),
-                                     grpc::InsecureChannelCredentials());
+  testing::ServerProcess server(binary.c_str(), {absl::GetFlag(FLAGS_server_flag)});
+  if (server.port() == 0) return 1;
+  auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   v1::SmoothRequest smooth;
   *smooth.add_tracks() = MakeTrack(absl::GetFlag(FLAGS_smooth_frames), 1);
   const v1::Track chunked = MakeTrack(absl::GetFlag(FLAGS_chunked_frames), 2);
@@ -289,22 +249,24 @@ int main(int argc, char** argv) {
     });
   }
   auto last = start;
-  double peak_rss = server.RssMb();
+  double peak_rss = RssMb(server.pid());
   while (Seconds(Clock::now() - start) < seconds) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    peak_rss = std::max(peak_rss, server.RssMb());
+    peak_rss = std::max(peak_rss, RssMb(server.pid()));
     if (every > 0 && Seconds(Clock::now() - last) >= every) {
       char label[32];
       std::snprintf(label, sizeof label, "t=%.0fs", Seconds(Clock::now() - start));
-      Report(label, interval, Seconds(Clock::now() - last), server.RssMb());
+      Report(label, interval, Seconds(Clock::now() - last), RssMb(server.pid()));
       interval.Clear();
       last = Clock::now();
     }
   }
   stop = true;
   for (std::thread& t : threads) t.join();
-  Report("total", total, Seconds(Clock::now() - start), server.RssMb());
+  Report("total", total, Seconds(Clock::now() - start), RssMb(server.pid()));
   std::printf("server RSS peak %.1f MB\n", peak_rss);
+  server.Signal(SIGTERM);
+  server.Wait();
   std::lock_guard<std::mutex> lock(total.mu);
   return total.errors.empty() ? 0 : 1;
 }

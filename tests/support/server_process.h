@@ -1,5 +1,5 @@
-// Test helper: posefair-server as a child process on a loopback port of its choosing, its
-// stderr (startup line, one line per call) collected for the test to read.
+// posefair-server as a child process on a loopback port of its choosing, its stderr (startup
+// line, one line per call) collected: for the process tests and the load generator.
 #ifndef POSEFAIR_TESTS_SUPPORT_SERVER_PROCESS_H_
 #define POSEFAIR_TESTS_SUPPORT_SERVER_PROCESS_H_
 
@@ -69,6 +69,7 @@ class ServerProcess {
   ServerProcess& operator=(const ServerProcess&) = delete;
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   void Signal(int sig) { kill(pid_, sig); }
   // Exit code, or 128 + the signal that ended it.

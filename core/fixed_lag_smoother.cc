@@ -64,14 +64,12 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
-  if (frames_.empty() && !boundary_.empty() && instant == boundary_.back().time) {
+  if (pending_.empty() && !boundary_.empty() && instant == boundary_.back().time) {
     // Another measurement of an instant already out: it gets that value (never revised).
     EmitAs(frame, boundary_.back().p, boundary_.back().q, out);
     return absl::OkStatus();
   }
-  originals_.push_back(frame);
-  frames_.push_back(frame);
-  frames_.back().time = instant;
+  pending_.push_back(frame);
   if (instants_.empty() || instant > instants_.back().time) {
     instants_.push_back(Instant{instant, 1, {}, {1, 0, 0, 0}});
   } else {
@@ -84,7 +82,7 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
   if (solved_ || instants_.empty()) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
-  if (alpha_.has_value() || beta_.has_value() || EmissionDue()) {
+  if (alpha_.has_value() || EmissionDue()) {  // alpha and beta are resolved together
     if (absl::Status s = Solve(); !s.ok()) return s;
   }
   while (EmissionDue()) EmitFront(out);
@@ -104,9 +102,9 @@ bool FixedLagSmoother::EmissionDue() const {
   if (instants_.empty()) return false;
   const Instant& first = instants_.front();
   const double span = instants_.back().time - first.time;
-  const int64_t after = static_cast<int64_t>(frames_.size()) - first.frames;
+  const int64_t after = static_cast<int64_t>(pending_.size()) - first.frames;
   const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kTimeSlack) ||
-                      frames_.size() > static_cast<size_t>(options_.max_pending_frames);
+                      pending_.size() > static_cast<size_t>(options_.max_pending_frames);
   const bool lagged = span >= options_.lag_seconds - kTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
   return forced || (lagged && observed_);
@@ -116,21 +114,26 @@ absl::Status FixedLagSmoother::Solve() {
   const auto start = std::chrono::steady_clock::now();
   int iterations = 0;
   const size_t b = boundary_.size();
-  const size_t n = b + frames_.size();
+  const size_t n = b + pending_.size();
   std::vector<double> time(n), weight(n), position, orientation;
   if (layout().position) position.resize(3 * n);
   if (layout().orientation) orientation.resize(4 * n);
+  // Each pending frame is smoothed at its instant's time (its own, or the previous one for an
+  // invalid time taken as missing).
+  for (size_t i = 0, k = b; i < instants_.size(); ++i) {
+    for (int f = 0; f < instants_[i].frames; ++f) time[k++] = instants_[i].time;
+  }
   for (size_t k = 0; k < n; ++k) {
     // Boundary instants enter as observed data equal to their values; being fixed, their
     // distance term is a constant and only their coupling through E matters.
     const bool held = k < b;
-    time[k] = held ? boundary_[k].time : frames_[k - b].time;
-    weight[k] = held ? 1.0 : frames_[k - b].weight;
+    if (held) time[k] = boundary_[k].time;
+    weight[k] = held ? 1.0 : pending_[k - b].weight;
     if (layout().position) {
-      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3, &position[3 * k]);
+      std::copy_n(held ? boundary_[k].p.data() : pending_[k - b].position.data(), 3, &position[3 * k]);
     }
     if (layout().orientation) {
-      std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
+      std::copy_n(held ? boundary_[k].q.data() : pending_[k - b].orientation.data(), 4,
                   &orientation[4 * k]);
     }
   }
@@ -141,7 +144,7 @@ absl::Status FixedLagSmoother::Solve() {
   const std::vector<uint8_t> observed = ObservedInstants(tl, weight);
   const int64_t seen = std::count(observed.begin(), observed.end(), 1);
 
-  if (m >= 3 && !alpha_ && !beta_) {
+  if (m >= 3 && !alpha_) {
     const double h = tl.MedianStep();
     const SmoothingOptions& o = options_.smoothing;
     absl::StatusOr<double> alpha =
@@ -220,11 +223,10 @@ void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>
 
 void FixedLagSmoother::EmitFront(std::vector<StreamFrame>& out) {
   const Instant first = instants_.front();
-  for (int k = 0; k < first.frames; ++k) EmitAs(originals_[k], first.p, first.q, out);
+  for (int k = 0; k < first.frames; ++k) EmitAs(pending_[k], first.p, first.q, out);
   boundary_.push_back(Held{first.time, first.p, first.q});
   if (boundary_.size() > kBoundaryInstants) boundary_.erase(boundary_.begin());
-  frames_.erase(frames_.begin(), frames_.begin() + first.frames);
-  originals_.erase(originals_.begin(), originals_.begin() + first.frames);
+  pending_.erase(pending_.begin(), pending_.begin() + first.frames);
   instants_.erase(instants_.begin());
   if (warm_instants_ > 0) --warm_instants_;
 }

@@ -82,8 +82,7 @@ class FixedLagSmoother final : public StreamSmoother {
   FixedLagOptions options_;
   std::optional<double> alpha_, beta_;
   std::vector<Held> boundary_;      // the last (up to) two emitted instants, oldest first
-  std::vector<StreamFrame> frames_;  // pending, in arrival order, time = the instant's time
-  std::vector<StreamFrame> originals_;  // the same frames as pushed (own time, own signs)
+  std::vector<StreamFrame> pending_;  // as pushed (own time, own signs), in arrival order
   std::vector<Instant> instants_;   // pending instants, oldest first
   bool solved_ = false;             // instants_ hold the solution of the current window
   size_t warm_instants_ = 0;        // the first these many instants_ hold a solver result

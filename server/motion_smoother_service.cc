@@ -225,6 +225,7 @@ MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
   limits.max_tracks = limits_.max_tracks_per_request;
   limits.max_pending_frames = limits_.max_stream_pending_frames;
   limits.max_iterations = limits_.max_iterations;
+  limits.idle_timeout_seconds = limits_.stream_idle_timeout_seconds;
   grpc::Status admitted = Admit(*context);
   // A stream holds its slot until its reactor is done; over the limit it ends at once.
   if (admitted.ok() && open_streams_.fetch_add(1) >= limits_.max_streams) {

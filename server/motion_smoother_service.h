@@ -29,6 +29,9 @@ struct ServiceLimits {
   // Frames a live track may hold unsent (its fixed-lag window); past it the oldest come back
   // early. Bounds a stream's memory and its work per frame whatever lag it asks for.
   int max_stream_pending_frames = 20'000;
+  // Seconds a SmoothStream may wait for its client's next message; then its frames are
+  // flushed back and it ends with DEADLINE_EXCEEDED. 0: no limit.
+  double stream_idle_timeout_seconds = 120;
 };
 
 // Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);

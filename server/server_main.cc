@@ -42,6 +42,9 @@ ABSL_FLAG(int64_t, max_frames_per_chunked_call, 50'000'000,
 ABSL_FLAG(int, max_iterations, 100'000,
           "Largest max_iterations a call's options may ask for.");
 ABSL_FLAG(int, max_streams, 256, "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(double, stream_idle_timeout_seconds, 120,
+          "A SmoothStream whose client sends nothing for this long gets its frames back and "
+          "ends with DEADLINE_EXCEEDED (0: no limit).");
 ABSL_FLAG(int, max_stream_pending_frames, 20'000,
           "Frames a live track may hold unsent (its fixed-lag window); past it the oldest come "
           "back early. Bounds a stream's memory and its work per frame.");
@@ -138,6 +141,7 @@ int main(int argc, char** argv) {
   limits.max_iterations = absl::GetFlag(FLAGS_max_iterations);
   limits.max_streams = absl::GetFlag(FLAGS_max_streams);
   limits.max_stream_pending_frames = absl::GetFlag(FLAGS_max_stream_pending_frames);
+  limits.stream_idle_timeout_seconds = absl::GetFlag(FLAGS_stream_idle_timeout_seconds);
   posefair::MotionSmootherService service(pool, limits);
 
   const std::string listen = absl::GetFlag(FLAGS_listen);

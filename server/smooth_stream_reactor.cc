@@ -25,11 +25,63 @@ SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
       stream_slot_(stream_slot),
       log_("SmoothStream", log_calls) {
   ++in_flight_;
+  std::lock_guard<std::mutex> lock(watch_->mu);
+  watch_->reactor = this;
   if (!admitted.ok()) {
     End(admitted);
     return;
   }
+  ReadNext();
+}
+
+void SmoothStreamReactor::ReadNext() {
+  reading_ = true;
+  read_started_ = std::chrono::steady_clock::now();
+  if (alarm_ == nullptr) {
+    ArmIdleAlarm(read_started_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>(limits_.idle_timeout_seconds)));
+  }
   StartRead(&request_);
+}
+
+void SmoothStreamReactor::ArmIdleAlarm(std::chrono::steady_clock::time_point at) {
+  if (limits_.idle_timeout_seconds <= 0) return;
+  const auto wait = at - std::chrono::steady_clock::now();
+  alarm_ = std::make_unique<grpc::Alarm>();
+  alarm_->Set(std::chrono::system_clock::now() +
+                  std::chrono::duration_cast<std::chrono::system_clock::duration>(wait),
+              [watch = watch_](bool fired) {
+                if (!fired) return;
+                std::lock_guard<std::mutex> lock(watch->mu);
+                if (watch->reactor != nullptr) watch->reactor->OnIdleAlarm();
+              });
+}
+
+void SmoothStreamReactor::OnIdleAlarm() {
+  // Replacing alarm_ here destroys the alarm whose callback runs: gRPC holds its own reference
+  // until the callback returns.
+  alarm_.reset();
+  if (ended_ || ending_) return;
+  const auto limit = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(limits_.idle_timeout_seconds));
+  const auto now = std::chrono::steady_clock::now();
+  if (!reading_ || now - read_started_ < limit) {
+    // Busy writing, or a message came since: the next idle period starts at the last read.
+    ArmIdleAlarm((reading_ ? read_started_ : now) + limit);
+    return;
+  }
+  const grpc::Status idle(
+      grpc::StatusCode::DEADLINE_EXCEEDED,
+      absl::StrCat("no message for ", limits_.idle_timeout_seconds,
+                   " s (the server's --stream_idle_timeout_seconds); every frame received is "
+                   "back"));
+  timed_out_ = true;
+  if (session_ == nullptr) return End(idle);
+  if (absl::Status s = session_->Finish(); !s.ok()) return End(FromAbsl(s));
+  after_writes_ = idle;
+  ending_ = true;
+  // The read stays outstanding; gRPC allows writes and Finish beside it.
+  WriteNext();
 }
 
 grpc::Status SmoothStreamReactor::Stopped() const {
@@ -39,7 +91,19 @@ grpc::Status SmoothStreamReactor::Stopped() const {
 }
 
 void SmoothStreamReactor::OnReadDone(bool ok) {
+  std::lock_guard<std::mutex> lock(watch_->mu);
+  reading_ = false;
   received_ = std::chrono::steady_clock::now();
+  if (timed_out_) {
+    // The stream already ended for idleness; a message that raced the alarm was not read.
+    if (ok && !ended_) {
+      after_writes_ = grpc::Status(
+          after_writes_.error_code(),
+          absl::StrCat(after_writes_.error_message(), "; message ", messages_,
+                       " arrived after the timeout and was not read"));
+    }
+    return;
+  }
   if (!ok) {  // the client half-closed, or the call is over
     if (context_->IsCancelled()) return End(Stopped());
     if (session_ == nullptr) return End(grpc::Status::OK);  // an empty stream
@@ -89,10 +153,11 @@ void SmoothStreamReactor::WriteNext() {
     return;
   }
   if (ending_) return End(after_writes_);
-  StartRead(&request_);
+  ReadNext();
 }
 
 void SmoothStreamReactor::OnWriteDone(bool ok) {
+  std::lock_guard<std::mutex> lock(watch_->mu);
   if (!ok) return End(context_->IsCancelled() ? Stopped()
                                               : grpc::Status(grpc::StatusCode::CANCELLED,
                                                              "client went away"));
@@ -107,6 +172,11 @@ void SmoothStreamReactor::End(const grpc::Status& status) {
 }
 
 void SmoothStreamReactor::OnDone() {
+  {
+    std::lock_guard<std::mutex> lock(watch_->mu);
+    watch_->reactor = nullptr;
+  }
+  alarm_.reset();  // cancels; a callback already queued finds watch_->reactor null
   if (stream_slot_ != nullptr) --*stream_slot_;
   --in_flight_;
   delete this;

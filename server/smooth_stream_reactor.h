@@ -6,7 +6,9 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <mutex>
 
+#include "grpcpp/alarm.h"
 #include "grpcpp/grpcpp.h"
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/call_support.h"
@@ -16,7 +18,8 @@ namespace posefair {
 
 // Why callbacks: with the sync API every message cost two thread hand-offs on each side, and
 // at 16 streams x 1 kHz those hand-offs alone took most of this 2-core machine. At most one
-// read or one write is outstanding at a time, so reactions never overlap.
+// read or one write is outstanding at a time. The idle alarm is the one other source of
+// reactions; a mutex orders it with the rest.
 class SmoothStreamReactor final
     : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
@@ -35,6 +38,19 @@ class SmoothStreamReactor final
   void OnDone() override;
 
  private:
+  // The alarm's way back to the reactor: null once the reactor is gone, so an alarm firing
+  // during or after OnDone does nothing.
+  struct Watch {
+    std::mutex mu;
+    SmoothStreamReactor* reactor = nullptr;
+  };
+
+  void ReadNext();
+  // Arms the idle alarm for `at`, when the limit is on.
+  void ArmIdleAlarm(std::chrono::steady_clock::time_point at);
+  // The alarm fired: ends the stream if its client has been silent for the whole limit, else
+  // re-arms for the rest of it.
+  void OnIdleAlarm();
   // Writes the next queued response, or when none is left ends the call or reads again.
   void WriteNext();
   void End(const grpc::Status& status);
@@ -55,6 +71,11 @@ class SmoothStreamReactor final
   grpc::Status after_writes_;  // how the call ends once the queue is written
   bool ending_ = false;        // after_writes_ is set: no more reads
   bool ended_ = false;
+  bool reading_ = false;       // a read is outstanding
+  bool timed_out_ = false;     // ending for idleness, possibly with that read outstanding
+  std::chrono::steady_clock::time_point read_started_;
+  std::shared_ptr<Watch> watch_ = std::make_shared<Watch>();
+  std::unique_ptr<grpc::Alarm> alarm_;  // set once per idle period, not per message
 };
 
 }  // namespace posefair

@@ -335,6 +335,61 @@ TEST_F(StreamTest, StreamLimits) {
   EXPECT_EQ((*fifth)->Finish().code(), absl::StatusCode::kResourceExhausted);
 }
 
+// Waits up to 5 s for the server to have no call in flight.
+bool WaitForNoCalls(const MotionSmootherService& service) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (service.in_flight() > 0 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return service.in_flight() == 0;
+}
+
+TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
+  ServiceLimits limits;
+  limits.stream_idle_timeout_seconds = 0.3;
+  Start(limits);
+  const Curve c = SyntheticCurve(100, 0.01);
+  Received got;
+  auto s = LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
+  ASSERT_TRUE(s.ok());
+  v1::StreamRequest request;
+  *request.add_frames() = FramesOf(c, "head", 0, 100);
+  ASSERT_TRUE((*s)->Send(request));
+  // The client neither sends nor half-closes: the server ends the call on its own.
+  ASSERT_TRUE(WaitForNoCalls(*service_));
+  const absl::Status status = (*s)->Finish();
+  EXPECT_EQ(status.code(), absl::StatusCode::kDeadlineExceeded) << status;
+  EXPECT_THAT(status.message(), HasSubstr("stream_idle_timeout_seconds"));
+  // The lag's worth of pending frames came back too: every frame read is answered.
+  EXPECT_EQ(got.tracks["head"].time_size(), 100);
+
+  // A stream that never sends its first message is ended the same way.
+  Received none;
+  auto silent = LiveStream::Open(*stub_, FixedLag(0.1), none.Handler());
+  ASSERT_TRUE(silent.ok());
+  ASSERT_TRUE(WaitForNoCalls(*service_));
+  EXPECT_EQ((*silent)->Finish().code(), absl::StatusCode::kDeadlineExceeded);
+}
+
+TEST_F(StreamTest, StreamThatKeepsSendingOutlivesTheIdleTimeout) {
+  ServiceLimits limits;
+  limits.stream_idle_timeout_seconds = 0.3;
+  Start(limits);
+  const Curve c = SyntheticCurve(100, 0.01);
+  Received got;
+  auto s = LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
+  ASSERT_TRUE(s.ok());
+  // 1 s of messages 0.1 s apart: more than three timeouts in all, never one without a message.
+  for (size_t k = 0; k < 100; k += 10) {
+    v1::StreamRequest request;
+    *request.add_frames() = FramesOf(c, "head", k, k + 10);
+    ASSERT_TRUE((*s)->Send(request)) << k;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE((*s)->Finish().ok());
+  EXPECT_EQ(got.tracks["head"].time_size(), 100);
+}
+
 TEST_F(StreamTest, CancelledStreamEndsItsHandler) {
   const Curve c = SyntheticCurve(200, 0.01);
   Received got;

@@ -142,6 +142,23 @@ void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
 template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;
 template void PentadiagonalFactor::Solve<3>(double*, int64_t) const;
 
+void PentadiagonalFactor::InverseDiagonal(absl::Span<double> out) const {
+  // From the last row up, Z(j,k) = [j == k] / D_j - L(j+1,j) Z(j+1,k) - L(j+2,j) Z(j+2,k) for
+  // k >= j; rows j+1 and j+2 of Z inside the band are the whole state.
+  double z11 = 0, z12 = 0, z22 = 0;  // Z(j+1,j+1), Z(j+1,j+2), Z(j+2,j+2)
+  for (int64_t j = size_ - 1; j >= 0; --j) {
+    const double l1 = j + 1 < size_ ? Row(j + 1).sub1 : 0;
+    const double l2 = j + 2 < size_ ? Row(j + 2).sub2 : 0;
+    const double z01 = -(l1 * z11 + l2 * z12);
+    const double z02 = -(l1 * z12 + l2 * z22);
+    const double z00 = Row(j).diag - (l1 * z01 + l2 * z02);
+    out[j] = z00;
+    z22 = z11;
+    z12 = z01;
+    z11 = z00;
+  }
+}
+
 bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandRow* prev2) {
   // Same recurrence as FactorRow, with 3x3 blocks: A(j,j-2) = L(j,j-2) D_{j-2} gives
   // L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2)^T and

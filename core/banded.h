@@ -45,6 +45,11 @@ class PentadiagonalFactor {
   template <int K>
   void Solve(double* b, int64_t stride) const;
 
+  // The diagonal of A^-1 (size() entries) in O(m) without forming the inverse: Takahashi's
+  // selected inversion, Z = D^-1 L^-1 + (I - L^T) Z, which for a band of width 2 needs only
+  // Z's entries inside the band. The trace of the smoother's hat matrix is built from it.
+  void InverseDiagonal(absl::Span<double> out) const;
+
  private:
   const BandRow& Row(int64_t j) const {
     if (j < static_cast<int64_t>(head_.size())) return head_[j];

@@ -52,6 +52,53 @@ TEST(BandedTest, PentadiagonalSolveMatchesDense) {
   }
 }
 
+// W + kappa D2^T D2 with random positive (or zero) weights: the shape of eq. (22)'s matrix.
+Eigen::MatrixXd RandomEnergyMatrix(int m, double kappa, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0, 2);
+  Eigen::MatrixXd d2 = Eigen::MatrixXd::Zero(std::max(0, m - 2), m);
+  for (int i = 0; i + 2 < m; ++i) d2.row(i).segment(i, 3) << 1, -2, 1;
+  Eigen::MatrixXd a = kappa * d2.transpose() * d2;
+  for (int j = 0; j < m; ++j) a(j, j) += (j % 5 == 3) ? 0.0 : u(rng) + 0.1;
+  return a;
+}
+
+TEST(BandedTest, InverseDiagonalMatchesTheDenseInverse) {
+  std::mt19937 rng(11);
+  for (int m : {1, 2, 3, 4, 9, 60}) {
+    for (double kappa : {0.0, 0.5, 300.0}) {
+      if (kappa == 0 && m >= 4) continue;  // the zero-weight row makes it singular
+      const Eigen::MatrixXd a = RandomEnergyMatrix(m, kappa, rng);
+      std::vector<BandRow> rows(m);
+      for (int j = 0; j < m; ++j) {
+        rows[j].diag = a(j, j);
+        if (j >= 1) rows[j].sub1 = a(j, j - 1);
+        if (j >= 2) rows[j].sub2 = a(j, j - 2);
+      }
+      absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
+      ASSERT_TRUE(f.ok()) << f.status();
+      std::vector<double> diag(m);
+      f->InverseDiagonal(absl::MakeSpan(diag));
+      const Eigen::MatrixXd inv = a.inverse();
+      for (int j = 0; j < m; ++j) {
+        EXPECT_NEAR(diag[j], inv(j, j), 1e-10 * std::abs(inv(j, j))) << m << " " << kappa << " " << j;
+      }
+    }
+  }
+  // The uniform factor repeats a steady row through the middle; its inverse diagonal must still
+  // be the dense one's (ends and interior).
+  const int m = 400;
+  const double kappa = 50;
+  Eigen::MatrixXd d2 = Eigen::MatrixXd::Zero(m - 2, m);
+  for (int i = 0; i + 2 < m; ++i) d2.row(i).segment(i, 3) << 1, -2, 1;
+  const Eigen::MatrixXd a = Eigen::MatrixXd::Identity(m, m) + kappa * d2.transpose() * d2;
+  const PentadiagonalFactor f = PentadiagonalFactor::FactorUniform(m, 1.0, kappa);
+  ASSERT_LT(f.stored_rows(), m);
+  std::vector<double> diag(m);
+  f.InverseDiagonal(absl::MakeSpan(diag));
+  const Eigen::MatrixXd inv = a.inverse();
+  for (int j = 0; j < m; ++j) EXPECT_NEAR(diag[j], inv(j, j), 1e-9) << j;
+}
+
 TEST(BandedTest, UniformFactorAgreesWithGeneralAndStoresFewRows) {
   for (double kappa : {1.0, 1e3, 1e6}) {
     const int m = 20000;

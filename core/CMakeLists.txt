@@ -1,10 +1,13 @@
 # posefair_core: the fairing math (Eigen + Abseil only; no gRPC, protobuf or files).
 add_library(posefair_core
+  adaptive_fairing.cc
   banded.cc
   curve_fairing.cc
+  cross_validation.cc
   cutoff.cc
   energy_band.cc
   fixed_lag_smoother.cc
+  gaps.cc
   gradient_descent.cc
   initial_guess.cc
   one_euro_filter.cc
@@ -12,6 +15,7 @@ add_library(posefair_core
   orientation_objective.cc
   position_fairing.cc
   position_objective.cc
+  robust_loss.cc
   sign.cc
   smoother.cc
   stream_smoother.cc

@@ -6,6 +6,8 @@
 #include <functional>
 #include <optional>
 
+#include "core/robust_loss.h"
+
 namespace posefair {
 
 enum class Method {
@@ -25,9 +27,13 @@ enum class OutputSign {
   kMatchInput,
 };
 
-// Used when a request names neither a weight nor a cutoff: 6 Hz, the classic cutoff for human
-// motion capture (Winter), lowered to a quarter of the sampling rate for slow trackers.
+// The start of the automatic choice, and the weight of live streams that name neither a weight
+// nor a cutoff: 6 Hz, the classic cutoff for human motion capture (Winter), lowered to a
+// quarter of the sampling rate for slow trackers.
 inline constexpr double kDefaultCutoffHz = 6.0;
+
+// Gaps longer than this split a track in the default mode (see max_gap_seconds).
+inline constexpr double kDefaultMaxGapSeconds = 1.0;
 
 struct SmoothingOptions {
   // Weight of the position strain energy in eq. (22), in s^4 (E is built from divided
@@ -42,6 +48,21 @@ struct SmoothingOptions {
   std::optional<double> position_cutoff_hz;
   // The same for orientations and beta.
   std::optional<double> orientation_cutoff_hz;
+
+  // Choose alpha and beta from the data alone by generalised cross-validation (GCV; for
+  // orientations on eq. (23) linearised at the current iterate). A curve whose weight and
+  // cutoff are both unset is automatic anyway; true with a weight or cutoff set is an error.
+  bool automatic = false;
+  // Robust distance terms (Huber or Cauchy by IRLS, scale from the residuals' median). Unset:
+  // Huber for automatic curves, none (the paper's least squares) for a curve whose weight or
+  // cutoff is named, so the paper's objective stays reproducible exactly.
+  std::optional<RobustLoss> robust_loss;
+  // The track is split where no frame of positive weight comes for longer than this (s, > 0),
+  // and each piece is smoothed on its own: the energy never bridges a tracking loss. Frames
+  // inside such a gap take the value of the nearer piece's end. Shorter gaps are filled.
+  // Unset: kDefaultMaxGapSeconds when the options name no weight and no cutoff (the default
+  // mode), never otherwise.
+  std::optional<double> max_gap_seconds;
 
   // Solver for both curves. Default: kExact.
   Method method = Method::kExact;

@@ -4,6 +4,7 @@
 // cheap model steps come first and chord steps reuse the factor once it has done its job.
 #include "core/orientation_fairing.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -27,8 +28,10 @@ constexpr double kMaxDamping = 1e12;
 constexpr double kChordRatio = 1e-3;
 // Model steps before the first factorisation (see SolveOrientationsExact).
 constexpr int kModelSteps = 2;
-// ... each of which must cut the gradient at least this much to be kept.
+// ... each of which must cut the gradient at least this much to be kept, and turn no instant
+// by more than this (radians).
 constexpr double kModelRatio = 0.1;
+constexpr double kMaxModelTurn = 0.5;
 
 // Polls SolverControl::cancelled for the sinks below, remembering once it fired.
 class Canceller {
@@ -198,8 +201,18 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
       const absl::StatusOr<bool> stop = ShouldStop(control, report);
       if (!stop.ok()) return stop.status();
       if (*stop) return report;
-      ++report.iterations;
       model->Solve<3>(y.data(), 3);
+      // The model is right for small relative rotations only. Where the data jumps (glitches,
+      // tracker flips) it can ask an instant to turn by radians; such a step once lowered G
+      // into a winding curve that Gauss-Newton could not leave (raw motion capture with 20
+      // degree glitches: 9 degrees RMS instead of 0.4). Gauss-Newton proper takes over then.
+      double largest_turn_squared = 0;
+      for (int64_t j = 0; j < m; ++j) {
+        const double t = Eigen::Map<const Vec3>(&y[3 * j]).squaredNorm();
+        largest_turn_squared = std::max(largest_turn_squared, 0.25 * t);
+      }
+      if (largest_turn_squared > kMaxModelTurn * kMaxModelTurn) break;
+      ++report.iterations;
       for (int64_t j = 0; j < m; ++j) move(j, 0.5);  // H = 2 (W + beta D2^T D2)
       const bool last = s + 1 == kModelSteps;
       Sweep candidate;

@@ -1,5 +1,6 @@
-// Orchestrates one track: validation, per-curve weight resolution, initial guess, solve,
-// scatter from instants to frames, output signs and the summary figures.
+// Orchestrates one track: validation, the split at long gaps, per-curve weight resolution
+// (fixed or automatic, plain or robust), initial guess, solve, scatter from instants to frames,
+// output signs and the summary figures.
 #include "core/smoother.h"
 
 #include <algorithm>
@@ -8,8 +9,10 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/adaptive_fairing.h"
 #include "core/curve_fairing.h"
 #include "core/cutoff.h"
+#include "core/gaps.h"
 #include "core/initial_guess.h"
 #include "core/quaternion.h"
 #include "core/sign.h"
@@ -97,7 +100,43 @@ void CopySolverReport(const SolverReport& r, CurveSummary& s) {
   s.converged = r.converged;
   s.energy_before = r.start.energy;
   s.gradient_norm = r.gradient_norm;
+  s.rounds = 1;
   TakeTerms(r.end, s);
+}
+
+// How one curve is faired: automatic when asked or when neither its weight nor its cutoff is
+// named; robust as asked, else exactly when automatic (options.h).
+// Below this many instants a curve has too few residuals for GCV or a noise scale: it gets
+// the default cutoff's weight and, unless asked, plain least squares (short pieces between
+// tracking losses, mostly).
+constexpr int64_t kMinAdaptiveInstants = 10;
+
+AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& weight,
+                     const std::optional<double>& cutoff_hz, const Timeline& tl, double h) {
+  AdaptivePlan plan;
+  const bool enough = tl.size() >= kMinAdaptiveInstants;
+  plan.automatic = (o.automatic || (!weight && !cutoff_hz)) && enough;
+  plan.loss = o.robust_loss.value_or(plan.automatic ? RobustLoss::kHuber : RobustLoss::kNone);
+  plan.median_step = h;
+  return plan;
+}
+
+void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
+                     CurveSummary& s) {
+  const int rounds = fit.rounds;
+  CopySolverReport(fit.report, s);
+  s.rounds = rounds;
+  s.smoothing_weight = fit.weight;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(fit.weight, h) : 0;
+  s.automatic = plan.automatic;
+  s.gcv_score = fit.gcv_score;
+  s.effective_parameters = fit.effective_parameters;
+  s.robust_loss = plan.loss;
+  s.robust_scale = fit.robust_scale;
+  s.outliers = static_cast<int64_t>(fit.outliers.size());
+  s.first_outliers.assign(
+      fit.outliers.begin(),
+      fit.outliers.begin() + std::min<size_t>(fit.outliers.size(), kMaxListedOutliers));
 }
 
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
@@ -121,9 +160,18 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
       if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
     }
   } else {
-    absl::StatusOr<SolverReport> r = FairPositionInstants(problem, {}, o.method, ControlFor(o), x);
-    if (!r.ok()) return r.status();
-    CopySolverReport(*r, s);
+    const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
+    if (plan.automatic || plan.loss != RobustLoss::kNone) {
+      absl::StatusOr<AdaptiveFit> fit =
+          FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x);
+      if (!fit.ok()) return fit.status();
+      CopyAdaptiveFit(plan, *fit, h, s);
+    } else {
+      absl::StatusOr<SolverReport> r =
+          FairPositionInstants(problem, {}, o.method, ControlFor(o), x);
+      if (!r.ok()) return r.status();
+      CopySolverReport(*r, s);
+    }
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -146,13 +194,142 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
       }
     }
   } else {
-    absl::StatusOr<SolverReport> r =
-        FairOrientationInstants(problem, {}, o.method, ControlFor(o), x);
-    if (!r.ok()) return r.status();
-    CopySolverReport(*r, s);
+    const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
+    if (plan.automatic || plan.loss != RobustLoss::kNone) {
+      absl::StatusOr<AdaptiveFit> fit =
+          FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x);
+      if (!fit.ok()) return fit.status();
+      CopyAdaptiveFit(plan, *fit, h, s);
+    } else {
+      absl::StatusOr<SolverReport> r =
+          FairOrientationInstants(problem, {}, o.method, ControlFor(o), x);
+      if (!r.ok()) return r.status();
+      CopySolverReport(*r, s);
+    }
     buffer.Scatter();
   }
-  ApplyOutputSign(o.output_sign, in.orientation, in.weight, out);
+  return absl::OkStatus();
+}
+
+
+// One piece (the whole track when nothing splits it): both curves over its own timeline. h is
+// the whole track's median step, so cutoffs mean the same weight in every piece.
+absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, double h,
+                         const TrackOutput& out, TrackSummary& summary) {
+  summary.frames = static_cast<int64_t>(in.frames());
+  summary.pieces = 1;
+  const Timeline tl(in.time);
+  summary.instants = tl.size();
+  if (absl::Status s = CheckDetermined(tl, in.weight); !s.ok()) return s;
+  if (!in.position.empty()) {
+    if (absl::Status s = FairPositions(in, options, tl, h, out.position, summary.position);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (!in.orientation.empty()) {
+    if (absl::Status s =
+            FairOrientations(in, options, tl, h, out.orientation, summary.orientation);
+        !s.ok()) {
+      return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Folds a piece's curve summary (frames starting at `first_frame`, `observed` frames of
+// positive weight) into the track's. Weight, cutoff and the GCV figures are the largest
+// piece's; sums add up; corrections combine as root mean squares.
+void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed, bool largest,
+                int64_t& observed_so_far, CurveSummary& track) {
+  if (!piece.present) return;
+  const bool first = !track.present;
+  track.present = true;
+  track.distance += piece.distance;
+  track.energy_before += piece.energy_before;
+  track.energy_after += piece.energy_after;
+  track.objective += piece.objective;
+  track.gradient_norm = std::hypot(track.gradient_norm, piece.gradient_norm);
+  track.iterations = std::max(track.iterations, piece.iterations);
+  track.rounds = std::max(track.rounds, piece.rounds);
+  // A piece too short to solve (under 3 instants) has nothing to converge.
+  track.converged = (first || track.converged) && (piece.converged || piece.iterations == 0);
+  const double total = static_cast<double>(observed_so_far + observed);
+  if (total > 0) {
+    track.rms_correction = std::sqrt((track.rms_correction * track.rms_correction * observed_so_far +
+                                      piece.rms_correction * piece.rms_correction * observed) /
+                                     total);
+  }
+  observed_so_far += observed;
+  track.max_correction = std::max(track.max_correction, piece.max_correction);
+  track.effective_parameters += piece.effective_parameters;
+  track.automatic = piece.automatic;
+  track.robust_loss = piece.robust_loss;
+  if (largest || first) {
+    track.smoothing_weight = piece.smoothing_weight;
+    track.cutoff_hz = piece.cutoff_hz;
+    track.gcv_score = piece.gcv_score;
+    track.robust_scale = piece.robust_scale;
+  }
+  track.outliers += piece.outliers;
+  for (int64_t k : piece.first_outliers) {
+    if (static_cast<int>(track.first_outliers.size()) < kMaxListedOutliers) {
+      track.first_outliers.push_back(first_frame + k);
+    }
+  }
+}
+
+bool DefaultMode(const SmoothingOptions& o) {
+  return !o.alpha && !o.beta && !o.position_cutoff_hz && !o.orientation_cutoff_hz;
+}
+
+// Smooths each piece on its own, then gives the frames inside long gaps the value of the
+// nearer piece end.
+absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options,
+                          const Timeline& tl, const TrackPieces& split, const TrackOutput& out,
+                          TrackSummary& summary) {
+  summary.frames = static_cast<int64_t>(in.frames());
+  summary.instants = tl.size();
+  summary.pieces = static_cast<int64_t>(split.pieces.size());
+  int64_t largest = 0, largest_frames = -1;
+  for (size_t i = 0; i < split.pieces.size(); ++i) {
+    const int64_t n = tl.FrameBegin(split.pieces[i].second) - tl.FrameBegin(split.pieces[i].first);
+    if (n > largest_frames) largest = static_cast<int64_t>(i), largest_frames = n;
+  }
+  int64_t observed_position = 0, observed_orientation = 0;
+  for (size_t i = 0; i < split.pieces.size(); ++i) {
+    const size_t begin = tl.FrameBegin(split.pieces[i].first);
+    const size_t n = tl.FrameBegin(split.pieces[i].second) - begin;
+    auto slice = [begin, n](auto span, size_t width) {
+      return span.empty() ? span : span.subspan(width * begin, width * n);
+    };
+    const TrackView piece{in.time.subspan(begin, n), slice(in.position, 3),
+                          slice(in.orientation, 4), slice(in.weight, 1)};
+    const TrackOutput piece_out{slice(out.position, 3), slice(out.orientation, 4)};
+    TrackSummary s;
+    if (absl::Status status = SmoothPiece(piece, options, tl.MedianStep(), piece_out, s);
+        !status.ok()) {
+      if (split.pieces.size() == 1) return status;
+      return absl::Status(status.code(), absl::StrCat("piece ", i, " (frames ", begin, " to ",
+                                                      begin + n - 1, "): ", status.message()));
+    }
+    int64_t observed = 0;
+    for (size_t k = 0; k < n; ++k) observed += piece.weight.empty() || piece.weight[k] > 0;
+    const bool is_largest = static_cast<int64_t>(i) == largest;
+    MergeCurve(s.position, begin, observed, is_largest, observed_position, summary.position);
+    MergeCurve(s.orientation, begin, observed, is_largest, observed_orientation,
+               summary.orientation);
+  }
+  for (const auto& [j, source] : split.held) {
+    const int64_t from = tl.FrameBegin(source);
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      ++summary.unbridged_frames;
+      if (!out.position.empty()) std::copy_n(&out.position[3 * from], 3, &out.position[3 * k]);
+      if (!out.orientation.empty()) {
+        std::copy_n(&out.orientation[4 * from], 4, &out.orientation[4 * k]);
+      }
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -173,23 +350,28 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   TrackSummary summary;
   summary.frames = static_cast<int64_t>(in.frames());
   if (in.frames() == 0) return summary;
+  const std::optional<double> max_gap =
+      options.max_gap_seconds ? options.max_gap_seconds
+      : DefaultMode(options)  ? std::optional<double>(kDefaultMaxGapSeconds)
+                              : std::nullopt;
   const Timeline tl(in.time);
-  summary.instants = tl.size();
-  if (absl::Status s = CheckDetermined(tl, in.weight); !s.ok()) return s;
-  const double h = tl.MedianStep();
-  if (!in.position.empty()) {
-    if (absl::Status s = FairPositions(in, options, tl, h, out.position, summary.position);
-        !s.ok()) {
+  std::optional<TrackPieces> split;
+  if (max_gap) {
+    split = SplitAtGaps(tl, in.weight, *max_gap);
+    if (split->pieces.size() > 1 || !split->held.empty()) {
+      if (absl::Status s = SmoothPieces(in, options, tl, *split, out, summary); !s.ok()) return s;
+    } else {
+      split.reset();
+    }
+  }
+  if (!split) {
+    if (absl::Status s = SmoothPiece(in, options, tl.MedianStep(), out, summary); !s.ok()) {
       return s;
     }
   }
   if (!in.orientation.empty()) {
     summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
-    if (absl::Status s =
-            FairOrientations(in, options, tl, h, out.orientation, summary.orientation);
-        !s.ok()) {
-      return s;
-    }
+    ApplyOutputSign(options.output_sign, in.orientation, in.weight, out.orientation);
   }
   summary.solve_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

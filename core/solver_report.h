@@ -18,6 +18,10 @@ struct SolverControl {
   // Also stop (converged) once the objective is at or below this; benchmarks use it to run
   // the paper's method "to the same objective" as the exact solver. Default: off.
   double target_objective = -1;
+  // When > 0, the gradient rule reads |grad| <= tolerance * gradient_scale: a warm start (the
+  // rounds of adaptive_fairing.h) begins with a gradient already near zero, relative to which
+  // the tolerance would ask for more than double precision holds.
+  double gradient_scale = 0;
 };
 
 struct SolverReport {
@@ -33,7 +37,9 @@ struct SolverReport {
 // (or the target objective) is met, which sets report.converged, or when the iterations are
 // used up; CANCELLED when control.cancelled says so.
 inline absl::StatusOr<bool> ShouldStop(const SolverControl& control, SolverReport& report) {
-  if (report.gradient_norm <= control.tolerance * report.initial_gradient_norm ||
+  const double scale =
+      control.gradient_scale > 0 ? control.gradient_scale : report.initial_gradient_norm;
+  if (report.gradient_norm <= control.tolerance * scale ||
       report.end.objective <= control.target_objective) {
     report.converged = true;
     return true;

@@ -4,6 +4,9 @@
 #define POSEFAIR_CORE_SUMMARY_H_
 
 #include <cstdint>
+#include <vector>
+
+#include "core/robust_loss.h"
 
 namespace posefair {
 
@@ -32,7 +35,23 @@ struct CurveSummary {
   // alpha or beta actually used (s^4) and the cutoff in Hz it corresponds to at the median step.
   double smoothing_weight = 0;
   double cutoff_hz = 0;
+  // The weight was chosen by GCV; its score V = N RSS / (N - T)^2 and T, the hat matrix's
+  // trace (effective parameters over the 3 axes), at the choice.
+  bool automatic = false;
+  double gcv_score = 0;
+  double effective_parameters = 0;
+  // The distance's loss, the noise scale sigma it used (m or rad), the frames it treated as
+  // outliers (weight at least halved) and the first kMaxListedOutliers of them (track frame
+  // indices, ascending).
+  RobustLoss robust_loss = RobustLoss::kNone;
+  double robust_scale = 0;
+  int64_t outliers = 0;
+  std::vector<int64_t> first_outliers;
+  // Rounds of choose-weight / reweight / solve (1 for a plain solve).
+  int rounds = 0;
 };
+
+inline constexpr int kMaxListedOutliers = 10;
 
 struct TrackSummary {
   CurveSummary position;
@@ -42,6 +61,10 @@ struct TrackSummary {
   int64_t instants = 0;
   // Frames whose input quaternion lies in the opposite hemisphere from the previous frame's.
   int64_t input_sign_flips = 0;
+  // Pieces smoothed on their own after splitting at gaps longer than max_gap_seconds (1: no
+  // split), and the frames inside those gaps (held at the nearer piece's end).
+  int64_t pieces = 0;
+  int64_t unbridged_frames = 0;
   double solve_seconds = 0;
 };
 

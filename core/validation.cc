@@ -120,6 +120,15 @@ absl::Status ValidateOptions(const SmoothingOptions& o) {
     return absl::InvalidArgumentError(
         "options beta and orientation_cutoff_hz: give one or the other, not both");
   }
+  if (o.automatic && (o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz)) {
+    return absl::InvalidArgumentError(
+        "option automatic: the weights are chosen from the data; leave alpha, beta and the "
+        "cutoffs unset");
+  }
+  if (o.max_gap_seconds && !(*o.max_gap_seconds > 0 && std::isfinite(*o.max_gap_seconds))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "option max_gap_seconds: must be finite and > 0, got ", *o.max_gap_seconds));
+  }
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {
     return absl::InvalidArgumentError(
         absl::StrCat("option tolerance: must be finite and >= 0, got ", o.tolerance));

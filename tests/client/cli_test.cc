@@ -152,7 +152,10 @@ TEST(CliTest, MalformedFilesNameTheLine) {
 TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   const std::string batch = Scratch("batch.txt");
-  ASSERT_EQ(Posefair("smooth " + in + " -o " + batch).exit_code, 0);
+  // Streams use the 6 Hz default cutoff (no GCV on a window): the batch reference too.
+  ASSERT_EQ(Posefair("smooth " + in + " -o " + batch + " --position-cutoff 6 --orientation-cutoff 6")
+                .exit_code,
+            0);
   for (const char* method : {"fixed-lag", "one-euro"}) {
     const std::string out = Scratch(std::string("stream_") + method + ".txt");
     const CliRun r = Posefair("stream " + in + " -o " + out + " --method " + method);

@@ -1,11 +1,14 @@
 set(POSEFAIR_CORE_TESTS
   banded_test
+  cross_validation_test
   cutoff_test
   fixed_lag_smoother_test
+  gaps_test
   one_euro_filter_test
   orientation_fairing_test
   position_fairing_test
   quaternion_test
+  robust_loss_test
   smoother_test
   validation_test
 )

@@ -283,7 +283,10 @@ TEST(FixedLagSmootherTest, RealCaptureWithLagOfATenthIsCloseToBatch) {
   const Curve clean = FreiburgXyz();
   Curve noisy = clean;
   AddNoise(noisy, 2026, 0.002, 0.5 / kDeg);
-  const Curve batch = Smooth(noisy, SmoothingOptions());  // the default 6 Hz cutoff
+  SmoothingOptions six_hz;  // what a live stream uses when it names no weight
+  six_hz.position_cutoff_hz = kDefaultCutoffHz;
+  six_hz.orientation_cutoff_hz = kDefaultCutoffHz;
+  const Curve batch = Smooth(noisy, six_hz);
   FixedLagOptions o;  // the same default cutoff, lag 0.1 s
   auto s = Make(o);
   const Curve live = RunStream(*s, noisy);

@@ -19,7 +19,7 @@ TEST(SmootherTest, RealMotionCaptureWithNoiseComesOutCloser) {
   Curve noisy = clean;
   AddNoise(noisy, 2026, 0.002, 0.5 / kDeg);
   TrackSummary s;
-  const Curve out = Smooth(noisy, SmoothingOptions(), &s);  // the default 6 Hz cutoff
+  const Curve out = Smooth(noisy, SmoothingOptions(), &s);  // the default: GCV + Huber
   const double pos_in = PositionRmse(noisy, clean), pos_out = PositionRmse(out, clean);
   const double ang_in = AngleRms(noisy, clean), ang_out = AngleRms(out, clean);
   std::printf("position RMSE %.3f -> %.3f mm, angle RMS %.3f -> %.3f deg\n", pos_in * 1e3,

@@ -101,8 +101,13 @@ TEST(ValidationTest, Weights) {
   ExpectInvalid(SmoothStatus(c), "frame 8", "weight");
   c.weight.assign(c.frames(), 0.0);
   ExpectInvalid(SmoothStatus(c), "weight 0", "weight");
-  c.weight[3] = 1;  // one observed instant cannot fix a line through the gaps
-  ExpectInvalid(SmoothStatus(c), "only one instant", "weight");
+  c.weight[3] = 1;  // one observed instant cannot fix a line through the gaps...
+  SmoothingOptions paper;
+  paper.alpha = 1e-6;
+  paper.beta = 1e-6;
+  ExpectInvalid(SmoothStatus(c, paper), "only one instant", "weight");
+  // ...so the default mode, which splits at tracking losses, holds its value instead.
+  EXPECT_TRUE(SmoothStatus(c).ok());
 }
 
 TEST(ValidationTest, Options) {

@@ -133,11 +133,17 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
   std::atomic<int> ok{0}, unavailable{0}, cancelled_at_shutdown{0}, other{0};
   std::vector<std::thread> threads;
   const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(1000, 0.01), "t")};
+  // Named cutoffs: short calls (the automatic default is several times slower), so many start
+  // while the server drains.
+  v1::SmoothingOptions options;
+  options.set_position_cutoff_hz(6);
+  options.set_orientation_cutoff_hz(6);
   for (int t = 0; t < 6; ++t) {
     threads.emplace_back([&] {
       Client client(channel);
       while (!stop) {
-        const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(tracks, {}, absl::Seconds(30));
+        const absl::StatusOr<v1::SmoothResponse> r =
+            client.Smooth(tracks, options, absl::Seconds(30));
         if (r.ok() && r->tracks(0).time_size() == 1000) {
           ++ok;
         } else if (r.status().code() == absl::StatusCode::kUnavailable) {

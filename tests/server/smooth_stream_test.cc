@@ -3,6 +3,7 @@
 // frame, invalid frames as missing, stats, flow control against a slow reader, cancellation.
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -335,13 +336,19 @@ TEST_F(StreamTest, StreamLimits) {
   EXPECT_EQ((*fifth)->Finish().code(), absl::StatusCode::kResourceExhausted);
 }
 
-// Waits up to 5 s for the server to have no call in flight.
-bool WaitForNoCalls(const MotionSmootherService& service) {
+// Waits up to 5 s for `done`.
+bool WaitFor(const std::function<bool()>& done) {
   const auto t0 = std::chrono::steady_clock::now();
-  while (service.in_flight() > 0 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while (!done() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  return service.in_flight() == 0;
+  return done();
+}
+
+// Waits for the server to have started a call, then for it to have none in flight.
+bool WaitForTheServerToEndIt(const MotionSmootherService& service) {
+  return WaitFor([&] { return service.in_flight() > 0; }) &&
+         WaitFor([&] { return service.in_flight() == 0; });
 }
 
 TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
@@ -356,7 +363,7 @@ TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
   *request.add_frames() = FramesOf(c, "head", 0, 100);
   ASSERT_TRUE((*s)->Send(request));
   // The client neither sends nor half-closes: the server ends the call on its own.
-  ASSERT_TRUE(WaitForNoCalls(*service_));
+  ASSERT_TRUE(WaitForTheServerToEndIt(*service_));
   const absl::Status status = (*s)->Finish();
   EXPECT_EQ(status.code(), absl::StatusCode::kDeadlineExceeded) << status;
   EXPECT_THAT(status.message(), HasSubstr("stream_idle_timeout_seconds"));
@@ -367,7 +374,7 @@ TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
   Received none;
   auto silent = LiveStream::Open(*stub_, FixedLag(0.1), none.Handler());
   ASSERT_TRUE(silent.ok());
-  ASSERT_TRUE(WaitForNoCalls(*service_));
+  ASSERT_TRUE(WaitForTheServerToEndIt(*service_));
   EXPECT_EQ((*silent)->Finish().code(), absl::StatusCode::kDeadlineExceeded);
 }
 

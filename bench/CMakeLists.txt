@@ -25,3 +25,11 @@ if(POSEFAIR_BUILD_TESTS)
   add_test(NAME LoadSmokeTest COMMAND posefair_load --server=$<TARGET_FILE:posefair-server>
            --clients=4 --seconds=3 --chunked_frames=20000)
 endif()
+
+# The fidelity comparison (default mode vs oracle cutoff vs Butterworth); its library also
+# serves the fast fidelity test.
+add_library(posefair_fidelity STATIC fidelity.cc)
+target_link_libraries(posefair_fidelity PUBLIC posefair_core posefair_formats)
+add_executable(posefair_fidelity_bench fidelity_bench.cc)
+target_link_libraries(posefair_fidelity_bench PRIVATE posefair_fidelity)
+target_compile_definitions(posefair_fidelity_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

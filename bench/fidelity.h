@@ -1,0 +1,85 @@
+// The fidelity comparison of the auto-strength issue: a real trajectory with seeded noise,
+// glitches and gaps, smoothed by posefair's default mode, by posefair at the best cutoff found
+// against the truth (an oracle), and by a zero-lag Butterworth at its best cutoff.
+#ifndef POSEFAIR_BENCH_FIDELITY_H_
+#define POSEFAIR_BENCH_FIDELITY_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/options.h"
+#include "core/summary.h"
+#include "core/track.h"
+
+namespace posefair::fidelity {
+
+struct Motion {
+  std::vector<double> time;
+  std::vector<double> position;     // 3 per frame
+  std::vector<double> orientation;  // 4 per frame (w, x, y, z)
+  std::vector<double> weight;       // 1 per frame, or empty
+
+  size_t frames() const { return time.size(); }
+  TrackView view() const { return TrackView{time, position, orientation, weight}; }
+};
+
+absl::StatusOr<Motion> LoadMotion(const std::string& path);
+
+enum class Scenario {
+  kNoise,     // Gaussian noise: 2 mm per position axis, 0.5 degrees per rotation axis
+  kGlitches,  // the same, plus 1% of frames displaced by 5 cm and turned by 20 degrees
+  kGaps,      // the glitches, plus three runs of 0.5 s with weight 0
+};
+const char* ScenarioName(Scenario s);
+
+// The truth corrupted as the scenario says, seeded. `in_gap` (optional) marks the weight-0
+// frames.
+Motion Corrupt(const Motion& truth, Scenario scenario, unsigned seed,
+               std::vector<uint8_t>* in_gap = nullptr);
+
+// RMS position error in mm and RMS angle in degrees against the truth over the frames where
+// mask is `select` (every frame when mask is empty).
+struct Errors {
+  double position_mm = 0;
+  double angle_deg = 0;
+};
+Errors Compare(const Motion& truth, const Motion& estimate, const std::vector<uint8_t>& mask = {},
+               uint8_t select = 1);
+
+// posefair's SmoothTrack; the summary optional.
+absl::StatusOr<Motion> Smooth(const Motion& in, const SmoothingOptions& options,
+                              TrackSummary* summary = nullptr);
+
+// A second-order Butterworth low-pass run forward and backward (zero phase, gain 1/2 at the
+// cutoff like posefair's cutoff mapping), at the median step, with odd reflection at the
+// ends. Weight-0 frames are first filled by linear interpolation (slerp for orientations);
+// quaternion components are filtered after making signs continuous, then renormalised.
+Motion Butterworth(const Motion& in, double position_cutoff_hz, double orientation_cutoff_hz);
+
+// One row of the table: errors of the three methods and the cutoffs the scans found.
+struct Row {
+  Errors automatic;
+  Errors oracle;
+  Errors butterworth;
+  double oracle_position_hz = 0, oracle_orientation_hz = 0;
+  double butterworth_position_hz = 0, butterworth_orientation_hz = 0;
+  double automatic_position_hz = 0, automatic_orientation_hz = 0;
+  int64_t outliers = 0;  // position + orientation, from the automatic mode
+  // Gaps only: the automatic mode's errors on the filled and on the observed frames.
+  Errors filled;
+  Errors observed;
+  // Gaps only: the minimum-energy fill of the noise-free truth itself (alpha = beta = 0 with
+  // the same gaps) on the filled frames: what no energy-based fill can beat.
+  Errors truth_fill;
+};
+
+// Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz to 0.45 Nyquist)
+// for the oracle and the Butterworth.
+absl::StatusOr<Row> Evaluate(const Motion& truth, Scenario scenario, unsigned seed,
+                             int scan_points);
+
+}  // namespace posefair::fidelity
+
+#endif  // POSEFAIR_BENCH_FIDELITY_H_

@@ -1,0 +1,90 @@
+// Prints the fidelity table of the auto-strength issue for every trajectory in ../shared/data
+// (or the bundled one): RMSE of posefair's default mode, the oracle cutoff and the best
+// Butterworth, under noise, glitches and gaps, and whether each target holds.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "bench/fidelity.h"
+
+namespace {
+
+using posefair::fidelity::Row;
+using posefair::fidelity::Scenario;
+
+std::vector<std::string> DataFiles(int argc, char** argv) {
+  std::vector<std::string> files;
+  for (int i = 1; i < argc; ++i) files.push_back(argv[i]);
+  if (!files.empty()) return files;
+  for (const char* dir : {POSEFAIR_SOURCE_DIR "/../shared/data", POSEFAIR_SOURCE_DIR "/data"}) {
+    if (!std::filesystem::is_directory(dir)) continue;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      if (entry.path().extension() == ".txt") files.push_back(entry.path().string());
+    }
+    if (!files.empty()) break;
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int failures = 0;
+  std::printf("%-32s %-20s | %17s | %17s | %17s | %s\n", "file", "scenario", "default mm / deg",
+              "oracle mm / deg", "Butterw. mm / deg", "target");
+  for (const std::string& path : DataFiles(argc, argv)) {
+    absl::StatusOr<posefair::fidelity::Motion> truth = posefair::fidelity::LoadMotion(path);
+    if (!truth.ok()) {
+      std::fprintf(stderr, "%s: %s\n", path.c_str(), std::string(truth.status().message()).c_str());
+      return 1;
+    }
+    const std::string name = std::filesystem::path(path).filename().string();
+    for (Scenario s : {Scenario::kNoise, Scenario::kGlitches, Scenario::kGaps}) {
+      absl::StatusOr<Row> r = posefair::fidelity::Evaluate(*truth, s, 7, 40);
+      if (!r.ok()) {
+        std::fprintf(stderr, "%s: %s\n", name.c_str(), std::string(r.status().message()).c_str());
+        return 1;
+      }
+      std::string target;
+      bool met = true;
+      char buf[256];
+      if (s == Scenario::kNoise) {
+        const double p = r->automatic.position_mm / r->oracle.position_mm;
+        const double a = r->automatic.angle_deg / r->oracle.angle_deg;
+        met = p <= 1.10 && a <= 1.10;
+        std::snprintf(buf, sizeof buf, "vs oracle x%.3f / x%.3f (<= 1.10)", p, a);
+      } else if (s == Scenario::kGlitches) {
+        const double p = r->automatic.position_mm / r->butterworth.position_mm;
+        const double a = r->automatic.angle_deg / r->butterworth.angle_deg;
+        met = p <= 0.70 && a <= 0.70;
+        std::snprintf(buf, sizeof buf, "vs Butterworth x%.3f / x%.3f (<= 0.70)", p, a);
+      } else {
+        const double p = r->filled.position_mm / r->observed.position_mm;
+        const double a = r->filled.angle_deg / r->observed.angle_deg;
+        met = p <= 2 && a <= 2;
+        std::snprintf(buf, sizeof buf,
+                      "filled/observed x%.2f / x%.2f (<= 2); filled %.2f mm / %.2f deg, the "
+                      "truth's own fill %.2f / %.2f",
+                      p, a, r->filled.position_mm, r->filled.angle_deg,
+                      r->truth_fill.position_mm, r->truth_fill.angle_deg);
+      }
+      target = std::string(buf) + (met ? "  met" : "  NOT MET");
+      failures += !met;
+      std::printf("%-32s %-20s | %7.3f / %7.3f | %7.3f / %7.3f | %7.3f / %7.3f | %s\n",
+                  name.c_str(), posefair::fidelity::ScenarioName(s), r->automatic.position_mm,
+                  r->automatic.angle_deg, r->oracle.position_mm, r->oracle.angle_deg,
+                  r->butterworth.position_mm, r->butterworth.angle_deg, target.c_str());
+      std::printf("%-32s %-20s   cutoffs Hz: default %.2f / %.2f, oracle %.2f / %.2f, "
+                  "Butterworth %.2f / %.2f; outliers flagged %lld\n",
+                  "", "", r->automatic_position_hz, r->automatic_orientation_hz,
+                  r->oracle_position_hz, r->oracle_orientation_hz, r->butterworth_position_hz,
+                  r->butterworth_orientation_hz, static_cast<long long>(r->outliers));
+      std::fflush(stdout);
+    }
+  }
+  std::printf("%d target(s) not met\n", failures);
+  return 0;
+}

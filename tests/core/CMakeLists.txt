@@ -1,4 +1,5 @@
 set(POSEFAIR_CORE_TESTS
+  adaptive_fairing_test
   banded_test
   cross_validation_test
   cutoff_test

@@ -8,6 +8,12 @@ target_include_directories(posefair_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_client PUBLIC posefair_proto gRPC::grpc++ absl::statusor absl::time
                       absl::strings)
 
+# Before/after plots through gnuplot (a program run at plot time, not a library).
+add_library(posefair_plot plot.cc)
+target_include_directories(posefair_plot PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posefair_plot PUBLIC posefair_core absl::status absl::strings)
+
 # The command-line client; it embeds the service for the default, in-process path.
 add_executable(posefair posefair_main.cc)
-target_link_libraries(posefair PRIVATE posefair_client posefair_formats posefair_service)
+target_link_libraries(posefair PRIVATE posefair_client posefair_formats posefair_plot
+                      posefair_service)

@@ -14,10 +14,13 @@
 #include <vector>
 
 #include "absl/strings/numbers.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "client/live_stream.h"
+#include "client/plot.h"
 #include "client/trajectory_file.h"
+#include "core/robust_loss.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -30,9 +33,10 @@ namespace {
 constexpr char kUsage[] =
     "usage:\n"
     "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv] [--alpha A] [--beta B]\n"
-    "                  [--position-cutoff HZ] [--orientation-cutoff HZ]\n"
+    "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
+    "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
-    "                  [--server HOST:PORT] [--report FILE]\n"
+    "                  [--server HOST:PORT] [--report FILE] [--plot FILE.png|FILE.svg]\n"
     "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv] [--server HOST:PORT]\n"
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
     "                  [--window S] [--alpha A] [--beta B] [--position-cutoff HZ]\n"
@@ -51,7 +55,11 @@ constexpr char kUsage[] =
     "frame, the timestamps as written, comments and other columns; a summary goes to stderr\n"
     "and --report writes the diagnostics as JSON. `stream` replays INPUT frame by frame\n"
     "through SmoothStream (at its own timestamps with --realtime) and writes what comes back\n"
-    "the same way.\n";
+    "the same way.\n"
+    "Without --alpha/--beta/cutoffs `smooth` chooses the strength from the data (GCV), uses a\n"
+    "Huber loss against glitches and splits the track at losses over 1 s; naming a weight or\n"
+    "cutoff gives the paper's least squares (add --robust-loss to have both). --plot draws\n"
+    "input and output with gnuplot (apt-get install gnuplot-nox).\n";
 
 // Arguments as `--name value`, `--name=value` or `-o value`, plus positionals. Hand-written
 // because Abseil flags cannot have dashes in their names, and these are the documented ones.
@@ -69,8 +77,9 @@ Args Parse(int argc, char** argv) {
                                  "window",     "one-euro-min-cutoff", "one-euro-speed",
                                  "one-euro-orientation-speed", "one-euro-derivative-cutoff",
                                  "tls-ca",     "tls-cert",    "tls-key",
-                                 "tls-server-name", "auth-token-file"};
-  static const char* kSwitches[] = {"realtime", "invalid-as-missing"};
+                                 "tls-server-name", "auth-token-file",
+                                 "robust-loss", "max-gap",     "plot"};
+  static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
     std::string arg = argv[i];
@@ -162,21 +171,43 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
                d.name().c_str(), static_cast<long long>(d.frames()),
                static_cast<long long>(d.instants()), d.input_sign_flips(),
                d.solve_seconds() * 1e3);
+  if (d.pieces() > 1) {
+    std::fprintf(stderr, "  split at tracking losses into %lld pieces; %lld frames in the losses\n",
+                 static_cast<long long>(d.pieces()), static_cast<long long>(d.unbridged_frames()));
+  }
+  // How the strength and the loss were chosen, and what the loss set aside.
+  auto how = [](const v1::CurveDiagnostics& c, double unit, const char* unit_name) {
+    std::string outliers;
+    for (int i = 0; i < c.first_outliers_size(); ++i) {
+      absl::StrAppend(&outliers, i ? " " : "", c.first_outliers(i));
+    }
+    if (c.outliers() > c.first_outliers_size()) absl::StrAppend(&outliers, " ...");
+    return absl::StrCat(c.automatic() ? "automatic (GCV)" : "as asked",
+                        c.robust_loss() == v1::ROBUST_LOSS_HUBER    ? ", Huber loss"
+                        : c.robust_loss() == v1::ROBUST_LOSS_CAUCHY ? ", Cauchy loss"
+                                                                    : ", least squares",
+                        c.robust_loss() == v1::ROBUST_LOSS_HUBER ||
+                                c.robust_loss() == v1::ROBUST_LOSS_CAUCHY
+                            ? absl::StrCat(" (noise ", absl::SixDigits(c.robust_scale() * unit), " ",
+                                           unit_name, "), ", c.outliers(), " outliers",
+                                           outliers.empty() ? "" : ": frames ", outliers)
+                            : "");
+  };
   if (d.has_position()) {
     const v1::CurveDiagnostics& c = d.position();
     std::fprintf(stderr,
-                 "  position:    cutoff %.2f Hz, correction rms %.3f mm, max %.3f mm, energy "
+                 "  position:    cutoff %.2f Hz %s; correction rms %.3f mm, max %.3f mm, energy "
                  "%.4g -> %.4g\n",
-                 c.cutoff_hz(), c.rms_correction() * 1e3, c.max_correction() * 1e3,
-                 c.energy_before(), c.energy_after());
+                 c.cutoff_hz(), how(c, 1e3, "mm").c_str(), c.rms_correction() * 1e3,
+                 c.max_correction() * 1e3, c.energy_before(), c.energy_after());
   }
   if (d.has_orientation()) {
     const v1::CurveDiagnostics& c = d.orientation();
     std::fprintf(stderr,
-                 "  orientation: cutoff %.2f Hz, correction rms %.3f deg, max %.3f deg, energy "
+                 "  orientation: cutoff %.2f Hz %s; correction rms %.3f deg, max %.3f deg, energy "
                  "%.4g -> %.4g, %d iterations, converged %s\n",
-                 c.cutoff_hz(), c.rms_correction() * kDeg, c.max_correction() * kDeg,
-                 c.energy_before(), c.energy_after(), c.iterations(),
+                 c.cutoff_hz(), how(c, kDeg, "deg").c_str(), c.rms_correction() * kDeg,
+                 c.max_correction() * kDeg, c.energy_before(), c.energy_after(), c.iterations(),
                  c.converged() ? "yes" : "NO");
   }
 }
@@ -279,6 +310,14 @@ int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<cons
   return 0;
 }
 
+// The correction beyond which the loss halved a frame's weight (robust_loss.h): the frames the
+// diagnostics count as outliers, recognised again from the output for the plot.
+double OutlierThreshold(const v1::CurveDiagnostics& c) {
+  if (c.robust_loss() == v1::ROBUST_LOSS_HUBER) return 2 * kHuberThreshold * c.robust_scale();
+  if (c.robust_loss() == v1::ROBUST_LOSS_CAUCHY) return kCauchyThreshold * c.robust_scale();
+  return 0;
+}
+
 int SmoothCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
@@ -287,8 +326,19 @@ int SmoothCommand(const Args& a) {
       !EnumOption<v1::Method>(a, "method",
                               {{"exact", v1::METHOD_EXACT},
                                {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
-                              [&](v1::Method m) { options.set_method(m); })) {
+                              [&](v1::Method m) { options.set_method(m); }) ||
+      !EnumOption<v1::RobustLoss>(a, "robust-loss",
+                                  {{"none", v1::ROBUST_LOSS_NONE},
+                                   {"huber", v1::ROBUST_LOSS_HUBER},
+                                   {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
+                                  [&](v1::RobustLoss l) { options.set_robust_loss(l); }) ||
+      !NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); })) {
     return 2;
+  }
+  options.set_automatic(Get(a, "automatic").has_value());
+  const std::optional<std::string> plot = Get(a, "plot");
+  if (plot && !absl::EndsWith(*plot, ".png") && !absl::EndsWith(*plot, ".svg")) {
+    return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2);
   }
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
@@ -316,6 +366,21 @@ int SmoothCommand(const Args& a) {
     return c;
   }
   for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
+  if (plot) {
+    const v1::TrackDiagnostics& d = response->diagnostics(0);
+    PlotInput p;
+    p.title = Basename(input);
+    p.time = trajectory->time;
+    p.position_in = trajectory->position;
+    p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
+    p.orientation_in = trajectory->orientation;
+    p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
+    p.position_outlier_threshold = OutlierThreshold(d.position());
+    p.orientation_outlier_threshold = OutlierThreshold(d.orientation());
+    p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
+    if (absl::Status s = WritePlot(*plot, p); !s.ok()) return Fail(std::string(s.message()));
+    std::fprintf(stderr, "plot written to %s\n", plot->c_str());
+  }
   if (const auto report = Get(a, "report")) {
     v1::SmoothResponse diagnostics;
     *diagnostics.mutable_diagnostics() = response->diagnostics();

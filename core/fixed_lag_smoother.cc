@@ -37,6 +37,19 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   if (o.smoothing.method != Method::kExact) {
     return OptionError("method", "fixed-lag streams use the exact method");
   }
+  // GCV, the robust scale and the gap split judge the whole track; a window is too little of
+  // it (and would change the weights frame by frame).
+  if (o.smoothing.automatic) {
+    return OptionError("automatic",
+                       "batch only; a live stream takes alpha/beta, cutoffs, or neither (the 6 Hz "
+                       "default)");
+  }
+  if (o.smoothing.robust_loss && *o.smoothing.robust_loss != RobustLoss::kNone) {
+    return OptionError("robust_loss", "batch only; live streams use least squares");
+  }
+  if (o.smoothing.max_gap_seconds) {
+    return OptionError("max_gap_seconds", "batch only");
+  }
   if (!(std::isfinite(o.lag_seconds) && o.lag_seconds >= 0)) {
     return OptionError("lag_seconds", absl::StrCat("must be finite and >= 0, got ", o.lag_seconds));
   }

@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc grpc-proto
   python3 python3-yaml openssl
+  gnuplot-nox
   clang libclang-rt-14-dev
 )
 # Callers may add packages of their own (scripts/bench.sh adds Ceres for its comparison).

@@ -15,6 +15,18 @@ absl::Span<double> Allocate(int size, google::protobuf::RepeatedField<double>* f
   return absl::MakeSpan(f->mutable_data(), f->size());
 }
 
+v1::RobustLoss ToProto(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kNone:
+      return v1::ROBUST_LOSS_NONE;
+    case RobustLoss::kHuber:
+      return v1::ROBUST_LOSS_HUBER;
+    case RobustLoss::kCauchy:
+      return v1::ROBUST_LOSS_CAUCHY;
+  }
+  return v1::ROBUST_LOSS_DEFAULT;
+}
+
 void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_distance(c.distance);
   d->set_energy_before(c.energy_before);
@@ -27,6 +39,14 @@ void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_max_correction(c.max_correction);
   d->set_smoothing_weight(c.smoothing_weight);
   d->set_cutoff_hz(c.cutoff_hz);
+  d->set_automatic(c.automatic);
+  d->set_gcv_score(c.gcv_score);
+  d->set_effective_parameters(c.effective_parameters);
+  d->set_robust_loss(ToProto(c.robust_loss));
+  d->set_robust_scale(c.robust_scale);
+  d->set_outliers(c.outliers);
+  for (int64_t k : c.first_outliers) d->add_first_outliers(k);
+  d->set_rounds(c.rounds);
 }
 
 }  // namespace
@@ -53,6 +73,21 @@ SmoothingOptions FromProto(const v1::SmoothingOptions& p) {
   o.max_iterations = p.max_iterations();
   o.output_sign = p.output_sign() == v1::OUTPUT_SIGN_MATCH_INPUT ? OutputSign::kMatchInput
                                                                  : OutputSign::kContinuous;
+  o.automatic = p.automatic();
+  switch (p.robust_loss()) {
+    case v1::ROBUST_LOSS_NONE:
+      o.robust_loss = RobustLoss::kNone;
+      break;
+    case v1::ROBUST_LOSS_HUBER:
+      o.robust_loss = RobustLoss::kHuber;
+      break;
+    case v1::ROBUST_LOSS_CAUCHY:
+      o.robust_loss = RobustLoss::kCauchy;
+      break;
+    default:  // DEFAULT, or a value from a newer client: the mode's own choice
+      break;
+  }
+  if (p.has_max_gap_seconds()) o.max_gap_seconds = p.max_gap_seconds();
   return o;
 }
 
@@ -65,6 +100,8 @@ v1::TrackDiagnostics ToProto(const std::string& name, const TrackSummary& s) {
   d.set_solve_seconds(s.solve_seconds);
   d.set_frames(s.frames);
   d.set_instants(s.instants);
+  d.set_pieces(s.pieces);
+  d.set_unbridged_frames(s.unbridged_frames);
   return d;
 }
 

@@ -9,6 +9,9 @@ target_link_libraries(posefair_proto_support PUBLIC posefair_test_support posefa
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(client)
+if(POSEFAIR_BUILD_BENCH)
+  add_subdirectory(bench)  # tests of the bench programs' shared code
+endif()
 
 # The deployment files against the real server (Python 3 with PyYAML; skipped without it).
 find_package(Python3 COMPONENTS Interpreter)

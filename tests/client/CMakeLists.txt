@@ -19,3 +19,8 @@ target_link_libraries(load_balancing_test PRIVATE posefair_client posefair_proto
 target_compile_definitions(load_balancing_test PRIVATE POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
 add_dependencies(load_balancing_test posefair-server)
 gtest_discover_tests(load_balancing_test)
+
+add_executable(plot_test plot_test.cc)
+target_link_libraries(plot_test PRIVATE posefair_plot posefair_test_support GTest::gtest_main
+                      GTest::gmock)
+gtest_discover_tests(plot_test)

@@ -87,6 +87,37 @@ TEST(CliTest, SmoothsTheBundledFileKeepingTimestampsAndComments) {
   EXPECT_THAT(ss.str(), HasSubstr("\"rmsCorrection\""));  // protobuf's JSON mapping
 }
 
+// No smoothing flags: the default mode (GCV + Huber), said so in the summary; --plot draws it.
+TEST(CliTest, DefaultModeIsAutomaticAndRobustAndPlots) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string plot = Scratch("plot.png"), report = Scratch("auto.json");
+  CliRun r = Posefair("smooth " + in + " -o /dev/null --plot " + plot + " --report " + report);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("automatic (GCV), Huber loss"));
+  EXPECT_THAT(r.err, HasSubstr("plot written to"));
+  std::ifstream png(plot, std::ios::binary);
+  char magic[8] = {};
+  png.read(magic, 8);
+  EXPECT_EQ(std::string(magic, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  std::ifstream json(report);
+  std::stringstream ss;
+  ss << json.rdbuf();
+  EXPECT_THAT(ss.str(), HasSubstr("\"automatic\": true"));
+  EXPECT_THAT(ss.str(), HasSubstr("\"robustLoss\": \"ROBUST_LOSS_HUBER\""));
+  // Named cutoffs: the paper's least squares; or with a loss asked for.
+  r = Posefair("smooth " + in + " -o /dev/null --position-cutoff 6 --orientation-cutoff 6");
+  EXPECT_THAT(r.err, HasSubstr("as asked, least squares"));
+  r = Posefair("smooth " + in + " -o /dev/null --position-cutoff 6 --robust-loss cauchy --max-gap 0.5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("as asked, Cauchy loss"));
+  // Bad values are refused before any work.
+  EXPECT_EQ(Posefair("smooth " + in + " --robust-loss tukey").exit_code, 2);
+  EXPECT_EQ(Posefair("smooth " + in + " --plot out.jpg").exit_code, 2);
+  r = Posefair("smooth " + in + " -o /dev/null --automatic --alpha 1e-6");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("option automatic"));
+}
+
 TEST(CliTest, EverySharedFileAsItIs) {
   for (const char* name :
        {"freiburg1_xyz-groundtruth.txt", "fr2_desk_groundtruth.txt", "freiburg1_xyz-rgbdslam.txt"}) {

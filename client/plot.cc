@@ -1,0 +1,205 @@
+// The gnuplot script and data for WritePlot, and running gnuplot on them.
+#include "client/plot.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
+#include "core/quaternion.h"
+
+namespace posefair {
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// A gnuplot single-quoted string.
+std::string Quoted(const std::string& s) { return "'" + absl::StrReplaceAll(s, {{"'", "''"}}) + "'"; }
+
+// A shell single-quoted word.
+std::string ShellQuoted(const std::string& s) {
+  return "'" + absl::StrReplaceAll(s, {{"'", "'\\''"}}) + "'";
+}
+
+// Removes the scratch directory on every path out.
+struct ScratchDir {
+  std::string path;
+  ~ScratchDir() {
+    std::error_code ignored;
+    if (!path.empty()) std::filesystem::remove_all(path, ignored);
+  }
+};
+
+}  // namespace
+
+absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotOptions& options) {
+  std::string terminal;
+  if (EndsWith(path, ".png")) {
+    terminal = "pngcairo noenhanced size 1400,1050 font 'sans,10'";
+  } else if (EndsWith(path, ".svg")) {
+    terminal = "svg noenhanced size 1400,1050 dynamic font 'sans,10'";
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--plot ", path, ": the file must end in .png or .svg"));
+  }
+  const size_t n = in.time.size();
+  const bool has_position = !in.position_in.empty();
+  const bool has_orientation = !in.orientation_in.empty();
+  if (n == 0) return absl::InvalidArgumentError("nothing to plot: no frames");
+
+  char dir_template[] = "/tmp/posefair-plot-XXXXXX";
+  if (mkdtemp(dir_template) == nullptr) return absl::InternalError("cannot create a scratch directory");
+  ScratchDir scratch{dir_template};
+  const std::string data_path = scratch.path + "/frames.dat";
+  const std::string script_path = scratch.path + "/plot.gp";
+
+  // Columns: 1 t, 2-4 position in, 5-7 out, 8-11 quaternion in (signed like the output),
+  // 12-15 out, 16 correction mm, 17 correction deg, 18 position outlier, 19 orientation outlier.
+  std::ofstream data(data_path);
+  const double t0 = in.time[0];
+  std::vector<double> steps;
+  int64_t position_outliers = 0, orientation_outliers = 0;
+  for (size_t k = 0; k < n; ++k) {
+    data << in.time[k] - t0;
+    double mm = 0, deg = 0;
+    bool p_out = false, o_out = false;
+    for (int d = 0; d < 3; ++d) {
+      data << ' ' << (has_position ? in.position_in[3 * k + d] : 0.0);
+    }
+    for (int d = 0; d < 3; ++d) {
+      data << ' ' << (has_position ? in.position_out[3 * k + d] : 0.0);
+    }
+    if (has_position) {
+      double s = 0;
+      for (int d = 0; d < 3; ++d) s += std::pow(in.position_out[3 * k + d] - in.position_in[3 * k + d], 2);
+      mm = 1e3 * std::sqrt(s);
+      p_out = in.position_outlier_threshold > 0 && mm > 1e3 * in.position_outlier_threshold;
+    }
+    Quat qi(1, 0, 0, 0), qo(1, 0, 0, 0);
+    if (has_orientation) {
+      qi = LoadQuat(&in.orientation_in[4 * k]).normalized();
+      qo = LoadQuat(&in.orientation_out[4 * k]);
+      if (qi.dot(qo) < 0) qi.coeffs() = -qi.coeffs();
+      deg = kDeg * Log(qi.conjugate() * qo).norm();
+      o_out = in.orientation_outlier_threshold > 0 && deg > kDeg * in.orientation_outlier_threshold;
+    }
+    data << ' ' << qi.w() << ' ' << qi.x() << ' ' << qi.y() << ' ' << qi.z() << ' ' << qo.w() << ' '
+         << qo.x() << ' ' << qo.y() << ' ' << qo.z() << ' ' << mm << ' ' << deg << ' ' << p_out
+         << ' ' << o_out << '\n';
+    position_outliers += p_out;
+    orientation_outliers += o_out;
+    if (k > 0) steps.push_back(in.time[k] - in.time[k - 1]);
+  }
+  data.close();
+  if (!data) return absl::InternalError("cannot write the plot's data");
+
+  // Gaps: steps far beyond the median, shaded in every panel.
+  double gap = in.gap_seconds;
+  if (gap <= 0 && !steps.empty()) {
+    std::vector<double> sorted = steps;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    gap = 3 * sorted[sorted.size() / 2];
+  }
+  std::ostringstream gaps;
+  int gap_count = 0;
+  for (size_t k = 0; k < steps.size(); ++k) {
+    if (gap > 0 && steps[k] > gap) {
+      gaps << "set object " << ++gap_count << " rect from " << in.time[k] - t0 << ", graph 0 to "
+           << in.time[k + 1] - t0 << ", graph 1 behind fc rgb '#e6d5f5' fs solid 0.8 noborder\n";
+    }
+  }
+
+  const int panels = (has_position ? 1 : 0) + (has_orientation ? 1 : 0) + 1;
+  std::ostringstream gp;
+  gp << "set terminal " << terminal << "\n"
+     << "set output " << Quoted(path) << "\n"
+     << "set datafile separator whitespace\n"
+     << "set multiplot layout " << panels << ",1 title "
+     << Quoted(absl::StrCat(in.title, ": input (dots) and posefair's output (lines)")) << "\n"
+     << "set grid\nset key outside right top\nset xlabel 'time (s)'\n"
+     << "set xrange [0:" << std::max(in.time[n - 1] - t0, 1e-9) << "]\n"
+     << gaps.str();
+  const char* colours[] = {"#d62728", "#2ca02c", "#1f77b4", "#9467bd"};
+  if (has_position) {
+    gp << "set title 'position'\nset ylabel 'm'\nplot ";
+    const char* names[] = {"x", "y", "z"};
+    for (int d = 0; d < 3; ++d) {
+      gp << (d ? ", " : "") << Quoted(data_path) << " using 1:" << 2 + d
+         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path)
+         << " using 1:" << 5 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
+         << names[d] << "'";
+    }
+    gp << "\n";
+  }
+  if (has_orientation) {
+    gp << "set title 'orientation (unit quaternion)'\nset ylabel ''\nplot ";
+    const char* names[] = {"w", "x", "y", "z"};
+    for (int d = 0; d < 4; ++d) {
+      gp << (d ? ", " : "") << Quoted(data_path) << " using 1:" << 8 + d
+         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path)
+         << " using 1:" << 12 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
+         << names[d] << "'";
+    }
+    gp << "\n";
+  }
+  gp << "set title " << Quoted(absl::StrCat("correction per frame; outliers: ", position_outliers,
+                                            " position, ", orientation_outliers,
+                                            " orientation; gaps shaded: ", gap_count))
+     << "\nset ylabel 'mm'\nset y2label 'degrees'\nset y2tics\nset ytics nomirror\nplot ";
+  std::vector<std::string> series;
+  if (has_position) {
+    series.push_back(absl::StrCat(Quoted(data_path),
+                                  " using 1:16 with lines lc rgb '#1f77b4' title 'position (mm)'"));
+    series.push_back(absl::StrCat(Quoted(data_path), " using 1:($18 > 0 ? $16 : 1/0) with points pt 7 ps 0.8 lc rgb '#d62728' title 'position outlier'"));
+  }
+  if (has_orientation) {
+    series.push_back(absl::StrCat(Quoted(data_path),
+                                  " using 1:17 axes x1y2 with lines lc rgb '#ff7f0e' title "
+                                  "'orientation (deg)'"));
+    series.push_back(absl::StrCat(Quoted(data_path), " using 1:($19 > 0 ? $17 : 1/0) axes x1y2 with points pt 6 ps 1.0 lc rgb '#8c564b' title 'orientation outlier'"));
+  }
+  for (size_t i = 0; i < series.size(); ++i) gp << (i ? ", " : "") << series[i];
+  gp << "\nunset multiplot\n";
+  {
+    std::ofstream script(script_path);
+    script << gp.str();
+    if (!script) return absl::InternalError("cannot write the plot's script");
+  }
+
+  const std::string log_path = scratch.path + "/gnuplot.log";
+  const std::string command = absl::StrCat(ShellQuoted(options.gnuplot), " ", ShellQuoted(script_path),
+                                           " > ", ShellQuoted(log_path), " 2>&1");
+  const int status = std::system(command.c_str());
+  const int exit_code = status == -1 ? -1 : WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (exit_code == 127 || exit_code == 126) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "--plot needs gnuplot, which could not be run (", options.gnuplot,
+        "); install it: apt-get install gnuplot-nox (Debian/Ubuntu)"));
+  }
+  if (exit_code != 0) {
+    std::ifstream log(log_path);
+    std::stringstream message;
+    message << log.rdbuf();
+    return absl::InternalError(absl::StrCat("gnuplot failed (exit ", exit_code, "): ", message.str()));
+  }
+  std::error_code ec;
+  if (std::filesystem::file_size(path, ec) == 0 || ec) {
+    return absl::InternalError(absl::StrCat("gnuplot wrote no image to ", path));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace posefair

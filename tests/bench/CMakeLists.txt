@@ -1,0 +1,3 @@
+add_executable(fidelity_test fidelity_test.cc)
+target_link_libraries(fidelity_test PRIVATE posefair_fidelity posefair_test_support GTest::gtest_main)
+gtest_discover_tests(fidelity_test)

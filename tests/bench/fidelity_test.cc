@@ -1,0 +1,78 @@
+// The fast version of posefair_fidelity_bench on the bundled trajectory: the default mode
+// against the oracle cutoff and the best Butterworth, and the baseline's own correctness
+// (a fair comparison needs a Butterworth with gain 1/2 at its cutoff and zero phase).
+#include "bench/fidelity.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::fidelity {
+namespace {
+
+Motion Bundled() {
+  absl::StatusOr<Motion> m =
+      LoadMotion(posefair::testing::BundledDataPath("freiburg1_xyz-groundtruth.txt"));
+  EXPECT_TRUE(m.ok()) << m.status();
+  return *m;
+}
+
+TEST(FidelityTest, ButterworthHasGainOneHalfAtItsCutoffAndNoPhase) {
+  Motion m;
+  const double h = 0.01, f = 3.0;
+  for (int k = 0; k < 4000; ++k) {
+    m.time.push_back(k * h);
+    const double v = std::sin(2 * M_PI * f * k * h);
+    m.position.insert(m.position.end(), {v, 0, 0});
+    m.orientation.insert(m.orientation.end(), {1, 0, 0, 0});
+  }
+  const Motion out = Butterworth(m, f, f);
+  // In the middle (away from the ends): amplitude 1/2, in phase with the input.
+  double in_dot = 0, out_dot = 0, cross = 0;
+  for (int k = 1000; k < 3000; ++k) {
+    in_dot += m.position[3 * k] * m.position[3 * k];
+    out_dot += out.position[3 * k] * out.position[3 * k];
+    cross += m.position[3 * k] * out.position[3 * k];
+  }
+  EXPECT_NEAR(std::sqrt(out_dot / in_dot), 0.5, 0.01);
+  EXPECT_NEAR(cross / std::sqrt(in_dot * out_dot), 1.0, 1e-6);  // zero phase
+}
+
+TEST(FidelityTest, DefaultModeMeetsTheTargetsOnTheBundledTrajectory) {
+  const Motion truth = Bundled();
+  absl::StatusOr<Row> noise = Evaluate(truth, Scenario::kNoise, 7, 16);
+  ASSERT_TRUE(noise.ok()) << noise.status();
+  std::printf("noise: default %.3f mm %.3f deg, oracle %.3f mm %.3f deg\n",
+              noise->automatic.position_mm, noise->automatic.angle_deg,
+              noise->oracle.position_mm, noise->oracle.angle_deg);
+  EXPECT_LE(noise->automatic.position_mm, 1.10 * noise->oracle.position_mm);
+  EXPECT_LE(noise->automatic.angle_deg, 1.10 * noise->oracle.angle_deg);
+
+  absl::StatusOr<Row> glitches = Evaluate(truth, Scenario::kGlitches, 7, 16);
+  ASSERT_TRUE(glitches.ok()) << glitches.status();
+  std::printf("glitches: default %.3f mm %.3f deg, Butterworth %.3f mm %.3f deg\n",
+              glitches->automatic.position_mm, glitches->automatic.angle_deg,
+              glitches->butterworth.position_mm, glitches->butterworth.angle_deg);
+  EXPECT_LE(glitches->automatic.position_mm, 0.70 * glitches->butterworth.position_mm);
+  EXPECT_LE(glitches->automatic.angle_deg, 0.70 * glitches->butterworth.angle_deg);
+  EXPECT_GT(glitches->outliers, 0);
+
+  // Gaps of 0.5 s: the "filled within 2x the observed frames" is out of reach of any
+  // fill from the data around a gap (README); what holds is that posefair's fill from noisy,
+  // glitched data is as good as the minimum-energy fill of the clean truth itself.
+  absl::StatusOr<Row> gaps = Evaluate(truth, Scenario::kGaps, 7, 16);
+  ASSERT_TRUE(gaps.ok()) << gaps.status();
+  std::printf("gaps: filled %.3f mm %.3f deg, observed %.3f mm %.3f deg, truth's fill %.3f mm "
+              "%.3f deg\n",
+              gaps->filled.position_mm, gaps->filled.angle_deg, gaps->observed.position_mm,
+              gaps->observed.angle_deg, gaps->truth_fill.position_mm,
+              gaps->truth_fill.angle_deg);
+  EXPECT_LE(gaps->filled.position_mm, 1.5 * gaps->truth_fill.position_mm);
+  EXPECT_LE(gaps->filled.angle_deg, 1.5 * gaps->truth_fill.angle_deg);
+  EXPECT_LT(gaps->automatic.position_mm, gaps->butterworth.position_mm);
+}
+
+}  // namespace
+}  // namespace posefair::fidelity

@@ -1,0 +1,82 @@
+// The before/after plot: gnuplot renders a real PNG and SVG of a bundled trajectory and its
+// smoothed output; a missing gnuplot or a wrong extension is a clear error.
+#include "client/plot.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/test_support.h"
+
+namespace posefair::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+class PlotTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    in_ = FreiburgXyz();
+    AddNoise(in_, 3, 0.002, 0.01);
+    in_.position[3 * 1000] += 0.05;  // a glitch to mark
+    out_ = Smooth(in_, SmoothingOptions(), &summary_);
+    plot_.title = "freiburg1_xyz";
+    plot_.time = in_.time;
+    plot_.position_in = in_.position;
+    plot_.position_out = out_.position;
+    plot_.orientation_in = in_.orientation;
+    plot_.orientation_out = out_.orientation;
+    plot_.position_outlier_threshold = 2 * kHuberThreshold * summary_.position.robust_scale;
+    dir_ = ::testing::TempDir();
+  }
+  Curve in_, out_;
+  TrackSummary summary_;
+  PlotInput plot_;
+  std::string dir_;
+};
+
+TEST_F(PlotTest, RendersAPng) {
+  const std::string path = dir_ + "/plot_test.png";
+  std::filesystem::remove(path);
+  const absl::Status s = WritePlot(path, plot_);
+  ASSERT_TRUE(s.ok()) << s;  // gnuplot-nox is installed by scripts/setup.sh
+  const std::string png = ReadAll(path);
+  ASSERT_GT(png.size(), 20000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  // The IHDR chunk: 1400 x 1050 pixels.
+  EXPECT_EQ(png.substr(12, 4), "IHDR");
+  EXPECT_EQ(static_cast<unsigned char>(png[18]) * 256 + static_cast<unsigned char>(png[19]), 1400);
+  EXPECT_EQ(png.substr(png.size() - 8, 4), "IEND");
+}
+
+TEST_F(PlotTest, RendersAnSvgWithEveryPanel) {
+  const std::string path = dir_ + "/plot_test.svg";
+  ASSERT_TRUE(WritePlot(path, plot_).ok());
+  const std::string svg = ReadAll(path);
+  EXPECT_THAT(svg, HasSubstr("<svg"));
+  EXPECT_THAT(svg, HasSubstr("</svg>"));
+  EXPECT_THAT(svg, HasSubstr("position"));
+  EXPECT_THAT(svg, HasSubstr("orientation (unit quaternion)"));
+  EXPECT_THAT(svg, HasSubstr("outliers: 1 position"));  // the glitch, marked
+}
+
+TEST_F(PlotTest, ClearErrors) {
+  PlotOptions missing;
+  missing.gnuplot = "/nonexistent/gnuplot";
+  const absl::Status s = WritePlot(dir_ + "/x.png", plot_, missing);
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(s.message(), HasSubstr("apt-get install gnuplot-nox"));
+  EXPECT_EQ(WritePlot(dir_ + "/x.jpg", plot_).code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace posefair::testing

@@ -2,6 +2,7 @@
 // (or the bundled one): RMSE of posefair's default mode, the oracle cutoff and the best
 // Butterworth, under noise, glitches and gaps, and whether each target holds.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -86,5 +87,33 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%d target(s) not met\n", failures);
+
+  // What the default mode costs over one named-cutoff solve, same run (best of 5 each).
+  std::printf("\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "
+              "cutoffs, best of 5\n");
+  for (const std::string& path : DataFiles(argc, argv)) {
+    absl::StatusOr<posefair::fidelity::Motion> m = posefair::fidelity::LoadMotion(path);
+    if (!m.ok()) return 1;
+    const posefair::fidelity::Motion noisy =
+        posefair::fidelity::Corrupt(*m, Scenario::kGlitches, 7);
+    posefair::SmoothingOptions named;
+    named.position_cutoff_hz = 6;
+    named.orientation_cutoff_hz = 6;
+    double best[2] = {1e300, 1e300};
+    for (int rep = 0; rep < 5; ++rep) {
+      for (int mode = 0; mode < 2; ++mode) {
+        const auto t0 = std::chrono::steady_clock::now();
+        if (!posefair::fidelity::Smooth(noisy, mode == 0 ? posefair::SmoothingOptions() : named).ok()) {
+          return 1;
+        }
+        best[mode] = std::min(
+            best[mode],
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
+    }
+    std::printf("%-32s %7zu frames: default %8.2f ms, named %7.2f ms, x%.1f (%.0f ns/frame)\n",
+                std::filesystem::path(path).filename().string().c_str(), m->frames(),
+                best[0] * 1e3, best[1] * 1e3, best[0] / best[1], best[0] / m->frames() * 1e9);
+  }
   return 0;
 }

@@ -36,6 +36,9 @@ ABSL_FLAG(double, rate, 0, "Requests/s in all (open loop); 0: closed loop, as fa
 ABSL_FLAG(double, report_every, 0, "Seconds between interim reports (0: only the total)");
 ABSL_FLAG(int, smooth_frames, 1000, "Frames per Smooth request");
 ABSL_FLAG(int, chunked_frames, 60000, "Frames per SmoothChunked request");
+ABSL_FLAG(bool, automatic, false,
+          "Batch calls in the default mode (GCV strength, Huber loss); else named 6 Hz cutoffs, "
+          "the paper's least squares, as the README's load figures");
 ABSL_FLAG(int, stream_frames, 500, "Frames per SmoothStream call (10 per message)");
 
 namespace posefair {
@@ -97,6 +100,16 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
 }
 
+// The batch calls' options: see --automatic.
+v1::SmoothingOptions RequestOptions() {
+  v1::SmoothingOptions o;
+  if (!absl::GetFlag(FLAGS_automatic)) {
+    o.set_position_cutoff_hz(6);
+    o.set_orientation_cutoff_hz(6);
+  }
+  return o;
+}
+
 // One call of each kind, waiting for its completion (the call itself runs on the callback API).
 grpc::Status CallSmooth(v1::MotionSmoother::Stub& stub, const v1::SmoothRequest& request) {
   grpc::ClientContext context;
@@ -121,7 +134,8 @@ grpc::Status CallSmooth(v1::MotionSmoother::Stub& stub, const v1::SmoothRequest&
 }
 
 grpc::Status CallChunked(const std::shared_ptr<grpc::Channel>& channel, const v1::Track& track) {
-  absl::StatusOr<v1::SmoothResponse> r = Client(channel).Smooth({track}, {}, absl::Seconds(120));
+  absl::StatusOr<v1::SmoothResponse> r =
+      Client(channel).Smooth({track}, RequestOptions(), absl::Seconds(120));
   if (!r.ok()) return grpc::Status(static_cast<grpc::StatusCode>(r.status().code()),
                                    std::string(r.status().message()));
   if (r->tracks(0).time_size() != track.time_size()) {
@@ -192,6 +206,7 @@ int main(int argc, char** argv) {
   auto channel = grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials());
   v1::SmoothRequest smooth;
   *smooth.add_tracks() = MakeTrack(absl::GetFlag(FLAGS_smooth_frames), 1);
+  *smooth.mutable_options() = RequestOptions();
   const v1::Track chunked = MakeTrack(absl::GetFlag(FLAGS_chunked_frames), 2);
   const v1::Track live = MakeTrack(absl::GetFlag(FLAGS_stream_frames), 3);
   const int clients = absl::GetFlag(FLAGS_clients);

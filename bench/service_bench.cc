@@ -77,6 +77,10 @@ int main() {
   for (int n : {1000, 10000, 100000}) {
     v1::SmoothRequest request;
     *request.add_tracks() = MakeTrack(n);
+    // Named cutoffs: the service's own cost against the paper's solve (the default automatic
+    // mode makes the core part larger and the ratio smaller).
+    request.mutable_options()->set_position_cutoff_hz(6);
+    request.mutable_options()->set_orientation_cutoff_hz(6);
     const v1::Track& t = request.tracks(0);
     // Paired runs, so both sides see the same machine state; the best and the median pair.
     std::vector<double> cores, rpcs, ratios;
@@ -85,7 +89,7 @@ int main() {
       v1::Track out;
       const double a = Now();
       TrackOutput o = PrepareOutput(t, out);
-      if (!SmoothTrack(ViewOf(t), SmoothingOptions(), o).ok()) return 1;
+      if (!SmoothTrack(ViewOf(t), FromProto(request.options()), o).ok()) return 1;
       cores.push_back(Now() - a);
       grpc::ClientContext context;
       v1::SmoothResponse response;
@@ -104,6 +108,8 @@ int main() {
   std::printf("\nthroughput: 32 concurrent clients, 1000-frame requests, 5 s\n");
   v1::SmoothRequest small;
   *small.add_tracks() = MakeTrack(1000);
+  small.mutable_options()->set_position_cutoff_hz(6);
+  small.mutable_options()->set_orientation_cutoff_hz(6);
   std::atomic<bool> stop{false};
   std::vector<std::vector<double>> latencies(32);
   std::vector<std::thread> clients;

@@ -263,6 +263,19 @@ TEST(FixedLagSmootherTest, RefusesBadOptions) {
   o.smoothing.position_cutoff_hz = 2;
   EXPECT_FALSE(FixedLagSmoother::Create({true, true}, o).ok());
   EXPECT_FALSE(FixedLagSmoother::Create({false, false}, FixedLagOptions()).ok());
+  // The batch-only choices judge the whole track.
+  o = FixedLagOptions();
+  o.smoothing.automatic = true;
+  EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(), HasSubstr("automatic"));
+  o = FixedLagOptions();
+  o.smoothing.robust_loss = RobustLoss::kHuber;
+  EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
+              HasSubstr("robust_loss"));
+  o.smoothing.robust_loss = RobustLoss::kNone;  // least squares is what streams do anyway
+  EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
+  o.smoothing.max_gap_seconds = 1;
+  EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
+              HasSubstr("max_gap_seconds"));
 }
 
 TEST(FixedLagSmootherTest, WindowBoundEmitsEarly) {

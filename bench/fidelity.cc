@@ -246,24 +246,16 @@ absl::StatusOr<Row> Evaluate(const Motion& truth, Scenario scenario, unsigned se
     plain.orientation_cutoff_hz = cutoff;
     absl::StatusOr<Motion> fixed = Smooth(noisy, plain);
     if (!fixed.ok()) return fixed.status();
-    const Errors e = Compare(truth, *fixed);
-    if (e.position_mm < row.oracle.position_mm) {
-      row.oracle.position_mm = e.position_mm;
-      row.oracle_position_hz = cutoff;
-    }
-    if (e.angle_deg < row.oracle.angle_deg) {
-      row.oracle.angle_deg = e.angle_deg;
-      row.oracle_orientation_hz = cutoff;
-    }
-    const Errors b = Compare(truth, Butterworth(noisy, cutoff, cutoff));
-    if (b.position_mm < row.butterworth.position_mm) {
-      row.butterworth.position_mm = b.position_mm;
-      row.butterworth_position_hz = cutoff;
-    }
-    if (b.angle_deg < row.butterworth.angle_deg) {
-      row.butterworth.angle_deg = b.angle_deg;
-      row.butterworth_orientation_hz = cutoff;
-    }
+    // Each curve keeps its own best cutoff.
+    auto keep_best = [cutoff](const Errors& e, Errors& best, double& position_hz,
+                              double& orientation_hz) {
+      if (e.position_mm < best.position_mm) best.position_mm = e.position_mm, position_hz = cutoff;
+      if (e.angle_deg < best.angle_deg) best.angle_deg = e.angle_deg, orientation_hz = cutoff;
+    };
+    keep_best(Compare(truth, *fixed), row.oracle, row.oracle_position_hz,
+              row.oracle_orientation_hz);
+    keep_best(Compare(truth, Butterworth(noisy, cutoff, cutoff)), row.butterworth,
+              row.butterworth_position_hz, row.butterworth_orientation_hz);
   }
   return row;
 }

@@ -176,7 +176,8 @@ void Report(const char* label, Stats& stats, double elapsed, double rss) {
   for (const auto& [m, v] : stats.latency) requests += v.size();
   int64_t errors = 0;
   for (const auto& [e, n] : stats.errors) errors += n;
-  std::printf("%-10s %8.1f s %9.1f req/s %11.0f frames/s %6lld errors  server RSS %6.1f MB\n",
+  std::printf("%-10s %8.1f s %9.1f req/s %11.0f frames/s %6lld errors  server RSS %6.1f MB "
+              "(median of the interval's samples)\n",
               label, elapsed, requests / elapsed, stats.frames / elapsed,
               static_cast<long long>(errors), rss);
   for (const auto& [m, v] : stats.latency) {
@@ -265,20 +266,32 @@ int main(int argc, char** argv) {
   }
   auto last = start;
   double peak_rss = RssMb(server.pid());
+  // RSS moves by ~100 MB with the SmoothChunked calls in flight at the instant it is read, so
+  // each interval reports the median of its 5 samples per second: growth, not the instant's mix.
+  std::vector<double> samples, all_samples;
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
   while (Seconds(Clock::now() - start) < seconds) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    peak_rss = std::max(peak_rss, RssMb(server.pid()));
+    const double rss = RssMb(server.pid());
+    peak_rss = std::max(peak_rss, rss);
+    samples.push_back(rss);
+    all_samples.push_back(rss);
     if (every > 0 && Seconds(Clock::now() - last) >= every) {
       char label[32];
       std::snprintf(label, sizeof label, "t=%.0fs", Seconds(Clock::now() - start));
-      Report(label, interval, Seconds(Clock::now() - last), RssMb(server.pid()));
+      Report(label, interval, Seconds(Clock::now() - last), median(samples));
       interval.Clear();
+      samples.clear();
       last = Clock::now();
     }
   }
   stop = true;
   for (std::thread& t : threads) t.join();
-  Report("total", total, Seconds(Clock::now() - start), RssMb(server.pid()));
+  Report("total", total, Seconds(Clock::now() - start), median(all_samples));
   std::printf("server RSS peak %.1f MB\n", peak_rss);
   server.Signal(SIGTERM);
   server.Wait();

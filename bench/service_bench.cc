@@ -52,9 +52,12 @@ v1::Track MakeTrack(int n) {
 
 int main() {
   using namespace posefair;
-  // As posefair-server does by default (--retained_heap_mb=64); BENCH_GLIBC_HEAP=1 shows
-  // the difference.
-  if (std::getenv("BENCH_GLIBC_HEAP") == nullptr) RetainFreedHeap(size_t{64} << 20);
+  // As posefair-server does by default (--retained_heap_mb); BENCH_RETAINED_HEAP_MB=N runs
+  // with another value, BENCH_GLIBC_HEAP=1 with glibc's own behaviour.
+  const char* retained = std::getenv("BENCH_RETAINED_HEAP_MB");
+  if (std::getenv("BENCH_GLIBC_HEAP") == nullptr) {
+    RetainFreedHeap(size_t(retained ? std::atoi(retained) : kDefaultRetainedHeapMb) << 20);
+  }
   WorkerPool pool(1);
   MotionSmootherService service(pool, ServiceLimits());
   grpc::ServerBuilder builder;

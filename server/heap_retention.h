@@ -16,6 +16,9 @@ namespace posefair {
 // Returns false where the allocator cannot be tuned (not glibc).
 bool RetainFreedHeap(size_t retained_bytes);
 
+// posefair-server's --retained_heap_mb default, which the service benchmark uses too.
+inline constexpr int kDefaultRetainedHeapMb = 64;
+
 }  // namespace posefair
 
 #endif  // POSEFAIR_SERVER_HEAP_RETENTION_H_

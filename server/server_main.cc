@@ -63,7 +63,7 @@ ABSL_FLAG(std::string, auth_token_file, "",
           "get UNAUTHENTICATED (health checks stay open).");
 ABSL_FLAG(bool, insecure, false,
           "Allow listening on a non-loopback address with neither TLS nor a token.");
-ABSL_FLAG(int, retained_heap_mb, 64,
+ABSL_FLAG(int, retained_heap_mb, posefair::kDefaultRetainedHeapMb,
           "Free heap kept mapped per allocator arena for the next calls (0: glibc's default, "
           "which returns it to the kernel and makes each large call fault its memory back in).");
 

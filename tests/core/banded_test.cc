@@ -32,17 +32,22 @@ Eigen::MatrixXd RandomPentadiagonal(int m, std::mt19937& rng) {
   return b.transpose() * b + Eigen::MatrixXd::Identity(m, m);
 }
 
+// The band rows of a dense symmetric pentadiagonal matrix.
+std::vector<BandRow> Rows(const Eigen::MatrixXd& a) {
+  std::vector<BandRow> rows(a.rows());
+  for (int j = 0; j < a.rows(); ++j) {
+    rows[j].diag = a(j, j);
+    if (j >= 1) rows[j].sub1 = a(j, j - 1);
+    if (j >= 2) rows[j].sub2 = a(j, j - 2);
+  }
+  return rows;
+}
+
 TEST(BandedTest, PentadiagonalSolveMatchesDense) {
   std::mt19937 rng(5);
   for (int m : {1, 2, 3, 4, 7, 40}) {
     const Eigen::MatrixXd a = RandomPentadiagonal(m, rng);
-    std::vector<BandRow> rows(m);
-    for (int j = 0; j < m; ++j) {
-      rows[j].diag = a(j, j);
-      if (j >= 1) rows[j].sub1 = a(j, j - 1);
-      if (j >= 2) rows[j].sub2 = a(j, j - 2);
-    }
-    absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
+    absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(Rows(a));
     ASSERT_TRUE(f.ok()) << f.status();
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Random(m, 3);
     Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> x = rhs;
@@ -68,13 +73,7 @@ TEST(BandedTest, InverseDiagonalMatchesTheDenseInverse) {
     for (double kappa : {0.0, 0.5, 300.0}) {
       if (kappa == 0 && m >= 4) continue;  // the zero-weight row makes it singular
       const Eigen::MatrixXd a = RandomEnergyMatrix(m, kappa, rng);
-      std::vector<BandRow> rows(m);
-      for (int j = 0; j < m; ++j) {
-        rows[j].diag = a(j, j);
-        if (j >= 1) rows[j].sub1 = a(j, j - 1);
-        if (j >= 2) rows[j].sub2 = a(j, j - 2);
-      }
-      absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
+      absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(Rows(a));
       ASSERT_TRUE(f.ok()) << f.status();
       std::vector<double> diag(m);
       f->InverseDiagonal(absl::MakeSpan(diag));

@@ -351,11 +351,17 @@ bool WaitForTheServerToEndIt(const MotionSmootherService& service) {
          WaitFor([&] { return service.in_flight() == 0; });
 }
 
-TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
-  ServiceLimits limits;
-  limits.stream_idle_timeout_seconds = 0.3;
-  Start(limits);
+class IdleStreamTest : public StreamTest {
+ protected:
+  void SetUp() override {
+    ServiceLimits limits;
+    limits.stream_idle_timeout_seconds = 0.3;
+    Start(limits);
+  }
   const Curve c = SyntheticCurve(100, 0.01);
+};
+
+TEST_F(IdleStreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
   Received got;
   auto s = LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
   ASSERT_TRUE(s.ok());
@@ -378,11 +384,7 @@ TEST_F(StreamTest, SilentClientIsFlushedAndEndedAfterTheIdleTimeout) {
   EXPECT_EQ((*silent)->Finish().code(), absl::StatusCode::kDeadlineExceeded);
 }
 
-TEST_F(StreamTest, StreamThatKeepsSendingOutlivesTheIdleTimeout) {
-  ServiceLimits limits;
-  limits.stream_idle_timeout_seconds = 0.3;
-  Start(limits);
-  const Curve c = SyntheticCurve(100, 0.01);
+TEST_F(IdleStreamTest, StreamThatKeepsSendingOutlivesTheIdleTimeout) {
   Received got;
   auto s = LiveStream::Open(*stub_, FixedLag(0.1), got.Handler());
   ASSERT_TRUE(s.ok());

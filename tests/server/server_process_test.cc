@@ -65,6 +65,7 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   v1::SmoothingOptions options;
   options.set_method(v1::METHOD_GRADIENT_DESCENT);
   options.set_max_iterations(300);
+  options.set_orientation_cutoff_hz(6);  // one solve of the paper's method, not the default's rounds
   absl::StatusOr<v1::SmoothResponse> result;
   std::thread call([&] { result = Client(channel).Smooth({ToTrack(c, "t")}, options); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -158,7 +159,7 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
       }
     });
   }
-  std::atomic<int> streams_checked{0};
+  std::atomic<int> streams_checked{0}, streams_answered{0};
   for (int t = 0; t < 2; ++t) {
     threads.emplace_back([&, t] {
       auto stub = v1::MotionSmoother::NewStub(channel);
@@ -168,6 +169,7 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
       config.set_lag_seconds(0.05);
       auto stream = LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
         std::lock_guard<std::mutex> lock(mu);
+        if (back == 0 && r.frames_size() > 0) ++streams_answered;
         for (const v1::Track& f : r.frames()) back += f.time_size();
         for (const v1::TrackStreamStats& s : r.stats().tracks()) {
           last_in = s.frames_in();
@@ -198,7 +200,14 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
       ++streams_checked;
     });
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  // The load is on (calls answered, both streams flowing; slow builds such as TSan's take a
+  // while), then SIGTERM.
+  const auto t0 = std::chrono::steady_clock::now();
+  while ((ok == 0 || streams_answered < 2) &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   terminated = true;
   server.Signal(SIGTERM);
   std::this_thread::sleep_for(std::chrono::milliseconds(600));

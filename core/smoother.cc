@@ -139,6 +139,23 @@ void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
       fit.outliers.begin() + std::min<size_t>(fit.outliers.size(), kMaxListedOutliers));
 }
 
+// The adaptive rounds when the plan asks for them, the paper's single solve otherwise; the
+// result goes into the curve's summary.
+template <typename Adaptive, typename Plain>
+absl::Status SolveCurve(const AdaptivePlan& plan, double h, Adaptive adaptive, Plain plain,
+                        CurveSummary& s) {
+  if (plan.automatic || plan.loss != RobustLoss::kNone) {
+    absl::StatusOr<AdaptiveFit> fit = adaptive();
+    if (!fit.ok()) return fit.status();
+    CopyAdaptiveFit(plan, *fit, h, s);
+    return absl::OkStatus();
+  }
+  absl::StatusOr<SolverReport> r = plain();
+  if (!r.ok()) return r.status();
+  CopySolverReport(*r, s);
+  return absl::OkStatus();
+}
+
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                            double h, absl::Span<double> out, CurveSummary& s) {
   const absl::StatusOr<double> alpha =
@@ -161,16 +178,11 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
-    if (plan.automatic || plan.loss != RobustLoss::kNone) {
-      absl::StatusOr<AdaptiveFit> fit =
-          FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x);
-      if (!fit.ok()) return fit.status();
-      CopyAdaptiveFit(plan, *fit, h, s);
-    } else {
-      absl::StatusOr<SolverReport> r =
-          FairPositionInstants(problem, {}, o.method, ControlFor(o), x);
-      if (!r.ok()) return r.status();
-      CopySolverReport(*r, s);
+    if (absl::Status st = SolveCurve(
+            plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s);
+        !st.ok()) {
+      return st;
     }
     buffer.Scatter();
   }
@@ -195,16 +207,12 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
-    if (plan.automatic || plan.loss != RobustLoss::kNone) {
-      absl::StatusOr<AdaptiveFit> fit =
-          FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x);
-      if (!fit.ok()) return fit.status();
-      CopyAdaptiveFit(plan, *fit, h, s);
-    } else {
-      absl::StatusOr<SolverReport> r =
-          FairOrientationInstants(problem, {}, o.method, ControlFor(o), x);
-      if (!r.ok()) return r.status();
-      CopySolverReport(*r, s);
+    if (absl::Status st = SolveCurve(
+            plan, h,
+            [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s);
+        !st.ok()) {
+      return st;
     }
     buffer.Scatter();
   }

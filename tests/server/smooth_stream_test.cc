@@ -309,6 +309,13 @@ TEST_F(StreamTest, StreamLimits) {
   EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted) << refused;
   EXPECT_THAT(refused.message(), HasSubstr("2 live streams are open"));
   ASSERT_TRUE((*first)->Finish().ok());
+  // The server gives a slot back when its reactor is done, just after the client has the
+  // status: wait until only the second stream is left.
+  const auto t_free = std::chrono::steady_clock::now();
+  while (service_->in_flight() > 1 &&
+         std::chrono::steady_clock::now() - t_free < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   // A lag of 10 s at 100 Hz would hold 1000 frames; the limit makes them come back after 30.
   const Curve long_lag = SyntheticCurve(200, 0.01);
   auto fourth = LiveStream::Open(*stub_, FixedLag(10), d.Handler());

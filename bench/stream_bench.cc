@@ -146,9 +146,13 @@ void Quality(const std::string& path) {
     std::printf("%-44s %9.3f %9.3f\n", name, e.position * 1e3, e.angle * kDeg);
   };
   row("input (noisy)", ErrorTo(raw, clean));
-  // Batch, the default 6 Hz cutoff, via the same frames.
+  // Batch at the 6 Hz cutoff the live smoothers use, via the same frames (the batch default
+  // mode chooses its own strength; the live ones are compared at equal weights).
+  SmoothingOptions six_hz;
+  six_hz.position_cutoff_hz = kDefaultCutoffHz;
+  six_hz.orientation_cutoff_hz = kDefaultCutoffHz;
   std::vector<double> bp(noisy.position.size()), bq(noisy.orientation.size());
-  if (!SmoothTrack(TrackView{noisy.time, noisy.position, noisy.orientation, {}}, SmoothingOptions(),
+  if (!SmoothTrack(TrackView{noisy.time, noisy.position, noisy.orientation, {}}, six_hz,
                    TrackOutput{absl::MakeSpan(bp), absl::MakeSpan(bq)})
            .ok()) {
     std::abort();
@@ -159,7 +163,7 @@ void Quality(const std::string& path) {
     std::copy_n(&bq[4 * k], 4, batch[k].orientation.data());
   }
   const Errors b = ErrorTo(batch, clean);
-  row("batch (6 Hz default cutoff)", b);
+  row("batch (6 Hz cutoff, the live default)", b);
   for (double lag : {0.03, 0.05, 0.1, 0.2}) {
     auto s = FixedLag(lag);
     const Errors e = ErrorTo(RunAll(*s, noisy), clean);

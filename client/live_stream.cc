@@ -16,6 +16,12 @@ absl::StatusOr<std::unique_ptr<LiveStream>> LiveStream::Open(v1::MotionSmoother:
   s->writing_ = true;
   s->StartWrite(&s->outgoing_);
   s->StartRead(&s->incoming_);
+  // Send and Finish start operations from outside the reactions. Without a hold, a call the
+  // server had just ended could complete between their check and their Start...: gRPC then
+  // destroys its stream object and the late operation wrote to freed memory (a CLI aborted at
+  // exit, 1 run in ~30, when the server refused the config). The hold keeps the call open
+  // until Finish has started its last operation.
+  s->AddHold();
   s->StartCall();
   return s;
 }
@@ -34,7 +40,7 @@ bool LiveStream::WaitWritable(std::unique_lock<std::mutex>& lock) {
 
 bool LiveStream::Send(const v1::StreamRequest& request) {
   std::unique_lock<std::mutex> lock(mu_);
-  if (!WaitWritable(lock)) return false;
+  if (finished_ || !WaitWritable(lock)) return false;
   outgoing_ = request;
   writing_ = true;
   StartWrite(&outgoing_);
@@ -46,6 +52,9 @@ absl::Status LiveStream::Finish() {
   if (finished_) return absl::FailedPreconditionError("Finish was called already");
   finished_ = true;
   if (WaitWritable(lock)) StartWritesDone();
+  lock.unlock();
+  RemoveHold();  // no operation starts from outside the reactions any more
+  lock.lock();
   changed_.wait(lock, [this] { return done_; });
   return FromGrpcStatus(status_);
 }

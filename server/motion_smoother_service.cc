@@ -236,10 +236,22 @@ MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
                                          limits_.max_streams));
   } else if (admitted.ok()) {
     return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
-                                   &open_streams_);
+                                   &open_streams_, idle_watchdog_.get());
   }
   return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
-                                 nullptr);
+                                 nullptr, nullptr);
+}
+
+MotionSmootherService::MotionSmootherService(WorkerPool& pool, ServiceLimits limits)
+    : pool_(pool), limits_(limits) {
+  if (limits_.stream_idle_timeout_seconds > 0) {
+    // Four looks per limit: a silent stream ends between 1 and 1.25 limits after its last
+    // message.
+    const double period = std::clamp(limits_.stream_idle_timeout_seconds / 4, 0.01, 1.0);
+    idle_watchdog_ = std::make_unique<IdleWatchdog>(
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(period)));
+  }
 }
 
 grpc::Status MotionSmootherService::Admit(const grpc::ServerContextBase& context) const {

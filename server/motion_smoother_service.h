@@ -5,9 +5,11 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "posefair/v1/posefair.grpc.pb.h"
+#include "server/idle_watchdog.h"
 #include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
@@ -40,7 +42,7 @@ class MotionSmootherService final
     : public v1::MotionSmoother::WithCallbackMethod_SmoothStream<v1::MotionSmoother::Service> {
  public:
   // `pool` smooths the tracks of each request in parallel; it must outlive the service.
-  MotionSmootherService(WorkerPool& pool, ServiceLimits limits) : pool_(pool), limits_(limits) {}
+  MotionSmootherService(WorkerPool& pool, ServiceLimits limits);
 
   grpc::Status Smooth(grpc::ServerContext* context, const v1::SmoothRequest* request,
                       v1::SmoothResponse* response) override;
@@ -78,6 +80,8 @@ class MotionSmootherService final
   };
   std::atomic<int> in_flight_{0};
   std::atomic<int> open_streams_{0};
+  // Looks at the open streams four times per idle limit (its thread starts with the first).
+  std::unique_ptr<IdleWatchdog> idle_watchdog_;
   std::atomic<bool> draining_{false};
   bool log_calls_ = true;
   const TokenAuthenticator* authenticator_ = nullptr;

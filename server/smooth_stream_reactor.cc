@@ -16,17 +16,18 @@ SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
                                          std::atomic<int>& in_flight,
                                          const std::atomic<bool>& draining, bool log_calls,
                                          const grpc::Status& admitted,
-                                         std::atomic<int>* stream_slot)
+                                         std::atomic<int>* stream_slot, IdleWatchdog* watchdog)
     : context_(context),
       deadline_(context->raw_deadline()),
       limits_(limits),
       in_flight_(in_flight),
       draining_(draining),
       stream_slot_(stream_slot),
-      log_("SmoothStream", log_calls) {
+      log_("SmoothStream", log_calls),
+      watchdog_(limits.idle_timeout_seconds > 0 ? watchdog : nullptr) {
   ++in_flight_;
-  std::lock_guard<std::mutex> lock(watch_->mu);
-  watch_->reactor = this;
+  if (watchdog_ != nullptr) watchdog_->Register(this);  // before mu_: the watchdog's lock order
+  std::lock_guard<std::mutex> lock(mu_);
   if (!admitted.ok()) {
     End(admitted);
     return;
@@ -37,39 +38,13 @@ SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
 void SmoothStreamReactor::ReadNext() {
   reading_ = true;
   read_started_ = std::chrono::steady_clock::now();
-  if (alarm_ == nullptr) {
-    ArmIdleAlarm(read_started_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                     std::chrono::duration<double>(limits_.idle_timeout_seconds)));
-  }
   StartRead(&request_);
 }
 
-void SmoothStreamReactor::ArmIdleAlarm(std::chrono::steady_clock::time_point at) {
-  if (limits_.idle_timeout_seconds <= 0) return;
-  const auto wait = at - std::chrono::steady_clock::now();
-  alarm_ = std::make_unique<grpc::Alarm>();
-  alarm_->Set(std::chrono::system_clock::now() +
-                  std::chrono::duration_cast<std::chrono::system_clock::duration>(wait),
-              [watch = watch_](bool fired) {
-                if (!fired) return;
-                std::lock_guard<std::mutex> lock(watch->mu);
-                if (watch->reactor != nullptr) watch->reactor->OnIdleAlarm();
-              });
-}
-
-void SmoothStreamReactor::OnIdleAlarm() {
-  // Replacing alarm_ here destroys the alarm whose callback runs: gRPC holds its own reference
-  // until the callback returns.
-  alarm_.reset();
-  if (ended_ || ending_) return;
-  const auto limit = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-      std::chrono::duration<double>(limits_.idle_timeout_seconds));
-  const auto now = std::chrono::steady_clock::now();
-  if (!reading_ || now - read_started_ < limit) {
-    // Busy writing, or a message came since: the next idle period starts at the last read.
-    ArmIdleAlarm((reading_ ? read_started_ : now) + limit);
-    return;
-  }
+void SmoothStreamReactor::CheckIdle(std::chrono::steady_clock::time_point now) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_ || ending_ || !reading_) return;  // writing is not idling: the client is reading
+  if (now - read_started_ < std::chrono::duration<double>(limits_.idle_timeout_seconds)) return;
   const grpc::Status idle(
       grpc::StatusCode::DEADLINE_EXCEEDED,
       absl::StrCat("no message for ", limits_.idle_timeout_seconds,
@@ -91,11 +66,11 @@ grpc::Status SmoothStreamReactor::Stopped() const {
 }
 
 void SmoothStreamReactor::OnReadDone(bool ok) {
-  std::lock_guard<std::mutex> lock(watch_->mu);
+  std::lock_guard<std::mutex> lock(mu_);
   reading_ = false;
   received_ = std::chrono::steady_clock::now();
   if (timed_out_) {
-    // The stream already ended for idleness; a message that raced the alarm was not read.
+    // The stream already ended for idleness; a message that raced the watchdog was not read.
     if (ok && !ended_) {
       after_writes_ = grpc::Status(
           after_writes_.error_code(),
@@ -157,7 +132,7 @@ void SmoothStreamReactor::WriteNext() {
 }
 
 void SmoothStreamReactor::OnWriteDone(bool ok) {
-  std::lock_guard<std::mutex> lock(watch_->mu);
+  std::lock_guard<std::mutex> lock(mu_);
   if (!ok) return End(context_->IsCancelled() ? Stopped()
                                               : grpc::Status(grpc::StatusCode::CANCELLED,
                                                              "client went away"));
@@ -172,11 +147,8 @@ void SmoothStreamReactor::End(const grpc::Status& status) {
 }
 
 void SmoothStreamReactor::OnDone() {
-  {
-    std::lock_guard<std::mutex> lock(watch_->mu);
-    watch_->reactor = nullptr;
-  }
-  alarm_.reset();  // cancels; a callback already queued finds watch_->reactor null
+  // Not under mu_: the watchdog holds its registry while it takes mu_.
+  if (watchdog_ != nullptr) watchdog_->Unregister(this);
   if (stream_slot_ != nullptr) --*stream_slot_;
   --in_flight_;
   delete this;

@@ -8,20 +8,21 @@
 #include <memory>
 #include <mutex>
 
-#include "grpcpp/alarm.h"
 #include "grpcpp/grpcpp.h"
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/call_support.h"
+#include "server/idle_watchdog.h"
 #include "server/stream_session.h"
 
 namespace posefair {
 
 // Why callbacks: with the sync API every message cost two thread hand-offs on each side, and
 // at 16 streams x 1 kHz those hand-offs alone took most of this 2-core machine. At most one
-// read or one write is outstanding at a time. The idle alarm is the one other source of
-// reactions; a mutex orders it with the rest.
+// read or one write is outstanding at a time. The idle watchdog is the one other caller; a
+// mutex orders it with the reactions.
 class SmoothStreamReactor final
-    : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
+    : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>,
+      public IdleWatchdog::Watched {
  public:
   // Starts the call (or ends it at once with `admitted` when that is not OK: draining,
   // unauthenticated, too many streams); deletes itself when done, and then gives back
@@ -31,26 +32,17 @@ class SmoothStreamReactor final
   SmoothStreamReactor(grpc::CallbackServerContext* context, const StreamLimits& limits,
                       std::atomic<int>& in_flight, const std::atomic<bool>& draining,
                       bool log_calls, const grpc::Status& admitted,
-                      std::atomic<int>* stream_slot);
+                      std::atomic<int>* stream_slot, IdleWatchdog* watchdog);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
   void OnDone() override;
+  // Ends the stream if its client has been silent for the whole idle limit (the watchdog's
+  // thread, a few times per limit).
+  void CheckIdle(std::chrono::steady_clock::time_point now) override;
 
  private:
-  // The alarm's way back to the reactor: null once the reactor is gone, so an alarm firing
-  // during or after OnDone does nothing.
-  struct Watch {
-    std::mutex mu;
-    SmoothStreamReactor* reactor = nullptr;
-  };
-
   void ReadNext();
-  // Arms the idle alarm for `at`, when the limit is on.
-  void ArmIdleAlarm(std::chrono::steady_clock::time_point at);
-  // The alarm fired: ends the stream if its client has been silent for the whole limit, else
-  // re-arms for the rest of it.
-  void OnIdleAlarm();
   // Writes the next queued response, or when none is left ends the call or reads again.
   void WriteNext();
   void End(const grpc::Status& status);
@@ -74,8 +66,8 @@ class SmoothStreamReactor final
   bool reading_ = false;       // a read is outstanding
   bool timed_out_ = false;     // ending for idleness, possibly with that read outstanding
   std::chrono::steady_clock::time_point read_started_;
-  std::shared_ptr<Watch> watch_ = std::make_shared<Watch>();
-  std::unique_ptr<grpc::Alarm> alarm_;  // set once per idle period, not per message
+  IdleWatchdog* watchdog_;  // null: no idle limit
+  std::mutex mu_;
 };
 
 }  // namespace posefair

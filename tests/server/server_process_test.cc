@@ -210,7 +210,12 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   terminated = true;
   server.Signal(SIGTERM);
+  // Load on until calls see the drain (slow builds finish their calls in flight first).
+  const auto t1 = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  while (unavailable == 0 && std::chrono::steady_clock::now() - t1 < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   stop = true;
   for (std::thread& t : threads) t.join();
   EXPECT_EQ(server.Wait(), 0);

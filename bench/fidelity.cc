@@ -5,6 +5,9 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Geometry>
+#include "absl/status/status.h"
+
 #include "client/trajectory_file.h"
 #include "core/cutoff.h"
 #include "core/quaternion.h"
@@ -14,16 +17,6 @@ namespace posefair::fidelity {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double MedianStep(const std::vector<double>& t) {
-  std::vector<double> steps;
-  for (size_t k = 1; k < t.size(); ++k) {
-    if (t[k] > t[k - 1]) steps.push_back(t[k] - t[k - 1]);
-  }
-  if (steps.empty()) return 0;
-  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-  return steps[steps.size() / 2];
-}
 
 Vec3 RandomUnit(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
@@ -65,16 +58,26 @@ void FiltFilt(double* values, int64_t stride, int64_t n, double cutoff_hz, doubl
   for (int64_t i = 0; i < n; ++i) values[i * stride] = x[pad + i];
 }
 
+}  // namespace
+
+double MedianStep(const std::vector<double>& t) {
+  std::vector<double> steps;
+  for (size_t k = 1; k < t.size(); ++k) {
+    if (t[k] > t[k - 1]) steps.push_back(t[k] - t[k - 1]);
+  }
+  if (steps.empty()) return 0;
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  return steps[steps.size() / 2];
+}
+
 std::vector<double> ScanCutoffs(double h, int points) {
-  const double lo = 0.2, hi = 0.45 * 0.5 / h;
+  const double lo = 0.2, hi = 0.9 * 0.5 / h;
   std::vector<double> out;
   for (int i = 0; i < points; ++i) {
     out.push_back(lo * std::pow(hi / lo, points > 1 ? i / double(points - 1) : 0.0));
   }
   return out;
 }
-
-}  // namespace
 
 absl::StatusOr<Motion> LoadMotion(const std::string& path) {
   absl::StatusOr<TrajectoryFile> file = ReadTrajectoryFile(path);
@@ -159,6 +162,49 @@ Errors Compare(const Motion& truth, const Motion& estimate, const std::vector<ui
   return e;
 }
 
+absl::StatusOr<Reference> ResampleReference(const Motion& capture, const Motion& estimate) {
+  const size_t n = estimate.frames();
+  Reference ref{estimate, std::vector<uint8_t>(n, 0)};
+  ref.motion.weight.clear();
+  std::vector<size_t> covered;
+  size_t j = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double t = estimate.time[i];
+    while (j + 1 < capture.frames() && capture.time[j + 1] < t) ++j;
+    if (j + 1 >= capture.frames() || capture.time[j] > t ||
+        capture.time[j + 1] - capture.time[j] > 0.05) {
+      continue;
+    }
+    const double s = (t - capture.time[j]) / (capture.time[j + 1] - capture.time[j]);
+    for (int d = 0; d < 3; ++d) {
+      ref.motion.position[3 * i + d] =
+          (1 - s) * capture.position[3 * j + d] + s * capture.position[3 * (j + 1) + d];
+    }
+    StoreQuat(LoadQuat(&capture.orientation[4 * j]).slerp(s, LoadQuat(&capture.orientation[4 * (j + 1)])),
+              &ref.motion.orientation[4 * i]);
+    ref.mask[i] = 1;
+    covered.push_back(i);
+  }
+  if (covered.size() < 10) {
+    return absl::InvalidArgumentError("the capture covers fewer than 10 of the estimate's instants");
+  }
+  Eigen::Matrix3Xd from(3, covered.size()), to(3, covered.size());
+  for (size_t c = 0; c < covered.size(); ++c) {
+    from.col(c) = Eigen::Map<const Vec3>(&ref.motion.position[3 * covered[c]]);
+    to.col(c) = Eigen::Map<const Vec3>(&estimate.position[3 * covered[c]]);
+  }
+  const Eigen::Matrix4d fit = Eigen::umeyama(from, to, /*with_scaling=*/false);
+  const Eigen::Matrix3d rotation = fit.topLeftCorner<3, 3>();
+  const Quat turn(rotation);
+  for (size_t i : covered) {
+    const Vec3 p = rotation * Eigen::Map<const Vec3>(&ref.motion.position[3 * i]) +
+                   fit.topRightCorner<3, 1>();
+    std::copy_n(p.data(), 3, &ref.motion.position[3 * i]);
+    StoreQuat(turn * LoadQuat(&ref.motion.orientation[4 * i]), &ref.motion.orientation[4 * i]);
+  }
+  return ref;
+}
+
 absl::StatusOr<Motion> Smooth(const Motion& in, const SmoothingOptions& options,
                               TrackSummary* summary) {
   Motion out = in;
@@ -237,6 +283,7 @@ absl::StatusOr<Row> Evaluate(const Motion& truth, Scenario scenario, unsigned se
     absl::StatusOr<Motion> fill = Smooth(gapped, interpolate);
     if (!fill.ok()) return fill.status();
     row.truth_fill = Compare(truth, *fill, in_gap, 1);
+    row.raw_observed = Compare(truth, noisy, in_gap, 0);
   }
   row.oracle.position_mm = row.oracle.angle_deg = 1e300;
   row.butterworth = row.oracle;

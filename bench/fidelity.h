@@ -48,6 +48,17 @@ struct Errors {
 Errors Compare(const Motion& truth, const Motion& estimate, const std::vector<uint8_t>& mask = {},
                uint8_t select = 1);
 
+// An independent record of the same run (a motion-capture truth beside a SLAM estimate),
+// resampled at `estimate`'s instants (linear / slerp between capture frames at most 50 ms
+// apart) and moved into the estimate's frame by the rigid fit (Umeyama, no scale) of the
+// estimate's positions to it. `mask` is 1 where the capture covers the instant. Fitted once on
+// the unsmoothed estimate, so every smoother is scored in the same frame.
+struct Reference {
+  Motion motion;
+  std::vector<uint8_t> mask;
+};
+absl::StatusOr<Reference> ResampleReference(const Motion& capture, const Motion& estimate);
+
 // posefair's SmoothTrack; the summary optional.
 absl::StatusOr<Motion> Smooth(const Motion& in, const SmoothingOptions& options,
                               TrackSummary* summary = nullptr);
@@ -73,10 +84,16 @@ struct Row {
   // Gaps only: the minimum-energy fill of the noise-free truth itself (alpha = beta = 0 with
   // the same gaps) on the filled frames: what no energy-based fill can beat.
   Errors truth_fill;
+  // Gaps only: the corrupted input's own error on the observed frames (what the tracker
+  // delivered there, glitches included).
+  Errors raw_observed;
 };
 
-// Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz to 0.45 Nyquist)
-// for the oracle and the Butterworth.
+// Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz to 0.9 Nyquist of
+// the median step) for the oracle and the Butterworth.
+std::vector<double> ScanCutoffs(double median_step, int points);
+double MedianStep(const std::vector<double>& t);
+
 absl::StatusOr<Row> Evaluate(const Motion& truth, Scenario scenario, unsigned seed,
                              int scan_points);
 

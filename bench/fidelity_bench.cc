@@ -12,6 +12,7 @@
 
 namespace {
 
+using posefair::fidelity::Motion;
 using posefair::fidelity::Row;
 using posefair::fidelity::Scenario;
 
@@ -28,6 +29,73 @@ std::vector<std::string> DataFiles(int argc, char** argv) {
   }
   std::sort(files.begin(), files.end());
   return files;
+}
+
+// A SLAM estimate `A-x.txt` beside the motion capture `A-groundtruth.txt` of the same run: the
+// smoothers once more, scored against the capture instead of the estimate's own file. The
+// oracle above learns the estimate's own errors as motion; this shows which cutoff is closer
+// to what the camera did.
+int PrintAgainstCapture(const std::string& path) {
+  const std::filesystem::path p(path);
+  const std::string stem = p.stem().string();
+  const size_t dash = stem.rfind('-');
+  if (dash == std::string::npos || stem.substr(dash + 1) == "groundtruth") return 0;
+  const std::filesystem::path capture_path =
+      p.parent_path() / (stem.substr(0, dash) + "-groundtruth.txt");
+  if (!std::filesystem::exists(capture_path)) return 0;
+  absl::StatusOr<Motion> estimate = posefair::fidelity::LoadMotion(path);
+  absl::StatusOr<Motion> capture = posefair::fidelity::LoadMotion(capture_path.string());
+  if (!estimate.ok() || !capture.ok()) return 1;
+  absl::StatusOr<posefair::fidelity::Reference> ref =
+      posefair::fidelity::ResampleReference(*capture, *estimate);
+  if (!ref.ok()) {
+    std::fprintf(stderr, "%s: %s\n", path.c_str(), std::string(ref.status().message()).c_str());
+    return 1;
+  }
+  std::printf("\n%s scored against %s (same run, rigidly aligned), mm / deg\n",
+              p.filename().string().c_str(), capture_path.filename().string().c_str());
+  const posefair::fidelity::Errors file_error =
+      posefair::fidelity::Compare(ref->motion, *estimate, ref->mask);
+  std::printf("  the file itself: %.3f / %.3f\n", file_error.position_mm, file_error.angle_deg);
+  for (Scenario s : {Scenario::kNoise, Scenario::kGlitches}) {
+    absl::StatusOr<Row> r = posefair::fidelity::Evaluate(*estimate, s, 7, 40);
+    if (!r.ok()) return 1;
+    const Motion noisy = posefair::fidelity::Corrupt(*estimate, s, 7);
+    auto score = [&](const posefair::SmoothingOptions& o) {
+      absl::StatusOr<Motion> m = posefair::fidelity::Smooth(noisy, o);
+      return m.ok() ? posefair::fidelity::Compare(ref->motion, *m, ref->mask)
+                    : posefair::fidelity::Errors{-1, -1};
+    };
+    posefair::SmoothingOptions file_oracle;
+    file_oracle.position_cutoff_hz = r->oracle_position_hz;
+    file_oracle.orientation_cutoff_hz = r->oracle_orientation_hz;
+    const posefair::fidelity::Errors automatic = score(posefair::SmoothingOptions());
+    const posefair::fidelity::Errors at_file_oracle = score(file_oracle);
+    const posefair::fidelity::Errors butterworth = posefair::fidelity::Compare(
+        ref->motion,
+        posefair::fidelity::Butterworth(noisy, r->butterworth_position_hz,
+                                        r->butterworth_orientation_hz),
+        ref->mask);
+    // The oracle of the capture: the best of the same scan, scored against the capture.
+    posefair::fidelity::Errors best{1e300, 1e300};
+    double best_hz[2] = {0, 0};
+    for (double c : posefair::fidelity::ScanCutoffs(posefair::fidelity::MedianStep(noisy.time), 40)) {
+      posefair::SmoothingOptions o;
+      o.position_cutoff_hz = o.orientation_cutoff_hz = c;
+      const posefair::fidelity::Errors e = score(o);
+      if (e.position_mm < best.position_mm) best.position_mm = e.position_mm, best_hz[0] = c;
+      if (e.angle_deg < best.angle_deg) best.angle_deg = e.angle_deg, best_hz[1] = c;
+    }
+    std::printf("  %-20s default %.3f / %.3f (%.2f / %.2f Hz); the file's oracle cutoff %.3f / "
+                "%.3f (%.2f / %.2f Hz); its Butterworth %.3f / %.3f; the capture's oracle %.3f / "
+                "%.3f (%.2f / %.2f Hz)\n",
+                posefair::fidelity::ScenarioName(s), automatic.position_mm, automatic.angle_deg,
+                r->automatic_position_hz, r->automatic_orientation_hz, at_file_oracle.position_mm,
+                at_file_oracle.angle_deg, r->oracle_position_hz, r->oracle_orientation_hz,
+                butterworth.position_mm, butterworth.angle_deg, best.position_mm, best.angle_deg,
+                best_hz[0], best_hz[1]);
+  }
+  return 0;
 }
 
 }  // namespace
@@ -68,9 +136,11 @@ int main(int argc, char** argv) {
         met = p <= 2 && a <= 2;
         std::snprintf(buf, sizeof buf,
                       "filled/observed x%.2f / x%.2f (<= 2); filled %.2f mm / %.2f deg, the "
-                      "truth's own fill %.2f / %.2f",
+                      "truth's own fill %.2f / %.2f, the input at the observed frames %.2f / "
+                      "%.2f",
                       p, a, r->filled.position_mm, r->filled.angle_deg,
-                      r->truth_fill.position_mm, r->truth_fill.angle_deg);
+                      r->truth_fill.position_mm, r->truth_fill.angle_deg,
+                      r->raw_observed.position_mm, r->raw_observed.angle_deg);
       }
       target = std::string(buf) + (met ? "  met" : "  NOT MET");
       failures += !met;
@@ -87,6 +157,9 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%d target(s) not met\n", failures);
+  for (const std::string& path : DataFiles(argc, argv)) {
+    if (PrintAgainstCapture(path) != 0) return 1;
+  }
 
   // What the default mode costs over one named-cutoff solve, same run (best of 5 each).
   std::printf("\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "

@@ -72,6 +72,49 @@ TEST(FidelityTest, DefaultModeMeetsTheTargetsOnTheBundledTrajectory) {
   EXPECT_LE(gaps->filled.position_mm, 1.5 * gaps->truth_fill.position_mm);
   EXPECT_LE(gaps->filled.angle_deg, 1.5 * gaps->truth_fill.angle_deg);
   EXPECT_LT(gaps->automatic.position_mm, gaps->butterworth.position_mm);
+  // Read against the tracker's own error at the observed frames, the fill is within 2x.
+  EXPECT_LE(gaps->filled.position_mm, 2 * gaps->raw_observed.position_mm);
+  EXPECT_LE(gaps->filled.angle_deg, 2 * gaps->raw_observed.angle_deg);
+}
+
+// The SLAM estimate of the same run, scored against its motion capture: the oracle that scans
+// cutoffs against the estimate's own file keeps the estimate's errors as if they were motion,
+// and the default's choice is closer to what the camera did than that oracle's cutoff or the
+// Butterworth tuned the same way. (Why the rgbdslam rows miss their targets, README.)
+TEST(FidelityTest, AgainstTheCaptureTheDefaultBeatsTheFileTunedCutoffs) {
+  const std::string slam_path = posefair::testing::SharedDataPath("freiburg1_xyz-rgbdslam.txt");
+  const std::string capture_path =
+      posefair::testing::SharedDataPath("freiburg1_xyz-groundtruth.txt");
+  if (slam_path.empty() || capture_path.empty()) GTEST_SKIP() << "no ../shared/data";
+  absl::StatusOr<Motion> slam = LoadMotion(slam_path);
+  absl::StatusOr<Motion> capture = LoadMotion(capture_path);
+  ASSERT_TRUE(slam.ok() && capture.ok());
+  absl::StatusOr<Reference> ref = ResampleReference(*capture, *slam);
+  ASSERT_TRUE(ref.ok()) << ref.status();
+  // The fit is right: the estimate lies within 2 cm RMS of the aligned capture.
+  EXPECT_LT(Compare(ref->motion, *slam, ref->mask).position_mm, 20);
+
+  absl::StatusOr<Row> row = Evaluate(*slam, Scenario::kNoise, 7, 16);
+  ASSERT_TRUE(row.ok()) << row.status();
+  const Motion noisy = Corrupt(*slam, Scenario::kNoise, 7);
+  absl::StatusOr<Motion> automatic = Smooth(noisy, SmoothingOptions());
+  SmoothingOptions tuned;
+  tuned.position_cutoff_hz = row->oracle_position_hz;
+  tuned.orientation_cutoff_hz = row->oracle_orientation_hz;
+  absl::StatusOr<Motion> at_oracle = Smooth(noisy, tuned);
+  ASSERT_TRUE(automatic.ok() && at_oracle.ok());
+  const Motion butterworth =
+      Butterworth(noisy, row->butterworth_position_hz, row->butterworth_orientation_hz);
+  const double by_default = Compare(ref->motion, *automatic, ref->mask).position_mm;
+  std::printf("against the capture: default %.3f mm (%.2f Hz), file oracle %.3f mm (%.2f Hz), "
+              "Butterworth %.3f mm\n",
+              by_default, row->automatic_position_hz,
+              Compare(ref->motion, *at_oracle, ref->mask).position_mm, row->oracle_position_hz,
+              Compare(ref->motion, butterworth, ref->mask).position_mm);
+  // Scored against the file the oracle wins; against the capture it loses.
+  EXPECT_GT(row->automatic.position_mm, row->oracle.position_mm);
+  EXPECT_LT(by_default, Compare(ref->motion, *at_oracle, ref->mask).position_mm);
+  EXPECT_LT(by_default, Compare(ref->motion, butterworth, ref->mask).position_mm);
 }
 
 }  // namespace

@@ -92,7 +92,8 @@ int main() {
       v1::Track out;
       const double a = Now();
       TrackOutput o = PrepareOutput(t, out);
-      if (!SmoothTrack(ViewOf(t), FromProto(request.options()), o).ok()) return 1;
+      const absl::StatusOr<SmoothingOptions> options = FromProto(request.options());
+      if (!options.ok() || !SmoothTrack(ViewOf(t), *options, o).ok()) return 1;
       cores.push_back(Now() - a);
       grpc::ClientContext context;
       v1::SmoothResponse response;

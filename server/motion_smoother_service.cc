@@ -52,7 +52,11 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
                         absl::StrCat("option max_iterations ", proto_options.max_iterations(),
                                      "; the limit is ", limits_.max_iterations));
   }
-  SmoothingOptions options = FromProto(proto_options);
+  absl::StatusOr<SmoothingOptions> parsed = FromProto(proto_options);
+  if (!parsed.ok()) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(parsed.status().message()));
+  }
+  SmoothingOptions options = *std::move(parsed);
   const gpr_timespec deadline = context->raw_deadline();
   options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
   const size_t n = in.size();

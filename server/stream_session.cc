@@ -67,7 +67,9 @@ absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
 absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
     StreamLayout layout) const {
   const v1::StreamConfig& c = config_;
-  SmoothingOptions smoothing = FromProto(c.options());
+  absl::StatusOr<SmoothingOptions> parsed = FromProto(c.options());
+  if (!parsed.ok()) return parsed.status();
+  SmoothingOptions smoothing = *std::move(parsed);
   smoothing.cancelled = cancelled_;
   if (c.method() == v1::STREAM_METHOD_ONE_EURO) {
     OneEuroOptions o;

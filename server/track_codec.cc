@@ -3,6 +3,9 @@
 
 #include <algorithm>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+
 namespace posefair {
 namespace {
 
@@ -62,7 +65,16 @@ TrackOutput PrepareOutput(const v1::Track& in, v1::Track& out) {
                      Allocate(in.orientation_size(), out.mutable_orientation())};
 }
 
-SmoothingOptions FromProto(const v1::SmoothingOptions& p) {
+absl::StatusOr<SmoothingOptions> FromProto(const v1::SmoothingOptions& p) {
+  // Proto3 enums are open: a newer client's value arrives as a number this server cannot
+  // honour, and doing something else silently would be worse than saying so.
+  auto unknown = [](absl::string_view field, int value) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("options ", field, ": unknown value ", value, " (a newer client?)"));
+  };
+  if (!v1::Method_IsValid(p.method())) return unknown("method", p.method());
+  if (!v1::OutputSign_IsValid(p.output_sign())) return unknown("output_sign", p.output_sign());
+  if (!v1::RobustLoss_IsValid(p.robust_loss())) return unknown("robust_loss", p.robust_loss());
   SmoothingOptions o;
   if (p.has_alpha()) o.alpha = p.alpha();
   if (p.has_beta()) o.beta = p.beta();
@@ -84,7 +96,7 @@ SmoothingOptions FromProto(const v1::SmoothingOptions& p) {
     case v1::ROBUST_LOSS_CAUCHY:
       o.robust_loss = RobustLoss::kCauchy;
       break;
-    default:  // DEFAULT, or a value from a newer client: the mode's own choice
+    default:  // DEFAULT: the mode's own choice
       break;
   }
   if (p.has_max_gap_seconds()) o.max_gap_seconds = p.max_gap_seconds();

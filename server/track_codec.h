@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_SERVER_TRACK_CODEC_H_
 #define POSEFAIR_SERVER_TRACK_CODEC_H_
 
+#include "absl/status/statusor.h"
 #include "core/options.h"
 #include "core/summary.h"
 #include "core/track.h"
@@ -17,7 +18,8 @@ TrackView ViewOf(const v1::Track& track);
 // allocated, weights left out) and returns spans over them for the core to fill.
 TrackOutput PrepareOutput(const v1::Track& in, v1::Track& out);
 
-SmoothingOptions FromProto(const v1::SmoothingOptions& options);
+// INVALID_ARGUMENT naming the field for an enum value this server does not know.
+absl::StatusOr<SmoothingOptions> FromProto(const v1::SmoothingOptions& options);
 
 v1::TrackDiagnostics ToProto(const std::string& name, const TrackSummary& summary);
 

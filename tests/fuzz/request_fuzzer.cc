@@ -11,7 +11,9 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   posefair::v1::SmoothRequest request;
   if (!request.ParseFromArray(data, static_cast<int>(size))) return 0;
-  posefair::SmoothingOptions options = posefair::FromProto(request.options());
+  absl::StatusOr<posefair::SmoothingOptions> parsed = posefair::FromProto(request.options());
+  if (!parsed.ok()) return 0;
+  posefair::SmoothingOptions options = *std::move(parsed);
   // Bound the work per input as the server's --max_iterations and frame limits do.
   if (options.max_iterations == 0 || options.max_iterations > 30) {
     options.max_iterations = std::min(std::max(options.max_iterations, 0), 30);

@@ -93,6 +93,27 @@ TEST_F(ServiceTest, BadInputIsInvalidArgumentNamingTrackFrameAndField) {
   EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
+// An enum value from a newer client is refused by name, not silently read as the default.
+TEST_F(ServiceTest, UnknownEnumValuesAreInvalidArgumentNamingTheField) {
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(SyntheticCurve(50, 0.01), "x");
+  v1::SmoothResponse response;
+  ASSERT_TRUE(Call(request, &response).ok());
+  const auto refused = [&](const char* field) {
+    const grpc::Status status = Call(request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field;
+    EXPECT_THAT(status.error_message(), HasSubstr(std::string(field) + ": unknown value 9"));
+  };
+  request.mutable_options()->set_robust_loss(static_cast<v1::RobustLoss>(9));
+  refused("robust_loss");
+  request.mutable_options()->clear_robust_loss();
+  request.mutable_options()->set_method(static_cast<v1::Method>(9));
+  refused("method");
+  request.mutable_options()->clear_method();
+  request.mutable_options()->set_output_sign(static_cast<v1::OutputSign>(9));
+  refused("output_sign");
+}
+
 TEST_F(ServiceTest, LimitsAreResourceExhausted) {
   ServiceLimits limits;
   limits.max_frames_per_request = 100;

@@ -186,6 +186,11 @@ TEST_F(StreamTest, ConfigAndFramingErrors) {
   bad.set_one_euro_min_cutoff_hz(-2);
   bad.set_method(v1::STREAM_METHOD_ONE_EURO);
   EXPECT_THAT(Stream(bad, {{"head", &head}}, got).message(), HasSubstr("one_euro_min_cutoff_hz"));
+  bad = FixedLag(0.05);
+  bad.mutable_options()->set_output_sign(static_cast<v1::OutputSign>(7));
+  const absl::Status newer = Stream(bad, {{"head", &head}}, got);
+  EXPECT_EQ(newer.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(newer.message(), HasSubstr("output_sign: unknown value 7"));
 
   // Columns that change within a track, and a config sent twice.
   absl::StatusOr<std::unique_ptr<LiveStream>> s =

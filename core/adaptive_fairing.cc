@@ -58,6 +58,7 @@ absl::StatusOr<AdaptiveFit> Adapt(const Timeline& tl, absl::Span<const double> b
   Linearisation lin;
   SolverControl warm = control;  // later rounds start near their optimum
   ObjectiveTerms input_terms;
+  std::vector<int64_t> judged_without;  // the outliers the last GCV search left out
   for (int round = 0; round < std::max(1, plan.max_rounds); ++round) {
     double weight = fit.weight;
     std::vector<double> next = weights;
@@ -84,13 +85,24 @@ absl::StatusOr<AdaptiveFit> Adapt(const Timeline& tl, absl::Span<const double> b
     const LinearSmoothing problem{&tl, lin.y, inliers.empty() ? absl::Span<const double>(next)
                                                               : absl::Span<const double>(inliers),
                                   lin.offset};
-    if (plan.automatic) {
+    // A linear curve's GCV problem is its data and the inlier set: when the set is the one the
+    // last search judged, the search would return the same weight (most later rounds).
+    const bool same_problem = linear && robust && round >= 2 && fit.outliers == judged_without;
+    if (plan.automatic && !same_problem) {
       GcvSearch search = wide;
       if (round > 0) {  // near the last choice: one decade each way
         search.lambda_min = std::max(wide.lambda_min, weight / 10);
         search.lambda_max = std::min(wide.lambda_max, weight * 10);
         search.grid_points = 9;
       }
+      if (robust && round >= 2 && fit.outliers == judged_without) {
+        // The same inliers, only the linearisation moved a little: a factor 2 each way.
+        search.lambda_min = std::max(wide.lambda_min, weight / 2);
+        search.lambda_max = std::min(wide.lambda_max, weight * 2);
+        search.grid_points = 5;
+        search.refinements = 8;
+      }
+      if (robust && round > 0) judged_without = fit.outliers;
       absl::StatusOr<GcvPoint> gcv = MinimiseGcv(problem, search);
       if (gcv.ok()) {
         weight = gcv->lambda;

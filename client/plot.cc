@@ -22,6 +22,10 @@ namespace {
 
 constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
+// About two rows per pixel column of the 1400-pixel plot: more change nothing visible, and an
+// SVG holds one element per drawn point (15 MB for 21k frames before this bound).
+constexpr size_t kMaxDrawnRows = 3000;
+
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
@@ -71,6 +75,7 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
   std::ofstream data(data_path);
   const double t0 = in.time[0];
   std::vector<double> steps;
+  std::vector<double> correction_mm(n), correction_deg(n);
   int64_t position_outliers = 0, orientation_outliers = 0;
   for (size_t k = 0; k < n; ++k) {
     data << in.time[k] - t0;
@@ -99,12 +104,32 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
     data << ' ' << qi.w() << ' ' << qi.x() << ' ' << qi.y() << ' ' << qi.z() << ' ' << qo.w() << ' '
          << qo.x() << ' ' << qo.y() << ' ' << qo.z() << ' ' << mm << ' ' << deg << ' ' << p_out
          << ' ' << o_out << '\n';
+    correction_mm[k] = mm;
+    correction_deg[k] = deg;
     position_outliers += p_out;
     orientation_outliers += o_out;
     if (k > 0) steps.push_back(in.time[k] - in.time[k - 1]);
   }
   data.close();
   if (!data) return absl::InternalError("cannot write the plot's data");
+
+  // Curves are drawn from every stride-th row; the correction from each bucket's largest,
+  // so a spike is never thinned away. Outlier marks use every row.
+  const size_t stride = (n + kMaxDrawnRows - 1) / kMaxDrawnRows;
+  const std::string every = stride > 1 ? absl::StrCat(" every ", stride) : "";
+  const std::string peaks_path = scratch.path + "/peaks.dat";
+  std::ofstream peaks(peaks_path);
+  for (size_t begin = 0; begin < n; begin += stride) {
+    const size_t end = std::min(n, begin + stride);
+    auto peak = [begin, end](const std::vector<double>& v) {
+      return std::max_element(v.begin() + begin, v.begin() + end) - v.begin();
+    };
+    const size_t mm = peak(correction_mm), deg = peak(correction_deg);
+    peaks << in.time[mm] - t0 << ' ' << correction_mm[mm] << ' ' << in.time[deg] - t0 << ' '
+          << correction_deg[deg] << '\n';
+  }
+  peaks.close();
+  if (!peaks) return absl::InternalError("cannot write the plot's data");
 
   // Gaps: steps far beyond the median, shaded in every panel.
   double gap = in.gap_seconds;
@@ -137,8 +162,8 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
     gp << "set title 'position'\nset ylabel 'm'\nplot ";
     const char* names[] = {"x", "y", "z"};
     for (int d = 0; d < 3; ++d) {
-      gp << (d ? ", " : "") << Quoted(data_path) << " using 1:" << 2 + d
-         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path)
+      gp << (d ? ", " : "") << Quoted(data_path) << every << " using 1:" << 2 + d
+         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path) << every
          << " using 1:" << 5 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
          << names[d] << "'";
     }
@@ -148,8 +173,8 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
     gp << "set title 'orientation (unit quaternion)'\nset ylabel ''\nplot ";
     const char* names[] = {"w", "x", "y", "z"};
     for (int d = 0; d < 4; ++d) {
-      gp << (d ? ", " : "") << Quoted(data_path) << " using 1:" << 8 + d
-         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path)
+      gp << (d ? ", " : "") << Quoted(data_path) << every << " using 1:" << 8 + d
+         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path) << every
          << " using 1:" << 12 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
          << names[d] << "'";
     }
@@ -161,13 +186,13 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
      << "\nset ylabel 'mm'\nset y2label 'degrees'\nset y2tics\nset ytics nomirror\nplot ";
   std::vector<std::string> series;
   if (has_position) {
-    series.push_back(absl::StrCat(Quoted(data_path),
-                                  " using 1:16 with lines lc rgb '#1f77b4' title 'position (mm)'"));
+    series.push_back(absl::StrCat(Quoted(peaks_path),
+                                  " using 1:2 with lines lc rgb '#1f77b4' title 'position (mm)'"));
     series.push_back(absl::StrCat(Quoted(data_path), " using 1:($18 > 0 ? $16 : 1/0) with points pt 7 ps 0.8 lc rgb '#d62728' title 'position outlier'"));
   }
   if (has_orientation) {
-    series.push_back(absl::StrCat(Quoted(data_path),
-                                  " using 1:17 axes x1y2 with lines lc rgb '#ff7f0e' title "
+    series.push_back(absl::StrCat(Quoted(peaks_path),
+                                  " using 3:4 axes x1y2 with lines lc rgb '#ff7f0e' title "
                                   "'orientation (deg)'"));
     series.push_back(absl::StrCat(Quoted(data_path), " using 1:($19 > 0 ? $17 : 1/0) axes x1y2 with points pt 6 ps 1.0 lc rgb '#8c564b' title 'orientation outlier'"));
   }

@@ -2,6 +2,8 @@
 // smoothed output; a missing gnuplot or a wrong extension is a clear error.
 #include "client/plot.h"
 
+#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -67,6 +69,35 @@ TEST_F(PlotTest, RendersAnSvgWithEveryPanel) {
   EXPECT_THAT(svg, HasSubstr("position"));
   EXPECT_THAT(svg, HasSubstr("orientation (unit quaternion)"));
   EXPECT_THAT(svg, HasSubstr("outliers: 1 position"));  // the glitch, marked
+}
+
+// A long track is drawn thinned (an SVG holds an element per point), but its spikes are not:
+// a glitch far from any kept row still shows in the correction panel and as an outlier.
+TEST_F(PlotTest, LongTracksStaySmallAndKeepTheirSpikes) {
+  Curve in = SyntheticCurve(60000, 0.001);
+  AddNoise(in, 5, 0.0005, 0.002);
+  in.position[3 * 31337 + 1] += 0.2;  // not on a multiple of the stride
+  SmoothingOptions named;
+  named.position_cutoff_hz = named.orientation_cutoff_hz = 6;
+  Curve out = Smooth(in, named);
+  PlotInput plot;
+  plot.title = "long";
+  plot.time = in.time;
+  plot.position_in = in.position;
+  plot.position_out = out.position;
+  plot.orientation_in = in.orientation;
+  plot.orientation_out = out.orientation;
+  // No outlier marks: they would stretch the axis to the spike on their own.
+  const std::string path = dir_ + "/plot_long.svg";
+  ASSERT_TRUE(WritePlot(path, plot).ok());
+  const std::string svg = ReadAll(path);
+  EXPECT_LT(svg.size(), 4u << 20) << "60k frames";
+  // The correction panel's axis reaches the spike (~200 mm): the largest tick label says so.
+  double top_tick = 0;
+  for (size_t at = svg.find("<text>"); at != std::string::npos; at = svg.find("<text>", at + 1)) {
+    top_tick = std::max(top_tick, std::atof(svg.c_str() + at + 6));
+  }
+  EXPECT_GE(top_tick, 150);
 }
 
 TEST_F(PlotTest, ClearErrors) {

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -16,9 +18,14 @@ using posefair::fidelity::Motion;
 using posefair::fidelity::Row;
 using posefair::fidelity::Scenario;
 
+// `--seeds=N` (optional, first): also the targets' ratios over seeds 1..N, as ranges.
+int SeedsFlag(int argc, char** argv) {
+  return argc > 1 && std::strncmp(argv[1], "--seeds=", 8) == 0 ? std::atoi(argv[1] + 8) : 0;
+}
+
 std::vector<std::string> DataFiles(int argc, char** argv) {
   std::vector<std::string> files;
-  for (int i = 1; i < argc; ++i) files.push_back(argv[i]);
+  for (int i = SeedsFlag(argc, argv) > 0 ? 2 : 1; i < argc; ++i) files.push_back(argv[i]);
   if (!files.empty()) return files;
   for (const char* dir : {POSEFAIR_SOURCE_DIR "/../shared/data", POSEFAIR_SOURCE_DIR "/data"}) {
     if (!std::filesystem::is_directory(dir)) continue;
@@ -98,6 +105,41 @@ int PrintAgainstCapture(const std::string& path) {
   return 0;
 }
 
+// The target ratios of one file over seeds 1..seeds: min - max of each.
+int PrintSeedRanges(const std::string& path, int seeds) {
+  absl::StatusOr<Motion> truth = posefair::fidelity::LoadMotion(path);
+  if (!truth.ok()) return 1;
+  struct Range {
+    double lo = 1e300, hi = 0;
+    void Add(double v) { lo = std::min(lo, v), hi = std::max(hi, v); }
+  };
+  Range noise[2], glitches[2], fill[2], fill_vs_input[2];
+  for (int seed = 1; seed <= seeds; ++seed) {
+    absl::StatusOr<Row> n = posefair::fidelity::Evaluate(*truth, Scenario::kNoise, seed, 40);
+    absl::StatusOr<Row> g = posefair::fidelity::Evaluate(*truth, Scenario::kGlitches, seed, 40);
+    absl::StatusOr<Row> p = posefair::fidelity::Evaluate(*truth, Scenario::kGaps, seed, 40);
+    if (!n.ok() || !g.ok() || !p.ok()) return 1;
+    noise[0].Add(n->automatic.position_mm / n->oracle.position_mm);
+    noise[1].Add(n->automatic.angle_deg / n->oracle.angle_deg);
+    glitches[0].Add(g->automatic.position_mm / g->butterworth.position_mm);
+    glitches[1].Add(g->automatic.angle_deg / g->butterworth.angle_deg);
+    fill[0].Add(p->filled.position_mm / p->observed.position_mm);
+    fill[1].Add(p->filled.angle_deg / p->observed.angle_deg);
+    fill_vs_input[0].Add(p->filled.position_mm / p->raw_observed.position_mm);
+    fill_vs_input[1].Add(p->filled.angle_deg / p->raw_observed.angle_deg);
+  }
+  auto show = [](const Range* r) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "x%.3f-%.3f / x%.3f-%.3f", r[0].lo, r[0].hi, r[1].lo, r[1].hi);
+    return std::string(buf);
+  };
+  std::printf("%-32s seeds 1-%d: noise vs oracle %s; glitches vs Butterworth %s; filled vs "
+              "observed %s; filled vs the input's error %s\n",
+              std::filesystem::path(path).filename().string().c_str(), seeds, show(noise).c_str(),
+              show(glitches).c_str(), show(fill).c_str(), show(fill_vs_input).c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -159,6 +201,12 @@ int main(int argc, char** argv) {
   std::printf("%d target(s) not met\n", failures);
   for (const std::string& path : DataFiles(argc, argv)) {
     if (PrintAgainstCapture(path) != 0) return 1;
+  }
+  if (const int seeds = SeedsFlag(argc, argv); seeds > 0) {
+    std::printf("\nthe same ratios over other noise seeds (min - max)\n");
+    for (const std::string& path : DataFiles(argc, argv)) {
+      if (PrintSeedRanges(path, seeds) != 0) return 1;
+    }
   }
 
   // What the default mode costs over one named-cutoff solve, same run (best of 5 each).

@@ -24,6 +24,18 @@ std::string ReadAll(const std::string& path) {
   return s.str();
 }
 
+// A plot of `in` smoothed to `out` (both outlive the result: it holds spans).
+PlotInput PlotOf(const std::string& title, const Curve& in, const Curve& out) {
+  PlotInput plot;
+  plot.title = title;
+  plot.time = in.time;
+  plot.position_in = in.position;
+  plot.position_out = out.position;
+  plot.orientation_in = in.orientation;
+  plot.orientation_out = out.orientation;
+  return plot;
+}
+
 class PlotTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -31,12 +43,7 @@ class PlotTest : public ::testing::Test {
     AddNoise(in_, 3, 0.002, 0.01);
     in_.position[3 * 1000] += 0.05;  // a glitch to mark
     out_ = Smooth(in_, SmoothingOptions(), &summary_);
-    plot_.title = "freiburg1_xyz";
-    plot_.time = in_.time;
-    plot_.position_in = in_.position;
-    plot_.position_out = out_.position;
-    plot_.orientation_in = in_.orientation;
-    plot_.orientation_out = out_.orientation;
+    plot_ = PlotOf("freiburg1_xyz", in_, out_);
     plot_.position_outlier_threshold = 2 * kHuberThreshold * summary_.position.robust_scale;
     dir_ = ::testing::TempDir();
   }
@@ -72,7 +79,7 @@ TEST_F(PlotTest, RendersAnSvgWithEveryPanel) {
 }
 
 // A long track is drawn thinned (an SVG holds an element per point), but its spikes are not:
-// a glitch far from any kept row still shows in the correction panel and as an outlier.
+// a glitch far from any kept row still shows in the correction panel.
 TEST_F(PlotTest, LongTracksStaySmallAndKeepTheirSpikes) {
   Curve in = SyntheticCurve(60000, 0.001);
   AddNoise(in, 5, 0.0005, 0.002);
@@ -80,14 +87,8 @@ TEST_F(PlotTest, LongTracksStaySmallAndKeepTheirSpikes) {
   SmoothingOptions named;
   named.position_cutoff_hz = named.orientation_cutoff_hz = 6;
   Curve out = Smooth(in, named);
-  PlotInput plot;
-  plot.title = "long";
-  plot.time = in.time;
-  plot.position_in = in.position;
-  plot.position_out = out.position;
-  plot.orientation_in = in.orientation;
-  plot.orientation_out = out.orientation;
   // No outlier marks: they would stretch the axis to the spike on their own.
+  const PlotInput plot = PlotOf("long", in, out);
   const std::string path = dir_ + "/plot_long.svg";
   ASSERT_TRUE(WritePlot(path, plot).ok());
   const std::string svg = ReadAll(path);

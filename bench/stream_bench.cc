@@ -76,10 +76,26 @@ std::vector<StreamFrame> RunAll(StreamSmoother& s, const Motion& m) {
   return out;
 }
 
-std::unique_ptr<StreamSmoother> FixedLag(double lag) {
+std::unique_ptr<StreamSmoother> FixedLag(double lag, double cutoff_hz = 0) {
   FixedLagOptions o;
   o.lag_seconds = lag;
+  if (cutoff_hz > 0) o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = cutoff_hz;
   return *FixedLagSmoother::Create({true, true}, o);
+}
+
+// The batch smoothing of the whole motion at a named cutoff, as stream frames.
+std::vector<StreamFrame> BatchAt(const Motion& m, double cutoff_hz) {
+  SmoothingOptions at;
+  at.position_cutoff_hz = at.orientation_cutoff_hz = cutoff_hz;
+  Motion out = m;
+  if (!SmoothTrack(TrackView{m.time, m.position, m.orientation, {}}, at,
+                   TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)})
+           .ok()) {
+    std::abort();
+  }
+  std::vector<StreamFrame> frames;
+  for (size_t k = 0; k < out.frames(); ++k) frames.push_back(out.Frame(k));
+  return frames;
 }
 
 std::unique_ptr<StreamSmoother> OneEuro(const OneEuroOptions& o) {
@@ -148,21 +164,7 @@ void Quality(const std::string& path) {
   row("input (noisy)", ErrorTo(raw, clean));
   // Batch at the 6 Hz cutoff the live smoothers use, via the same frames (the batch default
   // mode chooses its own strength; the live ones are compared at equal weights).
-  SmoothingOptions six_hz;
-  six_hz.position_cutoff_hz = kDefaultCutoffHz;
-  six_hz.orientation_cutoff_hz = kDefaultCutoffHz;
-  std::vector<double> bp(noisy.position.size()), bq(noisy.orientation.size());
-  if (!SmoothTrack(TrackView{noisy.time, noisy.position, noisy.orientation, {}}, six_hz,
-                   TrackOutput{absl::MakeSpan(bp), absl::MakeSpan(bq)})
-           .ok()) {
-    std::abort();
-  }
-  std::vector<StreamFrame> batch = raw;
-  for (size_t k = 0; k < batch.size(); ++k) {
-    std::copy_n(&bp[3 * k], 3, batch[k].position.data());
-    std::copy_n(&bq[4 * k], 4, batch[k].orientation.data());
-  }
-  const Errors b = ErrorTo(batch, clean);
+  const Errors b = ErrorTo(BatchAt(noisy, kDefaultCutoffHz), clean);
   row("batch (6 Hz cutoff, the live default)", b);
   for (double lag : {0.03, 0.05, 0.1, 0.2}) {
     auto s = FixedLag(lag);
@@ -171,6 +173,22 @@ void Quality(const std::string& path) {
     std::snprintf(name, sizeof name, "fixed-lag %.0f ms (%.1f%% / %.1f%% over batch)", lag * 1e3,
                   100 * (e.position / b.position - 1), 100 * (e.angle / b.angle - 1));
     row(name, e);
+  }
+  // The lag a cutoff needs: a stiff weight looks further ahead than a short lag shows it, and
+  // the emitted frames, held fixed, pass the error on. Batch at the same cutoff for reference.
+  std::printf("fixed-lag RMSE mm / deg by cutoff (rows) and lag (columns); batch alike\n");
+  std::printf("%-10s", "cutoff");
+  const double lags[] = {0.03, 0.05, 0.1, 0.2, 0.4};
+  for (double lag : lags) std::printf(" %8.0f ms    ", lag * 1e3);
+  std::printf("  batch\n");
+  for (double cutoff : {1.5, 2.0, 3.0, 4.0, 6.0, 9.0}) {
+    std::printf("%5.1f Hz   ", cutoff);
+    for (double lag : lags) {
+      const Errors e = ErrorTo(RunAll(*FixedLag(lag, cutoff), noisy), clean);
+      std::printf(" %7.2f / %5.3f", e.position * 1e3, e.angle * kDeg);
+    }
+    const Errors e = ErrorTo(BatchAt(noisy, cutoff), clean);
+    std::printf("  %5.2f / %5.3f\n", e.position * 1e3, e.angle * kDeg);
   }
   row("one-euro, defaults", ErrorTo(RunAll(*OneEuro(OneEuroOptions()), noisy), clean));
   // Best-tuned 1-euro: a grid over its three parameters, best per curve (tuned on the clean

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "core/curve_fairing.h"
@@ -77,9 +78,10 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
-  if (pending_.empty() && !boundary_.empty() && instant == boundary_.back().time) {
+  const bool any_out = emitted_instants_ > 0 || !boundary_.empty();
+  if (pending_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
     // Another measurement of an instant already out: it gets that value (never revised).
-    EmitAs(frame, boundary_.back().p, boundary_.back().q, out);
+    EmitAs(frame, last_out_.p, last_out_.q, out);
     return absl::OkStatus();
   }
   pending_.push_back(frame);
@@ -93,7 +95,7 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
-  if (solved_ || instants_.empty()) return absl::OkStatus();
+  if (solved_ || instants_.size() == emitted_instants_) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
   if (alpha_.has_value() || EmissionDue()) {  // alpha and beta are resolved together
     if (absl::Status s = Solve(); !s.ok()) return s;
@@ -103,21 +105,32 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
 }
 
 absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
-  if (instants_.empty()) return absl::OkStatus();
+  if (instants_.size() == emitted_instants_) return absl::OkStatus();
   if (!solved_) {
     if (absl::Status s = Solve(); !s.ok()) return s;
   }
-  while (!instants_.empty()) EmitFront(out);
+  while (instants_.size() > emitted_instants_) EmitFront(out);
   return absl::OkStatus();
 }
 
+size_t FixedLagSmoother::PastInstants(double alpha, double beta, double h) const {
+  double cutoff = std::numeric_limits<double>::infinity();
+  if (layout().position) cutoff = std::min(cutoff, CutoffFromWeight(alpha, h));
+  if (layout().orientation) cutoff = std::min(cutoff, CutoffFromWeight(beta, h));
+  const double lag = std::max(options_.lag_seconds, options_.lag_frames * h);
+  const double past = kFreeSpanPeriods / cutoff - lag;
+  if (!(past > 0) || !(h > 0)) return 0;
+  return std::min(kMaxPastInstants, static_cast<size_t>(std::ceil(past / h)));
+}
+
 bool FixedLagSmoother::EmissionDue() const {
-  if (instants_.empty()) return false;
-  const Instant& first = instants_.front();
+  if (instants_.size() == emitted_instants_) return false;
+  const Instant& first = instants_[emitted_instants_];
   const double span = instants_.back().time - first.time;
-  const int64_t after = static_cast<int64_t>(pending_.size()) - first.frames;
+  const size_t unsent = pending_.size() - emitted_frames_;
+  const int64_t after = static_cast<int64_t>(unsent) - first.frames;
   const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kTimeSlack) ||
-                      pending_.size() > static_cast<size_t>(options_.max_pending_frames);
+                      unsent > static_cast<size_t>(options_.max_pending_frames);
   const bool lagged = span >= options_.lag_seconds - kTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
   return forced || (lagged && observed_);
@@ -168,6 +181,7 @@ absl::Status FixedLagSmoother::Solve() {
     if (!beta.ok()) return beta.status();
     alpha_ = *alpha;
     beta_ = *beta;
+    past_instants_ = PastInstants(*alpha_, *beta_, h);
   }
   // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
   const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));
@@ -235,13 +249,25 @@ void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>
 }
 
 void FixedLagSmoother::EmitFront(std::vector<StreamFrame>& out) {
-  const Instant first = instants_.front();
-  for (int k = 0; k < first.frames; ++k) EmitAs(pending_[k], first.p, first.q, out);
-  boundary_.push_back(Held{first.time, first.p, first.q});
-  if (boundary_.size() > kBoundaryInstants) boundary_.erase(boundary_.begin());
-  pending_.erase(pending_.begin(), pending_.begin() + first.frames);
-  instants_.erase(instants_.begin());
-  if (warm_instants_ > 0) --warm_instants_;
+  const Instant& first = instants_[emitted_instants_];
+  for (int k = 0; k < first.frames; ++k) {
+    EmitAs(pending_[emitted_frames_ + k], first.p, first.q, out);
+  }
+  last_out_ = Held{first.time, first.p, first.q};
+  emitted_frames_ += first.frames;
+  ++emitted_instants_;
+  // The oldest emitted instant beyond the free past becomes a fixed boundary instant, with its
+  // latest solution.
+  while (emitted_instants_ > past_instants_) {
+    const Instant oldest = instants_.front();
+    boundary_.push_back(Held{oldest.time, oldest.p, oldest.q});
+    if (boundary_.size() > kBoundaryInstants) boundary_.erase(boundary_.begin());
+    pending_.erase(pending_.begin(), pending_.begin() + oldest.frames);
+    instants_.erase(instants_.begin());
+    emitted_frames_ -= oldest.frames;
+    --emitted_instants_;
+    if (warm_instants_ > 0) --warm_instants_;
+  }
 }
 
 }  // namespace posefair

@@ -103,55 +103,81 @@ TEST(FixedLagSmootherTest, LagInFramesAndZeroLag) {
 
 // Each window's solution minimises eq. (22) and (23) over its free frames with the two frames
 // emitted last held fixed: the reference objective's gradient vanishes there.
-TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheEmittedFramesAsBoundary) {
-  Curve c = SyntheticCurve(60, kStep);
+// The window: the fixed boundary instants (weight 0 in the reference: their distance is a
+// constant) and the free frames, i.e. the last frames pushed, with their data.
+struct Window {
+  Curve data;
+  std::vector<double> xp, xq;  // the smoother's solution, boundary included
+  size_t fixed = 0;
+};
+
+Window WindowOf(const FixedLagSmoother& s, const Curve& c, size_t pushed) {
+  Window w;
+  for (const FixedLagSmoother::Held& b : s.boundary_instants()) {
+    w.data.time.push_back(b.time);
+    w.data.weight.push_back(0);
+    w.data.position.insert(w.data.position.end(), b.p.begin(), b.p.end());
+    w.data.orientation.insert(w.data.orientation.end(), b.q.begin(), b.q.end());
+    ++w.fixed;
+  }
+  w.xp = w.data.position;
+  w.xq = w.data.orientation;
+  size_t free_frames = 0;
+  for (const FixedLagSmoother::Instant& i : s.free_instants()) free_frames += i.frames;
+  size_t f = pushed - free_frames;
+  for (const FixedLagSmoother::Instant& i : s.free_instants()) {
+    for (int k = 0; k < i.frames; ++k, ++f) {
+      w.data.time.push_back(c.time[f]);
+      w.data.weight.push_back(1);
+      w.data.position.insert(w.data.position.end(), &c.position[3 * f], &c.position[3 * f + 3]);
+      w.data.orientation.insert(w.data.orientation.end(), &c.orientation[4 * f],
+                                &c.orientation[4 * f + 4]);
+      w.xp.insert(w.xp.end(), i.p.begin(), i.p.end());
+      w.xq.insert(w.xq.end(), i.q.begin(), i.q.end());
+    }
+  }
+  return w;
+}
+
+// Each arrival's solution has zero gradient over the free frames with the boundary fixed
+// (against the naive reference objective), for a lag long enough to need no free past and
+// for one so short that emitted frames stay free.
+TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheFixedInstantsAsBoundary) {
+  Curve c = SyntheticCurve(90, kStep);
   AddNoise(c, 2, 0.003, 0.02);
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> jitter(-0.3 * kStep, 0.3 * kStep);  // uneven steps
   for (size_t k = 1; k < c.frames(); ++k) c.time[k] += jitter(rng);
-  const double alpha = 2e-6, beta = 3e-6;
-  auto s = Make(WithWeights(alpha, beta, 8 * kStep));
-  std::vector<StreamFrame> out;
-  int checked = 0;  // (with jitter the lag is met after 7 to 9 frames)
-  for (size_t k = 0; k < c.frames(); ++k) {
-    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
-    if (out.size() < 2) continue;
-    // The window as the reference sees it: the two boundary frames (weight 0: their distance
-    // is a constant) and the pending frames with their data.
-    Curve window;
-    std::vector<double> xp, xq;
-    for (size_t e = out.size() - 2; e < out.size(); ++e) {
-      window.time.push_back(out[e].time);
-      window.weight.push_back(0);
-      window.position.insert(window.position.end(), out[e].position.begin(), out[e].position.end());
-      window.orientation.insert(window.orientation.end(), out[e].orientation.begin(),
-                                out[e].orientation.end());
+  const double alpha = 2e-6, beta = 3e-6;  // about 4 Hz: half a period is 15 steps
+  for (const double lag : {18 * kStep, 2 * kStep}) {
+    auto s = Make(WithWeights(alpha, beta, lag));
+    std::vector<StreamFrame> out;
+    int checked = 0;
+    for (size_t k = 0; k < c.frames(); ++k) {
+      ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+      if (out.size() < 2) continue;
+      const Window w = WindowOf(*s, c, k + 1);
+      const std::vector<double> gp = FiniteDifferencePositionGradient(w.data, w.xp, alpha);
+      const std::vector<double> gq = FiniteDifferenceOrientationGradient(w.data, w.xq, beta);
+      const std::vector<double> gp0 =
+          FiniteDifferencePositionGradient(w.data, w.data.position, alpha);
+      const std::vector<double> gq0 =
+          FiniteDifferenceOrientationGradient(w.data, w.data.orientation, beta);
+      auto free = [&w](const std::vector<double>& g) {
+        return std::vector<double>(g.begin() + 3 * w.fixed, g.end());
+      };
+      EXPECT_LT(NormOf(free(gp)), 1e-6 * NormOf(free(gp0))) << "lag " << lag << ", frame " << k;
+      EXPECT_LT(NormOf(free(gq)), 1e-6 * NormOf(free(gq0))) << "lag " << lag << ", frame " << k;
+      ++checked;
     }
-    xp = window.position;
-    xq = window.orientation;
-    for (const FixedLagSmoother::Instant& i : s->pending_instants()) {
-      const size_t f = window.frames() - 2 + out.size();
-      window.time.push_back(c.time[f]);
-      window.weight.push_back(1);
-      window.position.insert(window.position.end(), &c.position[3 * f], &c.position[3 * f + 3]);
-      window.orientation.insert(window.orientation.end(), &c.orientation[4 * f],
-                                &c.orientation[4 * f + 4]);
-      xp.insert(xp.end(), i.p.begin(), i.p.end());
-      xq.insert(xq.end(), i.q.begin(), i.q.end());
+    EXPECT_GT(checked, 40);
+    if (lag < 3 * kStep) {
+      EXPECT_GT(s->past_instants(), 0u);  // the short lag keeps emitted frames free
+      EXPECT_GT(s->free_instants().size(), s->pending_instants().size());
+    } else {
+      EXPECT_EQ(s->past_instants(), 0u);
     }
-    const std::vector<double> gp = FiniteDifferencePositionGradient(window, xp, alpha);
-    const std::vector<double> gq = FiniteDifferenceOrientationGradient(window, xq, beta);
-    const std::vector<double> gp0 = FiniteDifferencePositionGradient(window, window.position, alpha);
-    const std::vector<double> gq0 =
-        FiniteDifferenceOrientationGradient(window, window.orientation, beta);
-    const std::vector<double> free_gp(gp.begin() + 6, gp.end()), free_gq(gq.begin() + 6, gq.end());
-    const std::vector<double> free_gp0(gp0.begin() + 6, gp0.end()),
-        free_gq0(gq0.begin() + 6, gq0.end());
-    EXPECT_LT(NormOf(free_gp), 1e-6 * NormOf(free_gp0)) << "after frame " << k;
-    EXPECT_LT(NormOf(free_gq), 1e-6 * NormOf(free_gq0)) << "after frame " << k;
-    ++checked;
   }
-  EXPECT_GT(checked, 40);
 }
 
 // With a lag longer than the track nothing comes out before the end, and the one window is
@@ -309,6 +335,37 @@ TEST(FixedLagSmootherTest, RealCaptureWithLagOfATenthIsCloseToBatch) {
               p_batch * 1e3, a_batch * kDeg, p_live * 1e3, a_live * kDeg);
   EXPECT_LT(p_live, 1.15 * p_batch);
   EXPECT_LT(a_live, 1.15 * a_batch);
+}
+
+// Short lags and stiff weights: with only the fixed outputs behind it, each new frame was
+// mostly their extrapolation, and that recursion amplified noise (a causal 6 Hz stream came
+// out at 8.5 mm RMS from a 3.5 mm input, 1.5 Hz at 30 ms at 317 mm). With the recent past free
+// the output stays well below the input's noise.
+TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
+  const Curve clean = FreiburgXyz();
+  Curve noisy = clean;
+  AddNoise(noisy, 2026, 0.002, 0.5 / kDeg);
+  const double p_in = PositionRmse(noisy, clean), a_in = AngleRms(noisy, clean);
+  struct Case {
+    double cutoff_hz, lag;
+  };
+  for (const Case c : {Case{6, 0}, Case{6, 0.01}, Case{3, 0}, Case{3, 0.03}, Case{2, 0.05},
+                       Case{1.5, 0.03}}) {
+    FixedLagOptions o;
+    o.lag_seconds = c.lag;
+    o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = c.cutoff_hz;
+    auto s = Make(o);
+    const Curve live = RunStream(*s, noisy);
+    const double p = PositionRmse(live, clean), a = AngleRms(live, clean);
+    std::printf("%.1f Hz, lag %.2f s: %.3f mm %.3f deg (input %.3f mm %.3f deg)\n", c.cutoff_hz,
+                c.lag, p * 1e3, a * kDeg, p_in * 1e3, a_in * kDeg);
+    EXPECT_LT(a, 0.85 * a_in) << c.cutoff_hz << " Hz, lag " << c.lag;
+    if (c.cutoff_hz >= 2) {
+      EXPECT_LT(p, 0.85 * p_in) << c.cutoff_hz << " Hz, lag " << c.lag;
+    } else {  // 1.5 Hz with 30 ms of look-ahead lags the hand's motion: bounded, not removed
+      EXPECT_LT(p, 2 * p_in);
+    }
+  }
 }
 
 }  // namespace

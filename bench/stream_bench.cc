@@ -83,10 +83,11 @@ std::unique_ptr<StreamSmoother> FixedLag(double lag, double cutoff_hz = 0) {
   return *FixedLagSmoother::Create({true, true}, o);
 }
 
-// The batch smoothing of the whole motion at a named cutoff, as stream frames.
+// The batch smoothing of the whole motion at a named cutoff (0: the default mode), as stream
+// frames.
 std::vector<StreamFrame> BatchAt(const Motion& m, double cutoff_hz) {
   SmoothingOptions at;
-  at.position_cutoff_hz = at.orientation_cutoff_hz = cutoff_hz;
+  if (cutoff_hz > 0) at.position_cutoff_hz = at.orientation_cutoff_hz = cutoff_hz;
   Motion out = m;
   if (!SmoothTrack(TrackView{m.time, m.position, m.orientation, {}}, at,
                    TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)})
@@ -137,6 +138,27 @@ Errors ErrorTo(const std::vector<StreamFrame>& out, const Motion& clean) {
   return {std::sqrt(p / out.size()), std::sqrt(a / out.size())};
 }
 
+// `m` with seeded Gaussian noise: sigma_m per position axis, sigma_deg per rotation axis.
+Motion WithNoise(const Motion& m, double sigma_m, double sigma_deg) {
+  Motion noisy = m;
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> pos(0, sigma_m), ang(0, sigma_deg / kDeg);
+  for (size_t k = 0; k < noisy.frames(); ++k) {
+    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += pos(rng);
+    const Quat q = (LoadQuat(&noisy.orientation[4 * k]).normalized() *
+                    Exp(Vec3(ang(rng), ang(rng), ang(rng))));
+    StoreQuat(q, &noisy.orientation[4 * k]);
+  }
+  return noisy;
+}
+
+std::unique_ptr<StreamSmoother> AutomaticFixedLag(double lag) {
+  FixedLagOptions o;
+  o.lag_seconds = lag;
+  o.smoothing.automatic = true;
+  return *FixedLagSmoother::Create({true, true}, o);
+}
+
 void Quality(const std::string& path) {
   absl::StatusOr<TrajectoryFile> file = ReadTrajectoryFile(path);
   if (!file.ok()) {
@@ -144,15 +166,7 @@ void Quality(const std::string& path) {
     return;
   }
   Motion clean{file->time, file->position, file->orientation};
-  Motion noisy = clean;
-  std::mt19937 rng(2026);
-  std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 / kDeg);
-  for (size_t k = 0; k < noisy.frames(); ++k) {
-    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += pos(rng);
-    const Quat q = (LoadQuat(&noisy.orientation[4 * k]).normalized() *
-                    Exp(Vec3(ang(rng), ang(rng), ang(rng))));
-    StoreQuat(q, &noisy.orientation[4 * k]);
-  }
+  const Motion noisy = WithNoise(clean, 0.002, 0.5);
   std::vector<StreamFrame> raw;
   for (size_t k = 0; k < noisy.frames(); ++k) raw.push_back(noisy.Frame(k));
   std::printf("\nquality: %s (%zu frames) + 2 mm / 0.5 deg noise, RMSE to the clean file\n",
@@ -173,6 +187,17 @@ void Quality(const std::string& path) {
     std::snprintf(name, sizeof name, "fixed-lag %.0f ms (%.1f%% / %.1f%% over batch)", lag * 1e3,
                   100 * (e.position / b.position - 1), 100 * (e.angle / b.angle - 1));
     row(name, e);
+  }
+  row("fixed-lag 100 ms, automatic strength", ErrorTo(RunAll(*AutomaticFixedLag(0.1), noisy), clean));
+  {  // Heavier noise, where the 6 Hz default is too weak.
+    const Motion heavy = WithNoise(clean, 0.008, 2);
+    const Errors six = ErrorTo(RunAll(*FixedLag(0.1), heavy), clean);
+    const Errors chosen = ErrorTo(RunAll(*AutomaticFixedLag(0.1), heavy), clean);
+    const Errors batch = ErrorTo(BatchAt(heavy, 0), clean);
+    std::printf("  with 8 mm / 2 deg noise instead: 6 Hz %.3f / %.3f, automatic %.3f / %.3f, "
+                "batch default mode %.3f / %.3f\n",
+                six.position * 1e3, six.angle * kDeg, chosen.position * 1e3, chosen.angle * kDeg,
+                batch.position * 1e3, batch.angle * kDeg);
   }
   // The lag a cutoff needs: a stiff weight looks further ahead than a short lag shows it, and
   // the emitted frames, held fixed, pass the error on. Batch at the same cutoff for reference.

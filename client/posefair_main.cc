@@ -40,10 +40,10 @@ constexpr char kUsage[] =
     "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv] [--server HOST:PORT]\n"
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
     "                  [--window S] [--alpha A] [--beta B] [--position-cutoff HZ]\n"
-    "                  [--orientation-cutoff HZ] [--output-sign continuous|match-input]\n"
-    "                  [--one-euro-min-cutoff HZ] [--one-euro-speed K]\n"
-    "                  [--one-euro-orientation-speed K] [--one-euro-derivative-cutoff HZ]\n"
-    "                  [--invalid-as-missing]\n"
+    "                  [--orientation-cutoff HZ] [--automatic]\n"
+    "                  [--output-sign continuous|match-input] [--one-euro-min-cutoff HZ]\n"
+    "                  [--one-euro-speed K] [--one-euro-orientation-speed K]\n"
+    "                  [--one-euro-derivative-cutoff HZ] [--invalid-as-missing]\n"
     "  posefair health --server HOST:PORT\n"
     "with --server, also: [--tls-ca PEM [--tls-cert PEM --tls-key PEM] [--tls-server-name NAME]]\n"
     "                     [--auth-token-file FILE]\n"
@@ -59,7 +59,8 @@ constexpr char kUsage[] =
     "Without --alpha/--beta/cutoffs `smooth` chooses the strength from the data (GCV), uses a\n"
     "Huber loss against glitches and splits the track at losses over 1 s; naming a weight or\n"
     "cutoff gives the paper's least squares (add --robust-loss to have both). --plot draws\n"
-    "input and output with gnuplot (apt-get install gnuplot-nox).\n";
+    "input and output with gnuplot (apt-get install gnuplot-nox). `stream` uses 6 Hz unless\n"
+    "named; --automatic chooses it by GCV over the last seconds (after the first 2 s).\n";
 
 // Arguments as `--name value`, `--name=value` or `-o value`, plus positionals. Hand-written
 // because Abseil flags cannot have dashes in their names, and these are the documented ones.
@@ -237,6 +238,7 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
 
 // The batch options both commands take; false (message printed) on a bad value.
 bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options) {
+  options.set_automatic(Get(a, "automatic").has_value());
   return NumberOption(a, "alpha", [&](double v) { options.set_alpha(v); }) &&
          NumberOption(a, "beta", [&](double v) { options.set_beta(v); }) &&
          NumberOption(a, "position-cutoff", [&](double v) { options.set_position_cutoff_hz(v); }) &&
@@ -335,7 +337,6 @@ int SmoothCommand(const Args& a) {
       !NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); })) {
     return 2;
   }
-  options.set_automatic(Get(a, "automatic").has_value());
   const std::optional<std::string> plot = Get(a, "plot");
   if (plot && !absl::EndsWith(*plot, ".png") && !absl::EndsWith(*plot, ".svg")) {
     return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2);

@@ -12,6 +12,7 @@
 #include "core/cutoff.h"
 #include "core/initial_guess.h"
 #include "core/sign.h"
+#include "core/smoother.h"
 #include "core/timeline.h"
 #include "core/validation.h"
 
@@ -38,13 +39,7 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   if (o.smoothing.method != Method::kExact) {
     return OptionError("method", "fixed-lag streams use the exact method");
   }
-  // GCV, the robust scale and the gap split judge the whole track; a window is too little of
-  // it (and would change the weights frame by frame).
-  if (o.smoothing.automatic) {
-    return OptionError("automatic",
-                       "batch only; a live stream takes alpha/beta, cutoffs, or neither (the 6 Hz "
-                       "default)");
-  }
+  // The robust scale and the gap split judge the whole track; a window is too little of it.
   if (o.smoothing.robust_loss && *o.smoothing.robust_loss != RobustLoss::kNone) {
     return OptionError("robust_loss", "batch only; live streams use least squares");
   }
@@ -78,6 +73,16 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
+  if (options_.smoothing.automatic) {
+    if (!next_tuning_) next_tuning_ = instant + kLiveTuneFirstSeconds;
+    // An invalid frame taken as missing keeps no values: they may be anything.
+    history_.push_back(frame.weight > 0 ? frame : StreamFrame{instant, 0});
+    history_.back().time = instant;
+    while (history_.size() > static_cast<size_t>(kLiveTuneHistoryFrames) ||
+           instant - history_.front().time > kLiveTuneHistorySeconds) {
+      history_.pop_front();
+    }
+  }
   const bool any_out = emitted_instants_ > 0 || !boundary_.empty();
   if (pending_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
     // Another measurement of an instant already out: it gets that value (never revised).
@@ -95,6 +100,10 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
+  if (next_tuning_ && history_.back().time >= *next_tuning_ - kTimeSlack) {
+    if (absl::Status s = Tune(); !s.ok()) return s;
+    next_tuning_ = history_.back().time + kLiveTuneEverySeconds;
+  }
   if (solved_ || instants_.size() == emitted_instants_) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
   if (alpha_.has_value() || EmissionDue()) {  // alpha and beta are resolved together
@@ -136,6 +145,60 @@ bool FixedLagSmoother::EmissionDue() const {
   return forced || (lagged && observed_);
 }
 
+absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
+  const SmoothingOptions& o = options_.smoothing;
+  absl::StatusOr<double> alpha =
+      ResolveSmoothingWeight(o.alpha, o.position_cutoff_hz, median_step, "position_cutoff_hz");
+  if (!alpha.ok()) return alpha.status();
+  absl::StatusOr<double> beta =
+      ResolveSmoothingWeight(o.beta, o.orientation_cutoff_hz, median_step, "orientation_cutoff_hz");
+  if (!beta.ok()) return beta.status();
+  alpha_ = *alpha;
+  beta_ = *beta;
+  past_instants_ = PastInstants(*alpha_, *beta_, median_step);
+  return absl::OkStatus();
+}
+
+absl::Status FixedLagSmoother::Tune() {
+  const size_t n = history_.size();
+  std::vector<double> time(n), weight(n), position, orientation;
+  if (layout().position) position.resize(3 * n);
+  if (layout().orientation) orientation.resize(4 * n);
+  size_t observed = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const StreamFrame& f = history_[k];
+    time[k] = f.time;
+    weight[k] = f.weight;
+    observed += f.weight > 0;
+    if (layout().position) std::copy_n(f.position.data(), 3, &position[3 * k]);
+    if (layout().orientation) std::copy_n(f.orientation.data(), 4, &orientation[4 * k]);
+  }
+  const Timeline tl(time);
+  if (observed < 10 || tl.size() < 10) return absl::OkStatus();  // too little yet to judge
+  // The choice a batch request makes: automatic, least squares (and the default gap split).
+  SmoothingOptions o;
+  o.automatic = true;
+  o.robust_loss = RobustLoss::kNone;
+  o.tolerance = options_.smoothing.tolerance;
+  o.max_iterations = options_.smoothing.max_iterations;
+  o.cancelled = options_.smoothing.cancelled;
+  std::vector<double> position_out(position.size()), orientation_out(orientation.size());
+  absl::StatusOr<TrackSummary> s =
+      SmoothTrack(TrackView{time, position, orientation, weight}, o,
+                  TrackOutput{absl::MakeSpan(position_out), absl::MakeSpan(orientation_out)});
+  if (!s.ok()) return s.status();
+  if (!alpha_) {
+    if (absl::Status r = ResolveWeights(tl.MedianStep()); !r.ok()) return r;
+  }
+  // A curve judged on a piece too short for GCV keeps the weight it had.
+  if (s->position.present && s->position.automatic) alpha_ = s->position.smoothing_weight;
+  if (s->orientation.present && s->orientation.automatic) beta_ = s->orientation.smoothing_weight;
+  past_instants_ = PastInstants(*alpha_, *beta_, tl.MedianStep());
+  ++tunings_;
+  solved_ = false;  // the window is solved again with the new weights
+  return absl::OkStatus();
+}
+
 absl::Status FixedLagSmoother::Solve() {
   const auto start = std::chrono::steady_clock::now();
   int iterations = 0;
@@ -171,17 +234,7 @@ absl::Status FixedLagSmoother::Solve() {
   const int64_t seen = std::count(observed.begin(), observed.end(), 1);
 
   if (m >= 3 && !alpha_) {
-    const double h = tl.MedianStep();
-    const SmoothingOptions& o = options_.smoothing;
-    absl::StatusOr<double> alpha =
-        ResolveSmoothingWeight(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz");
-    if (!alpha.ok()) return alpha.status();
-    absl::StatusOr<double> beta =
-        ResolveSmoothingWeight(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz");
-    if (!beta.ok()) return beta.status();
-    alpha_ = *alpha;
-    beta_ = *beta;
-    past_instants_ = PastInstants(*alpha_, *beta_, h);
+    if (absl::Status s = ResolveWeights(tl.MedianStep()); !s.ok()) return s;
   }
   // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
   const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));

@@ -5,6 +5,8 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -23,11 +25,23 @@ namespace posefair {
 inline constexpr double kFreeSpanPeriods = 0.3;
 inline constexpr size_t kMaxPastInstants = 512;
 
+// Automatic strength on a live track (smoothing.automatic): a window of a few frames is too
+// little to judge, so the weights are chosen by GCV, exactly as a batch request in automatic
+// mode with least squares would choose them, over the track's recent frames: first once
+// kLiveTuneFirstSeconds of stream time have arrived (until then the 6 Hz default), then every
+// kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
+// kLiveTuneHistoryFrames frames, which bounds the memory and the pause of one choice).
+inline constexpr double kLiveTuneFirstSeconds = 2.0;
+inline constexpr double kLiveTuneEverySeconds = 5.0;
+inline constexpr double kLiveTuneHistorySeconds = 5.0;
+inline constexpr int kLiveTuneHistoryFrames = 4000;
+
 struct FixedLagOptions {
   // alpha/beta or the cutoffs, tolerance, max_iterations and output_sign, as in batch. Cutoffs
   // (and the default cutoff) are turned into alpha/beta once, with the median step of the first
-  // window solved, and kept for the stream. method must be kExact (the paper's descent is a
-  // batch reference, far too slow per frame).
+  // window solved, and kept for the stream; `automatic` re-chooses them as said above. method
+  // must be kExact (the paper's descent is a batch reference, far too slow per frame); the
+  // robust loss and max_gap_seconds are batch only (they judge a whole track).
   SmoothingOptions smoothing;
   // A frame comes out once a frame at least lag_seconds later in stream time has arrived (and
   // lag_frames frames after it). >= 0; 0 with lag_frames = 0 emits each frame as it arrives
@@ -82,6 +96,8 @@ class FixedLagSmoother final : public StreamSmoother {
   // The weights in use once resolved (after the first solve).
   std::optional<double> alpha() const { return alpha_; }
   std::optional<double> beta() const { return beta_; }
+  // Automatic strength: how many times the weights were chosen so far.
+  int64_t tunings() const { return tunings_; }
 
  private:
   FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options);
@@ -93,6 +109,10 @@ class FixedLagSmoother final : public StreamSmoother {
 
   bool EmissionDue() const;
   size_t PastInstants(double alpha, double beta, double h) const;
+  // Turns the named weights or cutoffs (or the default cutoff) into alpha_ and beta_.
+  absl::Status ResolveWeights(double median_step);
+  // Automatic strength: GCV over history_.
+  absl::Status Tune();
   absl::Status Solve();
   void EmitFront(std::vector<StreamFrame>& out);
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
@@ -114,6 +134,11 @@ class FixedLagSmoother final : public StreamSmoother {
   size_t warm_instants_ = 0;        // the first these many instants_ hold a solver result
   bool observed_ = false;           // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
+  // Automatic strength: the recent frames as smoothed (time = their instant), and when the
+  // next choice is due (stream time).
+  std::deque<StreamFrame> history_;
+  std::optional<double> next_tuning_;
+  int64_t tunings_ = 0;
 };
 
 }  // namespace posefair

@@ -72,6 +72,10 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
   SmoothingOptions smoothing = *std::move(parsed);
   smoothing.cancelled = cancelled_;
   if (c.method() == v1::STREAM_METHOD_ONE_EURO) {
+    if (smoothing.automatic) {
+      return absl::InvalidArgumentError(
+          "config options automatic: fixed-lag only (the 1-euro filter has no energy weight)");
+    }
     OneEuroOptions o;
     o.min_cutoff_hz = OrDefault(c.one_euro_min_cutoff_hz(), o.min_cutoff_hz);
     o.speed_coefficient = OrDefault(c.one_euro_speed_coefficient(), o.speed_coefficient);

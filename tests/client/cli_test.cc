@@ -204,6 +204,22 @@ TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
   }
 }
 
+// `stream --automatic` chooses the weights from the stream (after 2 s): every frame back, and
+// not the 6 Hz result.
+TEST(CliTest, StreamsWithAutomaticStrength) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string fixed = Scratch("stream_6hz.txt"), chosen = Scratch("stream_auto.txt");
+  ASSERT_EQ(Posefair("stream " + in + " -o " + fixed).exit_code, 0);
+  const CliRun r = Posefair("stream " + in + " -o " + chosen + " --automatic");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ExpectSameFramesAndTimestamps(in, chosen);
+  const Curve a = LoadTum(fixed), b = LoadTum(chosen), original = LoadTum(in);
+  EXPECT_GT(PositionRmse(a, b), 1e-6);  // other weights after the first 2 s
+  EXPECT_LT(PositionRmse(b, original), 0.005);
+  EXPECT_EQ(Posefair("stream " + in + " -o " + chosen + " --automatic --method one-euro").exit_code,
+            1);
+}
+
 // Replayed at its own timestamps the file takes its duration and gives the same bytes: the
 // result does not depend on when frames arrive, only on their timestamps.
 TEST(CliTest, RealtimeReplayTakesTheFileTimeAndGivesTheSameResult) {

@@ -289,10 +289,12 @@ TEST(FixedLagSmootherTest, RefusesBadOptions) {
   o.smoothing.position_cutoff_hz = 2;
   EXPECT_FALSE(FixedLagSmoother::Create({true, true}, o).ok());
   EXPECT_FALSE(FixedLagSmoother::Create({false, false}, FixedLagOptions()).ok());
-  // The batch-only choices judge the whole track.
   o = FixedLagOptions();
   o.smoothing.automatic = true;
+  EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
+  o.smoothing.beta = 1e-6;  // automatic and a named weight
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(), HasSubstr("automatic"));
+  // The batch-only choices judge the whole track.
   o = FixedLagOptions();
   o.smoothing.robust_loss = RobustLoss::kHuber;
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
@@ -364,6 +366,86 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
       EXPECT_LT(p, 0.85 * p_in) << c.cutoff_hz << " Hz, lag " << c.lag;
     } else {  // 1.5 Hz with 30 ms of look-ahead lags the hand's motion: bounded, not removed
       EXPECT_LT(p, 2 * p_in);
+    }
+  }
+}
+
+// The frames of `c` from index `begin` to `end` (exclusive).
+Curve Frames(const Curve& c, size_t begin, size_t end) {
+  Curve out;
+  out.time.assign(c.time.begin() + begin, c.time.begin() + end);
+  out.position.assign(c.position.begin() + 3 * begin, c.position.begin() + 3 * end);
+  out.orientation.assign(c.orientation.begin() + 4 * begin, c.orientation.begin() + 4 * end);
+  return out;
+}
+
+// Automatic strength live: the 6 Hz default until 2 s have arrived, then exactly the weights a
+// batch request in automatic mode (least squares) chooses on the frames so far, then again
+// every 5 s on the last 5 s; every frame still comes out once.
+TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
+  Curve c = FreiburgXyz();  // 100 Hz, 30 s
+  AddNoise(c, 77, 0.002, 0.5 / kDeg);
+  FixedLagOptions o;
+  o.smoothing.automatic = true;
+  auto s = Make(o);
+  SmoothingOptions batch;
+  batch.automatic = true;
+  batch.robust_loss = RobustLoss::kNone;
+  std::vector<StreamFrame> out;
+  const double t0 = c.time[0];
+  std::vector<size_t> tuned_at;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+    if (c.time[k] - t0 < kLiveTuneFirstSeconds - 0.02) {
+      ASSERT_EQ(s->tunings(), 0) << "frame " << k;
+      continue;
+    }
+    if (s->tunings() == static_cast<int64_t>(tuned_at.size())) continue;
+    tuned_at.push_back(k);
+    // The frames the choice saw: those of the last 5 s (all so far at the first choice).
+    size_t begin = 0;
+    while (c.time[k] - c.time[begin] > kLiveTuneHistorySeconds) ++begin;
+    TrackSummary summary;
+    Smooth(Frames(c, begin, k + 1), batch, &summary);
+    EXPECT_DOUBLE_EQ(*s->alpha(), summary.position.smoothing_weight) << "choice at frame " << k;
+    EXPECT_DOUBLE_EQ(*s->beta(), summary.orientation.smoothing_weight) << "choice at frame " << k;
+  }
+  ASSERT_TRUE(s->Flush(out).ok());
+  EXPECT_EQ(out.size(), c.frames());
+  // At 2 s, then every 5 s of the 30 s track.
+  ASSERT_GE(tuned_at.size(), 5u);
+  EXPECT_NEAR(c.time[tuned_at[0]] - t0, kLiveTuneFirstSeconds, 0.02);
+  for (size_t i = 1; i < tuned_at.size(); ++i) {
+    EXPECT_NEAR(c.time[tuned_at[i]] - c.time[tuned_at[i - 1]], kLiveTuneEverySeconds, 0.02);
+  }
+}
+
+// Where the 6 Hz default is wrong for the data (heavy noise wants a stiffer weight), the live
+// automatic strength does clearly better once it has chosen, and it costs nothing where 6 Hz
+// is about right.
+TEST(FixedLagSmootherTest, AutomaticStrengthBeatsTheDefaultWhereItIsWrong) {
+  const Curve clean = FreiburgXyz();
+  const size_t from = 250;  // after the first choice at 2 s
+  const Curve truth = Frames(clean, from, clean.frames());
+  for (const double noise : {0.008, 0.002}) {
+    Curve noisy = clean;
+    AddNoise(noisy, 2027, noise, noise * 250 / kDeg);  // 2 mm with 0.5 degrees
+    FixedLagOptions automatic;
+    automatic.smoothing.automatic = true;
+    auto a = Make(FixedLagOptions());  // 6 Hz
+    auto b = Make(automatic);
+    const Curve six_hz = Frames(RunStream(*a, noisy), from, clean.frames());
+    const Curve chosen = Frames(RunStream(*b, noisy), from, clean.frames());
+    const double p6 = PositionRmse(six_hz, truth), pa = PositionRmse(chosen, truth);
+    const double a6 = AngleRms(six_hz, truth), aa = AngleRms(chosen, truth);
+    std::printf("noise %.0f mm: live 6 Hz %.3f mm %.3f deg, automatic %.3f mm %.3f deg\n",
+                noise * 1e3, p6 * 1e3, a6 * kDeg, pa * 1e3, aa * kDeg);
+    if (noise > 0.005) {
+      EXPECT_LT(pa, 0.8 * p6);
+      EXPECT_LT(aa, 0.8 * a6);
+    } else {
+      EXPECT_LT(pa, 1.02 * p6);
+      EXPECT_LT(aa, 1.02 * a6);
     }
   }
 }

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "client/live_stream.h"
+#include "core/cutoff.h"
 #include "core/fixed_lag_smoother.h"
 #include "core/one_euro_filter.h"
 #include "gmock/gmock.h"
@@ -131,6 +132,33 @@ TEST_F(StreamTest, EveryFrameOnceInOrderAndEqualToTheCore) {
   EXPECT_EQ(s.pending_frames(), 0);
   EXPECT_EQ(s.alpha(), 1e-6);
   EXPECT_GT(s.solve_seconds_per_frame(), 0);
+}
+
+// Automatic strength through the service: the same frames as the core's automatic fixed-lag
+// smoother, the chosen weights in the stats; the 1-euro filter has no weight to choose.
+TEST_F(StreamTest, AutomaticStrengthEqualsTheCore) {
+  Curve head = SyntheticCurve(400, 0.01);  // 4 s: the weights are chosen at 2 s
+  AddNoise(head, 3, 0.004, 0.02);
+  Received got;
+  v1::StreamConfig config;
+  config.set_lag_seconds(0.05);
+  config.mutable_options()->set_automatic(true);
+  ASSERT_TRUE(Stream(config, {{"head", &head}}, got).ok());
+  FixedLagOptions o;
+  o.smoothing.automatic = true;
+  o.lag_seconds = 0.05;
+  auto core = FixedLagSmoother::Create({true, true}, o);
+  ASSERT_TRUE(core.ok());
+  ExpectSameFrames(got.tracks["head"], head, RunStream(**core, head, {1, 2, 3, 4, 5}));
+  EXPECT_EQ((*core)->tunings(), 1);
+  EXPECT_EQ(got.stats["head"].alpha(), *(*core)->alpha());
+  EXPECT_EQ(got.stats["head"].beta(), *(*core)->beta());
+  EXPECT_NE(*(*core)->alpha(), WeightFromCutoff(kDefaultCutoffHz, 0.01));  // it chose
+
+  config.set_method(v1::STREAM_METHOD_ONE_EURO);
+  const absl::Status euro = Stream(config, {{"head", &head}}, got);
+  EXPECT_EQ(euro.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(euro.message(), HasSubstr("automatic: fixed-lag only"));
 }
 
 TEST_F(StreamTest, OneEuroEqualsTheCoreAndAnswersEveryMessage) {

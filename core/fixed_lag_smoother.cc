@@ -129,7 +129,9 @@ size_t FixedLagSmoother::PastInstants(double alpha, double beta, double h) const
   const double lag = std::max(options_.lag_seconds, options_.lag_frames * h);
   const double past = kFreeSpanPeriods / cutoff - lag;
   if (!(past > 0) || !(h > 0)) return 0;
-  return std::min(kMaxPastInstants, static_cast<size_t>(std::ceil(past / h)));
+  // A weight stiff enough to have no cutoff above 0 makes past infinite: the bound, not a cast.
+  const double instants = std::ceil(past / h);
+  return instants < kMaxPastInstants ? static_cast<size_t>(instants) : kMaxPastInstants;
 }
 
 bool FixedLagSmoother::EmissionDue() const {

@@ -379,6 +379,17 @@ Curve Frames(const Curve& c, size_t begin, size_t end) {
   return out;
 }
 
+// A very stiff weight wants seconds of free past: it keeps the bounded past and every frame
+// (the stream fuzzer found one whose cutoff was 0 and the past infinite: a replayed input).
+TEST(FixedLagSmootherTest, AVeryStiffWeightKeepsTheBoundedPast) {
+  Curve c = SyntheticCurve(600, kStep, true, false);  // positions: the test stays fast
+  auto s = Make(WithWeights(100, 100, 0.01), true, false);  // ~0.05 Hz: 6 s of past wanted
+  const Curve out = RunStream(*s, c);
+  EXPECT_EQ(out.frames(), c.frames());
+  EXPECT_EQ(s->past_instants(), kMaxPastInstants);
+  EXPECT_LE(s->free_instants().size(), kMaxPastInstants + 3);
+}
+
 // Automatic strength live: the 6 Hz default until 2 s have arrived, then exactly the weights a
 // batch request in automatic mode (least squares) chooses on the frames so far, then again
 // every 5 s on the last 5 s; every frame still comes out once.

@@ -39,6 +39,11 @@ int main(int argc, char** argv) {
     *stream.add_frames() = track;
     std::ofstream(out + "/stream/seed" + std::to_string(i), std::ios::binary)
         << stream.SerializeAsString();
+    // Automatic strength with a short lag: the weight choice and the window's free past.
+    stream.mutable_config()->set_lag_seconds(0.01);
+    stream.mutable_config()->mutable_options()->set_automatic(true);
+    std::ofstream(out + "/stream/auto" + std::to_string(i), std::ios::binary)
+        << stream.SerializeAsString();
   }
   return 0;
 }

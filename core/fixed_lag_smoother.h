@@ -34,7 +34,7 @@ inline constexpr size_t kMaxPastInstants = 512;
 inline constexpr double kLiveTuneFirstSeconds = 2.0;
 inline constexpr double kLiveTuneEverySeconds = 5.0;
 inline constexpr double kLiveTuneHistorySeconds = 5.0;
-inline constexpr int kLiveTuneHistoryFrames = 4000;
+inline constexpr int kLiveTuneHistoryFrames = 2000;
 
 struct FixedLagOptions {
   // alpha/beta or the cutoffs, tolerance, max_iterations and output_sign, as in batch. Cutoffs

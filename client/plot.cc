@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <sstream>
 #include <vector>
 
@@ -157,28 +158,24 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
      << "set grid\nset key outside right top\nset xlabel 'time (s)'\n"
      << "set xrange [0:" << std::max(in.time[n - 1] - t0, 1e-9) << "]\n"
      << gaps.str();
-  const char* colours[] = {"#d62728", "#2ca02c", "#1f77b4", "#9467bd"};
-  if (has_position) {
-    gp << "set title 'position'\nset ylabel 'm'\nplot ";
-    const char* names[] = {"x", "y", "z"};
-    for (int d = 0; d < 3; ++d) {
-      gp << (d ? ", " : "") << Quoted(data_path) << every << " using 1:" << 2 + d
+  // One panel: input columns from `first_in` as dots, output from `first_out` as lines.
+  auto components = [&](const char* title, const char* ylabel,
+                        std::initializer_list<const char*> names, int first_in, int first_out) {
+    const char* colours[] = {"#d62728", "#2ca02c", "#1f77b4", "#9467bd"};
+    gp << "set title '" << title << "'\nset ylabel '" << ylabel << "'\nplot ";
+    int d = 0;
+    for (const char* name : names) {
+      gp << (d ? ", " : "") << Quoted(data_path) << every << " using 1:" << first_in + d
          << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path) << every
-         << " using 1:" << 5 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
-         << names[d] << "'";
+         << " using 1:" << first_out + d << " with lines lw 1.5 lc rgb '" << colours[d]
+         << "' title '" << name << "'";
+      ++d;
     }
     gp << "\n";
-  }
+  };
+  if (has_position) components("position", "m", {"x", "y", "z"}, 2, 5);
   if (has_orientation) {
-    gp << "set title 'orientation (unit quaternion)'\nset ylabel ''\nplot ";
-    const char* names[] = {"w", "x", "y", "z"};
-    for (int d = 0; d < 4; ++d) {
-      gp << (d ? ", " : "") << Quoted(data_path) << every << " using 1:" << 8 + d
-         << " with dots lc rgb '" << colours[d] << "' notitle, " << Quoted(data_path) << every
-         << " using 1:" << 12 + d << " with lines lw 1.5 lc rgb '" << colours[d] << "' title '"
-         << names[d] << "'";
-    }
-    gp << "\n";
+    components("orientation (unit quaternion)", "", {"w", "x", "y", "z"}, 8, 12);
   }
   gp << "set title " << Quoted(absl::StrCat("correction per frame; outliers: ", position_outliers,
                                             " position, ", orientation_outliers,

@@ -42,22 +42,21 @@ TEST(FidelityTest, ButterworthHasGainOneHalfAtItsCutoffAndNoPhase) {
 
 TEST(FidelityTest, DefaultModeMeetsTheTargetsOnTheBundledTrajectory) {
   const Motion truth = Bundled();
-  absl::StatusOr<Row> noise = Evaluate(truth, Scenario::kNoise, 7, 16);
-  ASSERT_TRUE(noise.ok()) << noise.status();
-  std::printf("noise: default %.3f mm %.3f deg, oracle %.3f mm %.3f deg\n",
-              noise->automatic.position_mm, noise->automatic.angle_deg,
-              noise->oracle.position_mm, noise->oracle.angle_deg);
-  EXPECT_LE(noise->automatic.position_mm, 1.10 * noise->oracle.position_mm);
-  EXPECT_LE(noise->automatic.angle_deg, 1.10 * noise->oracle.angle_deg);
-
-  absl::StatusOr<Row> glitches = Evaluate(truth, Scenario::kGlitches, 7, 16);
-  ASSERT_TRUE(glitches.ok()) << glitches.status();
-  std::printf("glitches: default %.3f mm %.3f deg, Butterworth %.3f mm %.3f deg\n",
-              glitches->automatic.position_mm, glitches->automatic.angle_deg,
-              glitches->butterworth.position_mm, glitches->butterworth.angle_deg);
-  EXPECT_LE(glitches->automatic.position_mm, 0.70 * glitches->butterworth.position_mm);
-  EXPECT_LE(glitches->automatic.angle_deg, 0.70 * glitches->butterworth.angle_deg);
-  EXPECT_GT(glitches->outliers, 0);
+  // Noise: within 10% of the oracle; glitches: 30% below the Butterworth.
+  const auto expect_within = [&](Scenario scenario, double factor, Errors Row::*baseline) {
+    absl::StatusOr<Row> r = Evaluate(truth, scenario, 7, 16);
+    ASSERT_TRUE(r.ok()) << r.status();
+    const Errors& b = (*r).*baseline;
+    std::printf("%s: default %.3f mm %.3f deg, baseline %.3f mm %.3f deg\n", ScenarioName(scenario),
+                r->automatic.position_mm, r->automatic.angle_deg, b.position_mm, b.angle_deg);
+    EXPECT_LE(r->automatic.position_mm, factor * b.position_mm) << ScenarioName(scenario);
+    EXPECT_LE(r->automatic.angle_deg, factor * b.angle_deg) << ScenarioName(scenario);
+    if (scenario == Scenario::kGlitches) {
+      EXPECT_GT(r->outliers, 0);
+    }
+  };
+  expect_within(Scenario::kNoise, 1.10, &Row::oracle);
+  expect_within(Scenario::kGlitches, 0.70, &Row::butterworth);
 
   // Gaps of 0.5 s: the "filled within 2x the observed frames" is out of reach of any
   // fill from the data around a gap (README); what holds is that posefair's fill from noisy,

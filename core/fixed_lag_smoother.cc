@@ -1,5 +1,5 @@
-// The window: the held boundary instants then the pending frames, solved with the batch
-// solvers (curve_fairing.h) and the boundary fixed; warm-started from the previous solution.
+// The window: the held boundary instants then the free frames (recent past, then pending),
+// solved with the batch solvers (curve_fairing.h), the boundary fixed, warm-started.
 #include "core/fixed_lag_smoother.h"
 
 #include <algorithm>
@@ -84,12 +84,12 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
     }
   }
   const bool any_out = emitted_instants_ > 0 || !boundary_.empty();
-  if (pending_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
+  if (frames_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
     // Another measurement of an instant already out: it gets that value (never revised).
     EmitAs(frame, last_out_.p, last_out_.q, out);
     return absl::OkStatus();
   }
-  pending_.push_back(frame);
+  frames_.push_back(frame);
   if (instants_.empty() || instant > instants_.back().time) {
     instants_.push_back(Instant{instant, 1, {}, {1, 0, 0, 0}});
   } else {
@@ -138,7 +138,7 @@ bool FixedLagSmoother::EmissionDue() const {
   if (instants_.size() == emitted_instants_) return false;
   const Instant& first = instants_[emitted_instants_];
   const double span = instants_.back().time - first.time;
-  const size_t unsent = pending_.size() - emitted_frames_;
+  const size_t unsent = frames_.size() - emitted_frames_;
   const int64_t after = static_cast<int64_t>(unsent) - first.frames;
   const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kTimeSlack) ||
                       unsent > static_cast<size_t>(options_.max_pending_frames);
@@ -205,11 +205,11 @@ absl::Status FixedLagSmoother::Solve() {
   const auto start = std::chrono::steady_clock::now();
   int iterations = 0;
   const size_t b = boundary_.size();
-  const size_t n = b + pending_.size();
+  const size_t n = b + frames_.size();
   std::vector<double> time(n), weight(n), position, orientation;
   if (layout().position) position.resize(3 * n);
   if (layout().orientation) orientation.resize(4 * n);
-  // Each pending frame is smoothed at its instant's time (its own, or the previous one for an
+  // Each free frame is smoothed at its instant's time (its own, or the previous one for an
   // invalid time taken as missing).
   for (size_t i = 0, k = b; i < instants_.size(); ++i) {
     for (int f = 0; f < instants_[i].frames; ++f) time[k++] = instants_[i].time;
@@ -219,12 +219,12 @@ absl::Status FixedLagSmoother::Solve() {
     // distance term is a constant and only their coupling through E matters.
     const bool held = k < b;
     if (held) time[k] = boundary_[k].time;
-    weight[k] = held ? 1.0 : pending_[k - b].weight;
+    weight[k] = held ? 1.0 : frames_[k - b].weight;
     if (layout().position) {
-      std::copy_n(held ? boundary_[k].p.data() : pending_[k - b].position.data(), 3, &position[3 * k]);
+      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3, &position[3 * k]);
     }
     if (layout().orientation) {
-      std::copy_n(held ? boundary_[k].q.data() : pending_[k - b].orientation.data(), 4,
+      std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
                   &orientation[4 * k]);
     }
   }
@@ -306,7 +306,7 @@ void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>
 void FixedLagSmoother::EmitFront(std::vector<StreamFrame>& out) {
   const Instant& first = instants_[emitted_instants_];
   for (int k = 0; k < first.frames; ++k) {
-    EmitAs(pending_[emitted_frames_ + k], first.p, first.q, out);
+    EmitAs(frames_[emitted_frames_ + k], first.p, first.q, out);
   }
   last_out_ = Held{first.time, first.p, first.q};
   emitted_frames_ += first.frames;
@@ -317,7 +317,7 @@ void FixedLagSmoother::EmitFront(std::vector<StreamFrame>& out) {
     const Instant oldest = instants_.front();
     boundary_.push_back(Held{oldest.time, oldest.p, oldest.q});
     if (boundary_.size() > kBoundaryInstants) boundary_.erase(boundary_.begin());
-    pending_.erase(pending_.begin(), pending_.begin() + oldest.frames);
+    frames_.erase(frames_.begin(), frames_.begin() + oldest.frames);
     instants_.erase(instants_.begin());
     emitted_frames_ -= oldest.frames;
     --emitted_instants_;

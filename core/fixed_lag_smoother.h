@@ -90,7 +90,7 @@ class FixedLagSmoother final : public StreamSmoother {
     return absl::MakeConstSpan(instants_).subspan(emitted_instants_);
   }
   // How many emitted instants stay free (see kFreeSpanPeriods): 0 for the default 6 Hz and
-  // 0.1 s, which span more than half a period already. Known after the first solve.
+  // 0.1 s, which span 0.3 of a period already. Known after the first solve.
   size_t past_instants() const { return past_instants_; }
 
   // The weights in use once resolved (after the first solve).
@@ -124,7 +124,7 @@ class FixedLagSmoother final : public StreamSmoother {
   // The window's free frames, as pushed (own time, own signs), in arrival order: the recent
   // past (already emitted, still solved with their data so the estimate at the front sees
   // them) then the pending frames.
-  std::vector<StreamFrame> pending_;
+  std::vector<StreamFrame> frames_;
   std::vector<Instant> instants_;   // the free instants, oldest first
   size_t emitted_instants_ = 0;     // the first these many instants_ (and their frames) are out
   size_t emitted_frames_ = 0;

@@ -148,7 +148,7 @@ TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheFixedInstantsAsBoundary) {
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> jitter(-0.3 * kStep, 0.3 * kStep);  // uneven steps
   for (size_t k = 1; k < c.frames(); ++k) c.time[k] += jitter(rng);
-  const double alpha = 2e-6, beta = 3e-6;  // about 4 Hz: half a period is 15 steps
+  const double alpha = 2e-6, beta = 3e-6;  // about 4 Hz: 0.3 of a period is 10 steps
   for (const double lag : {18 * kStep, 2 * kStep}) {
     auto s = Make(WithWeights(alpha, beta, lag));
     std::vector<StreamFrame> out;

@@ -45,6 +45,10 @@ absl::StatusOr<std::string> ReadText(const std::string& path) {
 
 const char* ServiceConfigJson() {
   // Retries: up to 5 attempts, backing off 0.1 s, 0.2 s, 0.4 s, 0.8 s (jittered by gRPC).
+  // UNAVAILABLE: a draining or lost server. CANCELLED: gRPC 1.51 ends calls that reach a
+  // server as it shuts down, before any handler saw them, with CANCELLED (grpc/grpc#41785);
+  // both calls are pure functions of their request, so running one again is safe. The call's
+  // deadline bounds all its attempts together.
   return R"json({
   "loadBalancingConfig": [{"round_robin": {}}],
   "methodConfig": [{
@@ -55,7 +59,7 @@ const char* ServiceConfigJson() {
       "initialBackoff": "0.1s",
       "maxBackoff": "1s",
       "backoffMultiplier": 2,
-      "retryableStatusCodes": ["UNAVAILABLE"]
+      "retryableStatusCodes": ["UNAVAILABLE", "CANCELLED"]
     }
   }]
 })json";

@@ -43,7 +43,8 @@ class Client {
 // "ipv4:10.0.0.1:50051,10.0.0.2:50051"). Calls are balanced over every address the target
 // resolves to (gRPC's round_robin: a headless Kubernetes Service resolves to one address per
 // pod), and Smooth and health checks are retried on UNAVAILABLE, which is what a replica that
-// is going away answers (draining) or causes (connection lost). SmoothChunked and SmoothStream
+// is going away answers (draining) or causes (connection lost), and on CANCELLED, which gRPC
+// gives calls that reach a replica as it shuts down (grpc/grpc#41785). SmoothChunked and SmoothStream
 // are not retried: the server holds their state, so the client must start them again.
 std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target);
 

@@ -1,5 +1,5 @@
 // Scale-out as a client sees it: one channel to three posefair-server processes shares batch
-// calls fairly among them (round_robin), and a server killed mid-run costs no call (retries).
+// calls fairly among them (round_robin), and a server killed or stopped mid-run costs no call.
 #include <atomic>
 #include <chrono>
 #include <string>
@@ -70,6 +70,46 @@ TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
   EXPECT_EQ(succeeded, 152);
   EXPECT_EQ(failed, 0);
   EXPECT_EQ(servers[1]->Wait(), 128 + SIGKILL);
+}
+
+// A rolling restart: one of three servers gets SIGTERM while 6 threads keep calling. Calls
+// it refuses while draining (UNAVAILABLE) and calls gRPC drops at its shutdown before any
+// handler saw them (CANCELLED, grpc/grpc#41785) are retried on the others: none fails.
+TEST(LoadBalancingTest, OneStoppingGracefullyLosesNone) {
+  std::vector<std::unique_ptr<ServerProcess>> servers;
+  std::string target = "ipv4:";
+  for (int i = 0; i < 3; ++i) {
+    servers.push_back(std::make_unique<ServerProcess>(POSEFAIR_SERVER));
+    ASSERT_GT(servers.back()->port(), 0);
+    target += (i > 0 ? "," : "") + servers.back()->address();
+  }
+  Client client(CreateServiceChannel(target));
+  const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(200, 0.01), "t")};
+  // Named cutoffs: short calls, so many arrive while the server drains and shuts down.
+  v1::SmoothingOptions options;
+  options.set_position_cutoff_hz(6);
+  options.set_orientation_cutoff_hz(6);
+  ASSERT_TRUE(client.Smooth(tracks, options).ok());
+  std::atomic<bool> stop{false};
+  std::atomic<int> succeeded{0}, failed{0};
+  std::vector<std::thread> callers;
+  for (int t = 0; t < 6; ++t) {
+    callers.emplace_back([&] {
+      while (!stop) {
+        const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(tracks, options);
+        (r.ok() ? succeeded : failed)++;
+        if (!r.ok()) ADD_FAILURE() << r.status();
+      }
+    });
+  }
+  while (succeeded < 100) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  servers[1]->Signal(SIGTERM);
+  EXPECT_EQ(servers[1]->Wait(), 0);
+  const int at_exit = succeeded;
+  while (succeeded < at_exit + 100) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  stop = true;
+  for (std::thread& t : callers) t.join();
+  EXPECT_EQ(failed, 0);
 }
 
 }  // namespace

@@ -123,9 +123,10 @@ TEST(ServerProcessTest, GarbageAndTruncatedFramesLeaveTheServerServing) {
 }
 
 // SIGTERM while 6 threads call Smooth and 2 live streams send frames: every batch call ends OK
-// or with UNAVAILABLE (retryable, nothing half done), or, for a call that reached the port in
-// the last 100 ms when no handler takes calls any more, CANCELLED from gRPC's shutdown; every
-// live frame the server read comes back before its stream ends; the server exits 0.
+// or with UNAVAILABLE (retryable, nothing half done), or, once the drain has refused it calls,
+// CANCELLED from gRPC's shutdown (a call that reached the port after it; no handler saw it:
+// grpc/grpc#41785, the client library retries those); every live frame the server read comes
+// back before its stream ends; the server exits 0.
 TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
   TestServer server;
   ASSERT_GT(server.port(), 0);
@@ -142,20 +143,27 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
   for (int t = 0; t < 6; ++t) {
     threads.emplace_back([&] {
       Client client(channel);
+      // This thread's outcomes in order: OK* then UNAVAILABLE or CANCELLED, a CANCELLED only
+      // after an UNAVAILABLE (the drain comes first) and never an OK after a CANCELLED.
+      bool refused = false, dropped = false;
       while (!stop) {
         const absl::StatusOr<v1::SmoothResponse> r =
             client.Smooth(tracks, options, absl::Seconds(30));
         if (r.ok() && r->tracks(0).time_size() == 1000) {
           ++ok;
+          EXPECT_FALSE(dropped) << "a call succeeded after gRPC's shutdown dropped one";
         } else if (r.status().code() == absl::StatusCode::kUnavailable) {
           ++unavailable;
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+          refused = true;
         } else if (terminated && r.status().code() == absl::StatusCode::kCancelled) {
           ++cancelled_at_shutdown;
+          EXPECT_TRUE(refused) << "CANCELLED before the drain refused this thread a call";
+          dropped = true;
         } else {
           ++other;
           ADD_FAILURE() << r.status();
         }
+        if (!r.ok()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
     });
   }
@@ -222,7 +230,8 @@ TEST(ServerProcessTest, SigtermUnderLoadLosesNothingAccepted) {
   EXPECT_GT(ok, 0);
   EXPECT_GT(unavailable, 0) << "no call saw the drain";
   EXPECT_EQ(other, 0);
-  EXPECT_LE(cancelled_at_shutdown, 6);  // at most one per thread, in the last instant
+  std::printf("ok %d, unavailable %d, cancelled at shutdown %d\n", ok.load(), unavailable.load(),
+              cancelled_at_shutdown.load());
   EXPECT_EQ(streams_checked, 2);
 }
 

@@ -336,6 +336,13 @@ TEST_F(StreamTest, StreamLimits) {
   *request.add_frames() = FramesOf(SyntheticCurve(10, 0.01), "head", 0, 10);
   ASSERT_TRUE((*first)->Send(request));
   ASSERT_TRUE((*second)->Send(request));
+  // Open returns once the call is started on the client; the server may take up the calls in
+  // any order, so the third is opened once both hold their slots.
+  const auto t_open = std::chrono::steady_clock::now();
+  while (service_->in_flight() < 2 &&
+         std::chrono::steady_clock::now() - t_open < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   auto third = LiveStream::Open(*stub_, FixedLag(0.05), c.Handler());
   ASSERT_TRUE(third.ok());
   const absl::Status refused = (*third)->Finish();

@@ -65,14 +65,18 @@ Motion Synthetic(size_t n, double rate, unsigned seed) {
   return m;
 }
 
-// Pushes every frame and flushes; the output frames.
-std::vector<StreamFrame> RunAll(StreamSmoother& s, const Motion& m) {
+// Pushes every frame and flushes; the output frames. `longest`: the longest single push, s.
+std::vector<StreamFrame> RunAll(StreamSmoother& s, const Motion& m, double* longest = nullptr) {
   std::vector<StreamFrame> out;
   out.reserve(m.frames());
+  double most = 0;
   for (size_t k = 0; k < m.frames(); ++k) {
+    const double t = longest != nullptr ? Now() : 0;
     if (!s.Push(m.Frame(k), out).ok()) std::abort();
+    if (longest != nullptr) most = std::max(most, Now() - t);
   }
   if (!s.Flush(out).ok() || out.size() != m.frames()) std::abort();
+  if (longest != nullptr) *longest = most;
   return out;
 }
 
@@ -80,6 +84,13 @@ std::unique_ptr<StreamSmoother> FixedLag(double lag, double cutoff_hz = 0) {
   FixedLagOptions o;
   o.lag_seconds = lag;
   if (cutoff_hz > 0) o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = cutoff_hz;
+  return *FixedLagSmoother::Create({true, true}, o);
+}
+
+std::unique_ptr<StreamSmoother> AutomaticFixedLag(double lag) {
+  FixedLagOptions o;
+  o.lag_seconds = lag;
+  o.smoothing.automatic = true;
   return *FixedLagSmoother::Create({true, true}, o);
 }
 
@@ -105,22 +116,46 @@ std::unique_ptr<StreamSmoother> OneEuro(const OneEuroOptions& o) {
 
 void PerFrameWork() {
   std::printf("per-frame work, 1 kHz head-like motion with noise (one thread)\n");
-  std::printf("%-22s %10s %14s\n", "method", "frames", "us per frame");
+  std::printf("%-30s %10s %14s %14s\n", "method", "frames", "us per frame", "longest push ms");
+  auto row = [](const char* name, StreamSmoother& s, const Motion& m) {
+    double longest = 0;
+    const double t = Now();
+    RunAll(s, m, &longest);
+    std::printf("%-30s %10zu %14.2f %14.3f\n", name, m.frames(), (Now() - t) / m.frames() * 1e6,
+                longest * 1e3);
+    return longest;
+  };
   for (size_t n : {10000, 100000}) {
+    const Motion m = Synthetic(n, 1000, 1);
     for (double lag : {0.01, 0.03, 0.1}) {
-      const Motion m = Synthetic(n, 1000, 1);
-      auto s = FixedLag(lag);
-      const double t = Now();
-      RunAll(*s, m);
       char name[64];
       std::snprintf(name, sizeof name, "fixed-lag %.0f ms", lag * 1e3);
-      std::printf("%-22s %10zu %14.2f\n", name, n, (Now() - t) / n * 1e6);
+      row(name, *FixedLag(lag), m);
     }
-    const Motion m = Synthetic(n, 1000, 1);
+    const double longest = row("fixed-lag 30 ms, automatic", *AutomaticFixedLag(0.03), m);
+    if (n == 10000) {
+      // What one choice of the weights costs: the batch automatic solve of its 2000 frames. A
+      // choice on the pushing thread would make the longest push at least this.
+      SmoothingOptions o;
+      o.automatic = true;
+      o.robust_loss = RobustLoss::kNone;
+      const size_t k = kLiveTuneHistoryFrames;
+      std::vector<double> p(3 * k), q(4 * k);
+      const double t = Now();
+      if (!SmoothTrack(TrackView{absl::MakeConstSpan(m.time).first(k),
+                                 absl::MakeConstSpan(m.position).first(3 * k),
+                                 absl::MakeConstSpan(m.orientation).first(4 * k), {}},
+                       o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)})
+               .ok()) {
+        std::abort();
+      }
+      const double choice = Now() - t;
+      std::printf("  one choice of the weights (batch solve of %zu frames): %.3f ms; the longest "
+                  "automatic push is %.2f of it (it runs in the background)\n",
+                  k, choice * 1e3, longest / choice);
+    }
     auto s = OneEuro(OneEuroOptions());
-    const double t = Now();
-    RunAll(*s, m);
-    std::printf("%-22s %10zu %14.3f\n", "one-euro", n, (Now() - t) / n * 1e6);
+    row("one-euro", *s, m);
   }
 }
 
@@ -150,13 +185,6 @@ Motion WithNoise(const Motion& m, double sigma_m, double sigma_deg) {
     StoreQuat(q, &noisy.orientation[4 * k]);
   }
   return noisy;
-}
-
-std::unique_ptr<StreamSmoother> AutomaticFixedLag(double lag) {
-  FixedLagOptions o;
-  o.lag_seconds = lag;
-  o.smoothing.automatic = true;
-  return *FixedLagSmoother::Create({true, true}, o);
 }
 
 void Quality(const std::string& path) {

@@ -27,7 +27,10 @@ target_include_directories(posefair_core PUBLIC ${PROJECT_SOURCE_DIR})
 # baseline). ISO C++ mode turns this off by default;
 # it rounds once instead of twice.
 target_compile_options(posefair_core PRIVATE -ffp-contract=fast)
+# Live automatic strength chooses its weights on a thread of its own (fixed_lag_smoother.cc).
+find_package(Threads REQUIRED)
 target_link_libraries(posefair_core PUBLIC
+  Threads::Threads
   Eigen3::Eigen
   absl::status
   absl::statusor

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -392,7 +393,8 @@ TEST(FixedLagSmootherTest, AVeryStiffWeightKeepsTheBoundedPast) {
 
 // Automatic strength live: the 6 Hz default until 2 s have arrived, then exactly the weights a
 // batch request in automatic mode (least squares) chooses on the frames so far, then again
-// every 5 s on the last 5 s; every frame still comes out once.
+// every 5 s on the last 5 s, each taking effect 0.25 s of stream time after its last frame
+// (made in the background meanwhile); every frame still comes out once.
 TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
   Curve c = FreiburgXyz();  // 100 Hz, 30 s
   AddNoise(c, 77, 0.002, 0.5 / kDeg);
@@ -404,20 +406,33 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
   batch.robust_loss = RobustLoss::kNone;
   std::vector<StreamFrame> out;
   const double t0 = c.time[0];
-  std::vector<size_t> tuned_at;
+  // The schedule: a choice starts at the first frame 2 s in, then 5 s after the last start,
+  // and takes effect at the first frame 0.25 s after its start.
+  std::vector<size_t> started_at, tuned_at;
+  double due = t0 + kLiveTuneFirstSeconds;
+  std::optional<double> effect;
   for (size_t k = 0; k < c.frames(); ++k) {
     ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
-    if (c.time[k] - t0 < kLiveTuneFirstSeconds - 0.02) {
-      ASSERT_EQ(s->tunings(), 0) << "frame " << k;
+    const bool takes_effect = effect && c.time[k] >= *effect - 1e-6;
+    if (takes_effect) effect.reset();
+    if (c.time[k] >= due - 1e-6) {
+      started_at.push_back(k);
+      due = c.time[k] + kLiveTuneEverySeconds;
+      effect = c.time[k] + kLiveTuneApplySeconds;
+    }
+    if (!takes_effect) {
+      ASSERT_EQ(s->tunings(), static_cast<int64_t>(tuned_at.size())) << "frame " << k;
       continue;
     }
-    if (s->tunings() == static_cast<int64_t>(tuned_at.size())) continue;
+    ASSERT_EQ(s->tunings(), static_cast<int64_t>(tuned_at.size() + 1)) << "frame " << k;
     tuned_at.push_back(k);
-    // The frames the choice saw: those of the last 5 s (all so far at the first choice).
+    // The frames the choice saw: those of the 5 s (all so far at the first choice) up to its
+    // start.
+    const size_t end = started_at.back();
     size_t begin = 0;
-    while (c.time[k] - c.time[begin] > kLiveTuneHistorySeconds) ++begin;
+    while (c.time[end] - c.time[begin] > kLiveTuneHistorySeconds) ++begin;
     TrackSummary summary;
-    Smooth(Frames(c, begin, k + 1), batch, &summary);
+    Smooth(Frames(c, begin, end + 1), batch, &summary);
     EXPECT_DOUBLE_EQ(*s->alpha(), summary.position.smoothing_weight) << "choice at frame " << k;
     EXPECT_DOUBLE_EQ(*s->beta(), summary.orientation.smoothing_weight) << "choice at frame " << k;
   }
@@ -425,10 +440,52 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
   EXPECT_EQ(out.size(), c.frames());
   // At 2 s, then every 5 s of the 30 s track.
   ASSERT_GE(tuned_at.size(), 5u);
-  EXPECT_NEAR(c.time[tuned_at[0]] - t0, kLiveTuneFirstSeconds, 0.02);
+  EXPECT_NEAR(c.time[tuned_at[0]] - t0, kLiveTuneFirstSeconds + kLiveTuneApplySeconds, 0.02);
   for (size_t i = 1; i < tuned_at.size(); ++i) {
     EXPECT_NEAR(c.time[tuned_at[i]] - c.time[tuned_at[i - 1]], kLiveTuneEverySeconds, 0.02);
   }
+}
+
+// A stream that ends, or is cancelled, while a choice is being made: every frame still comes
+// out once with the weights it had (flush), a cancelled stream ends CANCELLED, and a smoother
+// destroyed mid-choice waits for its thread (no use after free under ASan and TSan).
+TEST(FixedLagSmootherTest, AChoiceUnderWayEndsWithTheStream) {
+  Curve c = FreiburgXyz();
+  AddNoise(c, 5, 0.002, 0.5 / kDeg);
+  const double t0 = c.time[0];
+  size_t started = 0;  // the first frame 2.05 s in: the choice has started, not taken effect
+  while (c.time[started] - t0 < kLiveTuneFirstSeconds + 0.05) ++started;
+  FixedLagOptions o;
+  o.smoothing.automatic = true;
+  {
+    auto s = Make(o);
+    std::vector<StreamFrame> out;
+    for (size_t k = 0; k <= started; ++k) ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+    const std::optional<double> alpha = s->alpha();
+    ASSERT_TRUE(s->Flush(out).ok());
+    EXPECT_EQ(out.size(), started + 1);
+    EXPECT_EQ(s->tunings(), 0);
+    EXPECT_EQ(s->alpha(), alpha);
+  }
+  {
+    bool cancel = false;
+    o.smoothing.cancelled = [&cancel] { return cancel; };
+    auto s = Make(o);
+    std::vector<StreamFrame> out;
+    absl::Status status;
+    for (size_t k = 0; k < c.frames() && status.ok(); ++k) {
+      if (k == started) cancel = true;
+      status = s->Push(FrameOf(c, k), out);
+    }
+    EXPECT_EQ(status.code(), absl::StatusCode::kCancelled);
+    EXPECT_EQ(s->tunings(), 0);
+  }
+  {
+    o.smoothing.cancelled = nullptr;
+    auto s = Make(o);
+    std::vector<StreamFrame> out;
+    for (size_t k = 0; k <= started; ++k) ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+  }  // destroyed with its choice under way
 }
 
 // Where the 6 Hz default is wrong for the data (heavy noise wants a stiffer weight), the live

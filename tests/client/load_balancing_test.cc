@@ -24,14 +24,20 @@ int CallsIn(const std::string& log) {
   return n;
 }
 
-TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
-  std::vector<std::unique_ptr<ServerProcess>> servers;
-  std::string target = "ipv4:";
+// Three server processes and the target that lists them all.
+void StartThree(std::vector<std::unique_ptr<ServerProcess>>& servers, std::string& target) {
+  target = "ipv4:";
   for (int i = 0; i < 3; ++i) {
     servers.push_back(std::make_unique<ServerProcess>(POSEFAIR_SERVER));
     ASSERT_GT(servers.back()->port(), 0);
     target += (i > 0 ? "," : "") + servers.back()->address();
   }
+}
+
+TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
+  std::vector<std::unique_ptr<ServerProcess>> servers;
+  std::string target;
+  ASSERT_NO_FATAL_FAILURE(StartThree(servers, target));
   Client client(CreateServiceChannel(target));
   const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(200, 0.01), "t")};
   // Let the channel connect to all three before counting shares.
@@ -77,12 +83,8 @@ TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
 // handler saw them (CANCELLED, grpc/grpc#41785) are retried on the others: none fails.
 TEST(LoadBalancingTest, OneStoppingGracefullyLosesNone) {
   std::vector<std::unique_ptr<ServerProcess>> servers;
-  std::string target = "ipv4:";
-  for (int i = 0; i < 3; ++i) {
-    servers.push_back(std::make_unique<ServerProcess>(POSEFAIR_SERVER));
-    ASSERT_GT(servers.back()->port(), 0);
-    target += (i > 0 ? "," : "") + servers.back()->address();
-  }
+  std::string target;
+  ASSERT_NO_FATAL_FAILURE(StartThree(servers, target));
   Client client(CreateServiceChannel(target));
   const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(200, 0.01), "t")};
   // Named cutoffs: short calls, so many arrive while the server drains and shuts down.

@@ -10,6 +10,7 @@ add_library(posefair_core
   gaps.cc
   gradient_descent.cc
   initial_guess.cc
+  live_strength.cc
   one_euro_filter.cc
   orientation_fairing.cc
   orientation_objective.cc
@@ -27,7 +28,7 @@ target_include_directories(posefair_core PUBLIC ${PROJECT_SOURCE_DIR})
 # baseline). ISO C++ mode turns this off by default;
 # it rounds once instead of twice.
 target_compile_options(posefair_core PRIVATE -ffp-contract=fast)
-# Live automatic strength chooses its weights on a thread of its own (fixed_lag_smoother.cc).
+# Live automatic strength chooses its weights on a thread of its own (live_strength.cc).
 find_package(Threads REQUIRED)
 target_link_libraries(posefair_core PUBLIC
   Threads::Threads

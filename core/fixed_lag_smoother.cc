@@ -3,12 +3,9 @@
 #include "core/fixed_lag_smoother.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <future>
 #include <limits>
-#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "core/curve_fairing.h"
@@ -29,50 +26,6 @@ constexpr size_t kBoundaryInstants = 2;
 // seconds in a double resolve only 0.24 us, so an exact comparison would now and then hold a
 // frame one more frame period.
 constexpr double kTimeSlack = 1e-6;
-
-// A choice of weights (automatic strength): what a batch request in automatic mode with least
-// squares chooses on the frames it is given. judged = false: too few frames yet to judge.
-struct WeightChoice {
-  bool judged = false;
-  double median_step = 0;
-  TrackSummary summary;
-};
-
-absl::StatusOr<WeightChoice> ChooseWeights(StreamLayout layout, const std::vector<StreamFrame>& frames,
-                                           const SmoothingOptions& options) {
-  const size_t n = frames.size();
-  std::vector<double> time(n), weight(n), position, orientation;
-  if (layout.position) position.resize(3 * n);
-  if (layout.orientation) orientation.resize(4 * n);
-  size_t observed = 0;
-  for (size_t k = 0; k < n; ++k) {
-    const StreamFrame& f = frames[k];
-    time[k] = f.time;
-    weight[k] = f.weight;
-    observed += f.weight > 0;
-    if (layout.position) std::copy_n(f.position.data(), 3, &position[3 * k]);
-    if (layout.orientation) std::copy_n(f.orientation.data(), 4, &orientation[4 * k]);
-  }
-  const Timeline tl(time);
-  WeightChoice choice;
-  if (observed < 10 || tl.size() < 10) return choice;
-  // The choice a batch request makes: automatic, least squares (and the default gap split).
-  SmoothingOptions o;
-  o.automatic = true;
-  o.robust_loss = RobustLoss::kNone;
-  o.tolerance = options.tolerance;
-  o.max_iterations = options.max_iterations;
-  o.cancelled = options.cancelled;
-  std::vector<double> position_out(position.size()), orientation_out(orientation.size());
-  absl::StatusOr<TrackSummary> s =
-      SmoothTrack(TrackView{time, position, orientation, weight}, o,
-                  TrackOutput{absl::MakeSpan(position_out), absl::MakeSpan(orientation_out)});
-  if (!s.ok()) return s.status();
-  choice.judged = true;
-  choice.median_step = tl.MedianStep();
-  choice.summary = *std::move(s);
-  return choice;
-}
 
 absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
@@ -114,40 +67,15 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   return std::unique_ptr<FixedLagSmoother>(new FixedLagSmoother(layout, o));
 }
 
-// A choice running in the background: its result, when it takes effect (stream time), and the
-// flag that abandons it (the solve polls it as its `cancelled`).
-struct FixedLagSmoother::Tuning {
-  double apply_at = 0;
-  std::shared_ptr<std::atomic<bool>> abandon = std::make_shared<std::atomic<bool>>(false);
-  std::future<absl::StatusOr<WeightChoice>> choice;
-
-  ~Tuning() {
-    abandon->store(true);
-    // A deferred choice (no thread was to be had) has not started: nothing to wait for.
-    if (choice.valid() && choice.wait_for(std::chrono::seconds(0)) != std::future_status::deferred) {
-      choice.wait();
-    }
-  }
-};
-
 FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options)
-    : StreamSmoother(layout, options.invalid_as_missing), options_(options) {}
-
-FixedLagSmoother::~FixedLagSmoother() = default;
+    : StreamSmoother(layout, options.invalid_as_missing), options_(options) {
+  if (options.smoothing.automatic) live_ = std::make_unique<LiveStrength>(layout, options.smoothing);
+}
 
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
-  if (options_.smoothing.automatic) {
-    if (!next_tuning_) next_tuning_ = instant + kLiveTuneFirstSeconds;
-    // An invalid frame taken as missing keeps no values: they may be anything.
-    history_.push_back(frame.weight > 0 ? frame : StreamFrame{instant, 0});
-    history_.back().time = instant;
-    while (history_.size() > static_cast<size_t>(kLiveTuneHistoryFrames) ||
-           instant - history_.front().time > kLiveTuneHistorySeconds) {
-      history_.pop_front();
-    }
-  }
+  if (live_) live_->Observe(frame, instant);
   const bool any_out = emitted_instants_ > 0 || !boundary_.empty();
   if (frames_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
     // Another measurement of an instant already out: it gets that value (never revised).
@@ -165,12 +93,12 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
-  if (tuning_ && history_.back().time >= tuning_->apply_at - kTimeSlack) {
-    if (absl::Status s = ApplyTuning(); !s.ok()) return s;
-  }
-  if (next_tuning_ && history_.back().time >= *next_tuning_ - kTimeSlack) {
-    StartTuning();
-    next_tuning_ = history_.back().time + kLiveTuneEverySeconds;
+  if (live_) {
+    absl::StatusOr<std::optional<LiveChoice>> choice = live_->Poll();
+    if (!choice.ok()) return choice.status();
+    if (choice->has_value()) {
+      if (absl::Status s = Apply(**choice); !s.ok()) return s;
+    }
   }
   if (solved_ || instants_.size() == emitted_instants_) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
@@ -182,9 +110,7 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
 }
 
 absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
-  // The stream ends before a choice under way was due: the last frames keep the weights they
-  // had (the choice is abandoned, as it would be at any other end).
-  tuning_.reset();
+  if (live_) live_->Abandon();
   if (instants_.size() == emitted_instants_) return absl::OkStatus();
   if (!solved_) {
     if (absl::Status s = Solve(); !s.ok()) return s;
@@ -232,39 +158,13 @@ absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
   return absl::OkStatus();
 }
 
-void FixedLagSmoother::StartTuning() {
-  tuning_ = std::make_unique<Tuning>();
-  tuning_->apply_at = history_.back().time + kLiveTuneApplySeconds;
-  SmoothingOptions o = options_.smoothing;
-  o.cancelled = [abandon = tuning_->abandon] { return abandon->load(); };
-  auto frames = std::make_shared<const std::vector<StreamFrame>>(history_.begin(), history_.end());
-  const auto choose = [layout = layout(), frames, o] { return ChooseWeights(layout, *frames, o); };
-  try {
-    tuning_->choice = std::async(std::launch::async, choose);
-  } catch (const std::system_error&) {
-    // No thread to be had (a process at its limit): the choice is made when it is due.
-    tuning_->choice = std::async(std::launch::deferred, choose);
-  }
-}
-
-absl::Status FixedLagSmoother::ApplyTuning() {
-  // The stream's own cancellation is checked here, on the pushing thread: waiting for the
-  // choice is bounded by one batch solve of the history.
-  if (options_.smoothing.cancelled && options_.smoothing.cancelled()) {
-    return absl::CancelledError("smoothing cancelled");
-  }
-  absl::StatusOr<WeightChoice> choice = tuning_->choice.get();
-  tuning_.reset();
-  if (!choice.ok()) return choice.status();
-  if (!choice->judged) return absl::OkStatus();  // too little yet to judge
+absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   if (!alpha_) {
-    if (absl::Status r = ResolveWeights(choice->median_step); !r.ok()) return r;
+    if (absl::Status r = ResolveWeights(choice.median_step); !r.ok()) return r;
   }
-  // A curve judged on a piece too short for GCV keeps the weight it had.
-  const TrackSummary& s = choice->summary;
-  if (s.position.present && s.position.automatic) alpha_ = s.position.smoothing_weight;
-  if (s.orientation.present && s.orientation.automatic) beta_ = s.orientation.smoothing_weight;
-  past_instants_ = PastInstants(*alpha_, *beta_, choice->median_step);
+  if (choice.alpha) alpha_ = *choice.alpha;
+  if (choice.beta) beta_ = *choice.beta;
+  past_instants_ = PastInstants(*alpha_, *beta_, choice.median_step);
   ++tunings_;
   solved_ = false;  // the window is solved again with the new weights
   return absl::OkStatus();

@@ -6,13 +6,13 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/live_strength.h"
 #include "core/options.h"
 #include "core/stream_smoother.h"
 
@@ -25,29 +25,13 @@ namespace posefair {
 inline constexpr double kFreeSpanPeriods = 0.3;
 inline constexpr size_t kMaxPastInstants = 512;
 
-// Automatic strength on a live track (smoothing.automatic): a window of a few frames is too
-// little to judge, so the weights are chosen by GCV, exactly as a batch request in automatic
-// mode with least squares would choose them, over the track's recent frames: first once
-// kLiveTuneFirstSeconds of stream time have arrived (until then the 6 Hz default), then every
-// kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
-// kLiveTuneHistoryFrames frames, which bounds the memory and the work of one choice). A choice
-// is a batch solve (~15 ms for 2000 frames), so it runs on a thread of its own and takes effect
-// kLiveTuneApplySeconds of stream time after its last frame, waiting for it then if it is not
-// done: the stream does not pause, and its output does not depend on the machine's speed.
-inline constexpr double kLiveTuneFirstSeconds = 2.0;
-inline constexpr double kLiveTuneEverySeconds = 5.0;
-inline constexpr double kLiveTuneHistorySeconds = 5.0;
-inline constexpr int kLiveTuneHistoryFrames = 2000;
-inline constexpr double kLiveTuneApplySeconds = 0.25;
-
 struct FixedLagOptions {
   // alpha/beta or the cutoffs, tolerance, max_iterations and output_sign, as in batch. Cutoffs
   // (and the default cutoff) are turned into alpha/beta once, with the median step of the first
-  // window solved, and kept for the stream; `automatic` re-chooses them as said above. method
+  // window solved, and kept for the stream; `automatic` re-chooses them (live_strength.h). method
   // must be kExact (the paper's descent is a batch reference, far too slow per frame); the
   // robust loss and max_gap_seconds are batch only (they judge a whole track). `cancelled` is
-  // only called from the thread that pushes frames (a choice in the background is abandoned
-  // when the smoother is flushed or destroyed, not through it).
+  // only called from the thread that pushes frames.
   SmoothingOptions smoothing;
   // A frame comes out once a frame at least lag_seconds later in stream time has arrived (and
   // lag_frames frames after it). >= 0; 0 with lag_frames = 0 emits each frame as it arrives
@@ -71,8 +55,6 @@ class FixedLagSmoother final : public StreamSmoother {
   // InvalidArgument for bad options (the field named).
   static absl::StatusOr<std::unique_ptr<FixedLagSmoother>> Create(StreamLayout layout,
                                                                  const FixedLagOptions& options);
-  // Waits for a choice of weights still running in the background (abandoning it).
-  ~FixedLagSmoother() override;
 
   // A distinct time among the window's free frames, with its value from the latest solve.
   struct Instant {
@@ -119,9 +101,8 @@ class FixedLagSmoother final : public StreamSmoother {
   size_t PastInstants(double alpha, double beta, double h) const;
   // Turns the named weights or cutoffs (or the default cutoff) into alpha_ and beta_.
   absl::Status ResolveWeights(double median_step);
-  // Automatic strength: starts the GCV choice over history_ in the background; applies it.
-  void StartTuning();
-  absl::Status ApplyTuning();
+  // Automatic strength: the weights a choice found, from now on.
+  absl::Status Apply(const LiveChoice& choice);
   absl::Status Solve();
   void EmitFront(std::vector<StreamFrame>& out);
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
@@ -143,12 +124,7 @@ class FixedLagSmoother final : public StreamSmoother {
   size_t warm_instants_ = 0;        // the first these many instants_ hold a solver result
   bool observed_ = false;           // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
-  // Automatic strength: the recent frames as smoothed (time = their instant), and when the
-  // next choice is due (stream time).
-  std::deque<StreamFrame> history_;
-  std::optional<double> next_tuning_;
-  struct Tuning;
-  std::unique_ptr<Tuning> tuning_;  // the choice under way, if any
+  std::unique_ptr<LiveStrength> live_;  // automatic strength, if asked for
   int64_t tunings_ = 0;
 };
 

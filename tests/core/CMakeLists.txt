@@ -5,6 +5,7 @@ set(POSEFAIR_CORE_TESTS
   cutoff_test
   fixed_lag_smoother_test
   gaps_test
+  live_strength_test
   one_euro_filter_test
   orientation_fairing_test
   position_fairing_test

@@ -371,15 +371,6 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
   }
 }
 
-// The frames of `c` from index `begin` to `end` (exclusive).
-Curve Frames(const Curve& c, size_t begin, size_t end) {
-  Curve out;
-  out.time.assign(c.time.begin() + begin, c.time.begin() + end);
-  out.position.assign(c.position.begin() + 3 * begin, c.position.begin() + 3 * end);
-  out.orientation.assign(c.orientation.begin() + 4 * begin, c.orientation.begin() + 4 * end);
-  return out;
-}
-
 // A very stiff weight wants seconds of free past: it keeps the bounded past and every frame
 // (the stream fuzzer found one whose cutoff was 0 and the past infinite: a replayed input).
 TEST(FixedLagSmootherTest, AVeryStiffWeightKeepsTheBoundedPast) {

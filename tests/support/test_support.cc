@@ -79,6 +79,19 @@ Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summ
   return out;
 }
 
+Curve Frames(const Curve& c, size_t begin, size_t end) {
+  Curve out;
+  out.time.assign(c.time.begin() + begin, c.time.begin() + end);
+  if (!c.position.empty()) {
+    out.position.assign(c.position.begin() + 3 * begin, c.position.begin() + 3 * end);
+  }
+  if (!c.orientation.empty()) {
+    out.orientation.assign(c.orientation.begin() + 4 * begin, c.orientation.begin() + 4 * end);
+  }
+  if (!c.weight.empty()) out.weight.assign(c.weight.begin() + begin, c.weight.begin() + end);
+  return out;
+}
+
 StreamFrame FrameOf(const Curve& c, size_t k) {
   StreamFrame f;
   f.time = c.time[k];

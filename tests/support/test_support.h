@@ -48,6 +48,9 @@ void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad);
 // Smooths c with the core, failing the test on error; summary optional.
 Curve Smooth(const Curve& c, const SmoothingOptions& options, TrackSummary* summary = nullptr);
 
+// The frames of `c` from index `begin` to `end` (exclusive).
+Curve Frames(const Curve& c, size_t begin, size_t end);
+
 // Frame k of c as a live frame.
 StreamFrame FrameOf(const Curve& c, size_t k);
 // Pushes every frame of c, flushes, and returns what came out as a curve; fails the test on an

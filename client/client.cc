@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -142,8 +143,29 @@ absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& 
 absl::StatusOr<v1::SmoothResponse> Client::SmoothChunked(const std::vector<v1::Track>& tracks,
                                                          const v1::SmoothingOptions& options,
                                                          absl::Duration timeout) {
+  // As the channel's retry policy for Smooth (ServiceConfigJson): a server that went away
+  // (UNAVAILABLE: draining or lost; CANCELLED: shut down before a handler saw the call) kept
+  // nothing of the upload, and the call is a pure function of it, so it is sent again whole.
+  const auto deadline = std::chrono::system_clock::now() + absl::ToChronoMilliseconds(timeout);
+  absl::Duration backoff = absl::Milliseconds(100);
+  for (int attempt = 1;; ++attempt) {
+    absl::StatusOr<v1::SmoothResponse> r = SmoothChunkedOnce(tracks, options, deadline);
+    const absl::StatusCode code = r.status().code();
+    const bool retryable = code == absl::StatusCode::kUnavailable || code == absl::StatusCode::kCancelled;
+    if (r.ok() || !retryable || attempt == kChunkedAttempts ||
+        std::chrono::system_clock::now() + absl::ToChronoMilliseconds(backoff) >= deadline) {
+      return r;
+    }
+    absl::SleepFor(backoff);
+    backoff = std::min(2 * backoff, absl::Seconds(1));
+  }
+}
+
+absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
+    const std::vector<v1::Track>& tracks, const v1::SmoothingOptions& options,
+    std::chrono::system_clock::time_point deadline) {
   grpc::ClientContext context;
-  SetDeadline(context, timeout);
+  context.set_deadline(deadline);
   Authorize(context, auth_token_);
   auto stream = stub_->SmoothChunked(&context);
   bool first = true;

@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_CLIENT_CLIENT_H_
 #define POSEFAIR_CLIENT_CLIENT_H_
 
+#include <chrono>
 #include <memory>
 #include <vector>
 
@@ -21,7 +22,9 @@ class Client {
   // Smooths `tracks` in one call (Smooth) or, when the request would exceed
   // `max_message_bytes`, in one chunked call (SmoothChunked); either way the response has the
   // tracks in request order with every input frame. gRPC errors come back as absl statuses with
-  // the same code and message.
+  // the same code and message. A chunked call that fails because the server went away
+  // (UNAVAILABLE, CANCELLED) is sent again whole, up to kChunkedAttempts times within
+  // `timeout`, backing off as the channel's retries of Smooth do.
   absl::StatusOr<v1::SmoothResponse> Smooth(const std::vector<v1::Track>& tracks,
                                             const v1::SmoothingOptions& options,
                                             absl::Duration timeout = absl::Minutes(10));
@@ -30,9 +33,14 @@ class Client {
   void set_max_message_bytes(size_t bytes) { max_message_bytes_ = bytes; }
 
  private:
+  static constexpr int kChunkedAttempts = 5;
+
   absl::StatusOr<v1::SmoothResponse> SmoothChunked(const std::vector<v1::Track>& tracks,
                                                    const v1::SmoothingOptions& options,
                                                    absl::Duration timeout);
+  absl::StatusOr<v1::SmoothResponse> SmoothChunkedOnce(
+      const std::vector<v1::Track>& tracks, const v1::SmoothingOptions& options,
+      std::chrono::system_clock::time_point deadline);
 
   std::unique_ptr<v1::MotionSmoother::Stub> stub_;
   std::string auth_token_;
@@ -44,8 +52,9 @@ class Client {
 // resolves to (gRPC's round_robin: a headless Kubernetes Service resolves to one address per
 // pod), and Smooth and health checks are retried on UNAVAILABLE, which is what a replica that
 // is going away answers (draining) or causes (connection lost), and on CANCELLED, which gRPC
-// gives calls that reach a replica as it shuts down (grpc/grpc#41785). SmoothChunked and SmoothStream
-// are not retried: the server holds their state, so the client must start them again.
+// gives calls that reach a replica as it shuts down (grpc/grpc#41785). SmoothChunked and
+// SmoothStream are not retried by the channel (the server holds their state): Client sends a
+// chunked call again itself, and a live stream's owner reconnects.
 std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target);
 
 // How to reach a server that has TLS: files as posefair-server's --tls_* flags take them.

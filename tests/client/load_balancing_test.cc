@@ -78,14 +78,17 @@ TEST(LoadBalancingTest, ThreeServersShareTheCallsAndOneDyingLosesNone) {
   EXPECT_EQ(servers[1]->Wait(), 128 + SIGKILL);
 }
 
-// A rolling restart: one of three servers gets SIGTERM while 6 threads keep calling. Calls
-// it refuses while draining (UNAVAILABLE) and calls gRPC drops at its shutdown before any
-// handler saw them (CANCELLED, grpc/grpc#41785) are retried on the others: none fails.
+// A rolling restart: one of three servers gets SIGTERM while 6 threads keep calling, half of
+// them through chunked calls. Calls it refuses while draining (UNAVAILABLE) and calls gRPC
+// drops at its shutdown before any handler saw them (CANCELLED, grpc/grpc#41785) are sent
+// again to the others (by the channel for Smooth, by Client for SmoothChunked): none fails.
 TEST(LoadBalancingTest, OneStoppingGracefullyLosesNone) {
   std::vector<std::unique_ptr<ServerProcess>> servers;
   std::string target;
   ASSERT_NO_FATAL_FAILURE(StartThree(servers, target));
-  Client client(CreateServiceChannel(target));
+  const std::shared_ptr<grpc::Channel> channel = CreateServiceChannel(target);
+  Client client(channel), chunking(channel);
+  chunking.set_max_message_bytes(1000);  // every call below goes through SmoothChunked
   const std::vector<v1::Track> tracks = {ToTrack(SyntheticCurve(200, 0.01), "t")};
   // Named cutoffs: short calls, so many arrive while the server drains and shuts down.
   v1::SmoothingOptions options;
@@ -96,9 +99,10 @@ TEST(LoadBalancingTest, OneStoppingGracefullyLosesNone) {
   std::atomic<int> succeeded{0}, failed{0};
   std::vector<std::thread> callers;
   for (int t = 0; t < 6; ++t) {
-    callers.emplace_back([&] {
+    callers.emplace_back([&, t] {
+      Client& c = t % 2 == 0 ? client : chunking;
       while (!stop) {
-        const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(tracks, options);
+        const absl::StatusOr<v1::SmoothResponse> r = c.Smooth(tracks, options);
         (r.ok() ? succeeded : failed)++;
         if (!r.ok()) ADD_FAILURE() << r.status();
       }

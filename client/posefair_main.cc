@@ -1,6 +1,7 @@
 // posefair: the command-line client. `posefair smooth` fairs a tracker file through the service
 // (an in-process server by default, so one command works on a fresh machine; or --server);
 // `posefair stream` replays one through live smoothing.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "client/client.h"
 #include "client/live_stream.h"
 #include "client/plot.h"
@@ -55,7 +57,8 @@ constexpr char kUsage[] =
     "frame, the timestamps as written, comments and other columns; a summary goes to stderr\n"
     "and --report writes the diagnostics as JSON. `stream` replays INPUT frame by frame\n"
     "through SmoothStream (at its own timestamps with --realtime) and writes what comes back\n"
-    "the same way.\n"
+    "the same way; when the server goes away (draining, lost) it reconnects and sends on\n"
+    "from the first frame that did not come back (a new window starts there).\n"
     "Without --alpha/--beta/cutoffs `smooth` chooses the strength from the data (GCV), uses a\n"
     "Huber loss against glitches and splits the track at losses over 1 s; naming a weight or\n"
     "cutoff gives the paper's least squares (add --robust-loss to have both). --plot draws\n"
@@ -435,40 +438,56 @@ int StreamCommand(const Args& a) {
   size_t received = 0;  // written by the reader thread only until Finish returns
   bool times_match = true;
   v1::TrackStreamStats stats;
-  absl::StatusOr<std::unique_ptr<LiveStream>> stream =
-      LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
-        for (const v1::Track& t : r.frames()) {
-          for (int k = 0; k < t.time_size() && received < n; ++k, ++received) {
-            times_match = times_match && t.time(k) == trajectory->time[received];
-            if (has_p) std::copy_n(t.position().data() + 3 * k, 3, &position[3 * received]);
-            if (has_q) std::copy_n(t.orientation().data() + 4 * k, 4, &orientation[4 * received]);
-          }
-        }
-        for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
-      }, connection->auth_token);
-  if (!stream.ok()) return Fail(absl::StrCat(input, ": ", stream.status().message()));
   const auto start = std::chrono::steady_clock::now();
-  for (size_t k = 0; k < n; ++k) {
-    if (realtime) {
-      std::this_thread::sleep_until(
-          start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                      std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
+  // A stream that ends because its server went away (UNAVAILABLE: draining, after every frame
+  // it read came back, or the connection lost; CANCELLED: shut down) is opened again, on
+  // another replica when the target has several, from the first frame not back: every frame
+  // comes back once. The new stream's window starts afresh there.
+  constexpr int kReconnects = 5;
+  absl::Duration backoff = absl::Milliseconds(100);
+  for (int reconnects = 0;; ++reconnects) {
+    absl::StatusOr<std::unique_ptr<LiveStream>> stream =
+        LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
+          for (const v1::Track& t : r.frames()) {
+            for (int k = 0; k < t.time_size() && received < n; ++k, ++received) {
+              times_match = times_match && t.time(k) == trajectory->time[received];
+              if (has_p) std::copy_n(t.position().data() + 3 * k, 3, &position[3 * received]);
+              if (has_q) std::copy_n(t.orientation().data() + 4 * k, 4, &orientation[4 * received]);
+            }
+          }
+          for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
+        }, connection->auth_token);
+    if (!stream.ok()) return Fail(absl::StrCat(input, ": ", stream.status().message()));
+    for (size_t k = received; k < n; ++k) {
+      if (realtime) {
+        std::this_thread::sleep_until(
+            start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
+      }
+      v1::StreamRequest request;
+      v1::Track* t = request.add_frames();
+      t->set_name(name);
+      t->add_time(trajectory->time[k]);
+      if (has_p) t->mutable_position()->Add(&trajectory->position[3 * k], &trajectory->position[3 * k + 3]);
+      if (has_q) {
+        t->mutable_orientation()->Add(&trajectory->orientation[4 * k],
+                                      &trajectory->orientation[4 * k + 4]);
+      }
+      if (!(*stream)->Send(request)) break;
     }
-    v1::StreamRequest request;
-    v1::Track* t = request.add_frames();
-    t->set_name(name);
-    t->add_time(trajectory->time[k]);
-    if (has_p) t->mutable_position()->Add(&trajectory->position[3 * k], &trajectory->position[3 * k + 3]);
-    if (has_q) {
-      t->mutable_orientation()->Add(&trajectory->orientation[4 * k],
-                                    &trajectory->orientation[4 * k + 4]);
+    const absl::Status status = (*stream)->Finish();
+    if (status.ok()) break;
+    const bool gone = status.code() == absl::StatusCode::kUnavailable ||
+                      status.code() == absl::StatusCode::kCancelled;
+    if (!gone || received >= n || reconnects == kReconnects) {
+      return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
+                               status.message()));
     }
-    if (!(*stream)->Send(request)) break;
-  }
-  const absl::Status status = (*stream)->Finish();
-  if (!status.ok()) {
-    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
-                             status.message()));
+    std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
+                 absl::StatusCodeToString(status.code()).c_str(), received,
+                 std::string(status.message()).c_str());
+    absl::SleepFor(backoff);
+    backoff = std::min(2 * backoff, absl::Seconds(1));
   }
   if (received != n || !times_match) {
     return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n,

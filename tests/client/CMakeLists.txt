@@ -15,9 +15,10 @@ gtest_discover_tests(trajectory_file_test)
 
 add_executable(load_balancing_test load_balancing_test.cc)
 target_link_libraries(load_balancing_test PRIVATE posefair_client posefair_proto_support
-                      GTest::gtest_main)
-target_compile_definitions(load_balancing_test PRIVATE POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
-add_dependencies(load_balancing_test posefair-server)
+                      posefair_test_support GTest::gtest_main)
+target_compile_definitions(load_balancing_test PRIVATE POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>"
+                           POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(load_balancing_test posefair-server posefair)
 gtest_discover_tests(load_balancing_test)
 
 add_executable(plot_test plot_test.cc)

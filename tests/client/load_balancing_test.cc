@@ -1,7 +1,16 @@
 // Scale-out as a client sees it: one channel to three posefair-server processes shares batch
 // calls fairly among them (round_robin), and a server killed or stopped mid-run costs no call.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -116,6 +125,73 @@ TEST(LoadBalancingTest, OneStoppingGracefullyLosesNone) {
   stop = true;
   for (std::thread& t : callers) t.join();
   EXPECT_EQ(failed, 0);
+}
+
+// A loopback port nothing listens on (yet): bound by the kernel's choice, then let go.
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t size = sizeof a;
+  int port = 0;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      getsockname(fd, reinterpret_cast<sockaddr*>(&a), &size) == 0) {
+    port = ntohs(a.sin_port);
+  }
+  close(fd);
+  return port;
+}
+
+// A rolling restart under a live stream: `posefair stream --realtime` runs on server A (the
+// only one up when it starts); B comes up, A gets SIGTERM. A's stream ends with UNAVAILABLE
+// after every frame it read came back, and the CLI reconnects (to B) from the first frame not
+// back: it exits 0 and writes every frame once, at its own timestamp.
+TEST(LoadBalancingTest, ALiveStreamMovesToAnotherServerWhenItsServerStops) {
+  ServerProcess a(POSEFAIR_SERVER);
+  ASSERT_GT(a.port(), 0);
+  const int b_port = FreePort();
+  ASSERT_GT(b_port, 0);
+  const std::string scratch = ::testing::TempDir() + "/posefair_lb_" + std::to_string(getpid());
+  const std::string in = scratch + "_in.txt", out = scratch + "_out.txt", err = scratch + "_err.txt";
+  {
+    std::ofstream file(in);
+    for (int k = 0; k < 300; ++k) {  // 3 s at 100 Hz
+      const double t = 0.01 * k;
+      file << 50 + t << " " << std::sin(t) << " 0.5 1 0 0 " << std::sin(t / 2) << " "
+           << std::cos(t / 2) << "\n";
+    }
+  }
+  const std::string target = "ipv4:" + a.address() + ",127.0.0.1:" + std::to_string(b_port);
+  int exit_code = -1;
+  std::thread cli([&] {
+    const std::string command = std::string(POSEFAIR_CLI) + " stream " + in + " -o " + out +
+                                " --realtime --server " + target + " 2>" + err;
+    exit_code = WEXITSTATUS(std::system(command.c_str()));
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ServerProcess b(POSEFAIR_SERVER, {"--listen=127.0.0.1:" + std::to_string(b_port)});
+  ASSERT_EQ(b.port(), b_port);
+  // The channel retries a refused address with backoff (1 s, then more): give it time to see B.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  a.Signal(SIGTERM);
+  EXPECT_EQ(a.Wait(), 0);
+  cli.join();
+  std::stringstream cli_err;
+  cli_err << std::ifstream(err).rdbuf();
+  ASSERT_EQ(exit_code, 0) << cli_err.str();
+  EXPECT_NE(cli_err.str().find("reconnecting"), std::string::npos) << cli_err.str();
+  EXPECT_NE(a.log().find("SmoothStream"), std::string::npos) << "the stream started on A";
+  // B logs a call as it ends, just after the client has its status.
+  const auto t0 = std::chrono::steady_clock::now();
+  while (b.log_so_far().find("SmoothStream") == std::string::npos &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_NE(b.log_so_far().find("SmoothStream"), std::string::npos) << "and went on on B";
+  const Curve got = LoadTum(out);
+  ASSERT_EQ(got.frames(), 300u);
+  for (size_t k = 0; k < got.frames(); ++k) EXPECT_NEAR(got.time[k], 50 + 0.01 * k, 1e-9);
 }
 
 }  // namespace

@@ -245,8 +245,19 @@ absl::Status FixedLagSmoother::Solve() {
       std::copy_n(instants_[i].q.data(), 4, &x[4 * (b + i)]);
     }
     if (solvable) {
+      // The window starts warm, its gradient already near zero when the data are clean (an
+      // animation curve, a rig at rest): relative to that no tolerance can be met, and every
+      // solve ran to max_iterations (10x the work). The gradient's rounding floor scales with
+      // beta / h^4 (measured: 1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz, 1e-15 at 33 Hz); stop
+      // there, with a margin of ~6 over the largest seen.
+      SolverControl warm = control;
+      const double h = tl.MedianStep();
+      if (h > 0) {
+        warm.gradient_floor = 64 * std::numeric_limits<double>::epsilon() *
+                              std::sqrt(static_cast<double>(m)) * (1 + *beta_ / (h * h * h * h));
+      }
       absl::StatusOr<SolverReport> r =
-          FairOrientationInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x));
+          FairOrientationInstants(problem, fixed, Method::kExact, warm, absl::MakeSpan(x));
       if (!r.ok()) return r.status();
       iterations = r->iterations;
     }

@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_CORE_SOLVER_REPORT_H_
 #define POSEFAIR_CORE_SOLVER_REPORT_H_
 
+#include <algorithm>
 #include <functional>
 
 #include "absl/status/statusor.h"
@@ -22,6 +23,10 @@ struct SolverControl {
   // rounds of adaptive_fairing.h) begins with a gradient already near zero, relative to which
   // the tolerance would ask for more than double precision holds.
   double gradient_scale = 0;
+  // Also stop (converged) once |grad| <= this: the rounding floor of the gradient, for a warm
+  // start whose gradient at the start is already near it (the fixed-lag window on clean data),
+  // where no relative rule can be met. Default 0: off.
+  double gradient_floor = 0;
 };
 
 struct SolverReport {
@@ -39,7 +44,7 @@ struct SolverReport {
 inline absl::StatusOr<bool> ShouldStop(const SolverControl& control, SolverReport& report) {
   const double scale =
       control.gradient_scale > 0 ? control.gradient_scale : report.initial_gradient_norm;
-  if (report.gradient_norm <= control.tolerance * scale ||
+  if (report.gradient_norm <= std::max(control.tolerance * scale, control.gradient_floor) ||
       report.end.objective <= control.target_objective) {
     report.converged = true;
     return true;

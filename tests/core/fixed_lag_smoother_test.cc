@@ -371,6 +371,34 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
   }
 }
 
+// Clean data (an animation curve): the warm window starts at the gradient's rounding floor,
+// where no relative tolerance can be met; it stops there after a step or two instead of
+// running every solve to max_iterations (100: 10x the work), and the output is the same.
+TEST(FixedLagSmootherTest, CleanDataStopsAtTheRoundingFloor) {
+  Curve clean;  // a turn at a constant rate while swaying: nothing for the energy to remove
+  for (int k = 0; k < 300; ++k) {
+    const double t = 0.01 * k;
+    clean.time.push_back(t);
+    for (double v : {std::sin(t), 0.5, 1.0}) clean.position.push_back(v);
+    for (double v : {std::cos(t / 2), 0.0, 0.0, std::sin(t / 2)}) clean.orientation.push_back(v);
+  }
+  for (const double cutoff : {2.0, 6.0}) {
+    FixedLagOptions o;
+    o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = cutoff;
+    auto s = Make(o);
+    const Curve out = RunStream(*s, clean);
+    const StreamCounters& c = s->counters();
+    EXPECT_LE(c.iterations, 3 * c.solves) << cutoff << " Hz";
+    // Against the same stream solved with ten times the iterations allowed and a tolerance
+    // only reachable from a cold start: it can differ by rounding only.
+    o.smoothing.max_iterations = 1000;
+    auto reference = Make(o);
+    const Curve tight = RunStream(*reference, clean);
+    EXPECT_LT(AngleRms(out, tight), 1e-9) << cutoff << " Hz";
+    EXPECT_LT(PositionRmse(out, tight), 1e-12) << cutoff << " Hz";
+  }
+}
+
 // A very stiff weight wants seconds of free past: it keeps the bounded past and every frame
 // (the stream fuzzer found one whose cutoff was 0 and the past infinite: a replayed input).
 TEST(FixedLagSmootherTest, AVeryStiffWeightKeepsTheBoundedPast) {

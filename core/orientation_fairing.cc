@@ -163,11 +163,15 @@ absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& pr
   // rounding noise grows like sqrt(m) eps |G|; near the optimum of a long track the true
   // decrease is far below that (at m = 1e6 a step that cuts the gradient 1e4-fold changes G by
   // 1e-14 of 140). Within the noise, the gradient decides: it is computed term by term and
-  // stays meaningful.
+  // stays meaningful. Each residual r (a log of nearly equal unit quaternions) is itself
+  // rounded by ~eps absolutely, so r^2 by ~2 eps |r|: on clean data (G ~ 1e-7) that, summed to
+  // 2 eps sqrt(m G), is the larger noise, and without it a step that cut the gradient
+  // 1e4-fold was refused for raising G by 3e-21, and the solve stalled at max_iterations.
   SolverReport report;
   auto better = [&](const ObjectiveTerms& t, double gradient_norm) {
+    const double g = std::abs(report.end.objective), mm = static_cast<double>(m);
     const double noise = 16 * std::numeric_limits<double>::epsilon() *
-                         std::abs(report.end.objective) * std::sqrt(static_cast<double>(m));
+                         (g * std::sqrt(mm) + 2 * std::sqrt(mm * g));
     return std::isfinite(t.objective) &&
            (t.objective <= report.end.objective ||
             (t.objective <= report.end.objective + noise &&

@@ -382,7 +382,7 @@ TEST(FixedLagSmootherTest, CleanDataStopsAtTheRoundingFloor) {
     for (double v : {std::sin(t), 0.5, 1.0}) clean.position.push_back(v);
     for (double v : {std::cos(t / 2), 0.0, 0.0, std::sin(t / 2)}) clean.orientation.push_back(v);
   }
-  for (const double cutoff : {2.0, 6.0}) {
+  for (const double cutoff : {2.0, 6.0, 15.0}) {
     FixedLagOptions o;
     o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = cutoff;
     auto s = Make(o);

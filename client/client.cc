@@ -44,6 +44,16 @@ absl::StatusOr<std::string> ReadText(const std::string& path) {
 
 }  // namespace
 
+bool ServerWentAway(const absl::Status& status) {
+  return status.code() == absl::StatusCode::kUnavailable ||
+         status.code() == absl::StatusCode::kCancelled;
+}
+
+absl::Duration GoneBackoff(int attempt) {
+  return std::min(absl::Milliseconds(100) * (int64_t{1} << std::min(attempt - 1, 4)),
+                  absl::Seconds(1));
+}
+
 const char* ServiceConfigJson() {
   // Retries: up to 5 attempts, backing off 0.1 s, 0.2 s, 0.4 s, 0.8 s (jittered by gRPC).
   // UNAVAILABLE: a draining or lost server. CANCELLED: gRPC 1.51 ends calls that reach a
@@ -147,17 +157,14 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunked(const std::vector<v1::T
   // (UNAVAILABLE: draining or lost; CANCELLED: shut down before a handler saw the call) kept
   // nothing of the upload, and the call is a pure function of it, so it is sent again whole.
   const auto deadline = std::chrono::system_clock::now() + absl::ToChronoMilliseconds(timeout);
-  absl::Duration backoff = absl::Milliseconds(100);
   for (int attempt = 1;; ++attempt) {
     absl::StatusOr<v1::SmoothResponse> r = SmoothChunkedOnce(tracks, options, deadline);
-    const absl::StatusCode code = r.status().code();
-    const bool retryable = code == absl::StatusCode::kUnavailable || code == absl::StatusCode::kCancelled;
-    if (r.ok() || !retryable || attempt == kChunkedAttempts ||
+    const absl::Duration backoff = GoneBackoff(attempt);
+    if (r.ok() || !ServerWentAway(r.status()) || attempt == kGoneAttempts ||
         std::chrono::system_clock::now() + absl::ToChronoMilliseconds(backoff) >= deadline) {
       return r;
     }
     absl::SleepFor(backoff);
-    backoff = std::min(2 * backoff, absl::Seconds(1));
   }
 }
 

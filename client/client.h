@@ -23,8 +23,8 @@ class Client {
   // `max_message_bytes`, in one chunked call (SmoothChunked); either way the response has the
   // tracks in request order with every input frame. gRPC errors come back as absl statuses with
   // the same code and message. A chunked call that fails because the server went away
-  // (UNAVAILABLE, CANCELLED) is sent again whole, up to kChunkedAttempts times within
-  // `timeout`, backing off as the channel's retries of Smooth do.
+  // (ServerWentAway) is sent again whole, up to kGoneAttempts times within `timeout`,
+  // backing off as the channel's retries of Smooth do.
   absl::StatusOr<v1::SmoothResponse> Smooth(const std::vector<v1::Track>& tracks,
                                             const v1::SmoothingOptions& options,
                                             absl::Duration timeout = absl::Minutes(10));
@@ -33,8 +33,6 @@ class Client {
   void set_max_message_bytes(size_t bytes) { max_message_bytes_ = bytes; }
 
  private:
-  static constexpr int kChunkedAttempts = 5;
-
   absl::StatusOr<v1::SmoothResponse> SmoothChunked(const std::vector<v1::Track>& tracks,
                                                    const v1::SmoothingOptions& options,
                                                    absl::Duration timeout);
@@ -46,6 +44,16 @@ class Client {
   std::string auth_token_;
   size_t max_message_bytes_ = 3u << 20;  // margin under 4 MiB for framing
 };
+
+// Whether a call failed because its server went away: UNAVAILABLE (draining, or the connection
+// lost) or CANCELLED (gRPC 1.51 gives that to calls that reach a server as it shuts down,
+// grpc/grpc#41785). Such a call may be made again, elsewhere: Client makes a chunked call up
+// to kGoneAttempts times in all, `posefair stream` reopens a stream up to kGoneAttempts times,
+// each pausing GoneBackoff(k) after the k-th failure.
+bool ServerWentAway(const absl::Status& status);
+inline constexpr int kGoneAttempts = 5;
+// 0.1 s, 0.2 s, 0.4 s, 0.8 s, then 1 s: the channel's retry policy for Smooth.
+absl::Duration GoneBackoff(int attempt);
 
 // A channel to `target`, any gRPC target URI ("host:port", "dns:///host:port", or a list
 // "ipv4:10.0.0.1:50051,10.0.0.2:50051"). Calls are balanced over every address the target

@@ -443,9 +443,7 @@ int StreamCommand(const Args& a) {
   // it read came back, or the connection lost; CANCELLED: shut down) is opened again, on
   // another replica when the target has several, from the first frame not back: every frame
   // comes back once. The new stream's window starts afresh there.
-  constexpr int kReconnects = 5;
-  absl::Duration backoff = absl::Milliseconds(100);
-  for (int reconnects = 0;; ++reconnects) {
+  for (int attempt = 1;; ++attempt) {
     absl::StatusOr<std::unique_ptr<LiveStream>> stream =
         LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
           for (const v1::Track& t : r.frames()) {
@@ -477,17 +475,14 @@ int StreamCommand(const Args& a) {
     }
     const absl::Status status = (*stream)->Finish();
     if (status.ok()) break;
-    const bool gone = status.code() == absl::StatusCode::kUnavailable ||
-                      status.code() == absl::StatusCode::kCancelled;
-    if (!gone || received >= n || reconnects == kReconnects) {
+    if (!ServerWentAway(status) || received >= n || attempt > kGoneAttempts) {
       return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
                                status.message()));
     }
     std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
                  absl::StatusCodeToString(status.code()).c_str(), received,
                  std::string(status.message()).c_str());
-    absl::SleepFor(backoff);
-    backoff = std::min(2 * backoff, absl::Seconds(1));
+    absl::SleepFor(GoneBackoff(attempt));
   }
   if (received != n || !times_match) {
     return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n,

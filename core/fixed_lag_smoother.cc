@@ -22,11 +22,6 @@ namespace {
 // Eq. (22)/(23) couple three consecutive instants, so two fixed ones carry all the past.
 constexpr size_t kBoundaryInstants = 2;
 
-// Slack on "a frame lag later": timestamps k / rate differ from k h in the last bits, and epoch
-// seconds in a double resolve only 0.24 us, so an exact comparison would now and then hold a
-// frame one more frame period.
-constexpr double kTimeSlack = 1e-6;
-
 absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
 }
@@ -137,9 +132,9 @@ bool FixedLagSmoother::EmissionDue() const {
   const double span = instants_.back().time - first.time;
   const size_t unsent = frames_.size() - emitted_frames_;
   const int64_t after = static_cast<int64_t>(unsent) - first.frames;
-  const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kTimeSlack) ||
+  const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
                       unsent > static_cast<size_t>(options_.max_pending_frames);
-  const bool lagged = span >= options_.lag_seconds - kTimeSlack && after >= options_.lag_frames;
+  const bool lagged = span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
   return forced || (lagged && observed_);
 }

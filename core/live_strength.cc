@@ -15,10 +15,6 @@
 namespace posefair {
 namespace {
 
-// As the fixed-lag smoother's "a frame lag later": stream times k / rate are compared with a
-// slack, or a due time would now and then slip by a frame.
-constexpr double kTimeSlack = 1e-6;
-
 // What a batch request in automatic mode with least squares (and the default gap split)
 // chooses on `frames`; nullopt when there are too few to judge.
 absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
@@ -98,7 +94,7 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
   if (history_.empty()) return std::nullopt;
   const double now = history_.back().time;
   std::optional<LiveChoice> effective;
-  if (running_ && now >= running_->effective_at - kTimeSlack) {
+  if (running_ && now >= running_->effective_at - kStreamTimeSlack) {
     // The stream's own cancellation is checked here: the wait is at most one batch solve.
     if (smoothing_.cancelled && smoothing_.cancelled()) {
       return absl::CancelledError("smoothing cancelled");
@@ -108,7 +104,7 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     if (!result.ok()) return result.status();
     effective = *result;
   }
-  if (next_start_ && now >= *next_start_ - kTimeSlack) {
+  if (next_start_ && now >= *next_start_ - kStreamTimeSlack) {
     next_start_ = now + kLiveTuneEverySeconds;
     running_ = std::make_unique<Choice>();
     running_->effective_at = now + kLiveTuneApplySeconds;

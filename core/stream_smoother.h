@@ -13,6 +13,11 @@
 
 namespace posefair {
 
+// Slack on comparisons of stream times ("a frame lag later", "a choice is due"): timestamps
+// k / rate differ from k h in the last bits, and epoch seconds in a double resolve only
+// 0.24 us, so an exact comparison would now and then hold a frame one more frame period.
+inline constexpr double kStreamTimeSlack = 1e-6;
+
 // One measured frame of a live track, and one smoothed frame coming back. `time` is the
 // frame's own timestamp, which the output keeps.
 struct StreamFrame {

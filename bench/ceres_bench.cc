@@ -10,8 +10,8 @@
 #include "ceres/ceres.h"
 #include "ceres/manifold.h"
 #include "ceres/rotation.h"
-#include "core/quaternion.h"
-#include "core/smoother.h"
+#include "core/numerics/quaternion.h"
+#include "core/batch/smoother.h"
 
 namespace posefair {
 namespace {

@@ -12,12 +12,12 @@
 #include <string>
 #include <vector>
 
-#include "core/gradient_descent.h"
-#include "core/initial_guess.h"
-#include "core/position_fairing.h"
-#include "core/quaternion.h"
-#include "core/smoother.h"
-#include "core/timeline.h"
+#include "core/batch/internal/gradient_descent.h"
+#include "core/batch/internal/initial_guess.h"
+#include "core/batch/internal/position_fairing.h"
+#include "core/numerics/quaternion.h"
+#include "core/batch/smoother.h"
+#include "core/numerics/internal/timeline.h"
 
 // Peak heap use beyond a baseline: every allocation goes through these.
 namespace {

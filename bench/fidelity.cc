@@ -9,9 +9,9 @@
 #include "absl/status/status.h"
 
 #include "client/trajectory_file.h"
-#include "core/cutoff.h"
-#include "core/quaternion.h"
-#include "core/smoother.h"
+#include "core/numerics/cutoff.h"
+#include "core/numerics/quaternion.h"
+#include "core/batch/smoother.h"
 
 namespace posefair::fidelity {
 namespace {

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/options.h"
-#include "core/summary.h"
-#include "core/track.h"
+#include "core/batch/options.h"
+#include "core/batch/summary.h"
+#include "core/batch/track.h"
 
 namespace posefair::fidelity {
 

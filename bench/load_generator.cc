@@ -24,7 +24,7 @@
 #include "absl/flags/parse.h"
 #include "client/client.h"
 #include "client/live_stream.h"
-#include "core/quaternion.h"
+#include "core/numerics/quaternion.h"
 #include "grpcpp/grpcpp.h"
 #include "tests/support/server_process.h"
 

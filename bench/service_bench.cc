@@ -11,8 +11,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/quaternion.h"
-#include "core/smoother.h"
+#include "core/numerics/quaternion.h"
+#include "core/batch/smoother.h"
 #include "grpcpp/grpcpp.h"
 #include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"

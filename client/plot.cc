@@ -16,7 +16,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
-#include "core/quaternion.h"
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 namespace {

@@ -17,12 +17,12 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "client/client.h"
 #include "client/live_stream.h"
 #include "client/plot.h"
 #include "client/trajectory_file.h"
-#include "core/robust_loss.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -169,6 +169,13 @@ std::string Basename(const std::string& path) {
   return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
+// "CONVERGENCE", or the reason and its one-line message when the solve stopped otherwise.
+std::string Termination(const v1::CurveDiagnostics& c) {
+  const std::string name(absl::StripPrefix(v1::Termination_Name(c.termination()), "TERMINATION_"));
+  if (c.termination() == v1::TERMINATION_CONVERGENCE) return name;
+  return absl::StrCat(name, " (", c.termination_message(), ")");
+}
+
 void PrintSummary(const v1::TrackDiagnostics& d) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   std::fprintf(stderr, "%s: %lld frames (%lld instants), %d input sign flips, %.1f ms\n",
@@ -201,18 +208,19 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
     const v1::CurveDiagnostics& c = d.position();
     std::fprintf(stderr,
                  "  position:    cutoff %.2f Hz %s; correction rms %.3f mm, max %.3f mm, energy "
-                 "%.4g -> %.4g\n",
+                 "%.4g -> %.4g, %s\n",
                  c.cutoff_hz(), how(c, 1e3, "mm").c_str(), c.rms_correction() * 1e3,
-                 c.max_correction() * 1e3, c.energy_before(), c.energy_after());
+                 c.max_correction() * 1e3, c.energy_before(), c.energy_after(),
+                 Termination(c).c_str());
   }
   if (d.has_orientation()) {
     const v1::CurveDiagnostics& c = d.orientation();
     std::fprintf(stderr,
                  "  orientation: cutoff %.2f Hz %s; correction rms %.3f deg, max %.3f deg, energy "
-                 "%.4g -> %.4g, %d iterations, converged %s\n",
+                 "%.4g -> %.4g, %d iterations, converged %s, %s\n",
                  c.cutoff_hz(), how(c, kDeg, "deg").c_str(), c.rms_correction() * kDeg,
                  c.max_correction() * kDeg, c.energy_before(), c.energy_after(), c.iterations(),
-                 c.converged() ? "yes" : "NO");
+                 c.converged() ? "yes" : "NO", Termination(c).c_str());
   }
 }
 
@@ -315,14 +323,6 @@ int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<cons
   return 0;
 }
 
-// The correction beyond which the loss halved a frame's weight (robust_loss.h): the frames the
-// diagnostics count as outliers, recognised again from the output for the plot.
-double OutlierThreshold(const v1::CurveDiagnostics& c) {
-  if (c.robust_loss() == v1::ROBUST_LOSS_HUBER) return 2 * kHuberThreshold * c.robust_scale();
-  if (c.robust_loss() == v1::ROBUST_LOSS_CAUCHY) return kCauchyThreshold * c.robust_scale();
-  return 0;
-}
-
 int SmoothCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
@@ -379,8 +379,8 @@ int SmoothCommand(const Args& a) {
     p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
     p.orientation_in = trajectory->orientation;
     p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
-    p.position_outlier_threshold = OutlierThreshold(d.position());
-    p.orientation_outlier_threshold = OutlierThreshold(d.orientation());
+    p.position_outlier_threshold = d.position().outlier_threshold();
+    p.orientation_outlier_threshold = d.orientation().outlier_threshold();
     p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
     if (absl::Status s = WritePlot(*plot, p); !s.ok()) return Fail(std::string(s.message()));
     std::fprintf(stderr, "plot written to %s\n", plot->c_str());

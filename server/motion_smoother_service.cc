@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "server/call_support.h"
 #include "server/smooth_stream_reactor.h"
 #include "server/track_codec.h"

@@ -5,8 +5,8 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
-#include "core/fixed_lag_smoother.h"
-#include "core/one_euro_filter.h"
+#include "core/live/fixed_lag_smoother.h"
+#include "core/live/one_euro_filter.h"
 #include "server/track_codec.h"
 
 namespace posefair {

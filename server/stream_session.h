@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/stream_smoother.h"
+#include "core/live/stream_smoother.h"
 #include "posefair/v1/posefair.pb.h"
 
 namespace posefair {

@@ -30,6 +30,20 @@ v1::RobustLoss ToProto(RobustLoss loss) {
   return v1::ROBUST_LOSS_DEFAULT;
 }
 
+v1::Termination ToProto(TerminationType t) {
+  switch (t) {
+    case TerminationType::kConvergence:
+      return v1::TERMINATION_CONVERGENCE;
+    case TerminationType::kMaxIterations:
+      return v1::TERMINATION_MAX_ITERATIONS;
+    case TerminationType::kNoProgress:
+      return v1::TERMINATION_NO_PROGRESS;
+    case TerminationType::kCancelled:
+      return v1::TERMINATION_CANCELLED;
+  }
+  return v1::TERMINATION_UNSPECIFIED;
+}
+
 void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_distance(c.distance);
   d->set_energy_before(c.energy_before);
@@ -50,6 +64,9 @@ void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_outliers(c.outliers);
   for (int64_t k : c.first_outliers) d->add_first_outliers(k);
   d->set_rounds(c.rounds);
+  d->set_termination(ToProto(c.termination));
+  d->set_termination_message(c.termination_message);
+  d->set_outlier_threshold(c.outlier_threshold);
 }
 
 }  // namespace

@@ -4,9 +4,9 @@
 #define POSEFAIR_SERVER_TRACK_CODEC_H_
 
 #include "absl/status/statusor.h"
-#include "core/options.h"
-#include "core/summary.h"
-#include "core/track.h"
+#include "core/batch/options.h"
+#include "core/batch/summary.h"
+#include "core/batch/track.h"
 #include "posefair/v1/posefair.pb.h"
 
 namespace posefair {

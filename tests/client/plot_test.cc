@@ -44,7 +44,7 @@ class PlotTest : public ::testing::Test {
     in_.position[3 * 1000] += 0.05;  // a glitch to mark
     out_ = Smooth(in_, SmoothingOptions(), &summary_);
     plot_ = PlotOf("freiburg1_xyz", in_, out_);
-    plot_.position_outlier_threshold = 2 * kHuberThreshold * summary_.position.robust_scale;
+    plot_.position_outlier_threshold = summary_.position.outlier_threshold;
     dir_ = ::testing::TempDir();
   }
   Curve in_, out_;

@@ -1,12 +1,12 @@
 // The default mode through SmoothTrack: GCV strength and Huber loss are what a request without
 // weights gets, a glitch does not drag its neighbours, robustness is nearly free on clean data,
 // named weights keep the paper's least squares, and long gaps split the track.
-#include "core/adaptive_fairing.h"
+#include "core/batch/internal/adaptive_fairing.h"
 
 #include <cmath>
 #include <cstdio>
 
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"

@@ -1,6 +1,6 @@
 // Band LDL^T against dense Eigen solves, the uniform (steady-row) factor against the general
 // one, and the refusal of matrices that are not positive definite.
-#include "core/banded.h"
+#include "core/numerics/internal/banded.h"
 
 #include <random>
 

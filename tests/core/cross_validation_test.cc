@@ -1,14 +1,14 @@
 // GCV against dense algebra: the selected-inverse trace is the hat matrix's, the score is
 // N RSS / (N - T)^2, and the search finds the minimum over a fine grid; on noisy data the
 // chosen weight's error is close to the best weight's.
-#include "core/cross_validation.h"
+#include "core/batch/internal/cross_validation.h"
 
 #include <cmath>
 #include <random>
 #include <vector>
 
 #include "Eigen/Dense"
-#include "core/energy_band.h"
+#include "core/numerics/internal/energy_band.h"
 #include "gtest/gtest.h"
 
 namespace posefair {

@@ -1,10 +1,11 @@
 // The cutoff convention of method.md: gain 1/2 at the cutoff, checked on the formula and on
 // sinusoids through the real solvers, for positions and orientations.
-#include "core/cutoff.h"
+#include "core/numerics/cutoff.h"
+#include "core/batch/internal/smoothing_weight.h"
 
 #include <cmath>
 
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
 

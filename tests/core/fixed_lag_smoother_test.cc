@@ -1,7 +1,7 @@
 // Fixed-lag fairing: exactly-once emission after the lag, optimality of each window with the
 // emitted frames as boundary conditions (against the naive reference objective), the batch
 // result as the long-lag limit, edge cases of live input, and quality on real data.
-#include "core/fixed_lag_smoother.h"
+#include "core/live/fixed_lag_smoother.h"
 
 #include <cmath>
 #include <memory>

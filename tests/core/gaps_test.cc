@@ -1,6 +1,6 @@
 // SplitAtGaps: pieces end at observed instants around gaps longer than the limit, shorter gaps
 // stay inside a piece, and every instant is in exactly one piece or held at the nearer end.
-#include "core/gaps.h"
+#include "core/batch/internal/gaps.h"
 
 #include <set>
 

@@ -1,6 +1,6 @@
 // Live automatic strength on its own: frames taken as missing do not reach the choice, too few
 // frames give no choice, and the stream's cancellation and end stop a choice under way.
-#include "core/live_strength.h"
+#include "core/live/internal/live_strength.h"
 
 #include <cmath>
 #include <limits>

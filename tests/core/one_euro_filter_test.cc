@@ -1,6 +1,6 @@
 // The 1-euro filter: its closed form at speed coefficient 0, rest and geodesic invariants on
 // the sphere, sign-flip invariance, zero lag, the edges of live input, and real data.
-#include "core/one_euro_filter.h"
+#include "core/live/one_euro_filter.h"
 
 #include <cmath>
 #include <memory>

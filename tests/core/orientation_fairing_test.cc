@@ -1,12 +1,12 @@
 // Eq. (23) by Riemannian Gauss-Newton: optimality against an independent objective with
 // finite differences over right perturbations, agreement with the paper's gradient descent,
 // invariances, limits, numerics at 1e-9 rad and near pi, gaps, repeated times and signs.
-#include "core/orientation_fairing.h"
+#include "core/batch/internal/orientation_fairing.h"
 
 #include <cmath>
 #include <random>
 
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "gtest/gtest.h"
 #include "tests/support/reference_objective.h"
 #include "tests/support/test_support.h"

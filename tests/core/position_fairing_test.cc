@@ -1,12 +1,12 @@
 // Eq. (22) solved exactly: optimality against an independent objective, agreement with the
 // paper's gradient descent, invariances, limits, non-uniform steps, gaps and repeated times.
-#include "core/position_fairing.h"
+#include "core/batch/internal/position_fairing.h"
 
 #include <cmath>
 #include <random>
 
-#include "core/smoother.h"
-#include "core/timeline.h"
+#include "core/batch/smoother.h"
+#include "core/numerics/internal/timeline.h"
 #include "gtest/gtest.h"
 #include "tests/support/reference_objective.h"
 #include "tests/support/test_support.h"

@@ -1,6 +1,6 @@
 // exp/log, Jacobians and sign conventions of core/quaternion, including the small-angle and
 // near-pi cases that the series and the w >= 0 convention exist for.
-#include "core/quaternion.h"
+#include "core/numerics/quaternion.h"
 
 #include <cmath>
 #include <random>

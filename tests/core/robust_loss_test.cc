@@ -1,6 +1,6 @@
 // The robust scale recovers the noise's sigma from residual lengths (also with outliers and a
 // fit's share removed), and the Huber and Cauchy factors are psi(r) / r with outliers listed.
-#include "core/robust_loss.h"
+#include "core/batch/internal/robust_loss.h"
 
 #include <cmath>
 #include <random>

@@ -1,6 +1,6 @@
 // The core entry point end to end: real motion-capture data, short and one-curve tracks, the
 // summary's figures, cancellation, and every file in ../shared/data as it is.
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 
 #include <atomic>
 #include <cmath>

@@ -1,10 +1,10 @@
 // Every input rule: InvalidArgument naming the frame index and the field, and never a crash.
-#include "core/validation.h"
+#include "core/batch/internal/validation.h"
 
 #include <cmath>
 #include <limits>
 
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"

@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "posefair/v1/posefair.pb.h"
 #include "server/track_codec.h"
 

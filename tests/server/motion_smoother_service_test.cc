@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "client/client.h"
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"

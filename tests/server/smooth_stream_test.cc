@@ -9,9 +9,9 @@
 #include <thread>
 
 #include "client/live_stream.h"
-#include "core/cutoff.h"
-#include "core/fixed_lag_smoother.h"
-#include "core/one_euro_filter.h"
+#include "core/numerics/cutoff.h"
+#include "core/live/fixed_lag_smoother.h"
+#include "core/live/one_euro_filter.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "client/trajectory_file.h"
-#include "core/smoother.h"
+#include "core/batch/smoother.h"
 #include "gtest/gtest.h"
 
 namespace posefair::testing {

@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include "core/options.h"
-#include "core/quaternion.h"
-#include "core/stream_smoother.h"
-#include "core/summary.h"
-#include "core/track.h"
+#include "core/batch/options.h"
+#include "core/numerics/quaternion.h"
+#include "core/live/stream_smoother.h"
+#include "core/batch/summary.h"
+#include "core/batch/track.h"
 
 namespace posefair::testing {
 

@@ -1,0 +1,113 @@
+// The GCV score from one banded factorisation per trial weight, and its minimisation in
+// log lambda.
+#include "core/batch/internal/cross_validation.h"
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "core/numerics/internal/energy_band.h"
+
+namespace posefair {
+
+absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
+  const Timeline& tl = *p.timeline;
+  const int64_t m = tl.size();
+  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, lambda);
+  if (!factor.ok()) return factor.status();
+  std::vector<double> fit(3 * m, 0.0), total(m, 0.0);
+  GcvPoint point;
+  point.lambda = lambda;
+  for (int64_t j = 0; j < m; ++j) {
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      const double w = p.weight.empty() ? 1.0 : p.weight[k];
+      if (w == 0) continue;
+      total[j] += w;
+      point.observations += 3;
+      for (int d = 0; d < 3; ++d) fit[3 * j + d] += w * p.y[3 * k + d];
+    }
+    if (!p.offset.empty()) {
+      for (int d = 0; d < 3; ++d) fit[3 * j + d] -= lambda * p.offset[3 * j + d];
+    }
+  }
+  factor->Solve<3>(fit.data(), 3);
+  for (int64_t j = 0; j < m; ++j) {
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      const double w = p.weight.empty() ? 1.0 : p.weight[k];
+      if (w == 0) continue;
+      for (int d = 0; d < 3; ++d) {
+        const double r = p.y[3 * k + d] - fit[3 * j + d];
+        point.rss += w * r * r;
+      }
+    }
+  }
+  // Reuse `fit` for the inverse's diagonal.
+  fit.resize(m);
+  factor->InverseDiagonal(absl::MakeSpan(fit));
+  for (int64_t j = 0; j < m; ++j) point.trace += 3 * total[j] * fit[j];
+  const double dof = point.observations - point.trace;
+  point.score = dof > 0 ? point.observations * point.rss / (dof * dof)
+                        : std::numeric_limits<double>::infinity();
+  return point;
+}
+
+absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& s) {
+  if (!(s.lambda_min > 0) || !(s.lambda_max >= s.lambda_min) || s.grid_points < 2) {
+    return absl::InvalidArgumentError("GCV search needs 0 < lambda_min <= lambda_max");
+  }
+  const double lo = std::log(s.lambda_min), hi = std::log(s.lambda_max);
+  const double step = (hi - lo) / (s.grid_points - 1);
+  GcvPoint best;
+  best.score = std::numeric_limits<double>::infinity();
+  int best_index = 0;
+  auto trial = [&](double log_lambda) -> absl::StatusOr<GcvPoint> {
+    if (s.cancelled && s.cancelled()) return absl::CancelledError("smoothing cancelled");
+    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, std::exp(log_lambda));
+    if (!v.ok()) {
+      // At the stiffest weights of a long track W + lambda K is SPD only in exact arithmetic
+      // (rounding gave a negative pivot at 1e6 frames, 0.02 Hz): such a weight is no choice.
+      GcvPoint refused;
+      refused.lambda = std::exp(log_lambda);
+      refused.score = std::numeric_limits<double>::infinity();
+      return refused;
+    }
+    if (v->score < best.score) best = *v;
+    return v;
+  };
+  for (int i = 0; i < s.grid_points; ++i) {
+    absl::StatusOr<GcvPoint> v = trial(lo + i * step);
+    if (!v.ok()) return v.status();
+    if (v->score <= best.score) best_index = i;
+  }
+  // Golden section between the grid neighbours of the best point.
+  double a = lo + std::max(0, best_index - 1) * step;
+  double b = lo + std::min(s.grid_points - 1, best_index + 1) * step;
+  const double ratio = (std::sqrt(5.0) - 1) / 2;
+  double c = b - ratio * (b - a), d = a + ratio * (b - a);
+  absl::StatusOr<GcvPoint> fc = trial(c), fd = trial(d);
+  for (int i = 0; i < s.refinements; ++i) {
+    if (!fc.ok()) return fc.status();
+    if (!fd.ok()) return fd.status();
+    if (fc->score < fd->score) {
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - ratio * (b - a);
+      fc = trial(c);
+    } else {
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + ratio * (b - a);
+      fd = trial(d);
+    }
+  }
+  if (!fc.ok()) return fc.status();
+  if (!fd.ok()) return fd.status();
+  if (!std::isfinite(best.score)) {
+    return absl::FailedPreconditionError("no smoothing weight could be factored for GCV");
+  }
+  return best;
+}
+
+}  // namespace posefair

@@ -1,0 +1,364 @@
+// Levenberg-Marquardt on SO(3)^m: the step solves (H + lambda diag H) w = -grad with H the
+// Gauss-Newton band from orientation_objective, then x_j <- x_j exp(w_j). Each iteration is two
+// streaming passes: assemble + factor + forward-substitute, then back-substitute + update;
+// cheap model steps come first and chord steps reuse the factor once it has done its job.
+#include "core/batch/internal/orientation_fairing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <vector>
+
+#include "core/numerics/internal/banded.h"
+#include "core/numerics/internal/energy_band.h"
+#include "core/numerics/internal/large_buffer.h"
+#include "core/numerics/quaternion.h"
+#include "absl/strings/str_format.h"
+
+namespace posefair {
+namespace {
+
+// Damping schedule: pure Gauss-Newton steps while they are accepted (they converge in a handful
+// of iterations here), Marquardt damping of the diagonal when one is not.
+constexpr double kInitialDamping = 1e-4;
+constexpr double kDampingGrowth = 10;
+constexpr double kMaxDamping = 1e12;
+// A step that cut the gradient by this much or more earns the next one a kept factor: the
+// iterates then move so little that the old normal matrix is as good as a new one.
+constexpr double kChordRatio = 1e-3;
+// Model steps before the first factorisation (see SolveOrientationsExact).
+constexpr int kModelSteps = 2;
+// ... each of which must cut the gradient at least this much to be kept, and turn no instant
+// by more than this (radians).
+constexpr double kModelRatio = 0.1;
+constexpr double kMaxModelTurn = 0.5;
+
+// Polls SolverControl::cancelled for the sinks below, remembering once it fired.
+class Canceller {
+ public:
+  explicit Canceller(const std::function<bool()>& cancelled) : cancelled_(cancelled) {}
+  bool Poll() {
+    if (!fired_ && cancelled_ && cancelled_()) fired_ = true;
+    return fired_;
+  }
+  bool fired() const { return fired_; }
+
+ private:
+  const std::function<bool()>& cancelled_;
+  bool fired_ = false;
+};
+
+// Takes the rows as the objective's sweep produces them and factors them on the spot, so the
+// normal matrix is never stored unfactored nor read back (memory traffic dominates otherwise).
+// With refactor = false it keeps the factor it finds (a chord step: the normal matrix of an
+// earlier iterate, which is fine because only the gradient must be exact) and skips assembly.
+class FactoringSink : public OrientationRowSink {
+ public:
+  FactoringSink(absl::Span<const uint8_t> fixed, double lambda, bool refactor,
+                absl::Span<BlockBandRow> factor, absl::Span<double> y, Canceller& canceller)
+      : fixed_(fixed),
+        lambda_(lambda),
+        refactor_(refactor),
+        factor_(factor),
+        y_(y),
+        canceller_(canceller) {}
+
+  bool wants_normal() const override { return refactor_; }
+  bool Abandon() override { return canceller_.Poll(); }
+
+  void Row(int64_t j, const Vec3& grad, BlockBandRow& row) override {
+    Vec3 g = grad;
+    if (!fixed_.empty()) {
+      // Fixed instants: zero gradient and an identity row without coupling: zero step.
+      if (fixed_[j]) {
+        g.setZero();
+        row.diag.setIdentity();
+        row.sub1.setZero();
+        row.sub2.setZero();
+      }
+      if (j >= 1 && fixed_[j - 1]) row.sub1.setZero();
+      if (j >= 2 && fixed_[j - 2]) row.sub2.setZero();
+    }
+    grad_squared_ += g.squaredNorm();
+    if (failed_) return;
+    BlockBandRow& f = factor_[j];
+    if (refactor_) {
+      if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
+      f = row;
+      if (!FactorBlockRow(f, j >= 1 ? &factor_[j - 1] : nullptr,
+                          j >= 2 ? &factor_[j - 2] : nullptr)) {
+        failed_ = true;
+        return;
+      }
+    }
+    double* y = &y_[3 * j];
+    y[0] = -g[0];
+    y[1] = -g[1];
+    y[2] = -g[2];
+    ForwardSubstituteBlockRow(f, y, j >= 1 ? y - 3 : nullptr, j >= 2 ? y - 6 : nullptr);
+  }
+
+  double gradient_norm() const { return std::sqrt(grad_squared_); }
+  bool failed() const { return failed_; }
+
+ private:
+  absl::Span<const uint8_t> fixed_;
+  double lambda_;
+  bool refactor_;
+  absl::Span<BlockBandRow> factor_;
+  absl::Span<double> y_;
+  Canceller& canceller_;
+  double grad_squared_ = 0;
+  bool failed_ = false;
+};
+
+// Collects -grad into y and |grad|, without assembling the normal matrix.
+class GradientSink : public OrientationRowSink {
+ public:
+  GradientSink(absl::Span<double> y, Canceller& canceller) : y_(y), canceller_(canceller) {}
+  bool wants_normal() const override { return false; }
+  bool Abandon() override { return canceller_.Poll(); }
+  void Row(int64_t j, const Vec3& grad, BlockBandRow&) override {
+    for (int d = 0; d < 3; ++d) y_[3 * j + d] = -grad[d];
+    grad_squared_ += grad.squaredNorm();
+  }
+  double gradient_norm() const { return std::sqrt(grad_squared_); }
+
+ private:
+  absl::Span<double> y_;
+  Canceller& canceller_;
+  double grad_squared_ = 0;
+};
+
+// One Levenberg-Marquardt solve as named steps (the shape of Ceres' trust-region minimizer):
+// IterationZero, then ModelSteps, then per iteration ComputeStep, IsStepSuccessful, and
+// AcceptStep or RejectStep with IncreaseDamping. Class invariant: between steps, x is the
+// current point, report_.end and report_.gradient_norm are its G and |grad|, and current_
+// holds the factor and -grad of the next step at damping lambda_.
+class OrientationMinimizer {
+ public:
+  OrientationMinimizer(const OrientationProblem& problem, absl::Span<const uint8_t> fixed,
+                       const SolverControl& control, absl::Span<double> x)
+      : problem_(problem),
+        fixed_(fixed),
+        control_(control),
+        x_(x),
+        m_(problem.timeline->size()),
+        // Uninitialised on purpose (every entry is written before it is read): zero-filling
+        // these costs as much as an iteration on long tracks.
+        factor_storage_(m_),
+        y_storage_(3 * m_),
+        backup_storage_(4 * m_),
+        factor_(factor_storage_.span()),
+        y_(y_storage_.span()),
+        backup_(backup_storage_.span()),
+        canceller_(control.cancelled) {}
+
+  absl::StatusOr<SolverReport> Run() {
+    if (UsesModelSteps()) {
+      if (absl::Status s = ModelSteps(); !s.ok()) return s;
+      if (stopped_early_) return report_;
+    } else {
+      current_ = Sweep(lambda_);
+      report_.start = report_.end = current_.terms;
+      report_.gradient_norm = report_.initial_gradient_norm = current_.gradient_norm;
+    }
+    while (true) {
+      const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
+      if (!stop.ok()) return stop.status();
+      if (*stop) break;
+      ++report_.iterations;
+      bool accepted = false;
+      if (current_.factored) {
+        ComputeStep();
+        const double next_lambda = lambda_ > kInitialDamping ? lambda_ / kDampingGrowth : 0;
+        // Keep the factor while the last step cut the gradient well: a chord step then costs a
+        // gradient sweep, not an assembly and a factorisation.
+        const bool refactor = !(chord_ok_ && lambda_ == 0 && next_lambda == 0);
+        const SweepResult candidate = Sweep(next_lambda, refactor);
+        if (canceller_.fired()) return CancelledAfter(report_);
+        accepted = IsStepSuccessful(candidate);
+        if (accepted) {
+          AcceptStep(candidate, next_lambda);
+        } else {
+          RejectStep();
+        }
+      }
+      if (!accepted && !IncreaseDamping()) break;
+      if (canceller_.fired()) return CancelledAfter(report_);
+    }
+    return report_;
+  }
+
+ private:
+  struct SweepResult {
+    ObjectiveTerms terms;
+    double gradient_norm = 0;
+    bool factored = false;
+  };
+
+  // Assembles, factors and forward-substitutes at damping lambda (or only the latter with the
+  // kept factor when refactor is false).
+  SweepResult Sweep(double lambda, bool refactor = true) {
+    FactoringSink sink(fixed_, lambda, refactor, factor_, y_, canceller_);
+    const ObjectiveTerms t = SweepOrientation(problem_, x_, &sink);
+    return SweepResult{t, sink.gradient_norm(), !sink.failed()};
+  }
+
+  // -grad into y_ and the terms, without the normal matrix.
+  SweepResult GradientSweep() {
+    GradientSink sink(y_, canceller_);
+    const ObjectiveTerms t = SweepOrientation(problem_, x_, &sink);
+    return SweepResult{t, sink.gradient_norm(), false};
+  }
+
+  // Whether a candidate point may replace the current one. G is a sum of m terms, so its
+  // rounding noise grows like sqrt(m) eps |G|; near the optimum of a long track the true
+  // decrease is far below that. Within the noise, the gradient decides: it is computed term by
+  // term and stays meaningful. Each residual r (a log of nearly equal unit quaternions) is
+  // itself rounded by ~eps absolutely, so r^2 by ~2 eps |r|, summed to 2 eps sqrt(m G): on
+  // clean data (G ~ 1e-7) the larger noise.
+  bool IsStepSuccessful(const SweepResult& t) const {
+    const double g = std::abs(report_.end.objective), mm = static_cast<double>(m_);
+    const double noise = 16 * std::numeric_limits<double>::epsilon() *
+                         (g * std::sqrt(mm) + 2 * std::sqrt(mm * g));
+    return std::isfinite(t.terms.objective) &&
+           (t.terms.objective <= report_.end.objective ||
+            (t.terms.objective <= report_.end.objective + noise &&
+             t.gradient_norm < report_.gradient_norm));
+  }
+
+  // x_j <- x_j exp(scale y_j), keeping the old value in case the step is rejected.
+  void Move(int64_t j, double scale) {
+    double* q = &x_[4 * j];
+    std::copy_n(q, 4, &backup_[4 * j]);
+    const Vec3 step(scale * y_[3 * j], scale * y_[3 * j + 1], scale * y_[3 * j + 2]);
+    StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
+  }
+
+  // The Gauss-Newton (or damped) step from the factor in hand, applied to x.
+  void ComputeStep() {
+    BackSubstituteBlock(factor_, y_, [&](int64_t j) { Move(j, 1.0); });
+  }
+
+  void AcceptStep(const SweepResult& candidate, double next_lambda) {
+    // Measured, not assumed: a step that fell short of the ratio (chord or not) sends the next
+    // one back to a fresh factor.
+    chord_ok_ = candidate.gradient_norm <= kChordRatio * report_.gradient_norm;
+    lambda_ = next_lambda;
+    current_ = candidate;
+    report_.end = candidate.terms;
+    report_.gradient_norm = candidate.gradient_norm;
+  }
+
+  void RejectStep() {
+    std::copy(backup_.begin(), backup_.end(), x_.begin());
+    chord_ok_ = false;
+  }
+
+  // Raises the damping and refactors; false (kNoProgress) once it passes kMaxDamping, where no
+  // damped step lowers G at working precision.
+  bool IncreaseDamping() {
+    lambda_ = lambda_ == 0 ? kInitialDamping : lambda_ * kDampingGrowth;
+    if (lambda_ > kMaxDamping) {
+      Terminate(report_, TerminationType::kNoProgress,
+                absl::StrFormat("no damped step lowers G at working precision (damping %.3g) "
+                                "after %d iterations, relative gradient %.3g",
+                                lambda_, report_.iterations,
+                                report_.gradient_norm / report_.initial_gradient_norm));
+      return false;
+    }
+    current_ = Sweep(lambda_);
+    return true;
+  }
+
+  // Cheap first steps for an unconstrained smoothing solve.
+  bool UsesModelSteps() const { return fixed_.empty() && problem_.beta > 0 && m_ >= 3; }
+
+  // The largest turn (radians) a model step would give an instant.
+  double LargestModelTurn() const {
+    double largest_squared = 0;
+    for (int64_t j = 0; j < m_; ++j) {
+      const double t = Eigen::Map<const Vec3>(&y_[3 * j]).squaredNorm();
+      largest_squared = std::max(largest_squared, 0.25 * t);
+    }
+    return std::sqrt(largest_squared);
+  }
+
+  // The exact gradient with the per-axis model H ~ 2 (W + beta D2^T D2) of the normal matrix
+  // (right as u -> 0, and O(1) to factor on uniform steps). Each step cuts the gradient
+  // ~200-fold for the price of a gradient sweep; after kModelSteps the iterate is close enough
+  // that one real factorisation serves every later step as a chord. The model is right for
+  // small relative rotations only: a step turning an instant by more than kMaxModelTurn (a
+  // glitch, a tracker flip) or cutting the gradient less than kModelRatio is not taken, and
+  // Gauss-Newton proper takes over. Leaves current_ factored at lambda_.
+  absl::Status ModelSteps() {
+    const SweepResult start = GradientSweep();
+    report_.start = report_.end = start.terms;
+    if (canceller_.fired()) return CancelledAfter(report_);
+    report_.gradient_norm = report_.initial_gradient_norm = start.gradient_norm;
+    absl::StatusOr<PentadiagonalFactor> model =
+        FactorEnergyBand(*problem_.timeline, problem_.weight, problem_.beta);
+    bool factored_here = false;
+    for (int s = 0; s < kModelSteps && model.ok(); ++s) {
+      const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
+      if (!stop.ok()) return stop.status();
+      if (*stop) {
+        stopped_early_ = true;
+        return absl::OkStatus();
+      }
+      model->Solve<3>(y_.data(), 3);
+      if (LargestModelTurn() > kMaxModelTurn) break;
+      ++report_.iterations;
+      for (int64_t j = 0; j < m_; ++j) Move(j, 0.5);  // H = 2 (W + beta D2^T D2)
+      const bool last = s + 1 == kModelSteps;
+      const SweepResult candidate = last ? Sweep(lambda_) : GradientSweep();
+      if (canceller_.fired()) return CancelledAfter(report_);
+      if (!IsStepSuccessful(candidate) ||
+          candidate.gradient_norm > kModelRatio * report_.gradient_norm) {
+        std::copy(backup_.begin(), backup_.end(), x_.begin());
+        break;
+      }
+      report_.end = candidate.terms;
+      report_.gradient_norm = candidate.gradient_norm;
+      if (last) {
+        current_ = candidate;
+        factored_here = true;
+        chord_ok_ = true;
+      }
+    }
+    if (!factored_here) current_ = Sweep(lambda_);
+    return absl::OkStatus();
+  }
+
+  const OrientationProblem& problem_;
+  const absl::Span<const uint8_t> fixed_;
+  const SolverControl& control_;
+  const absl::Span<double> x_;
+  const int64_t m_;
+  LargeBuffer<BlockBandRow> factor_storage_;
+  LargeBuffer<double> y_storage_;
+  LargeBuffer<double> backup_storage_;
+  const absl::Span<BlockBandRow> factor_;
+  const absl::Span<double> y_;
+  const absl::Span<double> backup_;
+  Canceller canceller_;
+  SolverReport report_;
+  SweepResult current_;
+  double lambda_ = 0;
+  bool chord_ok_ = false;
+  bool stopped_early_ = false;  // the stopping rule held during the model steps
+};
+
+}  // namespace
+
+absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
+                                                   absl::Span<const uint8_t> fixed,
+                                                   const SolverControl& control,
+                                                   absl::Span<double> x) {
+  OrientationMinimizer minimizer(problem, fixed, control, x);
+  return minimizer.Run();
+}
+
+}  // namespace posefair

@@ -1,0 +1,102 @@
+// Assembles the band of eq. (22) from the energy rows of the timeline and solves it; a Toeplitz
+// fast path reuses the converged factor row through the interior.
+#include "core/batch/internal/position_fairing.h"
+
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/numerics/internal/banded.h"
+#include "core/numerics/internal/energy_band.h"
+
+namespace posefair {
+
+absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
+                                 absl::Span<double> x) {
+  const Timeline& tl = *p.timeline;
+  const int64_t m = tl.size();
+
+  // The common case of a regular tracker: uniform steps, one weight for all, nothing fixed.
+  if (const double w = CommonWeight(tl, p.weight);
+      w > 0 && fixed_in.empty() && tl.uniform() && p.alpha > 0) {
+    // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
+    const double h = tl.UniformStep();
+    const double kappa = p.alpha / (w * h * h * h * h);
+    std::copy(p.data.begin(), p.data.end(), x.begin());
+    PentadiagonalFactor::FactorUniform(m, 1.0, kappa).Solve<3>(x.data(), 3);
+    return absl::OkStatus();
+  }
+
+  // General path. With alpha = 0 the observed instants are fixed at their means and the
+  // missing ones minimise the energy alone (unit weight: any positive weight gives the same).
+  std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
+  double alpha = p.alpha;
+  // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
+  std::vector<double> fixed_values;
+  if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
+  std::vector<BandRow> rows(m);
+  for (int64_t j = 0; j < m; ++j) {
+    double total = 0, sum[3] = {0, 0, 0};
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      const double w = p.weight.empty() ? 1.0 : p.weight[k];
+      if (w == 0) continue;
+      total += w;
+      for (int d = 0; d < 3; ++d) sum[d] += w * p.data[3 * k + d];
+    }
+    rows[j].diag = total;
+    for (int d = 0; d < 3; ++d) x[3 * j + d] = sum[d];
+  }
+  if (alpha == 0) {
+    // The alpha -> 0 limit: observed instants at their weighted means, missing ones filling
+    // the gaps by minimum energy (unit energy weight; any positive weight gives the same).
+    if (fixed.empty()) {
+      fixed.assign(m, 0);
+      fixed_values.assign(3 * m, 0.0);
+    }
+    bool any_missing = false;
+    for (int64_t j = 0; j < m; ++j) {
+      if (fixed[j]) continue;
+      if (rows[j].diag > 0) {
+        for (int d = 0; d < 3; ++d) fixed_values[3 * j + d] = x[3 * j + d] / rows[j].diag;
+        fixed[j] = 1;
+      } else {
+        any_missing = true;
+      }
+    }
+    if (!any_missing) {
+      std::copy(fixed_values.begin(), fixed_values.end(), x.begin());
+      return absl::OkStatus();
+    }
+    alpha = 1;
+    for (int64_t j = 0; j < m; ++j) rows[j].diag = 0;
+    std::fill(x.begin(), x.end(), 0.0);
+  }
+  AddEnergyBand(tl, alpha, absl::MakeSpan(rows));
+  if (!fixed.empty()) {
+    // Move the fixed columns to the right-hand side, then make their rows identities.
+    for (int64_t j = 0; j < m; ++j) {
+      if (!fixed[j]) continue;
+      const std::pair<int64_t, double> couplings[4] = {{j - 2, j >= 2 ? rows[j].sub2 : 0},
+                                                       {j - 1, j >= 1 ? rows[j].sub1 : 0},
+                                                       {j + 1, j + 1 < m ? rows[j + 1].sub1 : 0},
+                                                       {j + 2, j + 2 < m ? rows[j + 2].sub2 : 0}};
+      for (const auto& [r, a] : couplings) {
+        if (a == 0 || fixed[r]) continue;
+        for (int d = 0; d < 3; ++d) x[3 * r + d] -= a * fixed_values[3 * j + d];
+      }
+    }
+    for (int64_t j = 0; j < m; ++j) {
+      if (!fixed[j]) continue;
+      rows[j] = BandRow{1, 0, 0};
+      if (j + 1 < m) rows[j + 1].sub1 = 0;
+      if (j + 2 < m) rows[j + 2].sub2 = 0;
+      for (int d = 0; d < 3; ++d) x[3 * j + d] = fixed_values[3 * j + d];
+    }
+  }
+  absl::StatusOr<PentadiagonalFactor> factor = PentadiagonalFactor::Factor(std::move(rows));
+  if (!factor.ok()) return factor.status();
+  factor->Solve<3>(x.data(), 3);
+  return absl::OkStatus();
+}
+
+}  // namespace posefair

@@ -1,0 +1,89 @@
+// How an iterative solve ended: shared by the Gauss-Newton and gradient-descent solvers so the
+// summary reads both the same way.
+#ifndef POSEFAIR_CORE_BATCH_INTERNAL_SOLVER_REPORT_H_
+#define POSEFAIR_CORE_BATCH_INTERNAL_SOLVER_REPORT_H_
+
+#include <algorithm>
+#include <functional>
+
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/batch/internal/objective_terms.h"
+#include "core/batch/options.h"
+#include "core/batch/summary.h"
+
+namespace posefair {
+
+// Stopping rules common to the iterative solvers.
+struct SolverControl {
+  double tolerance = kDefaultTolerance;  // on |grad| relative to |grad| at the start
+  int max_iterations = kDefaultExactIterations;
+  std::function<bool()> cancelled;  // optional; polled once per iteration
+  // Also stop (converged) once the objective is at or below this; benchmarks use it to run
+  // the paper's method "to the same objective" as the exact solver. Default: off.
+  double target_objective = -1;
+  // When > 0, the gradient rule reads |grad| <= tolerance * gradient_scale: a warm start (the
+  // rounds of adaptive_fairing.h) begins with a gradient already near zero, relative to which
+  // the tolerance would ask for more than double precision holds.
+  double gradient_scale = 0;
+  // Also stop (converged) once |grad| <= this: the rounding floor of the gradient, for a warm
+  // start whose gradient at the start is already near it (the fixed-lag window on clean data),
+  // where no relative rule can be met. Default 0: off.
+  double gradient_floor = 0;
+};
+
+// Class invariant: converged == (termination == kConvergence) once a solver has returned it.
+struct SolverReport {
+  int iterations = 0;
+  bool converged = false;
+  TerminationType termination = TerminationType::kConvergence;
+  std::string message;  // one line, with the numbers that decided
+  ObjectiveTerms start;  // at the initial guess
+  ObjectiveTerms end;    // at the returned point
+  double gradient_norm = 0;
+  double initial_gradient_norm = 0;
+};
+
+// Records why the solve stopped; keeps the class invariant.
+inline void Terminate(SolverReport& report, TerminationType type, std::string message) {
+  report.termination = type;
+  report.converged = type == TerminationType::kConvergence;
+  report.message = std::move(message);
+}
+
+// The status a solver returns when control.cancelled fired: CANCELLED, with the iterations done.
+inline absl::Status CancelledAfter(const SolverReport& report) {
+  return absl::CancelledError(
+      absl::StrCat("smoothing cancelled after ", report.iterations, " iterations"));
+}
+
+// The checks at the top of every iteration, shared by the solvers: true when the gradient rule
+// (or the target objective) is met (kConvergence), or when the iterations are used up
+// (kMaxIterations); CANCELLED when control.cancelled says so.
+inline absl::StatusOr<bool> ShouldStop(const SolverControl& control, SolverReport& report) {
+  const double scale =
+      control.gradient_scale > 0 ? control.gradient_scale : report.initial_gradient_norm;
+  const double relative = scale > 0 ? report.gradient_norm / scale : 0;
+  if (report.gradient_norm <= std::max(control.tolerance * scale, control.gradient_floor) ||
+      report.end.objective <= control.target_objective) {
+    Terminate(report, TerminationType::kConvergence,
+              absl::StrFormat("relative gradient %.3g <= tolerance %.3g after %d iterations",
+                              relative, control.tolerance, report.iterations));
+    return true;
+  }
+  if (report.iterations >= control.max_iterations) {
+    Terminate(report, TerminationType::kMaxIterations,
+              absl::StrFormat("%d iterations reached with relative gradient %.3g (tolerance %.3g)",
+                              report.iterations, relative, control.tolerance));
+    return true;
+  }
+  if (control.cancelled && control.cancelled()) return CancelledAfter(report);
+  return false;
+}
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_BATCH_INTERNAL_SOLVER_REPORT_H_

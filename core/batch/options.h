@@ -1,0 +1,100 @@
+// What a caller can ask of the smoother (the Options half of the Ceres-like pair). Every field
+// says its default; ValidateOptions (validation.h) states which combinations are refused.
+#ifndef POSEFAIR_CORE_BATCH_OPTIONS_H_
+#define POSEFAIR_CORE_BATCH_OPTIONS_H_
+
+#include <functional>
+#include <optional>
+
+
+namespace posefair {
+
+enum class Method {
+  // Positions: one banded LDL^T solve of eq. (22). Orientations: Riemannian Gauss-Newton with
+  // Levenberg-Marquardt damping on eq. (23), O(n) per iteration.
+  kExact,
+  // The paper's gradient descent, eq. (24-25), with Armijo backtracking so every accepted step
+  // provably lowers the objective. Slow; kept as the reference the tests compare against.
+  kGradientDescent,
+};
+
+enum class RobustLoss {
+  // Plain least squares: the paper's D.
+  kNone,
+  // rho(r) = r^2 for r <= c, 2 c r - c^2 beyond: convex, so the solve stays unique; a glitch
+  // pulls with the force of a residual of length c, whatever its size.
+  kHuber,
+  // rho(r) = c^2 log(1 + r^2 / c^2): redescending, a glitch's pull fades as it grows. Not
+  // convex; the fit starts from the Huber solution, which is why it lands in the right basin.
+  kCauchy,
+};
+
+enum class OutputSign {
+  // q*_0 has w >= 0 and every next quaternion lies in the hemisphere of the previous one.
+  kContinuous,
+  // Each output quaternion takes the sign of its input quaternion (of the previous output
+  // where the input is missing), for pipelines that keyed on the input's signs.
+  kMatchInput,
+};
+
+// The start of the automatic choice, and the weight of live streams that name neither a weight
+// nor a cutoff: 6 Hz, the classic cutoff for human motion capture (Winter), lowered to a
+// quarter of the sampling rate for slow trackers.
+inline constexpr double kDefaultCutoffHz = 6.0;
+
+// Gaps longer than this split a track in the default mode (see max_gap_seconds).
+inline constexpr double kDefaultMaxGapSeconds = 1.0;
+
+struct SmoothingOptions {
+  // Weight of the position strain energy in eq. (22), in s^4 (E is built from divided
+  // differences in m/s^2, so alpha/h^4 is the dimensionless strength). >= 0; 0 returns the
+  // input. Unset: derived from position_cutoff_hz. Setting both is an error.
+  std::optional<double> alpha;
+  // Weight of the angular-acceleration energy in eq. (23), in s^4, as alpha. >= 0.
+  std::optional<double> beta;
+  // Cutoff in Hz where the interior position filter has gain 1/2 (method.md mapping); must be
+  // > 0 and below the Nyquist frequency of the median step. Unset and alpha unset:
+  // kDefaultCutoffHz (or a quarter of the sampling rate, whichever is lower).
+  std::optional<double> position_cutoff_hz;
+  // The same for orientations and beta.
+  std::optional<double> orientation_cutoff_hz;
+
+  // Choose alpha and beta from the data alone by generalised cross-validation (GCV; for
+  // orientations on eq. (23) linearised at the current iterate). A curve whose weight and
+  // cutoff are both unset is automatic anyway; true with a weight or cutoff set is an error.
+  bool automatic = false;
+  // Robust distance terms (Huber or Cauchy by IRLS, scale from the residuals' median). Unset:
+  // Huber for automatic curves, none (the paper's least squares) for a curve whose weight or
+  // cutoff is named, so the paper's objective stays reproducible exactly.
+  std::optional<RobustLoss> robust_loss;
+  // The track is split where no frame of positive weight comes for longer than this (s, > 0),
+  // and each piece is smoothed on its own: the energy never bridges a tracking loss. Frames
+  // inside such a gap take the value of the nearer piece's end. Shorter gaps are filled.
+  // Unset: kDefaultMaxGapSeconds when the options name no weight and no cutoff (the default
+  // mode), never otherwise.
+  std::optional<double> max_gap_seconds;
+
+  // Solver for both curves. Default: kExact.
+  Method method = Method::kExact;
+  // Iterative solvers stop when |grad G| <= tolerance * |grad G at the start| (the start is the
+  // input, gaps filled). Must be >= 0; 0 means the default, 1e-10.
+  double tolerance = 0;
+  // Upper bound on iterations per curve, so a call always terminates. Must be >= 0; 0 means the
+  // method's default: 100 for kExact, 20000 for kGradientDescent. Reaching it leaves
+  // converged = false in the summary.
+  int max_iterations = 0;
+  // Sign convention of the output quaternions. Default: kContinuous.
+  OutputSign output_sign = OutputSign::kContinuous;
+
+  // Polled between iterations; returning true abandons the solve with CANCELLED. Lets a server
+  // stop work for a cancelled or expired call. Default: never.
+  std::function<bool()> cancelled;
+};
+
+inline constexpr double kDefaultTolerance = 1e-10;
+inline constexpr int kDefaultExactIterations = 100;
+inline constexpr int kDefaultGradientDescentIterations = 20000;
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_BATCH_OPTIONS_H_

@@ -1,0 +1,402 @@
+// Orchestrates one track: validation, the split at long gaps, per-curve weight resolution
+// (fixed or automatic, plain or robust), initial guess, solve, scatter from instants to frames,
+// output signs and the summary figures.
+#include "core/batch/smoother.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/batch/internal/adaptive_fairing.h"
+#include "core/batch/internal/curve_fairing.h"
+#include "core/numerics/cutoff.h"
+#include "core/batch/internal/smoothing_weight.h"
+#include "core/batch/internal/gaps.h"
+#include "core/batch/internal/initial_guess.h"
+#include "core/numerics/quaternion.h"
+#include "core/batch/internal/robust_loss.h"
+#include "core/batch/internal/sign.h"
+#include "core/numerics/internal/timeline.h"
+#include "core/batch/internal/validation.h"
+
+namespace posefair {
+
+namespace {
+
+SolverControl ControlFor(const SmoothingOptions& o) {
+  SolverControl c;
+  c.tolerance = o.tolerance > 0 ? o.tolerance : kDefaultTolerance;
+  c.max_iterations = o.max_iterations > 0 ? o.max_iterations
+                     : o.method == Method::kExact ? kDefaultExactIterations
+                                                  : kDefaultGradientDescentIterations;
+  c.cancelled = o.cancelled;
+  return c;
+}
+
+// Where the unknowns live: the output itself when every frame is its own instant (no copy),
+// otherwise a per-instant buffer scattered to the frames at the end.
+class InstantBuffer {
+ public:
+  InstantBuffer(const Timeline& tl, int width, absl::Span<double> out)
+      : tl_(tl), width_(width), out_(out) {
+    if (tl.has_repeated_times()) owned_.resize(width * tl.size());
+  }
+  absl::Span<double> values() { return owned_.empty() ? out_ : absl::MakeSpan(owned_); }
+  void Scatter() {
+    if (owned_.empty()) return;
+    for (int64_t j = 0; j < tl_.size(); ++j) {
+      for (int64_t k = tl_.FrameBegin(j); k < tl_.FrameBegin(j + 1); ++k) {
+        std::copy_n(&owned_[width_ * j], width_, &out_[width_ * k]);
+      }
+    }
+  }
+
+ private:
+  const Timeline& tl_;
+  int width_;
+  absl::Span<double> out_;
+  std::vector<double> owned_;
+};
+
+// Checks that the weights determine the curve: something observed, and two observed instants
+// when there are gaps to fill (otherwise any line through the one point would do).
+absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight) {
+  if (weight.empty()) return absl::OkStatus();
+  const std::vector<uint8_t> observed = ObservedInstants(tl, weight);
+  const int64_t count = std::count(observed.begin(), observed.end(), 1);
+  if (count == 0) {
+    return absl::InvalidArgumentError("field weight: every frame has weight 0 (nothing observed)");
+  }
+  if (count < 2 && count < tl.size() && tl.size() >= 3) {
+    return absl::InvalidArgumentError(
+        "field weight: only one instant has positive weight, too few to fill the missing frames");
+  }
+  return absl::OkStatus();
+}
+
+
+// The weight a curve is smoothed with, recorded in its summary with its cutoff.
+absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
+                                  const std::optional<double>& cutoff_hz, double h,
+                                  const char* cutoff_name, CurveSummary& s) {
+  absl::StatusOr<double> w = ResolveSmoothingWeight(weight, cutoff_hz, h, cutoff_name);
+  if (!w.ok()) return w.status();
+  s.present = true;
+  s.smoothing_weight = *w;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(*w, h) : 0;
+  return w;
+}
+
+// D, E and the corrections at the output.
+void TakeTerms(const ObjectiveTerms& t, CurveSummary& s) {
+  s.distance = t.distance;
+  s.energy_after = t.energy;
+  s.objective = t.objective;
+  s.rms_correction = t.rms_residual();
+  s.max_correction = t.max_residual;
+}
+
+void CopySolverReport(const SolverReport& r, CurveSummary& s) {
+  s.iterations = r.iterations;
+  s.converged = r.converged;
+  s.termination = r.termination;
+  s.termination_message = r.message;
+  s.energy_before = r.start.energy;
+  s.gradient_norm = r.gradient_norm;
+  s.rounds = 1;
+  TakeTerms(r.end, s);
+}
+
+// How one curve is faired: automatic when asked or when neither its weight nor its cutoff is
+// named; robust as asked, else exactly when automatic (options.h).
+// Below this many instants a curve has too few residuals for GCV or a noise scale: it gets
+// the default cutoff's weight and, unless asked, plain least squares (short pieces between
+// tracking losses, mostly).
+constexpr int64_t kMinAdaptiveInstants = 10;
+
+AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& weight,
+                     const std::optional<double>& cutoff_hz, const Timeline& tl, double h) {
+  AdaptivePlan plan;
+  const bool enough = tl.size() >= kMinAdaptiveInstants;
+  plan.automatic = (o.automatic || (!weight && !cutoff_hz)) && enough;
+  plan.loss = o.robust_loss.value_or(plan.automatic ? RobustLoss::kHuber : RobustLoss::kNone);
+  plan.median_step = h;
+  return plan;
+}
+
+void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
+                     CurveSummary& s) {
+  const int rounds = fit.rounds;
+  CopySolverReport(fit.report, s);
+  s.rounds = rounds;
+  s.smoothing_weight = fit.weight;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(fit.weight, h) : 0;
+  s.automatic = plan.automatic;
+  s.gcv_score = fit.gcv_score;
+  s.effective_parameters = fit.effective_parameters;
+  s.robust_loss = plan.loss;
+  s.robust_scale = fit.robust_scale;
+  s.outlier_threshold = OutlierThreshold(plan.loss, fit.robust_scale);
+  s.outliers = static_cast<int64_t>(fit.outliers.size());
+  s.first_outliers.assign(
+      fit.outliers.begin(),
+      fit.outliers.begin() + std::min<size_t>(fit.outliers.size(), kMaxListedOutliers));
+}
+
+// The adaptive rounds when the plan asks for them, the paper's single solve otherwise; the
+// result goes into the curve's summary.
+template <typename Adaptive, typename Plain>
+absl::Status SolveCurve(const AdaptivePlan& plan, double h, Adaptive adaptive, Plain plain,
+                        CurveSummary& s) {
+  if (plan.automatic || plan.loss != RobustLoss::kNone) {
+    absl::StatusOr<AdaptiveFit> fit = adaptive();
+    if (!fit.ok()) return fit.status();
+    CopyAdaptiveFit(plan, *fit, h, s);
+    return absl::OkStatus();
+  }
+  absl::StatusOr<SolverReport> r = plain();
+  if (!r.ok()) return r.status();
+  CopySolverReport(*r, s);
+  return absl::OkStatus();
+}
+
+absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
+                           double h, absl::Span<double> out, CurveSummary& s) {
+  const absl::StatusOr<double> alpha =
+      BeginCurve(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz", s);
+  if (!alpha.ok()) return alpha.status();
+  const PositionProblem problem{&tl, in.position, in.weight, *alpha};
+  InstantBuffer buffer(tl, 3, out);
+  absl::Span<double> x = buffer.values();
+  // Without weights or repeated times the initial guess is the data itself: no pass needed.
+  const bool data_is_start = in.weight.empty() && !tl.has_repeated_times();
+  if (data_is_start) {
+    std::copy(in.position.begin(), in.position.end(), x.begin());
+  } else {
+    InitialPositions(problem, x);
+  }
+  if (tl.size() < 3) {
+    buffer.Scatter();
+    for (size_t k = 0; k < in.frames(); ++k) {
+      if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
+    }
+  } else {
+    const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
+    if (absl::Status st = SolveCurve(
+            plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s);
+        !st.ok()) {
+      return st;
+    }
+    buffer.Scatter();
+  }
+  return absl::OkStatus();
+}
+
+absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
+                              double h, absl::Span<double> out, CurveSummary& s) {
+  const absl::StatusOr<double> beta =
+      BeginCurve(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz", s);
+  if (!beta.ok()) return beta.status();
+  const OrientationProblem problem{&tl, in.orientation, in.weight, *beta};
+  InstantBuffer buffer(tl, 4, out);
+  absl::Span<double> x = buffer.values();
+  InitialOrientations(problem, x);
+  if (tl.size() < 3) {
+    buffer.Scatter();
+    for (size_t k = 0; k < in.frames(); ++k) {
+      if (in.weight.empty() || in.weight[k] > 0) {
+        StoreQuat(LoadQuat(&in.orientation[4 * k]).normalized(), &out[4 * k]);
+      }
+    }
+  } else {
+    const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
+    if (absl::Status st = SolveCurve(
+            plan, h,
+            [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s);
+        !st.ok()) {
+      return st;
+    }
+    buffer.Scatter();
+  }
+  return absl::OkStatus();
+}
+
+
+// One piece (the whole track when nothing splits it): both curves over its own timeline. h is
+// the whole track's median step, so cutoffs mean the same weight in every piece.
+absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, double h,
+                         const TrackOutput& out, TrackSummary& summary) {
+  summary.frames = static_cast<int64_t>(in.frames());
+  summary.pieces = 1;
+  const Timeline tl(in.time);
+  summary.instants = tl.size();
+  if (absl::Status s = CheckDetermined(tl, in.weight); !s.ok()) return s;
+  if (!in.position.empty()) {
+    if (absl::Status s = FairPositions(in, options, tl, h, out.position, summary.position);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (!in.orientation.empty()) {
+    if (absl::Status s =
+            FairOrientations(in, options, tl, h, out.orientation, summary.orientation);
+        !s.ok()) {
+      return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Folds a piece's curve summary (frames starting at `first_frame`, `observed` frames of
+// positive weight) into the track's. Weight, cutoff and the GCV figures are the largest
+// piece's; sums add up; corrections combine as root mean squares.
+void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed, bool largest,
+                int64_t& observed_so_far, CurveSummary& track) {
+  if (!piece.present) return;
+  const bool first = !track.present;
+  track.present = true;
+  track.distance += piece.distance;
+  track.energy_before += piece.energy_before;
+  track.energy_after += piece.energy_after;
+  track.objective += piece.objective;
+  track.gradient_norm = std::hypot(track.gradient_norm, piece.gradient_norm);
+  track.iterations = std::max(track.iterations, piece.iterations);
+  track.rounds = std::max(track.rounds, piece.rounds);
+  // A piece too short to solve (under 3 instants) has nothing to converge. The track reports
+  // the termination of the piece that stopped worst (the enum's order).
+  const bool piece_converged = piece.converged || piece.iterations == 0;
+  track.converged = (first || track.converged) && piece_converged;
+  if (first || (!piece_converged && piece.termination > track.termination)) {
+    track.termination = piece_converged ? TerminationType::kConvergence : piece.termination;
+    track.termination_message = piece.termination_message;
+  }
+  const double total = static_cast<double>(observed_so_far + observed);
+  if (total > 0) {
+    track.rms_correction = std::sqrt((track.rms_correction * track.rms_correction * observed_so_far +
+                                      piece.rms_correction * piece.rms_correction * observed) /
+                                     total);
+  }
+  observed_so_far += observed;
+  track.max_correction = std::max(track.max_correction, piece.max_correction);
+  track.effective_parameters += piece.effective_parameters;
+  track.automatic = piece.automatic;
+  track.robust_loss = piece.robust_loss;
+  if (largest || first) {
+    track.smoothing_weight = piece.smoothing_weight;
+    track.cutoff_hz = piece.cutoff_hz;
+    track.gcv_score = piece.gcv_score;
+    track.robust_scale = piece.robust_scale;
+    track.outlier_threshold = piece.outlier_threshold;
+  }
+  track.outliers += piece.outliers;
+  for (int64_t k : piece.first_outliers) {
+    if (static_cast<int>(track.first_outliers.size()) < kMaxListedOutliers) {
+      track.first_outliers.push_back(first_frame + k);
+    }
+  }
+}
+
+bool DefaultMode(const SmoothingOptions& o) {
+  return !o.alpha && !o.beta && !o.position_cutoff_hz && !o.orientation_cutoff_hz;
+}
+
+// Smooths each piece on its own, then gives the frames inside long gaps the value of the
+// nearer piece end.
+absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options,
+                          const Timeline& tl, const TrackPieces& split, const TrackOutput& out,
+                          TrackSummary& summary) {
+  summary.frames = static_cast<int64_t>(in.frames());
+  summary.instants = tl.size();
+  summary.pieces = static_cast<int64_t>(split.pieces.size());
+  int64_t largest = 0, largest_frames = -1;
+  for (size_t i = 0; i < split.pieces.size(); ++i) {
+    const int64_t n = tl.FrameBegin(split.pieces[i].second) - tl.FrameBegin(split.pieces[i].first);
+    if (n > largest_frames) largest = static_cast<int64_t>(i), largest_frames = n;
+  }
+  int64_t observed_position = 0, observed_orientation = 0;
+  for (size_t i = 0; i < split.pieces.size(); ++i) {
+    const size_t begin = tl.FrameBegin(split.pieces[i].first);
+    const size_t n = tl.FrameBegin(split.pieces[i].second) - begin;
+    auto slice = [begin, n](auto span, size_t width) {
+      return span.empty() ? span : span.subspan(width * begin, width * n);
+    };
+    const TrackView piece{in.time.subspan(begin, n), slice(in.position, 3),
+                          slice(in.orientation, 4), slice(in.weight, 1)};
+    const TrackOutput piece_out{slice(out.position, 3), slice(out.orientation, 4)};
+    TrackSummary s;
+    if (absl::Status status = SmoothPiece(piece, options, tl.MedianStep(), piece_out, s);
+        !status.ok()) {
+      if (split.pieces.size() == 1) return status;
+      return absl::Status(status.code(), absl::StrCat("piece ", i, " (frames ", begin, " to ",
+                                                      begin + n - 1, "): ", status.message()));
+    }
+    int64_t observed = 0;
+    for (size_t k = 0; k < n; ++k) observed += piece.weight.empty() || piece.weight[k] > 0;
+    const bool is_largest = static_cast<int64_t>(i) == largest;
+    MergeCurve(s.position, begin, observed, is_largest, observed_position, summary.position);
+    MergeCurve(s.orientation, begin, observed, is_largest, observed_orientation,
+               summary.orientation);
+  }
+  for (const auto& [j, source] : split.held) {
+    const int64_t from = tl.FrameBegin(source);
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      ++summary.unbridged_frames;
+      if (!out.position.empty()) std::copy_n(&out.position[3 * from], 3, &out.position[3 * k]);
+      if (!out.orientation.empty()) {
+        std::copy_n(&out.orientation[4 * from], 4, &out.orientation[4 * k]);
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOptions& options,
+                                         const TrackOutput& out) {
+  const auto start = std::chrono::steady_clock::now();
+  if (absl::Status s = ValidateOptions(options); !s.ok()) return s;
+  if (absl::Status s = ValidateTrack(in); !s.ok()) return s;
+  if (out.position.size() != in.position.size() ||
+      out.orientation.size() != in.orientation.size()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "output columns must match the input's sizes (position ", out.position.size(), " vs ",
+        in.position.size(), ", orientation ", out.orientation.size(), " vs ",
+        in.orientation.size(), ")"));
+  }
+  TrackSummary summary;
+  summary.frames = static_cast<int64_t>(in.frames());
+  if (in.frames() == 0) return summary;
+  const std::optional<double> max_gap =
+      options.max_gap_seconds ? options.max_gap_seconds
+      : DefaultMode(options)  ? std::optional<double>(kDefaultMaxGapSeconds)
+                              : std::nullopt;
+  const Timeline tl(in.time);
+  std::optional<TrackPieces> split;
+  if (max_gap) {
+    split = SplitAtGaps(tl, in.weight, *max_gap);
+    if (split->pieces.size() > 1 || !split->held.empty()) {
+      if (absl::Status s = SmoothPieces(in, options, tl, *split, out, summary); !s.ok()) return s;
+    } else {
+      split.reset();
+    }
+  }
+  if (!split) {
+    if (absl::Status s = SmoothPiece(in, options, tl.MedianStep(), out, summary); !s.ok()) {
+      return s;
+    }
+  }
+  if (!in.orientation.empty()) {
+    summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
+    ApplyOutputSign(options.output_sign, in.orientation, in.weight, out.orientation);
+  }
+  summary.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace posefair

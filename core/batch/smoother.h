@@ -1,0 +1,23 @@
+// The core's entry point: validate one track, fair its position and orientation curves with
+// the chosen method, and write outputs and a summary. Everything above core calls this.
+#ifndef POSEFAIR_CORE_BATCH_SMOOTHER_H_
+#define POSEFAIR_CORE_BATCH_SMOOTHER_H_
+
+#include "absl/status/statusor.h"
+#include "core/batch/options.h"
+#include "core/batch/summary.h"
+#include "core/batch/track.h"
+
+namespace posefair {
+
+// Smooths `track` into `out` (same frame count, same order; frames at one time get one value).
+// Errors: InvalidArgument for bad input or options (frame index and field named);
+// Cancelled when options.cancelled fires. Tracks with fewer than 3 distinct times have no
+// energy term and come back unchanged (missing frames take their instant's or nearest
+// observed value; quaternions normalised and signed per output_sign).
+absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& track, const SmoothingOptions& options,
+                                         const TrackOutput& out);
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_BATCH_SMOOTHER_H_

@@ -1,0 +1,67 @@
+// Automatic strength on a live track: the recent frames, when a choice of alpha and beta is
+// due, and the choice (GCV, as a batch automatic request) made on a thread of its own.
+#ifndef POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_
+#define POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_
+
+#include <deque>
+#include <memory>
+#include <optional>
+
+#include "absl/status/statusor.h"
+#include "core/batch/options.h"
+#include "core/live/stream_smoother.h"
+
+namespace posefair {
+
+// A window of a few frames is too little to judge, so the weights are chosen as a batch
+// request in automatic mode with least squares would choose them over the track's recent
+// frames: first once kLiveTuneFirstSeconds of stream time have arrived, then every
+// kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
+// kLiveTuneHistoryFrames frames, which bounds the memory and the work of one choice). A choice
+// is a batch solve (~10 ms for 2000 frames), so it runs on a thread of its own and takes effect
+// kLiveTuneApplySeconds of stream time after its last frame, waiting for it then if it is not
+// done: the stream does not pause, and its output does not depend on the machine's speed.
+inline constexpr double kLiveTuneFirstSeconds = 2.0;
+inline constexpr double kLiveTuneEverySeconds = 5.0;
+inline constexpr double kLiveTuneHistorySeconds = 5.0;
+inline constexpr int kLiveTuneHistoryFrames = 2000;
+inline constexpr double kLiveTuneApplySeconds = 0.25;
+
+// The weights a choice found. A curve judged on a piece too short for GCV has none (it keeps
+// the weight it had).
+struct LiveChoice {
+  double median_step = 0;  // of the frames judged, for cutoffs and the free past
+  std::optional<double> alpha, beta;
+};
+
+class LiveStrength {
+ public:
+  // `smoothing`: tolerance and max_iterations for the choice's solve; its `cancelled` is
+  // polled only in Poll (on the caller's thread), never from the choice's thread.
+  LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing);
+  // Abandons a choice under way and waits for its thread.
+  ~LiveStrength();
+  LiveStrength(const LiveStrength&) = delete;
+  LiveStrength& operator=(const LiveStrength&) = delete;
+
+  // A frame has arrived at `instant` (its stream time).
+  void Observe(const StreamFrame& frame, double instant);
+  // After each arrival: a choice that takes effect now (nullopt: none, or one that judged too
+  // few frames), and starts the next when due. CANCELLED if `smoothing.cancelled` says so.
+  absl::StatusOr<std::optional<LiveChoice>> Poll();
+  // The stream ends: a choice under way is abandoned (the last frames keep their weights).
+  void Abandon();
+
+ private:
+  struct Choice;
+
+  StreamLayout layout_;
+  SmoothingOptions smoothing_;
+  std::deque<StreamFrame> history_;  // the recent frames as smoothed (time = their instant)
+  std::optional<double> next_start_;  // stream time
+  std::unique_ptr<Choice> running_;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_

@@ -1,0 +1,117 @@
+// LDL^T factorisations of the SPD band systems behind eq. (22) and (23): scalar pentadiagonal
+// (positions, one factor for x, y, z) and 3x3-block pentadiagonal (orientation normal equations).
+#ifndef POSEFAIR_CORE_NUMERICS_INTERNAL_BANDED_H_
+#define POSEFAIR_CORE_NUMERICS_INTERNAL_BANDED_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+#include "core/numerics/quaternion.h"
+
+namespace posefair {
+
+// Row j of a symmetric pentadiagonal matrix A: diag = A(j,j), sub1 = A(j,j-1), sub2 = A(j,j-2).
+// After factorisation the same slots hold 1/D_j, L(j,j-1) and L(j,j-2).
+struct BandRow {
+  double diag = 0;
+  double sub1 = 0;
+  double sub2 = 0;
+};
+
+// A = L D L^T for a pentadiagonal SPD matrix, stored as a head of explicit rows, an optional
+// steady row repeated through the middle, and a tail. The steady row is what makes the
+// uniform case cheap: for a Toeplitz interior the factor rows converge geometrically to a fixed
+// point, so once they stop changing (to a few ulps) the rest of the interior needs no work.
+class PentadiagonalFactor {
+ public:
+  // Factors rows in place (general case: every row stored). Fails with FailedPrecondition
+  // naming the row if a pivot is not positive, i.e. A is not SPD.
+  static absl::StatusOr<PentadiagonalFactor> Factor(std::vector<BandRow> rows);
+
+  // Factors weight * I + kappa * D2^T D2 of size m, D2 the (m-2) x m second-difference matrix
+  // with stencil (1, -2, 1): the uniform-step, uniform-weight position system of eq. (22) with
+  // kappa = alpha / h^4. O(rows until convergence) work and memory, not O(m).
+  static PentadiagonalFactor FactorUniform(int64_t m, double weight, double kappa);
+
+  int64_t size() const { return size_; }
+  // Rows that are stored explicitly (the rest repeat the steady row).
+  int64_t stored_rows() const { return static_cast<int64_t>(head_.size() + tail_.size()); }
+
+  // Solves A X = B in place for K right-hand sides stored row-major with row stride `stride`
+  // (e.g. x, y, z of one frame side by side).
+  template <int K>
+  void Solve(double* b, int64_t stride) const;
+
+  // The diagonal of A^-1 (size() entries) in O(m) without forming the inverse: Takahashi's
+  // selected inversion, Z = D^-1 L^-1 + (I - L^T) Z, which for a band of width 2 needs only
+  // Z's entries inside the band. The trace of the smoother's hat matrix is built from it.
+  void InverseDiagonal(absl::Span<double> out) const;
+
+ private:
+  const BandRow& Row(int64_t j) const {
+    if (j < static_cast<int64_t>(head_.size())) return head_[j];
+    const int64_t tail_begin = size_ - static_cast<int64_t>(tail_.size());
+    if (j >= tail_begin) return tail_[j - tail_begin];
+    return steady_;
+  }
+
+  int64_t size_ = 0;
+  std::vector<BandRow> head_;
+  BandRow steady_;
+  std::vector<BandRow> tail_;
+};
+
+// Row j of a symmetric block-pentadiagonal matrix with 3x3 blocks; after factorisation the
+// slots hold D_j^-1, L(j,j-1) and L(j,j-2). Left uninitialised by default on purpose: solvers
+// allocate a million of these and write each before reading it, and zero-filling 216 MB cost
+// more than a Gauss-Newton iteration. Use Zero() where a cleared row is meant.
+struct BlockBandRow {
+  Mat3 diag;
+  Mat3 sub1;
+  Mat3 sub2;
+
+  static BlockBandRow Zero() { return {Mat3::Zero(), Mat3::Zero(), Mat3::Zero()}; }
+};
+
+// Factors row j in place given the already factored rows j-1 and j-2 (null where they do not
+// exist). Returns false if the pivot block is not SPD. Row-at-a-time so that a caller can factor
+// while it assembles (orientation_fairing streams rows straight from the objective).
+bool FactorBlockRow(BlockBandRow& row, const BlockBandRow* prev1, const BlockBandRow* prev2);
+
+// In-place block LDL^T of all rows; FailedPrecondition naming the row if a pivot is not SPD.
+absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows);
+
+// Forward substitution for one row: y_j -= L(j,j-1) y_{j-1} + L(j,j-2) y_{j-2}.
+inline void ForwardSubstituteBlockRow(const BlockBandRow& row, double* y_j, const double* y_1,
+                                      const double* y_2) {
+  Eigen::Map<Vec3> y(y_j);
+  if (y_1 != nullptr) y.noalias() -= row.sub1 * Eigen::Map<const Vec3>(y_1);
+  if (y_2 != nullptr) y.noalias() -= row.sub2 * Eigen::Map<const Vec3>(y_2);
+}
+
+// The rest of the solve after forward substitution: x = L^-T D^-1 y, in place, last row first.
+// Calls on_row(j) once x_j is final, so a caller can use it in the same pass.
+template <typename OnRow>
+void BackSubstituteBlock(absl::Span<const BlockBandRow> factor, absl::Span<double> y,
+                         OnRow on_row) {
+  const int64_t m = static_cast<int64_t>(factor.size());
+  using Map3 = Eigen::Map<Vec3>;
+  for (int64_t j = m - 1; j >= 0; --j) {
+    Map3 x(y.data() + 3 * j);
+    Vec3 z = factor[j].diag * x;
+    if (j + 1 < m) z.noalias() -= factor[j + 1].sub1.transpose() * Map3(y.data() + 3 * (j + 1));
+    if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(y.data() + 3 * (j + 2));
+    x = z;
+    on_row(j);
+  }
+}
+
+// Solves A x = b in place (b has 3 entries per row) with a factor from the functions above.
+void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b);
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_NUMERICS_INTERNAL_BANDED_H_

@@ -1,0 +1,28 @@
+// The band W + alpha D2^T D2 of eq. (22), where D2 holds the divided second differences of the
+// timeline: positions solve with it, and orientations use it (per axis) as a cheap model of H.
+#ifndef POSEFAIR_CORE_NUMERICS_INTERNAL_ENERGY_BAND_H_
+#define POSEFAIR_CORE_NUMERICS_INTERNAL_ENERGY_BAND_H_
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+#include "core/numerics/internal/banded.h"
+#include "core/numerics/internal/timeline.h"
+
+namespace posefair {
+
+// Adds alpha * D2^T D2 to rows (one per instant).
+void AddEnergyBand(const Timeline& timeline, double alpha, absl::Span<BandRow> rows);
+
+// The weight every instant carries when each instant is one frame and all weights agree (1 for
+// no weights): the case the Toeplitz shortcut serves. 0 otherwise.
+double CommonWeight(const Timeline& timeline, absl::Span<const double> weight);
+
+// LDL^T of W + alpha D2^T D2 with W_j the total weight of instant j's frames; O(1) memory when
+// the timeline is uniform and the weight common, O(m) otherwise.
+absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& timeline,
+                                                     absl::Span<const double> weight,
+                                                     double alpha);
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_NUMERICS_INTERNAL_ENERGY_BAND_H_

@@ -1,0 +1,73 @@
+// The distinct instants of a track and the divided second differences over them (method.md,
+// "Non-uniform time steps"): the one place that knows how frames map to energy terms.
+#ifndef POSEFAIR_CORE_NUMERICS_INTERNAL_TIMELINE_H_
+#define POSEFAIR_CORE_NUMERICS_INTERNAL_TIMELINE_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/types/span.h"
+
+namespace posefair {
+
+// Coefficients of one energy term: the divided difference at instant i is
+// a * x_{i-1} + b * x_i + c * x_{i+1} with c_i = 2 / (h_{i-1} + h_i), a = c_i / h_{i-1},
+// c = c_i / h_i, b = -(a + c). With constant h it is (x_{i+1} - 2 x_i + x_{i-1}) / h^2, eq. (15).
+struct SecondDifference {
+  double a;
+  double b;
+  double c;
+};
+
+// Frames with equal times are several measurements of one instant: each keeps its distance
+// term, but the energy sees the instant once and every frame of it gets the same output.
+// Times must already be validated (finite, non-decreasing). Views `time`; owns storage only
+// when the track has repeated times.
+class Timeline {
+ public:
+  explicit Timeline(absl::Span<const double> time);
+  Timeline(const Timeline&) = delete;  // instants_ may view owned_instants_
+  Timeline& operator=(const Timeline&) = delete;
+
+  // Number of distinct instants m.
+  int64_t size() const { return static_cast<int64_t>(instants_.size()); }
+  int64_t frame_count() const { return frame_count_; }
+  bool has_repeated_times() const { return !frame_begin_.empty(); }
+
+  absl::Span<const double> instants() const { return instants_; }
+  // Frames [FrameBegin(j), FrameBegin(j + 1)) are the measurements of instant j.
+  int64_t FrameBegin(int64_t j) const { return frame_begin_.empty() ? j : frame_begin_[j]; }
+
+  // h_j = t_{j+1} - t_j > 0 over instants.
+  double Step(int64_t j) const { return instants_[j + 1] - instants_[j]; }
+  // True when every step equals the mean step to 1e-9 relative (times written as t0 + k h differ
+  // in the last bits; no tracker's clock is that exact). The position solver then uses the
+  // Toeplitz system of the mean step, a change of the problem far below timing noise.
+  bool uniform() const { return uniform_; }
+  double UniformStep() const { return uniform_step_; }
+  // The median step, which sets the scale of cutoff <-> alpha/beta and the Nyquist limit.
+  double MedianStep() const;
+
+  // Energy term at instant i, 1 <= i <= m - 2.
+  SecondDifference Difference(int64_t i) const {
+    const double h0 = Step(i - 1);
+    const double h1 = Step(i);
+    // a = 2 / ((h0 + h1) h0), c = 2 / ((h0 + h1) h1), with one division: it runs per row.
+    const double r = 2.0 / (h0 * h1 * (h0 + h1));
+    const double a = r * h1;
+    const double c = r * h0;
+    return {a, -(a + c), c};
+  }
+
+ private:
+  int64_t frame_count_;
+  absl::Span<const double> instants_;
+  std::vector<double> owned_instants_;
+  std::vector<int64_t> frame_begin_;  // m + 1 entries when times repeat, else empty
+  bool uniform_ = true;
+  double uniform_step_ = 0;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_NUMERICS_INTERNAL_TIMELINE_H_

@@ -16,6 +16,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/match.h"
+#include "google/protobuf/struct.pb.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
@@ -38,6 +39,7 @@ constexpr char kUsage[] =
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
     "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
+    "                  [--tolerance T] [--max-iterations N] [--timeout S]\n"
     "                  [--server HOST:PORT] [--report FILE] [--plot FILE.png|FILE.svg]\n"
     "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv] [--server HOST:PORT]\n"
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
@@ -82,7 +84,8 @@ Args Parse(int argc, char** argv) {
                                  "one-euro-orientation-speed", "one-euro-derivative-cutoff",
                                  "tls-ca",     "tls-cert",    "tls-key",
                                  "tls-server-name", "auth-token-file",
-                                 "robust-loss", "max-gap",     "plot"};
+                                 "robust-loss", "max-gap",     "plot",
+                                 "tolerance",  "max-iterations", "timeout"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
@@ -323,42 +326,109 @@ int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<cons
   return 0;
 }
 
+// The batch-only options of `smooth`; false (message printed) on a bad value.
+bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
+  return ReadSmoothingOptions(a, options) &&
+         EnumOption<v1::Method>(a, "method",
+                                {{"exact", v1::METHOD_EXACT},
+                                 {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
+                                [&](v1::Method m) { options.set_method(m); }) &&
+         EnumOption<v1::RobustLoss>(a, "robust-loss",
+                                    {{"none", v1::ROBUST_LOSS_NONE},
+                                     {"huber", v1::ROBUST_LOSS_HUBER},
+                                     {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
+                                    [&](v1::RobustLoss l) { options.set_robust_loss(l); }) &&
+         NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); }) &&
+         NumberOption(a, "tolerance", [&](double v) { options.set_tolerance(v); }) &&
+         NumberOption(a, "max-iterations", [&](double v) {
+           options.set_max_iterations(static_cast<int32_t>(std::clamp(v, 0.0, 2e9)));
+         });
+}
+
+// The request's track: the parsed columns, named after the file.
+v1::Track TrackOf(const std::string& input, const TrajectoryFile& trajectory) {
+  v1::Track track;
+  track.set_name(Basename(input));
+  track.mutable_time()->Add(trajectory.time.begin(), trajectory.time.end());
+  track.mutable_position()->Add(trajectory.position.begin(), trajectory.position.end());
+  track.mutable_orientation()->Add(trajectory.orientation.begin(), trajectory.orientation.end());
+  return track;
+}
+
+// --plot: input against output, outliers marked by the threshold the solve used.
+int PlotResult(const std::string& plot, const std::string& input,
+               const TrajectoryFile& trajectory, const v1::SmoothingOptions& options,
+               const v1::Track& out, const v1::TrackDiagnostics& d) {
+  PlotInput p;
+  p.title = Basename(input);
+  p.time = trajectory.time;
+  p.position_in = trajectory.position;
+  p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
+  p.orientation_in = trajectory.orientation;
+  p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
+  p.position_outlier_threshold = d.position().outlier_threshold();
+  p.orientation_outlier_threshold = d.orientation().outlier_threshold();
+  p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
+  if (absl::Status s = WritePlot(plot, p); !s.ok()) return Fail(std::string(s.message()));
+  std::fprintf(stderr, "plot written to %s\n", plot.c_str());
+  return 0;
+}
+
+// Writes `message` as indented JSON to `path`; exit code.
+int WriteJson(const std::string& path, const google::protobuf::Message& message) {
+  std::string json;
+  google::protobuf::util::JsonPrintOptions print;
+  print.add_whitespace = true;
+  if (!google::protobuf::util::MessageToJsonString(message, &json, print).ok()) {
+    return Fail("cannot encode the report");
+  }
+  std::ofstream file(path, std::ios::binary);
+  file << json;
+  if (!file) return Fail(absl::StrCat("cannot write ", path));
+  return 0;
+}
+
+// --report of a call that failed: its status, and TERMINATION_CANCELLED when the solve was
+// stopped (cancelled, or its deadline passed). gRPC gives a failed call no response, so there
+// are no per-curve diagnostics to report.
+int WriteFailureReport(const std::string& path, const absl::Status& status) {
+  google::protobuf::Struct report;
+  auto& fields = *report.mutable_fields();
+  fields["status"].set_string_value(absl::StatusCodeToString(status.code()));
+  fields["message"].set_string_value(std::string(status.message()));
+  if (status.code() == absl::StatusCode::kCancelled ||
+      status.code() == absl::StatusCode::kDeadlineExceeded) {
+    fields["termination"].set_string_value(v1::Termination_Name(v1::TERMINATION_CANCELLED));
+  }
+  return WriteJson(path, report);
+}
+
 int SmoothCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
   v1::SmoothingOptions options;
-  if (!ReadSmoothingOptions(a, options) ||
-      !EnumOption<v1::Method>(a, "method",
-                              {{"exact", v1::METHOD_EXACT},
-                               {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
-                              [&](v1::Method m) { options.set_method(m); }) ||
-      !EnumOption<v1::RobustLoss>(a, "robust-loss",
-                                  {{"none", v1::ROBUST_LOSS_NONE},
-                                   {"huber", v1::ROBUST_LOSS_HUBER},
-                                   {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
-                                  [&](v1::RobustLoss l) { options.set_robust_loss(l); }) ||
-      !NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); })) {
+  double timeout_seconds = 600;
+  if (!ReadBatchOptions(a, options) ||
+      !NumberOption(a, "timeout", [&](double v) { timeout_seconds = v; })) {
     return 2;
   }
+  if (!(timeout_seconds > 0)) return Fail("--timeout: must be > 0 seconds", 2);
   const std::optional<std::string> plot = Get(a, "plot");
   if (plot && !absl::EndsWith(*plot, ".png") && !absl::EndsWith(*plot, ".svg")) {
     return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2);
   }
+  const std::optional<std::string> report = Get(a, "report");
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
-  v1::Track track;
-  track.set_name(Basename(input));
-  track.mutable_time()->Add(trajectory->time.begin(), trajectory->time.end());
-  track.mutable_position()->Add(trajectory->position.begin(), trajectory->position.end());
-  track.mutable_orientation()->Add(trajectory->orientation.begin(),
-                                   trajectory->orientation.end());
 
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
   Client client(connection->channel, connection->auth_token);
-  absl::StatusOr<v1::SmoothResponse> response = client.Smooth({track}, options);
+  const absl::StatusOr<v1::SmoothResponse> response = client.Smooth(
+      {TrackOf(input, *trajectory)}, options, absl::Seconds(std::min(timeout_seconds, 1e9)));
   if (!response.ok()) {
+    if (report) WriteFailureReport(*report, response.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()),
                              ": ", response.status().message()));
   }
@@ -371,34 +441,15 @@ int SmoothCommand(const Args& a) {
   }
   for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
   if (plot) {
-    const v1::TrackDiagnostics& d = response->diagnostics(0);
-    PlotInput p;
-    p.title = Basename(input);
-    p.time = trajectory->time;
-    p.position_in = trajectory->position;
-    p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
-    p.orientation_in = trajectory->orientation;
-    p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
-    p.position_outlier_threshold = d.position().outlier_threshold();
-    p.orientation_outlier_threshold = d.orientation().outlier_threshold();
-    p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
-    if (absl::Status s = WritePlot(*plot, p); !s.ok()) return Fail(std::string(s.message()));
-    std::fprintf(stderr, "plot written to %s\n", plot->c_str());
-  }
-  if (const auto report = Get(a, "report")) {
-    v1::SmoothResponse diagnostics;
-    *diagnostics.mutable_diagnostics() = response->diagnostics();
-    std::string json;
-    google::protobuf::util::JsonPrintOptions print;
-    print.add_whitespace = true;
-    if (!google::protobuf::util::MessageToJsonString(diagnostics, &json, print).ok()) {
-      return Fail("cannot encode the report");
+    if (int c = PlotResult(*plot, input, *trajectory, options, out, response->diagnostics(0));
+        c != 0) {
+      return c;
     }
-    std::ofstream file(*report, std::ios::binary);
-    file << json;
-    if (!file) return Fail(absl::StrCat("cannot write ", *report));
   }
-  return 0;
+  if (!report) return 0;
+  v1::SmoothResponse diagnostics;
+  *diagnostics.mutable_diagnostics() = response->diagnostics();
+  return WriteJson(*report, diagnostics);
 }
 
 int StreamCommand(const Args& a) {

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -179,11 +180,8 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
     static const char* const kTumOrientation[] = {"qw", "qx", "qy", "qz"};
     static const char* const kPosition[] = {"x", "y", "z"};
     const char* const* pnames = f.format == FileFormat::kTum ? kTumPosition : kPosition;
-    if (absl::Status s = read(f.position_columns, 3, pnames, f.position); !s.ok()) return s;
-    if (absl::Status s = read(f.orientation_columns, 4, kTumOrientation, f.orientation);
-        !s.ok()) {
-      return s;
-    }
+    RETURN_IF_ERROR(read(f.position_columns, 3, pnames, f.position));
+    RETURN_IF_ERROR(read(f.orientation_columns, 4, kTumOrientation, f.orientation));
     line.data = true;
     f.lines.push_back(std::move(line));
   }

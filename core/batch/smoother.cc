@@ -20,6 +20,7 @@
 #include "core/batch/internal/sign.h"
 #include "core/numerics/internal/timeline.h"
 #include "core/batch/internal/validation.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 
@@ -184,12 +185,7 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
-    if (absl::Status st = SolveCurve(
-            plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s);
-        !st.ok()) {
-      return st;
-    }
+    RETURN_IF_ERROR(SolveCurve( plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); }, [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s));
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -213,13 +209,7 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
-    if (absl::Status st = SolveCurve(
-            plan, h,
-            [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s);
-        !st.ok()) {
-      return st;
-    }
+    RETURN_IF_ERROR(SolveCurve( plan, h, [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); }, [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s));
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -234,19 +224,12 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
   summary.pieces = 1;
   const Timeline tl(in.time);
   summary.instants = tl.size();
-  if (absl::Status s = CheckDetermined(tl, in.weight); !s.ok()) return s;
+  RETURN_IF_ERROR(CheckDetermined(tl, in.weight));
   if (!in.position.empty()) {
-    if (absl::Status s = FairPositions(in, options, tl, h, out.position, summary.position);
-        !s.ok()) {
-      return s;
-    }
+    RETURN_IF_ERROR(FairPositions(in, options, tl, h, out.position, summary.position));
   }
   if (!in.orientation.empty()) {
-    if (absl::Status s =
-            FairOrientations(in, options, tl, h, out.orientation, summary.orientation);
-        !s.ok()) {
-      return s;
-    }
+    RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out.orientation, summary.orientation));
   }
   return absl::OkStatus();
 }
@@ -359,8 +342,8 @@ absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options,
 absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOptions& options,
                                          const TrackOutput& out) {
   const auto start = std::chrono::steady_clock::now();
-  if (absl::Status s = ValidateOptions(options); !s.ok()) return s;
-  if (absl::Status s = ValidateTrack(in); !s.ok()) return s;
+  RETURN_IF_ERROR(ValidateOptions(options));
+  RETURN_IF_ERROR(ValidateTrack(in));
   if (out.position.size() != in.position.size() ||
       out.orientation.size() != in.orientation.size()) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -380,15 +363,13 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   if (max_gap) {
     split = SplitAtGaps(tl, in.weight, *max_gap);
     if (split->pieces.size() > 1 || !split->held.empty()) {
-      if (absl::Status s = SmoothPieces(in, options, tl, *split, out, summary); !s.ok()) return s;
+      RETURN_IF_ERROR(SmoothPieces(in, options, tl, *split, out, summary));
     } else {
       split.reset();
     }
   }
   if (!split) {
-    if (absl::Status s = SmoothPiece(in, options, tl.MedianStep(), out, summary); !s.ok()) {
-      return s;
-    }
+    RETURN_IF_ERROR(SmoothPiece(in, options, tl.MedianStep(), out, summary));
   }
   if (!in.orientation.empty()) {
     summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);

@@ -16,6 +16,7 @@
 #include "core/batch/smoother.h"
 #include "core/numerics/internal/timeline.h"
 #include "core/batch/internal/validation.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -31,7 +32,7 @@ absl::Status OptionError(const char* name, const std::string& what) {
 
 absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
     StreamLayout layout, const FixedLagOptions& o) {
-  if (absl::Status s = ValidateOptions(o.smoothing); !s.ok()) return s;
+  RETURN_IF_ERROR(ValidateOptions(o.smoothing));
   if (o.smoothing.method != Method::kExact) {
     return OptionError("method", "fixed-lag streams use the exact method");
   }
@@ -93,13 +94,13 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
     absl::StatusOr<std::optional<LiveChoice>> choice = live_->Poll();
     if (!choice.ok()) return choice.status();
     if (choice->has_value()) {
-      if (absl::Status s = Apply(**choice); !s.ok()) return s;
+      RETURN_IF_ERROR(Apply(**choice));
     }
   }
   if (solved_ || instants_.size() == emitted_instants_) return absl::OkStatus();
   // Until the first frame is due nothing would come out, so the solves start then.
   if (alpha_.has_value() || EmissionDue()) {  // alpha and beta are resolved together
-    if (absl::Status s = Solve(); !s.ok()) return s;
+    RETURN_IF_ERROR(Solve());
   }
   while (EmissionDue()) EmitFront(out);
   return absl::OkStatus();
@@ -109,7 +110,7 @@ absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
   if (live_) live_->Abandon();
   if (instants_.size() == emitted_instants_) return absl::OkStatus();
   if (!solved_) {
-    if (absl::Status s = Solve(); !s.ok()) return s;
+    RETURN_IF_ERROR(Solve());
   }
   while (instants_.size() > emitted_instants_) EmitFront(out);
   return absl::OkStatus();
@@ -156,7 +157,7 @@ absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
 
 absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   if (!alpha_) {
-    if (absl::Status r = ResolveWeights(choice.median_step); !r.ok()) return r;
+    RETURN_IF_ERROR(ResolveWeights(choice.median_step));
   }
   if (choice.alpha) alpha_ = *choice.alpha;
   if (choice.beta) beta_ = *choice.beta;
@@ -201,7 +202,7 @@ absl::Status FixedLagSmoother::Solve() {
   const int64_t seen = std::count(observed.begin(), observed.end(), 1);
 
   if (m >= 3 && !alpha_) {
-    if (absl::Status s = ResolveWeights(tl.MedianStep()); !s.ok()) return s;
+    RETURN_IF_ERROR(ResolveWeights(tl.MedianStep()));
   }
   // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
   const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));

@@ -4,11 +4,12 @@
 #include <cmath>
 
 #include "core/batch/internal/validation.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 
 absl::Status StreamSmoother::Push(const StreamFrame& frame, std::vector<StreamFrame>& out) {
-  if (absl::Status s = PushOne(frame, out); !s.ok()) return s;
+  RETURN_IF_ERROR(PushOne(frame, out));
   return FinishArrival(out);
 }
 

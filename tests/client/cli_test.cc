@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
@@ -85,6 +86,52 @@ TEST(CliTest, SmoothsTheBundledFileKeepingTimestampsAndComments) {
   std::stringstream ss;
   ss << json.rdbuf();
   EXPECT_THAT(ss.str(), HasSubstr("\"rmsCorrection\""));  // protobuf's JSON mapping
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The report says why each curve's solve stopped: converged, or capped by --max-iterations.
+TEST(CliTest, ReportNamesTheTermination) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string report = Scratch("termination.json");
+  CliRun r = Posefair("smooth " + in + " -o " + Scratch("t.txt") + " --report " + report +
+                      " --position-cutoff 4 --orientation-cutoff 4");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(ReadAll(report), HasSubstr("\"termination\": \"TERMINATION_CONVERGENCE\""));
+  EXPECT_THAT(r.err, HasSubstr("CONVERGENCE"));
+  r = Posefair("smooth " + in + " -o " + Scratch("t.txt") + " --report " + report +
+               " --position-cutoff 4 --orientation-cutoff 4 --max-iterations 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(ReadAll(report), HasSubstr("\"termination\": \"TERMINATION_MAX_ITERATIONS\""));
+  EXPECT_THAT(ReadAll(report), HasSubstr("1 iterations reached"));
+  EXPECT_THAT(r.err, HasSubstr("MAX_ITERATIONS (1 iterations reached"));
+}
+
+// A call whose --timeout passes is stopped: no output file, exit 1, and the report says the
+// solve was cancelled and why.
+TEST(CliTest, ATimedOutSolveReportsCancelled) {
+  std::string text;
+  for (int i = 0; i < 200000; ++i) {
+    const double t = i * 0.001;
+    absl::StrAppend(&text, t, " ", std::sin(t), " ", std::cos(t), " ", 0.001 * (i % 7),
+                    " 0 0 0 1\n");
+  }
+  const std::string in = Write("long.txt", text), out = Scratch("never.txt");
+  const std::string report = Scratch("cancelled.json");
+  std::remove(out.c_str());
+  const CliRun r = Posefair("smooth " + in + " -o " + out + " --report " + report +
+                            " --timeout 0.001");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("DEADLINE_EXCEEDED"));
+  EXPECT_FALSE(std::ifstream(out).good());
+  const std::string json = ReadAll(report);
+  EXPECT_THAT(json, HasSubstr("\"termination\": \"TERMINATION_CANCELLED\""));
+  EXPECT_THAT(json, HasSubstr("\"status\": \"DEADLINE_EXCEEDED\""));
 }
 
 // No smoothing flags: the default mode (GCV + Huber), said so in the summary; --plot draws it.

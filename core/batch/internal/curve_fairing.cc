@@ -8,6 +8,7 @@
 #include "core/batch/internal/initial_guess.h"
 #include "core/batch/internal/orientation_fairing.h"
 #include "core/batch/internal/position_fairing.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -33,7 +34,7 @@ absl::StatusOr<SolverReport> FairPositionInstants(const PositionProblem& problem
   if (method == Method::kGradientDescent) return DescendPositions(problem, fixed, control, x);
   SolverReport r;
   r.start = EvaluatePositions(problem, x);
-  if (absl::Status s = SolvePositionsExact(problem, fixed, x); !s.ok()) return s;
+  RETURN_IF_ERROR(SolvePositionsExact(problem, fixed, x));
   r.end = EvaluatePositions(problem, x, {}, &r.gradient_norm);
   r.iterations = 1;
   Terminate(r, TerminationType::kConvergence, "direct solve of eq. (22): the band factored");

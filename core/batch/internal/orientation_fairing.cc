@@ -15,6 +15,7 @@
 #include "core/numerics/internal/large_buffer.h"
 #include "core/numerics/quaternion.h"
 #include "absl/strings/str_format.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -157,7 +158,7 @@ class OrientationMinimizer {
 
   absl::StatusOr<SolverReport> Run() {
     if (UsesModelSteps()) {
-      if (absl::Status s = ModelSteps(); !s.ok()) return s;
+      RETURN_IF_ERROR(ModelSteps());
       if (stopped_early_) return report_;
     } else {
       current_ = Sweep(lambda_);

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -106,12 +107,10 @@ absl::Status ValidateTrack(const TrackView& t) {
 }
 
 absl::Status ValidateOptions(const SmoothingOptions& o) {
-  if (absl::Status s = CheckWeight(o.alpha, "alpha"); !s.ok()) return s;
-  if (absl::Status s = CheckWeight(o.beta, "beta"); !s.ok()) return s;
-  if (absl::Status s = CheckCutoff(o.position_cutoff_hz, "position_cutoff_hz"); !s.ok()) return s;
-  if (absl::Status s = CheckCutoff(o.orientation_cutoff_hz, "orientation_cutoff_hz"); !s.ok()) {
-    return s;
-  }
+  RETURN_IF_ERROR(CheckWeight(o.alpha, "alpha"));
+  RETURN_IF_ERROR(CheckWeight(o.beta, "beta"));
+  RETURN_IF_ERROR(CheckCutoff(o.position_cutoff_hz, "position_cutoff_hz"));
+  RETURN_IF_ERROR(CheckCutoff(o.orientation_cutoff_hz, "orientation_cutoff_hz"));
   if (o.alpha && o.position_cutoff_hz) {
     return absl::InvalidArgumentError(
         "options alpha and position_cutoff_hz: give one or the other, not both");

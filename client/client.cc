@@ -1,6 +1,8 @@
 // Client: Smooth for requests that fit one message, SmoothChunked runs otherwise.
 #include "client/client.h"
 
+#include "proto/posefair/v1/chunking.h"
+
 #include <algorithm>
 #include <chrono>
 #include <fstream>
@@ -21,7 +23,6 @@ namespace posefair {
 namespace {
 
 // Frames per request chunk: 64 bytes of payload per frame (time, x y z, w x y z, weight).
-constexpr int kFramesPerChunk = 40000;
 
 void SetDeadline(grpc::ClientContext& context, absl::Duration timeout) {
   context.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(timeout));
@@ -180,7 +181,7 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
     const int n = t.time_size();
     int begin = 0;
     do {
-      const int end = std::min(n, begin + kFramesPerChunk);
+      const int end = std::min(n, begin + v1::kFramesPerChunk);
       v1::SmoothChunk chunk;
       if (first) *chunk.mutable_options() = options;
       first = false;

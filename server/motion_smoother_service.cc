@@ -1,6 +1,8 @@
 // Handlers of MotionSmoother; one log line per call on stderr.
 #include "server/motion_smoother_service.h"
 
+#include "proto/posefair/v1/chunking.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -31,7 +33,6 @@ grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames,
 
 // Frames per response chunk: 64 bytes of payload per frame keeps a chunk near 3.2 MB, under
 // the default 4 MiB message limit with room for names and diagnostics.
-constexpr int kFramesPerChunk = 50000;
 
 template <typename T>
 void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int end,
@@ -206,7 +207,7 @@ grpc::Status MotionSmootherService::SmoothChunked(
     const bool has_p = r.position_size() > 0, has_q = r.orientation_size() > 0;
     int begin = 0;
     do {  // at least one chunk, so even an empty track gets its diagnostics
-      const int end = std::min(n, begin + kFramesPerChunk);
+      const int end = std::min(n, begin + v1::kFramesPerChunk);
       v1::SmoothChunk reply;
       v1::Track* t = reply.mutable_track();
       t->set_name(r.name());
@@ -225,11 +226,7 @@ grpc::Status MotionSmootherService::SmoothChunked(
 
 grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
 MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
-  StreamLimits limits;
-  limits.max_tracks = limits_.max_tracks_per_request;
-  limits.max_pending_frames = limits_.max_stream_pending_frames;
-  limits.max_iterations = limits_.max_iterations;
-  limits.idle_timeout_seconds = limits_.stream_idle_timeout_seconds;
+  const StreamLimits limits = StreamLimitsOf(limits_);
   grpc::Status admitted = Admit(*context);
   // A stream holds its slot until its reactor is done; over the limit it ends at once.
   if (admitted.ok() && open_streams_.fetch_add(1) >= limits_.max_streams) {

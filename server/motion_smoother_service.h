@@ -11,30 +11,11 @@
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/idle_watchdog.h"
 #include "server/token_authenticator.h"
+#include "server/limits.h"
 #include "server/worker_pool.h"
 
 namespace posefair {
 
-struct ServiceLimits {
-  // Frames in one request, summed over its tracks; beyond: RESOURCE_EXHAUSTED.
-  int64_t max_frames_per_request = 10'000'000;
-  // Tracks in one request or chunked call; beyond: RESOURCE_EXHAUSTED.
-  int max_tracks_per_request = 1000;
-  // Frames in one SmoothChunked call, summed over its tracks (the server holds them all).
-  int64_t max_frames_per_chunked_call = 50'000'000;
-  // Frames in one track of a Smooth or SmoothChunked call.
-  int64_t max_frames_per_track = 5'000'000;
-  // Largest SmoothingOptions.max_iterations a call may ask for (0 asks for the default).
-  int max_iterations = 100'000;
-  // SmoothStream calls open at once; beyond: RESOURCE_EXHAUSTED.
-  int max_streams = 256;
-  // Frames a live track may hold unsent (its fixed-lag window); past it the oldest come back
-  // early. Bounds a stream's memory and its work per frame whatever lag it asks for.
-  int max_stream_pending_frames = 20'000;
-  // Seconds a SmoothStream may wait for its client's next message; then its frames are
-  // flushed back and it ends with DEADLINE_EXCEEDED. 0: no limit.
-  double stream_idle_timeout_seconds = 120;
-};
 
 // Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);
 // SmoothStream on the callback API (smooth_stream_reactor.h).

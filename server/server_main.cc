@@ -31,21 +31,21 @@ ABSL_FLAG(int, worker_threads, 0,
           "Threads that smooth tracks in parallel (0: one per core).");
 ABSL_FLAG(int, max_message_bytes, 4 << 20,
           "Largest request or response message; larger ones get RESOURCE_EXHAUSTED.");
-ABSL_FLAG(int64_t, max_frames_per_request, 10'000'000,
+ABSL_FLAG(int64_t, max_frames_per_request, posefair::ServiceLimits().max_frames_per_request,
           "Frames in one Smooth request, over all its tracks.");
-ABSL_FLAG(int, max_tracks_per_request, 1000,
+ABSL_FLAG(int, max_tracks_per_request, posefair::ServiceLimits().max_tracks_per_request,
           "Tracks in one Smooth request, SmoothChunked call or live stream.");
-ABSL_FLAG(int64_t, max_frames_per_track, 5'000'000,
+ABSL_FLAG(int64_t, max_frames_per_track, posefair::ServiceLimits().max_frames_per_track,
           "Frames in one track of a Smooth or SmoothChunked call.");
-ABSL_FLAG(int64_t, max_frames_per_chunked_call, 50'000'000,
+ABSL_FLAG(int64_t, max_frames_per_chunked_call, posefair::ServiceLimits().max_frames_per_chunked_call,
           "Frames in one SmoothChunked call, over all its tracks (the server holds them all).");
-ABSL_FLAG(int, max_iterations, 100'000,
+ABSL_FLAG(int, max_iterations, posefair::ServiceLimits().max_iterations,
           "Largest max_iterations a call's options may ask for.");
-ABSL_FLAG(int, max_streams, 256, "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
-ABSL_FLAG(double, stream_idle_timeout_seconds, 120,
+ABSL_FLAG(int, max_streams, posefair::ServiceLimits().max_streams, "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(double, stream_idle_timeout_seconds, posefair::ServiceLimits().stream_idle_timeout_seconds,
           "A SmoothStream whose client sends nothing for this long gets its frames back and "
           "ends with DEADLINE_EXCEEDED (0: no limit).");
-ABSL_FLAG(int, max_stream_pending_frames, 20'000,
+ABSL_FLAG(int, max_stream_pending_frames, posefair::ServiceLimits().max_stream_pending_frames,
           "Frames a live track may hold unsent (its fixed-lag window); past it the oldest come "
           "back early. Bounds a stream's memory and its work per frame.");
 ABSL_FLAG(int, max_concurrent_rpcs, 64,

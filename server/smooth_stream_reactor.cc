@@ -1,13 +1,14 @@
 // The read -> smooth -> write -> read cycle of one SmoothStream call.
 #include "server/smooth_stream_reactor.h"
 
+#include "proto/posefair/v1/chunking.h"
+
 #include "absl/strings/str_cat.h"
 
 namespace posefair {
 namespace {
 
 // Frames per response message (64 bytes each), under the default 4 MiB limit.
-constexpr int kFramesPerResponse = 50000;
 
 }  // namespace
 
@@ -121,7 +122,7 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
 
 void SmoothStreamReactor::WriteNext() {
   response_.Clear();
-  if (session_->NextResponse(kFramesPerResponse, &response_)) {
+  if (session_->NextResponse(v1::kFramesPerChunk, &response_)) {
     response_.mutable_stats()->set_handling_seconds(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - received_).count());
     StartWrite(&response_);

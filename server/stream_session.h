@@ -11,19 +11,12 @@
 
 #include "absl/status/statusor.h"
 #include "core/live/stream_smoother.h"
+#include "server/limits.h"
 #include "posefair/v1/posefair.pb.h"
 
 namespace posefair {
 
 // What one stream may hold (the server's flags).
-struct StreamLimits {
-  int max_tracks = 1000;
-  int max_pending_frames = 20000;  // per track; the fixed-lag window emits early beyond it
-  int max_iterations = 100000;     // the largest options.max_iterations accepted
-  // A stream whose client sends nothing for this long is flushed and ended with
-  // DEADLINE_EXCEEDED, so an abandoned connection cannot hold a stream slot forever. 0: never.
-  double idle_timeout_seconds = 120;
-};
 
 class StreamSession {
  public:

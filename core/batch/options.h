@@ -42,6 +42,11 @@ enum class OutputSign {
 // quarter of the sampling rate for slow trackers.
 inline constexpr double kDefaultCutoffHz = 6.0;
 
+// Below this many instants (or observed frames) a curve has too few residuals for GCV or a
+// noise scale: it gets the default cutoff's weight and, unless asked, plain least squares
+// (short pieces between tracking losses, mostly); a live choice waits for more frames.
+inline constexpr int64_t kMinAutomaticInstants = 10;
+
 // Gaps longer than this split a track in the default mode (see max_gap_seconds).
 inline constexpr double kDefaultMaxGapSeconds = 1.0;
 

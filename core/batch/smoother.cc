@@ -112,15 +112,11 @@ void CopySolverReport(const SolverReport& r, CurveSummary& s) {
 
 // How one curve is faired: automatic when asked or when neither its weight nor its cutoff is
 // named; robust as asked, else exactly when automatic (options.h).
-// Below this many instants a curve has too few residuals for GCV or a noise scale: it gets
-// the default cutoff's weight and, unless asked, plain least squares (short pieces between
-// tracking losses, mostly).
-constexpr int64_t kMinAdaptiveInstants = 10;
 
 AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& weight,
                      const std::optional<double>& cutoff_hz, const Timeline& tl, double h) {
   AdaptivePlan plan;
-  const bool enough = tl.size() >= kMinAdaptiveInstants;
+  const bool enough = tl.size() >= kMinAutomaticInstants;
   plan.automatic = (o.automatic || (!weight && !cutoff_hz)) && enough;
   plan.loss = o.robust_loss.value_or(plan.automatic ? RobustLoss::kHuber : RobustLoss::kNone);
   plan.median_step = h;

@@ -18,6 +18,10 @@
 
 namespace posefair {
 
+// The default bound on a live track's frames not yet out (FixedLagOptions::max_pending_frames,
+// and the server's --max_stream_pending_frames).
+inline constexpr int kDefaultMaxPendingFrames = 20'000;
+
 // The window's free past: emitted instants stay free (solved with their data) until they and
 // the lag span this many periods of the stiffer curve's cutoff, and at most kMaxPastInstants of
 // them (the work per frame). Measured on freiburg1_xyz with 2 mm noise: a causal 6 Hz stream
@@ -45,7 +49,7 @@ struct FixedLagOptions {
   double window_seconds = 0;
   // Most frames not yet out at once (memory and work bound); beyond it the oldest come out
   // early. The window also keeps the frames of up to kMaxPastInstants emitted instants.
-  int max_pending_frames = 100000;
+  int max_pending_frames = kDefaultMaxPendingFrames;
   // Frames breaking the batch rules are taken as missing instead of ending the stream.
   bool invalid_as_missing = false;
 };

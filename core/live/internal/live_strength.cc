@@ -34,7 +34,7 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
     if (layout.orientation) std::copy_n(f.orientation.data(), 4, &orientation[4 * k]);
   }
   const Timeline tl(time);
-  if (observed < 10 || tl.size() < 10) return std::nullopt;
+  if (observed < kMinAutomaticInstants || tl.size() < kMinAutomaticInstants) return std::nullopt;
   SmoothingOptions o;
   o.automatic = true;
   o.robust_loss = RobustLoss::kNone;

@@ -57,7 +57,7 @@ struct SmoothingOptions {
   std::optional<double> alpha;
   // Weight of the angular-acceleration energy in eq. (23), in s^4, as alpha. >= 0.
   std::optional<double> beta;
-  // Cutoff in Hz where the interior position filter has gain 1/2 (method.md mapping); must be
+  // Cutoff in Hz where the interior position filter has gain 1/2 (docs/method.md mapping); must be
   // > 0 and below the Nyquist frequency of the median step. Unset and alpha unset:
   // kDefaultCutoffHz (or a quarter of the sampling rate, whichever is lower).
   std::optional<double> position_cutoff_hz;

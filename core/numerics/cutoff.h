@@ -1,4 +1,4 @@
-// The cutoff-frequency view of alpha and beta (method.md, "Cutoff frequency instead of
+// The cutoff-frequency view of alpha and beta (docs/method.md, "Cutoff frequency instead of
 // alpha/beta"): in the interior, with step h, eq. (22) is a zero-phase filter of known gain.
 #ifndef POSEFAIR_CORE_NUMERICS_CUTOFF_H_
 #define POSEFAIR_CORE_NUMERICS_CUTOFF_H_

@@ -1,5 +1,5 @@
 // Quaternion toolkit for the fairing objectives: exp/log of rotation vectors (eq. 5), the
-// shortest-path convention of method.md, and the SO(3) Jacobians of log used by the solvers.
+// shortest-path convention of docs/method.md, and the SO(3) Jacobians of log used by the solvers.
 #ifndef POSEFAIR_CORE_NUMERICS_QUATERNION_H_
 #define POSEFAIR_CORE_NUMERICS_QUATERNION_H_
 
@@ -92,7 +92,7 @@ inline Quat Exp(const Vec3& v) {
 }
 
 inline Vec3 Log(const Quat& q_in) {
-  // Work on the w >= 0 representative: the shortest rotation (method.md convention).
+  // Work on the w >= 0 representative: the shortest rotation (docs/method.md convention).
   const double sign = q_in.w() < 0 ? -1.0 : 1.0;
   const double w = sign * q_in.w();
   const Vec3 v = sign * q_in.vec();

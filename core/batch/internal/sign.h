@@ -1,5 +1,5 @@
 // Quaternion sign conventions along a track: q and -q are one rotation, so the output's signs
-// are a choice (method.md, "Output sign"), and the input's sign flips are worth reporting.
+// are a choice (docs/method.md, "Output sign"), and the input's sign flips are worth reporting.
 #ifndef POSEFAIR_CORE_BATCH_INTERNAL_SIGN_H_
 #define POSEFAIR_CORE_BATCH_INTERNAL_SIGN_H_
 

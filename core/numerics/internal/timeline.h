@@ -1,4 +1,4 @@
-// The distinct instants of a track and the divided second differences over them (method.md,
+// The distinct instants of a track and the divided second differences over them (docs/method.md,
 // "Non-uniform time steps"): the one place that knows how frames map to energy terms.
 #ifndef POSEFAIR_CORE_NUMERICS_INTERNAL_TIMELINE_H_
 #define POSEFAIR_CORE_NUMERICS_INTERNAL_TIMELINE_H_

@@ -1,6 +1,6 @@
 # posefair: noise smoothing for rigid-body motion (Hsieh et al. 1997), solved exactly in O(n).
 cmake_minimum_required(VERSION 3.25)
-project(posefair LANGUAGES CXX)
+project(posefair VERSION 0.2.0 LANGUAGES CXX)
 
 # Debian's Abseil and gRPC are built as C++17; another standard breaks Abseil's ABI.
 set(CMAKE_CXX_STANDARD 17)
@@ -43,6 +43,9 @@ add_subdirectory(core)
 add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(client)
+if(NOT POSEFAIR_FUZZ)
+  include(cmake/install.cmake)
+endif()
 
 if(POSEFAIR_BUILD_TESTS)
   enable_testing()

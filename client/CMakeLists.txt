@@ -4,7 +4,7 @@ target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings)
 
 add_library(posefair_client client.cc live_stream.cc)
-target_include_directories(posefair_client PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(posefair_client PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 target_link_libraries(posefair_client PUBLIC posefair_proto gRPC::grpc++ absl::statusor absl::time
                       absl::strings)
 

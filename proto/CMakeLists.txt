@@ -23,7 +23,7 @@ set(srcs)
 posefair_grpc_proto(srcs ${CMAKE_CURRENT_SOURCE_DIR} posefair/v1/posefair.proto)
 posefair_grpc_proto(srcs ${POSEFAIR_HEALTH_PROTO_DIR} grpc/health/v1/health.proto)
 add_library(posefair_proto ${srcs})
-target_include_directories(posefair_proto PUBLIC ${gen})
+target_include_directories(posefair_proto PUBLIC $<BUILD_INTERFACE:${gen}> $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 target_link_libraries(posefair_proto PUBLIC gRPC::grpc++ protobuf::libprotobuf)
 
 # The reflection protocol, for a test that asks a running posefair-server what it serves. Only

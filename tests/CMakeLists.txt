@@ -32,3 +32,9 @@ if(POSEFAIR_IMAGE_TEST)
   set_tests_properties(DockerImageTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 RUN_SERIAL TRUE
                        ENVIRONMENT "CLI=$<TARGET_FILE:posefair>")
 endif()
+
+# The installed library as another project uses it (tests/install/install_test.sh).
+add_test(NAME InstallConsumerTest
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR})
+set_tests_properties(InstallConsumerTest PROPERTIES TIMEOUT 600)

@@ -1,6 +1,7 @@
 // One write and one read outstanding at most; Send and Finish wait on the reactions.
 #include "client/live_stream.h"
 
+#include "absl/time/clock.h"
 #include "client/client.h"
 
 namespace posefair {
@@ -78,6 +79,37 @@ void LiveStream::OnDone(const grpc::Status& status) {
   status_ = status;
   done_ = true;
   changed_.notify_all();
+}
+
+absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::StreamConfig& config,
+                                 size_t n, const ReplayHooks& hooks,
+                                 const std::string& auth_token, size_t* frames_back) {
+  size_t received = 0;  // written by gRPC's thread only while a stream is open
+  absl::Status status;
+  for (int attempt = 1;; ++attempt) {
+    absl::StatusOr<std::unique_ptr<LiveStream>> stream = LiveStream::Open(
+        stub, config,
+        [&](const v1::StreamResponse& r) {
+          const size_t first = received;
+          for (const v1::Track& t : r.frames()) received += t.time_size();
+          hooks.on_response(r, first);
+        },
+        auth_token);
+    if (!stream.ok()) {
+      status = stream.status();
+      break;
+    }
+    for (size_t k = received; k < n; ++k) {
+      if (hooks.before_send) hooks.before_send(k);
+      if (!(*stream)->Send(hooks.frame(k))) break;
+    }
+    status = (*stream)->Finish();
+    if (status.ok() || !ServerWentAway(status) || received >= n || attempt > kGoneAttempts) break;
+    if (hooks.on_reconnect) hooks.on_reconnect(status, received);
+    absl::SleepFor(GoneBackoff(attempt));
+  }
+  if (frames_back != nullptr) *frames_back = received;
+  return status;
 }
 
 }  // namespace posefair

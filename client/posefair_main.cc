@@ -452,28 +452,62 @@ int SmoothCommand(const Args& a) {
   return WriteJson(*report, diagnostics);
 }
 
+// The options of `stream`; false (message printed) on a bad value.
+bool ReadStreamConfig(const Args& a, v1::StreamConfig& config) {
+  config.set_invalid_frames_as_missing(Get(a, "invalid-as-missing").has_value());
+  return ReadSmoothingOptions(a, *config.mutable_options()) &&
+         EnumOption<v1::StreamMethod>(a, "method",
+                                      {{"fixed-lag", v1::STREAM_METHOD_FIXED_LAG},
+                                       {"one-euro", v1::STREAM_METHOD_ONE_EURO}},
+                                      [&](v1::StreamMethod m) { config.set_method(m); }) &&
+         NumberOption(a, "lag", [&](double v) { config.set_lag_seconds(v); }) &&
+         NumberOption(a, "lag-frames",
+                      [&](double v) { config.set_lag_frames(static_cast<int>(v)); }) &&
+         NumberOption(a, "window", [&](double v) { config.set_window_seconds(v); }) &&
+         NumberOption(a, "one-euro-min-cutoff",
+                      [&](double v) { config.set_one_euro_min_cutoff_hz(v); }) &&
+         NumberOption(a, "one-euro-speed",
+                      [&](double v) { config.set_one_euro_speed_coefficient(v); }) &&
+         NumberOption(a, "one-euro-orientation-speed",
+                      [&](double v) { config.set_one_euro_orientation_speed_coefficient(v); }) &&
+         NumberOption(a, "one-euro-derivative-cutoff",
+                      [&](double v) { config.set_one_euro_derivative_cutoff_hz(v); });
+}
+
+// Frame k of the file as a one-frame request of track `name`.
+v1::StreamRequest FrameRequest(const std::string& name, const TrajectoryFile& f, size_t k) {
+  v1::StreamRequest request;
+  v1::Track* t = request.add_frames();
+  t->set_name(name);
+  t->add_time(f.time[k]);
+  if (!f.position.empty()) t->mutable_position()->Add(&f.position[3 * k], &f.position[3 * k + 3]);
+  if (!f.orientation.empty()) {
+    t->mutable_orientation()->Add(&f.orientation[4 * k], &f.orientation[4 * k + 4]);
+  }
+  return request;
+}
+
+void PrintStreamSummary(const std::string& name, size_t n, const v1::StreamConfig& config,
+                        const v1::TrackStreamStats& stats) {
+  const bool one_euro = config.method() == v1::STREAM_METHOD_ONE_EURO;
+  std::fprintf(stderr,
+               "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per "
+               "frame",
+               name.c_str(), n, one_euro ? "one-euro" : "fixed-lag",
+               static_cast<long long>(stats.invalid_frames()),
+               stats.solve_seconds_per_frame() * 1e6);
+  if (!one_euro) {
+    std::fprintf(stderr, " (%.1f iterations), alpha %.3g beta %.3g", stats.iterations_per_solve(),
+                 stats.alpha(), stats.beta());
+  }
+  std::fprintf(stderr, "\n");
+}
+
 int StreamCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("stream takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
   v1::StreamConfig config;
-  if (!ReadSmoothingOptions(a, *config.mutable_options()) ||
-      !EnumOption<v1::StreamMethod>(a, "method",
-                                    {{"fixed-lag", v1::STREAM_METHOD_FIXED_LAG},
-                                     {"one-euro", v1::STREAM_METHOD_ONE_EURO}},
-                                    [&](v1::StreamMethod m) { config.set_method(m); }) ||
-      !NumberOption(a, "lag", [&](double v) { config.set_lag_seconds(v); }) ||
-      !NumberOption(a, "lag-frames", [&](double v) { config.set_lag_frames(static_cast<int>(v)); }) ||
-      !NumberOption(a, "window", [&](double v) { config.set_window_seconds(v); }) ||
-      !NumberOption(a, "one-euro-min-cutoff",
-                    [&](double v) { config.set_one_euro_min_cutoff_hz(v); }) ||
-      !NumberOption(a, "one-euro-speed", [&](double v) { config.set_one_euro_speed_coefficient(v); }) ||
-      !NumberOption(a, "one-euro-orientation-speed",
-                    [&](double v) { config.set_one_euro_orientation_speed_coefficient(v); }) ||
-      !NumberOption(a, "one-euro-derivative-cutoff",
-                    [&](double v) { config.set_one_euro_derivative_cutoff_hz(v); })) {
-    return 2;
-  }
-  config.set_invalid_frames_as_missing(Get(a, "invalid-as-missing").has_value());
+  if (!ReadStreamConfig(a, config)) return 2;
   const bool realtime = Get(a, "realtime").has_value();
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
@@ -484,72 +518,48 @@ int StreamCommand(const Args& a) {
 
   const std::string name = Basename(input);
   const size_t n = trajectory->time.size();
-  const bool has_p = !trajectory->position.empty(), has_q = !trajectory->orientation.empty();
   std::vector<double> position(trajectory->position.size()), orientation(trajectory->orientation.size());
-  size_t received = 0;  // written by the reader thread only until Finish returns
   bool times_match = true;
   v1::TrackStreamStats stats;
   const auto start = std::chrono::steady_clock::now();
-  // A stream that ends because its server went away (UNAVAILABLE: draining, after every frame
-  // it read came back, or the connection lost; CANCELLED: shut down) is opened again, on
-  // another replica when the target has several, from the first frame not back: every frame
-  // comes back once. The new stream's window starts afresh there.
-  for (int attempt = 1;; ++attempt) {
-    absl::StatusOr<std::unique_ptr<LiveStream>> stream =
-        LiveStream::Open(*stub, config, [&](const v1::StreamResponse& r) {
-          for (const v1::Track& t : r.frames()) {
-            for (int k = 0; k < t.time_size() && received < n; ++k, ++received) {
-              times_match = times_match && t.time(k) == trajectory->time[received];
-              if (has_p) std::copy_n(t.position().data() + 3 * k, 3, &position[3 * received]);
-              if (has_q) std::copy_n(t.orientation().data() + 4 * k, 4, &orientation[4 * received]);
-            }
-          }
-          for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
-        }, connection->auth_token);
-    if (!stream.ok()) return Fail(absl::StrCat(input, ": ", stream.status().message()));
-    for (size_t k = received; k < n; ++k) {
-      if (realtime) {
-        std::this_thread::sleep_until(
-            start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                        std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
+  ReplayHooks hooks;
+  hooks.frame = [&](size_t k) { return FrameRequest(name, *trajectory, k); };
+  if (realtime) {
+    hooks.before_send = [&](size_t k) {
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
+    };
+  }
+  hooks.on_response = [&](const v1::StreamResponse& r, size_t first) {
+    size_t k = first;
+    for (const v1::Track& t : r.frames()) {
+      for (int i = 0; i < t.time_size() && k < n; ++i, ++k) {
+        times_match = times_match && t.time(i) == trajectory->time[k];
+        if (!position.empty()) std::copy_n(t.position().data() + 3 * i, 3, &position[3 * k]);
+        if (!orientation.empty()) std::copy_n(t.orientation().data() + 4 * i, 4, &orientation[4 * k]);
       }
-      v1::StreamRequest request;
-      v1::Track* t = request.add_frames();
-      t->set_name(name);
-      t->add_time(trajectory->time[k]);
-      if (has_p) t->mutable_position()->Add(&trajectory->position[3 * k], &trajectory->position[3 * k + 3]);
-      if (has_q) {
-        t->mutable_orientation()->Add(&trajectory->orientation[4 * k],
-                                      &trajectory->orientation[4 * k + 4]);
-      }
-      if (!(*stream)->Send(request)) break;
     }
-    const absl::Status status = (*stream)->Finish();
-    if (status.ok()) break;
-    if (!ServerWentAway(status) || received >= n || attempt > kGoneAttempts) {
-      return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
-                               status.message()));
-    }
+    for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
+  };
+  hooks.on_reconnect = [&](const absl::Status& status, size_t back) {
     std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
-                 absl::StatusCodeToString(status.code()).c_str(), received,
+                 absl::StatusCodeToString(status.code()).c_str(), back,
                  std::string(status.message()).c_str());
-    absl::SleepFor(GoneBackoff(attempt));
+  };
+  size_t received = 0;
+  const absl::Status status =
+      ReplayWithReconnect(*stub, config, n, hooks, connection->auth_token, &received);
+  if (!status.ok()) {
+    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
+                             status.message()));
   }
   if (received != n || !times_match) {
     return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n,
                              " frames", times_match ? "" : " with other timestamps"));
   }
   if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
-  const bool one_euro = config.method() == v1::STREAM_METHOD_ONE_EURO;
-  std::fprintf(stderr, "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per frame",
-               name.c_str(), n, one_euro ? "one-euro" : "fixed-lag",
-               static_cast<long long>(stats.invalid_frames()),
-               stats.solve_seconds_per_frame() * 1e6);
-  if (!one_euro) {
-    std::fprintf(stderr, " (%.1f iterations), alpha %.3g beta %.3g", stats.iterations_per_solve(),
-                 stats.alpha(), stats.beta());
-  }
-  std::fprintf(stderr, "\n");
+  PrintStreamSummary(name, n, config, stats);
   return 0;
 }
 

@@ -1,8 +1,6 @@
 // Client: Smooth for requests that fit one message, SmoothChunked runs otherwise.
 #include "client/client.h"
 
-#include "proto/posefair/v1/chunking.h"
-
 #include <algorithm>
 #include <chrono>
 #include <fstream>
@@ -10,14 +8,15 @@
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
-#include "absl/time/clock.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "absl/time/clock.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/client_context.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "grpcpp/support/channel_arguments.h"
+#include "proto/posefair/v1/chunking.h"
 
 namespace posefair {
 namespace {
@@ -39,7 +38,8 @@ absl::StatusOr<std::string> ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::stringstream text;
   text << in.rdbuf();
-  if (!in || text.str().empty()) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
+  if (!in || text.str().empty())
+    return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
   return text.str();
 }
 
@@ -87,7 +87,8 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> CreateServiceChannel(
   args.SetServiceConfigJSON(ServiceConfigJson());
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (options.tls_cert.empty() != options.tls_key.empty()) {
-    return absl::InvalidArgumentError("a client certificate needs its key (and the key its certificate)");
+    return absl::InvalidArgumentError(
+        "a client certificate needs its key (and the key its certificate)");
   }
   if (!options.tls_ca.empty()) {
     grpc::SslCredentialsOptions ssl;

@@ -82,8 +82,8 @@ void LiveStream::OnDone(const grpc::Status& status) {
 }
 
 absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::StreamConfig& config,
-                                 size_t n, const ReplayHooks& hooks,
-                                 const std::string& auth_token, size_t* frames_back) {
+                                 size_t n, const ReplayHooks& hooks, const std::string& auth_token,
+                                 size_t* frames_back) {
   size_t received = 0;  // written by gRPC's thread only while a stream is open
   absl::Status status;
   for (int attempt = 1;; ++attempt) {

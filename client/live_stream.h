@@ -53,10 +53,10 @@ class LiveStream final : public grpc::ClientBidiReactor<v1::StreamRequest, v1::S
   v1::StreamResponse incoming_;
   std::mutex mu_;
   std::condition_variable changed_;
-  bool writing_ = false;     // a write is outstanding
+  bool writing_ = false;  // a write is outstanding
   bool write_failed_ = false;
-  bool done_ = false;        // OnDone ran
-  bool finished_ = false;    // Finish was called
+  bool done_ = false;      // OnDone ran
+  bool finished_ = false;  // Finish was called
   grpc::Status status_;
 };
 
@@ -80,8 +80,7 @@ struct ReplayHooks {
 // (optional) receives the count that came back.
 absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::StreamConfig& config,
                                  size_t n, const ReplayHooks& hooks,
-                                 const std::string& auth_token = "",
-                                 size_t* frames_back = nullptr);
+                                 const std::string& auth_token = "", size_t* frames_back = nullptr);
 
 }  // namespace posefair
 

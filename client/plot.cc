@@ -28,11 +28,14 @@ constexpr double kDeg = 180.0 / 3.14159265358979323846;
 constexpr size_t kMaxDrawnRows = 3000;
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // A gnuplot single-quoted string.
-std::string Quoted(const std::string& s) { return "'" + absl::StrReplaceAll(s, {{"'", "''"}}) + "'"; }
+std::string Quoted(const std::string& s) {
+  return "'" + absl::StrReplaceAll(s, {{"'", "''"}}) + "'";
+}
 
 // A shell single-quoted word.
 std::string ShellQuoted(const std::string& s) {
@@ -66,7 +69,8 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
   if (n == 0) return absl::InvalidArgumentError("nothing to plot: no frames");
 
   char dir_template[] = "/tmp/posefair-plot-XXXXXX";
-  if (mkdtemp(dir_template) == nullptr) return absl::InternalError("cannot create a scratch directory");
+  if (mkdtemp(dir_template) == nullptr)
+    return absl::InternalError("cannot create a scratch directory");
   ScratchDir scratch{dir_template};
   const std::string data_path = scratch.path + "/frames.dat";
   const std::string script_path = scratch.path + "/plot.gp";
@@ -90,7 +94,8 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
     }
     if (has_position) {
       double s = 0;
-      for (int d = 0; d < 3; ++d) s += std::pow(in.position_out[3 * k + d] - in.position_in[3 * k + d], 2);
+      for (int d = 0; d < 3; ++d)
+        s += std::pow(in.position_out[3 * k + d] - in.position_in[3 * k + d], 2);
       mm = 1e3 * std::sqrt(s);
       p_out = in.position_outlier_threshold > 0 && mm > 1e3 * in.position_outlier_threshold;
     }
@@ -177,21 +182,25 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
   if (has_orientation) {
     components("orientation (unit quaternion)", "", {"w", "x", "y", "z"}, 8, 12);
   }
-  gp << "set title " << Quoted(absl::StrCat("correction per frame; outliers: ", position_outliers,
-                                            " position, ", orientation_outliers,
-                                            " orientation; gaps shaded: ", gap_count))
+  gp << "set title "
+     << Quoted(absl::StrCat("correction per frame; outliers: ", position_outliers, " position, ",
+                            orientation_outliers, " orientation; gaps shaded: ", gap_count))
      << "\nset ylabel 'mm'\nset y2label 'degrees'\nset y2tics\nset ytics nomirror\nplot ";
   std::vector<std::string> series;
   if (has_position) {
     series.push_back(absl::StrCat(Quoted(peaks_path),
                                   " using 1:2 with lines lc rgb '#1f77b4' title 'position (mm)'"));
-    series.push_back(absl::StrCat(Quoted(data_path), " using 1:($18 > 0 ? $16 : 1/0) with points pt 7 ps 0.8 lc rgb '#d62728' title 'position outlier'"));
+    series.push_back(absl::StrCat(Quoted(data_path),
+                                  " using 1:($18 > 0 ? $16 : 1/0) with points pt 7 ps 0.8 lc rgb "
+                                  "'#d62728' title 'position outlier'"));
   }
   if (has_orientation) {
     series.push_back(absl::StrCat(Quoted(peaks_path),
                                   " using 3:4 axes x1y2 with lines lc rgb '#ff7f0e' title "
                                   "'orientation (deg)'"));
-    series.push_back(absl::StrCat(Quoted(data_path), " using 1:($19 > 0 ? $17 : 1/0) axes x1y2 with points pt 6 ps 1.0 lc rgb '#8c564b' title 'orientation outlier'"));
+    series.push_back(absl::StrCat(Quoted(data_path),
+                                  " using 1:($19 > 0 ? $17 : 1/0) axes x1y2 with points pt 6 ps "
+                                  "1.0 lc rgb '#8c564b' title 'orientation outlier'"));
   }
   for (size_t i = 0; i < series.size(); ++i) gp << (i ? ", " : "") << series[i];
   gp << "\nunset multiplot\n";
@@ -202,20 +211,22 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
   }
 
   const std::string log_path = scratch.path + "/gnuplot.log";
-  const std::string command = absl::StrCat(ShellQuoted(options.gnuplot), " ", ShellQuoted(script_path),
-                                           " > ", ShellQuoted(log_path), " 2>&1");
+  const std::string command =
+      absl::StrCat(ShellQuoted(options.gnuplot), " ", ShellQuoted(script_path), " > ",
+                   ShellQuoted(log_path), " 2>&1");
   const int status = std::system(command.c_str());
   const int exit_code = status == -1 ? -1 : WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   if (exit_code == 127 || exit_code == 126) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "--plot needs gnuplot, which could not be run (", options.gnuplot,
-        "); install it: apt-get install gnuplot-nox (Debian/Ubuntu)"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("--plot needs gnuplot, which could not be run (", options.gnuplot,
+                     "); install it: apt-get install gnuplot-nox (Debian/Ubuntu)"));
   }
   if (exit_code != 0) {
     std::ifstream log(log_path);
     std::stringstream message;
     message << log.rdbuf();
-    return absl::InternalError(absl::StrCat("gnuplot failed (exit ", exit_code, "): ", message.str()));
+    return absl::InternalError(
+        absl::StrCat("gnuplot failed (exit ", exit_code, "): ", message.str()));
   }
   std::error_code ec;
   if (std::filesystem::file_size(path, ec) == 0 || ec) {

@@ -12,8 +12,8 @@ namespace posefair {
 
 struct PlotInput {
   std::string title;
-  absl::Span<const double> time;            // s, per frame
-  absl::Span<const double> position_in;     // 3 per frame, or empty
+  absl::Span<const double> time;         // s, per frame
+  absl::Span<const double> position_in;  // 3 per frame, or empty
   absl::Span<const double> position_out;
   absl::Span<const double> orientation_in;  // 4 per frame (w, x, y, z), or empty
   absl::Span<const double> orientation_out;

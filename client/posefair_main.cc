@@ -14,9 +14,8 @@
 #include <utility>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/match.h"
-#include "google/protobuf/struct.pb.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
@@ -24,6 +23,7 @@
 #include "client/live_stream.h"
 #include "client/plot.h"
 #include "client/trajectory_file.h"
+#include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
@@ -76,16 +76,34 @@ struct Args {
 };
 
 Args Parse(int argc, char** argv) {
-  static const char* kNamed[] = {"o",          "format",      "alpha",
-                                 "beta",       "position-cutoff", "orientation-cutoff",
-                                 "method",     "output-sign", "server",
-                                 "report",     "lag",         "lag-frames",
-                                 "window",     "one-euro-min-cutoff", "one-euro-speed",
-                                 "one-euro-orientation-speed", "one-euro-derivative-cutoff",
-                                 "tls-ca",     "tls-cert",    "tls-key",
-                                 "tls-server-name", "auth-token-file",
-                                 "robust-loss", "max-gap",     "plot",
-                                 "tolerance",  "max-iterations", "timeout"};
+  static const char* kNamed[] = {"o",
+                                 "format",
+                                 "alpha",
+                                 "beta",
+                                 "position-cutoff",
+                                 "orientation-cutoff",
+                                 "method",
+                                 "output-sign",
+                                 "server",
+                                 "report",
+                                 "lag",
+                                 "lag-frames",
+                                 "window",
+                                 "one-euro-min-cutoff",
+                                 "one-euro-speed",
+                                 "one-euro-orientation-speed",
+                                 "one-euro-derivative-cutoff",
+                                 "tls-ca",
+                                 "tls-cert",
+                                 "tls-key",
+                                 "tls-server-name",
+                                 "auth-token-file",
+                                 "robust-loss",
+                                 "max-gap",
+                                 "plot",
+                                 "tolerance",
+                                 "max-iterations",
+                                 "timeout"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
@@ -183,8 +201,7 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   std::fprintf(stderr, "%s: %lld frames (%lld instants), %d input sign flips, %.1f ms\n",
                d.name().c_str(), static_cast<long long>(d.frames()),
-               static_cast<long long>(d.instants()), d.input_sign_flips(),
-               d.solve_seconds() * 1e3);
+               static_cast<long long>(d.instants()), d.input_sign_flips(), d.solve_seconds() * 1e3);
   if (d.pieces() > 1) {
     std::fprintf(stderr, "  split at tracking losses into %lld pieces; %lld frames in the losses\n",
                  static_cast<long long>(d.pieces()), static_cast<long long>(d.unbridged_frames()));
@@ -196,16 +213,16 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
       absl::StrAppend(&outliers, i ? " " : "", c.first_outliers(i));
     }
     if (c.outliers() > c.first_outliers_size()) absl::StrAppend(&outliers, " ...");
-    return absl::StrCat(c.automatic() ? "automatic (GCV)" : "as asked",
-                        c.robust_loss() == v1::ROBUST_LOSS_HUBER    ? ", Huber loss"
-                        : c.robust_loss() == v1::ROBUST_LOSS_CAUCHY ? ", Cauchy loss"
-                                                                    : ", least squares",
-                        c.robust_loss() == v1::ROBUST_LOSS_HUBER ||
-                                c.robust_loss() == v1::ROBUST_LOSS_CAUCHY
-                            ? absl::StrCat(" (noise ", absl::SixDigits(c.robust_scale() * unit), " ",
-                                           unit_name, "), ", c.outliers(), " outliers",
-                                           outliers.empty() ? "" : ": frames ", outliers)
-                            : "");
+    return absl::StrCat(
+        c.automatic() ? "automatic (GCV)" : "as asked",
+        c.robust_loss() == v1::ROBUST_LOSS_HUBER    ? ", Huber loss"
+        : c.robust_loss() == v1::ROBUST_LOSS_CAUCHY ? ", Cauchy loss"
+                                                    : ", least squares",
+        c.robust_loss() == v1::ROBUST_LOSS_HUBER || c.robust_loss() == v1::ROBUST_LOSS_CAUCHY
+            ? absl::StrCat(" (noise ", absl::SixDigits(c.robust_scale() * unit), " ", unit_name,
+                           "), ", c.outliers(), " outliers", outliers.empty() ? "" : ": frames ",
+                           outliers)
+            : "");
   };
   if (d.has_position()) {
     const v1::CurveDiagnostics& c = d.position();
@@ -329,10 +346,10 @@ int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<cons
 // The batch-only options of `smooth`; false (message printed) on a bad value.
 bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
   return ReadSmoothingOptions(a, options) &&
-         EnumOption<v1::Method>(a, "method",
-                                {{"exact", v1::METHOD_EXACT},
-                                 {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
-                                [&](v1::Method m) { options.set_method(m); }) &&
+         EnumOption<v1::Method>(
+             a, "method",
+             {{"exact", v1::METHOD_EXACT}, {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
+             [&](v1::Method m) { options.set_method(m); }) &&
          EnumOption<v1::RobustLoss>(a, "robust-loss",
                                     {{"none", v1::ROBUST_LOSS_NONE},
                                      {"huber", v1::ROBUST_LOSS_HUBER},
@@ -356,9 +373,9 @@ v1::Track TrackOf(const std::string& input, const TrajectoryFile& trajectory) {
 }
 
 // --plot: input against output, outliers marked by the threshold the solve used.
-int PlotResult(const std::string& plot, const std::string& input,
-               const TrajectoryFile& trajectory, const v1::SmoothingOptions& options,
-               const v1::Track& out, const v1::TrackDiagnostics& d) {
+int PlotResult(const std::string& plot, const std::string& input, const TrajectoryFile& trajectory,
+               const v1::SmoothingOptions& options, const v1::Track& out,
+               const v1::TrackDiagnostics& d) {
   PlotInput p;
   p.title = Basename(input);
   p.time = trajectory.time;
@@ -429,8 +446,8 @@ int SmoothCommand(const Args& a) {
       {TrackOf(input, *trajectory)}, options, absl::Seconds(std::min(timeout_seconds, 1e9)));
   if (!response.ok()) {
     if (report) WriteFailureReport(*report, response.status());
-    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()),
-                             ": ", response.status().message()));
+    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()), ": ",
+                             response.status().message()));
   }
   const v1::Track& out = response->tracks(0);
   if (int c = WriteOutput(a, *trajectory,
@@ -456,10 +473,10 @@ int SmoothCommand(const Args& a) {
 bool ReadStreamConfig(const Args& a, v1::StreamConfig& config) {
   config.set_invalid_frames_as_missing(Get(a, "invalid-as-missing").has_value());
   return ReadSmoothingOptions(a, *config.mutable_options()) &&
-         EnumOption<v1::StreamMethod>(a, "method",
-                                      {{"fixed-lag", v1::STREAM_METHOD_FIXED_LAG},
-                                       {"one-euro", v1::STREAM_METHOD_ONE_EURO}},
-                                      [&](v1::StreamMethod m) { config.set_method(m); }) &&
+         EnumOption<v1::StreamMethod>(
+             a, "method",
+             {{"fixed-lag", v1::STREAM_METHOD_FIXED_LAG}, {"one-euro", v1::STREAM_METHOD_ONE_EURO}},
+             [&](v1::StreamMethod m) { config.set_method(m); }) &&
          NumberOption(a, "lag", [&](double v) { config.set_lag_seconds(v); }) &&
          NumberOption(a, "lag-frames",
                       [&](double v) { config.set_lag_frames(static_cast<int>(v)); }) &&
@@ -518,7 +535,8 @@ int StreamCommand(const Args& a) {
 
   const std::string name = Basename(input);
   const size_t n = trajectory->time.size();
-  std::vector<double> position(trajectory->position.size()), orientation(trajectory->orientation.size());
+  std::vector<double> position(trajectory->position.size()),
+      orientation(trajectory->orientation.size());
   bool times_match = true;
   v1::TrackStreamStats stats;
   const auto start = std::chrono::steady_clock::now();
@@ -537,7 +555,8 @@ int StreamCommand(const Args& a) {
       for (int i = 0; i < t.time_size() && k < n; ++i, ++k) {
         times_match = times_match && t.time(i) == trajectory->time[k];
         if (!position.empty()) std::copy_n(t.position().data() + 3 * i, 3, &position[3 * k]);
-        if (!orientation.empty()) std::copy_n(t.orientation().data() + 4 * i, 4, &orientation[4 * k]);
+        if (!orientation.empty())
+          std::copy_n(t.orientation().data() + 4 * i, 4, &orientation[4 * k]);
       }
     }
     for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
@@ -551,12 +570,12 @@ int StreamCommand(const Args& a) {
   const absl::Status status =
       ReplayWithReconnect(*stub, config, n, hooks, connection->auth_token, &received);
   if (!status.ok()) {
-    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ",
-                             status.message()));
+    return Fail(
+        absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
   }
   if (received != n || !times_match) {
-    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n,
-                             " frames", times_match ? "" : " with other timestamps"));
+    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n, " frames",
+                             times_match ? "" : " with other timestamps"));
   }
   if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
   PrintStreamSummary(name, n, config, stats);

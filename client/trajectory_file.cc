@@ -142,8 +142,8 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
     }
     line.fields = SplitFields(f.format == FileFormat::kTum ? stripped : line_text, f.format);
     if (line.fields.size() != width) {
-      return LineError(line_number, absl::StrCat("expected ", width, " columns, found ",
-                                                 line.fields.size()));
+      return LineError(line_number,
+                       absl::StrCat("expected ", width, " columns, found ", line.fields.size()));
     }
     const std::string& time_text = line.fields[f.time_column];
     if (f.format == FileFormat::kEuroc) {
@@ -169,8 +169,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
         double v;
         if (!ParseNumber(line.fields[columns[c]], v)) {
           return LineError(line_number, absl::StrCat("column ", names[c], ": '",
-                                                     line.fields[columns[c]],
-                                                     "' is not a number"));
+                                                     line.fields[columns[c]], "' is not a number"));
         }
         to.push_back(v);
       }

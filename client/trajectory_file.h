@@ -38,7 +38,7 @@ struct TrajectoryFile {
   };
   std::vector<Line> lines;
   int time_column = -1;
-  int position_columns[3] = {-1, -1, -1};     // x, y, z
+  int position_columns[3] = {-1, -1, -1};         // x, y, z
   int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
 
   // Per data frame, in file order. EuRoC times are seconds after the first frame, computed in

@@ -1,8 +1,6 @@
 // Handlers of MotionSmoother; one log line per call on stderr.
 #include "server/motion_smoother_service.h"
 
-#include "proto/posefair/v1/chunking.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/batch/smoother.h"
+#include "proto/posefair/v1/chunking.h"
 #include "server/call_support.h"
 #include "server/smooth_stream_reactor.h"
 #include "server/track_codec.h"
@@ -23,7 +22,6 @@ grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char*
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                       absl::StrCat(got, " ", what, " in one call; the limit is ", limit, hint));
 }
-
 
 grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames, int64_t limit) {
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
@@ -39,7 +37,6 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
                  google::protobuf::RepeatedField<T>* to) {
   to->Add(from.begin() + begin, from.begin() + end);
 }
-
 
 }  // namespace
 
@@ -79,8 +76,8 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContext* context,
                                   "deadline exceeded while smoothing")
                    : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while smoothing");
       }
-      return grpc::Status(ToGrpc(s.code()), absl::StrCat("track \"", in[i]->name(), "\" (index ",
-                                                         i, "): ", s.message()));
+      return grpc::Status(ToGrpc(s.code()), absl::StrCat("track \"", in[i]->name(), "\" (index ", i,
+                                                         "): ", s.message()));
     }
     diagnostics.push_back(ToProto(in[i]->name(), *results[i]));
   }
@@ -142,9 +139,9 @@ grpc::Status MotionSmootherService::SmoothChunked(
     if (index == 0) {
       options = chunk.options();
     } else if (chunk.has_options()) {
-      return log.Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                                     absl::StrCat("chunk ", index,
-                                                  ": options belong in the first chunk only")));
+      return log.Finish(
+          grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                       absl::StrCat("chunk ", index, ": options belong in the first chunk only")));
     }
     const v1::Track& part = chunk.track();
     const bool continues = !tracks.empty() && tracks.back().name() == part.name();
@@ -156,8 +153,7 @@ grpc::Status MotionSmootherService::SmoothChunked(
                          "\" continues after another track (send each track's chunks together)")));
       }
       if (static_cast<int>(tracks.size()) >= limits_.max_tracks_per_request) {
-        return log.Finish(
-            Exhausted(tracks.size() + 1, limits_.max_tracks_per_request, "tracks"));
+        return log.Finish(Exhausted(tracks.size() + 1, limits_.max_tracks_per_request, "tracks"));
       }
       tracks.emplace_back();
       tracks.back().set_name(part.name());
@@ -224,17 +220,17 @@ grpc::Status MotionSmootherService::SmoothChunked(
   return log.Finish(grpc::Status::OK);
 }
 
-grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>*
-MotionSmootherService::SmoothStream(grpc::CallbackServerContext* context) {
+grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* MotionSmootherService::SmoothStream(
+    grpc::CallbackServerContext* context) {
   const StreamLimits limits = StreamLimitsOf(limits_);
   grpc::Status admitted = Admit(*context);
   // A stream holds its slot until its reactor is done; over the limit it ends at once.
   if (admitted.ok() && open_streams_.fetch_add(1) >= limits_.max_streams) {
     open_streams_.fetch_sub(1);
-    admitted = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                            absl::StrCat(limits_.max_streams,
-                                         " live streams are open; the limit is ",
-                                         limits_.max_streams));
+    admitted =
+        grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                     absl::StrCat(limits_.max_streams, " live streams are open; the limit is ",
+                                  limits_.max_streams));
   } else if (admitted.ok()) {
     return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
                                    &open_streams_, idle_watchdog_.get());

@@ -10,12 +10,11 @@
 
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/idle_watchdog.h"
-#include "server/token_authenticator.h"
 #include "server/limits.h"
+#include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
 namespace posefair {
-
 
 // Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);
 // SmoothStream on the callback API (smooth_stream_reactor.h).

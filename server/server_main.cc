@@ -5,11 +5,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-#include <memory>
-#include <string>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <sstream>
+#include <string>
 #include <thread>
 
 #include "absl/flags/flag.h"
@@ -27,8 +27,7 @@
 #include "server/token_authenticator.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "Address to listen on (host:port).");
-ABSL_FLAG(int, worker_threads, 0,
-          "Threads that smooth tracks in parallel (0: one per core).");
+ABSL_FLAG(int, worker_threads, 0, "Threads that smooth tracks in parallel (0: one per core).");
 ABSL_FLAG(int, max_message_bytes, 4 << 20,
           "Largest request or response message; larger ones get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(int64_t, max_frames_per_request, posefair::ServiceLimits().max_frames_per_request,
@@ -37,12 +36,15 @@ ABSL_FLAG(int, max_tracks_per_request, posefair::ServiceLimits().max_tracks_per_
           "Tracks in one Smooth request, SmoothChunked call or live stream.");
 ABSL_FLAG(int64_t, max_frames_per_track, posefair::ServiceLimits().max_frames_per_track,
           "Frames in one track of a Smooth or SmoothChunked call.");
-ABSL_FLAG(int64_t, max_frames_per_chunked_call, posefair::ServiceLimits().max_frames_per_chunked_call,
+ABSL_FLAG(int64_t, max_frames_per_chunked_call,
+          posefair::ServiceLimits().max_frames_per_chunked_call,
           "Frames in one SmoothChunked call, over all its tracks (the server holds them all).");
 ABSL_FLAG(int, max_iterations, posefair::ServiceLimits().max_iterations,
           "Largest max_iterations a call's options may ask for.");
-ABSL_FLAG(int, max_streams, posefair::ServiceLimits().max_streams, "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
-ABSL_FLAG(double, stream_idle_timeout_seconds, posefair::ServiceLimits().stream_idle_timeout_seconds,
+ABSL_FLAG(int, max_streams, posefair::ServiceLimits().max_streams,
+          "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(double, stream_idle_timeout_seconds,
+          posefair::ServiceLimits().stream_idle_timeout_seconds,
           "A SmoothStream whose client sends nothing for this long gets its frames back and "
           "ends with DEADLINE_EXCEEDED (0: no limit).");
 ABSL_FLAG(int, max_stream_pending_frames, posefair::ServiceLimits().max_stream_pending_frames,
@@ -97,7 +99,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
     return absl::InvalidArgumentError("--tls_cert and --tls_key go together");
   }
   if (cert.empty()) {
-    if (!ca.empty()) return absl::InvalidArgumentError("--tls_client_ca needs --tls_cert and --tls_key");
+    if (!ca.empty())
+      return absl::InvalidArgumentError("--tls_client_ca needs --tls_cert and --tls_key");
     return grpc::InsecureServerCredentials();
   }
   grpc::SslServerCredentialsOptions options(
@@ -127,7 +130,8 @@ int main(int argc, char** argv) {
   absl::SetFlagsUsageConfig(usage);
   absl::SetProgramUsageMessage("posefair-server --listen=HOST:PORT [flags]");
   absl::ParseCommandLine(argc, argv);
-  const size_t retained_mb = static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_retained_heap_mb)));
+  const size_t retained_mb =
+      static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_retained_heap_mb)));
   posefair::RetainFreedHeap(retained_mb << 20);
 
   int threads = absl::GetFlag(FLAGS_worker_threads);
@@ -147,7 +151,8 @@ int main(int argc, char** argv) {
   const std::string listen = absl::GetFlag(FLAGS_listen);
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
   if (!credentials.ok()) {
-    std::fprintf(stderr, "posefair-server: %s\n", std::string(credentials.status().message()).c_str());
+    std::fprintf(stderr, "posefair-server: %s\n",
+                 std::string(credentials.status().message()).c_str());
     return 2;
   }
   std::optional<posefair::TokenAuthenticator> authenticator;
@@ -175,7 +180,9 @@ int main(int argc, char** argv) {
                  listen.c_str());
   }
   std::fprintf(stderr, "posefair-server: TLS %s, token authentication %s\n",
-               !tls ? "off" : absl::GetFlag(FLAGS_tls_client_ca).empty() ? "on" : "on (mutual)",
+               !tls                                         ? "off"
+               : absl::GetFlag(FLAGS_tls_client_ca).empty() ? "on"
+                                                            : "on (mutual)",
                authenticator ? "on" : "off");
 
   // Before the server starts: a SIGTERM right after startup must drain too, not kill.
@@ -210,9 +217,9 @@ int main(int argc, char** argv) {
   // flight, even with a deadline, lost the last responses: their clients saw a reset.)
   server->GetHealthCheckService()->SetServingStatus(false);
   service.StartDraining();
-  const auto grace_end = std::chrono::steady_clock::now() +
-                         std::chrono::milliseconds(static_cast<int64_t>(
-                             absl::GetFlag(FLAGS_grace_seconds) * 1000));
+  const auto grace_end =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(absl::GetFlag(FLAGS_grace_seconds) * 1000));
   while (service.in_flight() > 0 && std::chrono::steady_clock::now() < grace_end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

@@ -1,9 +1,8 @@
 // The read -> smooth -> write -> read cycle of one SmoothStream call.
 #include "server/smooth_stream_reactor.h"
 
-#include "proto/posefair/v1/chunking.h"
-
 #include "absl/strings/str_cat.h"
+#include "proto/posefair/v1/chunking.h"
 
 namespace posefair {
 namespace {
@@ -13,8 +12,7 @@ namespace {
 }  // namespace
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
-                                         const StreamLimits& limits,
-                                         std::atomic<int>& in_flight,
+                                         const StreamLimits& limits, std::atomic<int>& in_flight,
                                          const std::atomic<bool>& draining, bool log_calls,
                                          const grpc::Status& admitted,
                                          std::atomic<int>* stream_slot, IdleWatchdog* watchdog)
@@ -61,9 +59,8 @@ void SmoothStreamReactor::CheckIdle(std::chrono::steady_clock::time_point now) {
 }
 
 grpc::Status SmoothStreamReactor::Stopped() const {
-  return Expired(deadline_)
-             ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
-             : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+  return Expired(deadline_) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
+                            : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
 }
 
 void SmoothStreamReactor::OnReadDone(bool ok) {
@@ -73,10 +70,10 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
   if (timed_out_) {
     // The stream already ended for idleness; a message that raced the watchdog was not read.
     if (ok && !ended_) {
-      after_writes_ = grpc::Status(
-          after_writes_.error_code(),
-          absl::StrCat(after_writes_.error_message(), "; message ", messages_,
-                       " arrived after the timeout and was not read"));
+      after_writes_ =
+          grpc::Status(after_writes_.error_code(),
+                       absl::StrCat(after_writes_.error_message(), "; message ", messages_,
+                                    " arrived after the timeout and was not read"));
     }
     return;
   }
@@ -95,9 +92,8 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
                               "message 0: the first message must carry the config"));
     }
     absl::StatusOr<std::unique_ptr<StreamSession>> created =
-        StreamSession::Create(request_.config(), limits_, [this] {
-          return context_->IsCancelled() || Expired(deadline_);
-        });
+        StreamSession::Create(request_.config(), limits_,
+                              [this] { return context_->IsCancelled() || Expired(deadline_); });
     if (!created.ok()) return End(FromAbsl(created.status()));
     session_ = std::move(*created);
   } else if (request_.has_config()) {
@@ -134,9 +130,10 @@ void SmoothStreamReactor::WriteNext() {
 
 void SmoothStreamReactor::OnWriteDone(bool ok) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (!ok) return End(context_->IsCancelled() ? Stopped()
-                                              : grpc::Status(grpc::StatusCode::CANCELLED,
-                                                             "client went away"));
+  if (!ok)
+    return End(context_->IsCancelled()
+                   ? Stopped()
+                   : grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
   WriteNext();
 }
 

@@ -26,13 +26,14 @@ class SmoothStreamReactor final
  public:
   // Starts the call (or ends it at once with `admitted` when that is not OK: draining,
   // unauthenticated, too many streams); deletes itself when done, and then gives back
-  // `stream_slot` (a count of open streams) when not null. `in_flight` counts it until then. Once `draining` turns true mid-stream, the
-  // next message's frames and every pending one are flushed back and the stream ends with
-  // UNAVAILABLE: the client reconnects elsewhere, and every frame the server read came back.
+  // `stream_slot` (a count of open streams) when not null. `in_flight` counts it until then. Once
+  // `draining` turns true mid-stream, the next message's frames and every pending one are flushed
+  // back and the stream ends with UNAVAILABLE: the client reconnects elsewhere, and every frame the
+  // server read came back.
   SmoothStreamReactor(grpc::CallbackServerContext* context, const StreamLimits& limits,
                       std::atomic<int>& in_flight, const std::atomic<bool>& draining,
-                      bool log_calls, const grpc::Status& admitted,
-                      std::atomic<int>* stream_slot, IdleWatchdog* watchdog);
+                      bool log_calls, const grpc::Status& admitted, std::atomic<int>* stream_slot,
+                      IdleWatchdog* watchdog);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
@@ -63,8 +64,8 @@ class SmoothStreamReactor final
   grpc::Status after_writes_;  // how the call ends once the queue is written
   bool ending_ = false;        // after_writes_ is set: no more reads
   bool ended_ = false;
-  bool reading_ = false;       // a read is outstanding
-  bool timed_out_ = false;     // ending for idleness, possibly with that read outstanding
+  bool reading_ = false;    // a read is outstanding
+  bool timed_out_ = false;  // ending for idleness, possibly with that read outstanding
   std::chrono::steady_clock::time_point read_started_;
   IdleWatchdog* watchdog_;  // null: no idle limit
   std::mutex mu_;

@@ -39,14 +39,13 @@ absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
     const v1::StreamConfig& config, const StreamLimits& limits, std::function<bool()> cancelled) {
   std::unique_ptr<StreamSession> s(new StreamSession(config, limits, std::move(cancelled)));
   if (config.track_names_size() > limits.max_tracks) {
-    return absl::ResourceExhaustedError(absl::StrCat(config.track_names_size(),
-                                                     " tracks in one stream; the limit is ",
-                                                     limits.max_tracks));
+    return absl::ResourceExhaustedError(absl::StrCat(
+        config.track_names_size(), " tracks in one stream; the limit is ", limits.max_tracks));
   }
   if (config.options().max_iterations() > limits.max_iterations) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("config options max_iterations ", config.options().max_iterations(),
-                     "; the limit is ", limits.max_iterations));
+    return absl::ResourceExhaustedError(absl::StrCat("config options max_iterations ",
+                                                     config.options().max_iterations(),
+                                                     "; the limit is ", limits.max_iterations));
   }
   // Options are checked now, not at a track's first frames, so a bad config fails at once.
   if (absl::StatusOr<std::unique_ptr<StreamSmoother>> probe = s->MakeSmoother({true, true});

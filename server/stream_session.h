@@ -11,8 +11,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/live/stream_smoother.h"
-#include "server/limits.h"
 #include "posefair/v1/posefair.pb.h"
+#include "server/limits.h"
 
 namespace posefair {
 

@@ -6,7 +6,6 @@
 #include <functional>
 #include <optional>
 
-
 namespace posefair {
 
 enum class Method {

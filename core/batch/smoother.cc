@@ -11,15 +11,15 @@
 #include "absl/strings/str_cat.h"
 #include "core/batch/internal/adaptive_fairing.h"
 #include "core/batch/internal/curve_fairing.h"
-#include "core/numerics/cutoff.h"
-#include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/gaps.h"
 #include "core/batch/internal/initial_guess.h"
-#include "core/numerics/quaternion.h"
 #include "core/batch/internal/robust_loss.h"
 #include "core/batch/internal/sign.h"
-#include "core/numerics/internal/timeline.h"
+#include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/validation.h"
+#include "core/numerics/cutoff.h"
+#include "core/numerics/internal/timeline.h"
+#include "core/numerics/quaternion.h"
 #include "core/numerics/status_macros.h"
 
 namespace posefair {
@@ -29,7 +29,7 @@ namespace {
 SolverControl ControlFor(const SmoothingOptions& o) {
   SolverControl c;
   c.tolerance = o.tolerance > 0 ? o.tolerance : kDefaultTolerance;
-  c.max_iterations = o.max_iterations > 0 ? o.max_iterations
+  c.max_iterations = o.max_iterations > 0         ? o.max_iterations
                      : o.method == Method::kExact ? kDefaultExactIterations
                                                   : kDefaultGradientDescentIterations;
   c.cancelled = o.cancelled;
@@ -77,7 +77,6 @@ absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight
   return absl::OkStatus();
 }
 
-
 // The weight a curve is smoothed with, recorded in its summary with its cutoff.
 absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
                                   const std::optional<double>& cutoff_hz, double h,
@@ -123,8 +122,7 @@ AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& wei
   return plan;
 }
 
-void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
-                     CurveSummary& s) {
+void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h, CurveSummary& s) {
   const int rounds = fit.rounds;
   CopySolverReport(fit.report, s);
   s.rounds = rounds;
@@ -181,7 +179,9 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
-    RETURN_IF_ERROR(SolveCurve( plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); }, [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s));
+    RETURN_IF_ERROR(SolveCurve(
+        plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+        [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s));
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -205,12 +205,14 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
-    RETURN_IF_ERROR(SolveCurve( plan, h, [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); }, [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s));
+    RETURN_IF_ERROR(SolveCurve(
+        plan, h,
+        [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+        [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s));
     buffer.Scatter();
   }
   return absl::OkStatus();
 }
-
 
 // One piece (the whole track when nothing splits it): both curves over its own timeline. h is
 // the whole track's median step, so cutoffs mean the same weight in every piece.
@@ -255,9 +257,10 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   }
   const double total = static_cast<double>(observed_so_far + observed);
   if (total > 0) {
-    track.rms_correction = std::sqrt((track.rms_correction * track.rms_correction * observed_so_far +
-                                      piece.rms_correction * piece.rms_correction * observed) /
-                                     total);
+    track.rms_correction =
+        std::sqrt((track.rms_correction * track.rms_correction * observed_so_far +
+                   piece.rms_correction * piece.rms_correction * observed) /
+                  total);
   }
   observed_so_far += observed;
   track.max_correction = std::max(track.max_correction, piece.max_correction);
@@ -285,9 +288,8 @@ bool DefaultMode(const SmoothingOptions& o) {
 
 // Smooths each piece on its own, then gives the frames inside long gaps the value of the
 // nearer piece end.
-absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options,
-                          const Timeline& tl, const TrackPieces& split, const TrackOutput& out,
-                          TrackSummary& summary) {
+absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, const Timeline& tl,
+                          const TrackPieces& split, const TrackOutput& out, TrackSummary& summary) {
   summary.frames = static_cast<int64_t>(in.frames());
   summary.instants = tl.size();
   summary.pieces = static_cast<int64_t>(split.pieces.size());
@@ -342,18 +344,18 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   RETURN_IF_ERROR(ValidateTrack(in));
   if (out.position.size() != in.position.size() ||
       out.orientation.size() != in.orientation.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "output columns must match the input's sizes (position ", out.position.size(), " vs ",
-        in.position.size(), ", orientation ", out.orientation.size(), " vs ",
-        in.orientation.size(), ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("output columns must match the input's sizes (position ", out.position.size(),
+                     " vs ", in.position.size(), ", orientation ", out.orientation.size(), " vs ",
+                     in.orientation.size(), ")"));
   }
   TrackSummary summary;
   summary.frames = static_cast<int64_t>(in.frames());
   if (in.frames() == 0) return summary;
-  const std::optional<double> max_gap =
-      options.max_gap_seconds ? options.max_gap_seconds
-      : DefaultMode(options)  ? std::optional<double>(kDefaultMaxGapSeconds)
-                              : std::nullopt;
+  const std::optional<double> max_gap = options.max_gap_seconds ? options.max_gap_seconds
+                                        : DefaultMode(options)
+                                            ? std::optional<double>(kDefaultMaxGapSeconds)
+                                            : std::nullopt;
   const Timeline tl(in.time);
   std::optional<TrackPieces> split;
   if (max_gap) {

@@ -9,13 +9,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/batch/internal/curve_fairing.h"
-#include "core/numerics/cutoff.h"
-#include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/initial_guess.h"
 #include "core/batch/internal/sign.h"
-#include "core/batch/smoother.h"
-#include "core/numerics/internal/timeline.h"
+#include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/validation.h"
+#include "core/batch/smoother.h"
+#include "core/numerics/cutoff.h"
+#include "core/numerics/internal/timeline.h"
 #include "core/numerics/status_macros.h"
 
 namespace posefair {
@@ -51,12 +51,13 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   }
   if (!(std::isfinite(o.window_seconds) && o.window_seconds >= 0) ||
       (o.window_seconds > 0 && o.window_seconds < o.lag_seconds)) {
-    return OptionError("window_seconds", absl::StrCat("must be 0 (no bound) or at least the lag (",
-                                                      o.lag_seconds, " s), got ",
-                                                      o.window_seconds));
+    return OptionError("window_seconds",
+                       absl::StrCat("must be 0 (no bound) or at least the lag (", o.lag_seconds,
+                                    " s), got ", o.window_seconds));
   }
   if (o.max_pending_frames < 1) {
-    return OptionError("max_pending_frames", absl::StrCat("must be >= 1, got ", o.max_pending_frames));
+    return OptionError("max_pending_frames",
+                       absl::StrCat("must be >= 1, got ", o.max_pending_frames));
   }
   if (!layout.position && !layout.orientation) {
     return absl::InvalidArgumentError("track has neither position nor orientation values");
@@ -66,7 +67,8 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
 
 FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options)
     : StreamSmoother(layout, options.invalid_as_missing), options_(options) {
-  if (options.smoothing.automatic) live_ = std::make_unique<LiveStrength>(layout, options.smoothing);
+  if (options.smoothing.automatic)
+    live_ = std::make_unique<LiveStrength>(layout, options.smoothing);
 }
 
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
@@ -134,9 +136,11 @@ bool FixedLagSmoother::EmissionDue() const {
   const double span = instants_.back().time - first.time;
   const size_t unsent = frames_.size() - emitted_frames_;
   const int64_t after = static_cast<int64_t>(unsent) - first.frames;
-  const bool forced = (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
-                      unsent > static_cast<size_t>(options_.max_pending_frames);
-  const bool lagged = span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
+  const bool forced =
+      (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
+      unsent > static_cast<size_t>(options_.max_pending_frames);
+  const bool lagged =
+      span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
   return forced || (lagged && observed_);
 }
@@ -187,7 +191,8 @@ absl::Status FixedLagSmoother::Solve() {
     if (held) time[k] = boundary_[k].time;
     weight[k] = held ? 1.0 : frames_[k - b].weight;
     if (layout().position) {
-      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3, &position[3 * k]);
+      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3,
+                  &position[3 * k]);
     }
     if (layout().orientation) {
       std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
@@ -207,11 +212,10 @@ absl::Status FixedLagSmoother::Solve() {
   // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
   const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));
   SolverControl control;
-  control.tolerance = options_.smoothing.tolerance > 0 ? options_.smoothing.tolerance
-                                                       : kDefaultTolerance;
-  control.max_iterations = options_.smoothing.max_iterations > 0
-                               ? options_.smoothing.max_iterations
-                               : kDefaultExactIterations;
+  control.tolerance =
+      options_.smoothing.tolerance > 0 ? options_.smoothing.tolerance : kDefaultTolerance;
+  control.max_iterations = options_.smoothing.max_iterations > 0 ? options_.smoothing.max_iterations
+                                                                 : kDefaultExactIterations;
   control.cancelled = options_.smoothing.cancelled;
 
   if (layout().position) {
@@ -227,7 +231,8 @@ absl::Status FixedLagSmoother::Solve() {
           FairPositionInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x));
       if (!r.ok()) return r.status();
     }
-    for (size_t i = 0; i < instants_.size(); ++i) std::copy_n(&x[3 * (b + i)], 3, instants_[i].p.data());
+    for (size_t i = 0; i < instants_.size(); ++i)
+      std::copy_n(&x[3 * (b + i)], 3, instants_[i].p.data());
   }
   if (layout().orientation) {
     std::vector<double> x(4 * m);
@@ -258,7 +263,8 @@ absl::Status FixedLagSmoother::Solve() {
       if (!r.ok()) return r.status();
       iterations = r->iterations;
     }
-    for (size_t i = 0; i < instants_.size(); ++i) std::copy_n(&x[4 * (b + i)], 4, instants_[i].q.data());
+    for (size_t i = 0; i < instants_.size(); ++i)
+      std::copy_n(&x[4 * (b + i)], 4, instants_[i].q.data());
   }
   warm_instants_ = solvable ? instants_.size() : 0;
   solved_ = true;

@@ -12,8 +12,8 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
-#include "core/live/internal/live_strength.h"
 #include "core/batch/options.h"
+#include "core/live/internal/live_strength.h"
 #include "core/live/stream_smoother.h"
 
 namespace posefair {
@@ -58,7 +58,7 @@ class FixedLagSmoother final : public StreamSmoother {
  public:
   // InvalidArgument for bad options (the field named).
   static absl::StatusOr<std::unique_ptr<FixedLagSmoother>> Create(StreamLayout layout,
-                                                                 const FixedLagOptions& options);
+                                                                  const FixedLagOptions& options);
 
   // A distinct time among the window's free frames, with its value from the latest solve.
   struct Instant {
@@ -114,19 +114,19 @@ class FixedLagSmoother final : public StreamSmoother {
 
   FixedLagOptions options_;
   std::optional<double> alpha_, beta_;
-  std::vector<Held> boundary_;      // two fixed instants before the free ones, oldest first
+  std::vector<Held> boundary_;  // two fixed instants before the free ones, oldest first
   // The window's free frames, as pushed (own time, own signs), in arrival order: the recent
   // past (already emitted, still solved with their data so the estimate at the front sees
   // them) then the pending frames.
   std::vector<StreamFrame> frames_;
-  std::vector<Instant> instants_;   // the free instants, oldest first
-  size_t emitted_instants_ = 0;     // the first these many instants_ (and their frames) are out
+  std::vector<Instant> instants_;  // the free instants, oldest first
+  size_t emitted_instants_ = 0;    // the first these many instants_ (and their frames) are out
   size_t emitted_frames_ = 0;
-  size_t past_instants_ = 0;        // how many emitted instants stay free
-  Held last_out_{};                 // the newest emitted instant, as it went out
-  bool solved_ = false;             // instants_ hold the solution of the current window
-  size_t warm_instants_ = 0;        // the first these many instants_ hold a solver result
-  bool observed_ = false;           // some frame so far had weight > 0
+  size_t past_instants_ = 0;  // how many emitted instants stay free
+  Held last_out_{};           // the newest emitted instant, as it went out
+  bool solved_ = false;       // instants_ hold the solution of the current window
+  size_t warm_instants_ = 0;  // the first these many instants_ hold a solver result
+  bool observed_ = false;     // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
   std::unique_ptr<LiveStrength> live_;  // automatic strength, if asked for
   int64_t tunings_ = 0;

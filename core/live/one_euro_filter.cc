@@ -15,11 +15,11 @@ constexpr double kPi = 3.14159265358979323846;
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<OneEuroFilter>> OneEuroFilter::Create(StreamLayout layout,
-                                                                    const OneEuroOptions& o) {
+                                                                     const OneEuroOptions& o) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!positive(o.min_cutoff_hz)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("option one_euro_min_cutoff_hz: must be finite and > 0, got ", o.min_cutoff_hz));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "option one_euro_min_cutoff_hz: must be finite and > 0, got ", o.min_cutoff_hz));
   }
   if (!(std::isfinite(o.speed_coefficient) && o.speed_coefficient >= 0)) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -31,9 +31,9 @@ absl::StatusOr<std::unique_ptr<OneEuroFilter>> OneEuroFilter::Create(StreamLayou
                      o.orientation_speed_coefficient));
   }
   if (!positive(o.derivative_cutoff_hz)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "option one_euro_derivative_cutoff_hz: must be finite and > 0, got ",
-        o.derivative_cutoff_hz));
+    return absl::InvalidArgumentError(
+        absl::StrCat("option one_euro_derivative_cutoff_hz: must be finite and > 0, got ",
+                     o.derivative_cutoff_hz));
   }
   if (!layout.position && !layout.orientation) {
     return absl::InvalidArgumentError("track has neither position nor orientation values");
@@ -53,8 +53,9 @@ absl::Status OneEuroFilter::Accept(const StreamFrame& frame, double instant,
   const auto start = std::chrono::steady_clock::now();
   if (frame.weight > 0) {
     const Vec3 p(frame.position[0], frame.position[1], frame.position[2]);
-    const Quat q = Quat(frame.orientation[0], frame.orientation[1], frame.orientation[2],
-                        frame.orientation[3]).normalized();
+    const Quat q =
+        Quat(frame.orientation[0], frame.orientation[1], frame.orientation[2], frame.orientation[3])
+            .normalized();
     if (!started_) {
       started_ = true;
       position_ = p;
@@ -71,8 +72,8 @@ absl::Status OneEuroFilter::Accept(const StreamFrame& frame, double instant,
       if (layout().orientation) {
         const Vec3 step = Log(orientation_.conjugate() * q);  // shortest, whatever q's sign
         angular_velocity_ += ad * (step / dt - angular_velocity_);
-        const double fc =
-            options_.min_cutoff_hz + options_.orientation_speed_coefficient * angular_velocity_.norm();
+        const double fc = options_.min_cutoff_hz +
+                          options_.orientation_speed_coefficient * angular_velocity_.norm();
         orientation_ = (orientation_ * Exp(SmoothingFactor(fc, dt) * step)).normalized();
       }
     }

@@ -10,8 +10,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/batch/options.h"
-#include "core/numerics/quaternion.h"
 #include "core/live/stream_smoother.h"
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 
@@ -44,7 +44,7 @@ struct OneEuroOptions {
 class OneEuroFilter final : public StreamSmoother {
  public:
   static absl::StatusOr<std::unique_ptr<OneEuroFilter>> Create(StreamLayout layout,
-                                                              const OneEuroOptions& options);
+                                                               const OneEuroOptions& options);
 
   // The fraction a low-pass of cutoff `cutoff_hz` moves over a step of `dt` seconds.
   static double SmoothingFactor(double cutoff_hz, double dt);
@@ -64,7 +64,7 @@ class OneEuroFilter final : public StreamSmoother {
   Vec3 velocity_ = Vec3::Zero();  // m/s, low-passed
   Quat orientation_ = Quat::Identity();
   Vec3 angular_velocity_ = Vec3::Zero();  // rad/s, low-passed
-  std::vector<StreamFrame> leading_;     // missing frames before the first observed one
+  std::vector<StreamFrame> leading_;      // missing frames before the first observed one
   std::optional<std::array<double, 4>> last_out_q_;
 };
 

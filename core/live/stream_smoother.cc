@@ -34,18 +34,18 @@ absl::Status StreamSmoother::FinishArrival(std::vector<StreamFrame>& out) {
 
 absl::Status StreamSmoother::PushOne(const StreamFrame& frame, std::vector<StreamFrame>& out) {
   const size_t before = out.size();
-  const absl::Status valid = ValidateFrame(
-      counters_.frames_in, frame.time, previous_time_, frame.weight,
-      layout_.position ? frame.position.data() : nullptr,
-      layout_.orientation ? frame.orientation.data() : nullptr);
+  const absl::Status valid =
+      ValidateFrame(counters_.frames_in, frame.time, previous_time_, frame.weight,
+                    layout_.position ? frame.position.data() : nullptr,
+                    layout_.orientation ? frame.orientation.data() : nullptr);
   StreamFrame taken = frame;
   double instant = frame.time;
   if (!valid.ok()) {
     if (!invalid_as_missing_) return valid;
     ++counters_.invalid_frames;
     taken.weight = 0;
-    const bool time_usable = std::isfinite(frame.time) &&
-                             (!previous_time_ || frame.time >= *previous_time_);
+    const bool time_usable =
+        std::isfinite(frame.time) && (!previous_time_ || frame.time >= *previous_time_);
     if (!time_usable) instant = previous_time_.value_or(0.0);
   }
   ++counters_.frames_in;

@@ -3,10 +3,9 @@
 #ifndef POSEFAIR_CORE_NUMERICS_QUATERNION_H_
 #define POSEFAIR_CORE_NUMERICS_QUATERNION_H_
 
-#include <cmath>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace posefair {
 
@@ -68,9 +67,8 @@ inline double AtanOverT(double t2) {
   return 1.0 +
          t2 * (-1.0 / 3 +
                t2 * (1.0 / 5 +
-                     t2 * (-1.0 / 7 +
-                           t2 * (1.0 / 9 +
-                                 t2 * (-1.0 / 11 + t2 * (1.0 / 13 + t2 * (-1.0 / 15)))))));
+                     t2 * (-1.0 / 7 + t2 * (1.0 / 9 + t2 * (-1.0 / 11 +
+                                                            t2 * (1.0 / 13 + t2 * (-1.0 / 15)))))));
 }
 
 }  // namespace quaternion_internal

@@ -17,11 +17,11 @@
 #include "absl/status/statusor.h"
 
 // Evaluates `expr` (an absl::Status) once; returns it from the enclosing function unless OK.
-#define RETURN_IF_ERROR(expr)                                      \
-  do {                                                             \
+#define RETURN_IF_ERROR(expr)                                               \
+  do {                                                                      \
     if (::absl::Status posefair_status_ = (expr); !posefair_status_.ok()) { \
-      return posefair_status_;                                     \
-    }                                                              \
+      return posefair_status_;                                              \
+    }                                                                       \
   } while (false)
 
 // Evaluates `rexpr` (an absl::StatusOr<T>) once; returns its status unless OK, else declares

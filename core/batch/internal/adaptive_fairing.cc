@@ -47,8 +47,8 @@ absl::StatusOr<AdaptiveFit> Adapt(const Timeline& tl, absl::Span<const double> b
   // The stiff end: 0.02 Hz, but never beyond lambda / h^4 = 1e11, past which the band's
   // factorisation loses its positive pivots to rounding on long tracks (seen at 2e14 with
   // 1e6 frames at 1 kHz).
-  wide.lambda_max = std::min(WeightFromCutoff(std::min(0.02, 0.1 * top_cutoff), h),
-                             1e11 * h * h * h * h);
+  wide.lambda_max =
+      std::min(WeightFromCutoff(std::min(0.02, 0.1 * top_cutoff), h), 1e11 * h * h * h * h);
   wide.cancelled = control.cancelled;
   const bool robust = plan.loss != RobustLoss::kNone;
   // Frame weights of the current round: the caller's, times the robust factors.
@@ -82,9 +82,10 @@ absl::StatusOr<AdaptiveFit> Adapt(const Timeline& tl, absl::Span<const double> b
       if (inliers.empty()) inliers.assign(tl.frame_count(), 1.0);
       for (int64_t k : fit.outliers) inliers[k] = 0;
     }
-    const LinearSmoothing problem{&tl, lin.y, inliers.empty() ? absl::Span<const double>(next)
-                                                              : absl::Span<const double>(inliers),
-                                  lin.offset};
+    const LinearSmoothing problem{
+        &tl, lin.y,
+        inliers.empty() ? absl::Span<const double>(next) : absl::Span<const double>(inliers),
+        lin.offset};
     // A linear curve's GCV problem is its data and the inlier set: when the set is the one the
     // last search judged, the search would return the same weight (most later rounds).
     const bool same_problem = linear && robust && round >= 2 && fit.outliers == judged_without;
@@ -175,8 +176,7 @@ absl::StatusOr<AdaptiveFit> FairOrientationsAdaptive(const OrientationProblem& p
                                                      absl::Span<double> x) {
   const Timeline& tl = *p.timeline;
   const int64_t m = tl.size();
-  const SolveFn solve = [&](double beta, absl::Span<const double> weights,
-                            const SolverControl& c) {
+  const SolveFn solve = [&](double beta, absl::Span<const double> weights, const SolverControl& c) {
     const OrientationProblem q{&tl, p.data, weights, beta};
     return FairOrientationInstants(q, {}, method, c, x);
   };

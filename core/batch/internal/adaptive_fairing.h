@@ -8,11 +8,11 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
-#include "core/batch/options.h"
 #include "core/batch/internal/orientation_objective.h"
 #include "core/batch/internal/position_objective.h"
 #include "core/batch/internal/robust_loss.h"
 #include "core/batch/internal/solver_report.h"
+#include "core/batch/options.h"
 
 namespace posefair {
 
@@ -27,12 +27,12 @@ struct AdaptivePlan {
 };
 
 struct AdaptiveFit {
-  SolverReport report;          // the last solve (its D with the last robust weights)
-  double weight = 0;            // alpha or beta of the last solve
-  double gcv_score = 0;         // at that weight (0 when not automatic)
+  SolverReport report;              // the last solve (its D with the last robust weights)
+  double weight = 0;                // alpha or beta of the last solve
+  double gcv_score = 0;             // at that weight (0 when not automatic)
   double effective_parameters = 0;  // trace of the hat matrix, summed over the 3 axes
-  double robust_scale = 0;      // sigma of the last reweighting (m or rad; 0 without one)
-  std::vector<int64_t> outliers;  // frames (of the problem) whose weight was at least halved
+  double robust_scale = 0;          // sigma of the last reweighting (m or rad; 0 without one)
+  std::vector<int64_t> outliers;    // frames (of the problem) whose weight was at least halved
   int rounds = 0;
 };
 

@@ -42,8 +42,8 @@ absl::StatusOr<SolverReport> FairPositionInstants(const PositionProblem& problem
 }
 
 absl::StatusOr<SolverReport> FairOrientationInstants(const OrientationProblem& problem,
-                                                     absl::Span<const uint8_t> fixed,
-                                                     Method method, const SolverControl& control,
+                                                     absl::Span<const uint8_t> fixed, Method method,
+                                                     const SolverControl& control,
                                                      absl::Span<double> x) {
   if (problem.beta > 0) {
     return method == Method::kExact ? SolveOrientationsExact(problem, fixed, control, x)
@@ -59,7 +59,8 @@ absl::StatusOr<SolverReport> FairOrientationInstants(const OrientationProblem& p
   if (tl.has_repeated_times()) {
     // First the per-instant means: D alone, missing and fixed instants held still.
     std::vector<uint8_t> still(held.size());
-    for (size_t j = 0; j < held.size(); ++j) still[j] = !observed[j] || (!fixed.empty() && fixed[j]);
+    for (size_t j = 0; j < held.size(); ++j)
+      still[j] = !observed[j] || (!fixed.empty() && fixed[j]);
     absl::StatusOr<SolverReport> r = SolveOrientationsExact(problem, still, control, x);
     if (!r.ok()) return r.status();
   }

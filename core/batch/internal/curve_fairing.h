@@ -7,10 +7,10 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
-#include "core/batch/options.h"
 #include "core/batch/internal/orientation_objective.h"
 #include "core/batch/internal/position_objective.h"
 #include "core/batch/internal/solver_report.h"
+#include "core/batch/options.h"
 
 namespace posefair {
 
@@ -27,8 +27,8 @@ absl::StatusOr<SolverReport> FairPositionInstants(const PositionProblem& problem
 // data (the mean of their frames) and missing ones take the minimum-energy fill between them
 // (the beta -> 0 limit).
 absl::StatusOr<SolverReport> FairOrientationInstants(const OrientationProblem& problem,
-                                                     absl::Span<const uint8_t> fixed,
-                                                     Method method, const SolverControl& control,
+                                                     absl::Span<const uint8_t> fixed, Method method,
+                                                     const SolverControl& control,
                                                      absl::Span<double> x);
 
 }  // namespace posefair

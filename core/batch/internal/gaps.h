@@ -25,8 +25,7 @@ struct TrackPieces {
 // max_gap split the track; missing instants in shorter gaps stay in their piece to be filled.
 // A piece left with a single observed instant keeps only it (its missing instants are held).
 // Without observed instants: one piece, the whole track (the smoother refuses it).
-TrackPieces SplitAtGaps(const Timeline& timeline, absl::Span<const double> weight,
-                        double max_gap);
+TrackPieces SplitAtGaps(const Timeline& timeline, absl::Span<const double> weight, double max_gap);
 
 }  // namespace posefair
 

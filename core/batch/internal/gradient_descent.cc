@@ -2,7 +2,6 @@
 // applied (a vector sum, or right multiplication by exp on the sphere) and in the objective.
 #include "core/batch/internal/gradient_descent.h"
 
-
 #include <cmath>
 #include <vector>
 
@@ -17,9 +16,9 @@ namespace {
 // at the edge of stability (with small c and step growth, steps creep towards 2/L and the
 // stiffest modes stop converging).
 constexpr double kArmijo = 0.5;
-constexpr double kShrink = 0.5;      // backtracking factor
-constexpr double kGrow = 2.0;        // next trial step after an accepted one
-constexpr int kMaxBacktracks = 60;   // 2^-60: below this no step lowers F at working precision
+constexpr double kShrink = 0.5;     // backtracking factor
+constexpr double kGrow = 2.0;       // next trial step after an accepted one
+constexpr int kMaxBacktracks = 60;  // 2^-60: below this no step lowers F at working precision
 
 // evaluate(x, grad) returns the objective's terms at x and fills grad; retract(x0, grad, l, x) sets
 // x = x0 moved by -l grad. dim is the per-instant tangent dimension, 3 for both curves.
@@ -58,7 +57,8 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
       const ObjectiveTerms f = evaluate(trial, absl::MakeSpan(trial_grad));
       // An evaluation abandoned for cancellation returns garbage: check before using it.
       if (control.cancelled && control.cancelled()) return CancelledAfter(report);
-      if (!(std::isfinite(f.objective) && f.objective <= report.end.objective - kArmijo * step * g2)) {
+      if (!(std::isfinite(f.objective) &&
+            f.objective <= report.end.objective - kArmijo * step * g2)) {
         step *= kShrink;
       } else {
         accepted = true;
@@ -72,11 +72,11 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
       }
     }
     if (!accepted) {
-      Terminate(report, TerminationType::kNoProgress,
-                absl::StrFormat("backtracking found no decrease at working precision after %d "
-                                "iterations, relative gradient %.3g",
-                                report.iterations,
-                                report.gradient_norm / report.initial_gradient_norm));
+      Terminate(
+          report, TerminationType::kNoProgress,
+          absl::StrFormat("backtracking found no decrease at working precision after %d "
+                          "iterations, relative gradient %.3g",
+                          report.iterations, report.gradient_norm / report.initial_gradient_norm));
       break;
     }
   }
@@ -86,8 +86,8 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
 }  // namespace
 
 absl::StatusOr<SolverReport> DescendPositions(const PositionProblem& problem,
-                                             absl::Span<const uint8_t> fixed,
-                                             const SolverControl& control, absl::Span<double> x) {
+                                              absl::Span<const uint8_t> fixed,
+                                              const SolverControl& control, absl::Span<double> x) {
   return Descend(
       fixed, control, x, problem.timeline->size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {
@@ -100,9 +100,9 @@ absl::StatusOr<SolverReport> DescendPositions(const PositionProblem& problem,
 }
 
 absl::StatusOr<SolverReport> DescendOrientations(const OrientationProblem& problem,
-                                                absl::Span<const uint8_t> fixed,
-                                                const SolverControl& control,
-                                                absl::Span<double> x) {
+                                                 absl::Span<const uint8_t> fixed,
+                                                 const SolverControl& control,
+                                                 absl::Span<double> x) {
   return Descend(
       fixed, control, x, problem.timeline->size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {

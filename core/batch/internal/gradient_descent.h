@@ -15,14 +15,14 @@ namespace posefair {
 
 // x: 3 per instant, the start on entry. fixed as in SolvePositionsExact.
 absl::StatusOr<SolverReport> DescendPositions(const PositionProblem& problem,
-                                             absl::Span<const uint8_t> fixed,
-                                             const SolverControl& control, absl::Span<double> x);
+                                              absl::Span<const uint8_t> fixed,
+                                              const SolverControl& control, absl::Span<double> x);
 
 // x: 4 per instant, unit, the start on entry.
 absl::StatusOr<SolverReport> DescendOrientations(const OrientationProblem& problem,
-                                                absl::Span<const uint8_t> fixed,
-                                                const SolverControl& control,
-                                                absl::Span<double> x);
+                                                 absl::Span<const uint8_t> fixed,
+                                                 const SolverControl& control,
+                                                 absl::Span<double> x);
 
 }  // namespace posefair
 

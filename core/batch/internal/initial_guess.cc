@@ -28,8 +28,7 @@ void ForEachMissing(const Timeline& tl, absl::Span<const uint8_t> observed, Fill
     for (; j < m && !observed[j]; ++j) {
       double t = 0;
       if (left >= 0 && right >= 0) {
-        t = (tl.instants()[j] - tl.instants()[left]) /
-            (tl.instants()[right] - tl.instants()[left]);
+        t = (tl.instants()[j] - tl.instants()[left]) / (tl.instants()[right] - tl.instants()[left]);
       } else if (left < 0) {
         t = 1;
       }

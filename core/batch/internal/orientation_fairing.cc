@@ -10,11 +10,11 @@
 #include <limits>
 #include <vector>
 
+#include "absl/strings/str_format.h"
 #include "core/numerics/internal/banded.h"
 #include "core/numerics/internal/energy_band.h"
 #include "core/numerics/internal/large_buffer.h"
 #include "core/numerics/quaternion.h"
-#include "absl/strings/str_format.h"
 #include "core/numerics/status_macros.h"
 
 namespace posefair {
@@ -222,8 +222,8 @@ class OrientationMinimizer {
   // clean data (G ~ 1e-7) the larger noise.
   bool IsStepSuccessful(const SweepResult& t) const {
     const double g = std::abs(report_.end.objective), mm = static_cast<double>(m_);
-    const double noise = 16 * std::numeric_limits<double>::epsilon() *
-                         (g * std::sqrt(mm) + 2 * std::sqrt(mm * g));
+    const double noise =
+        16 * std::numeric_limits<double>::epsilon() * (g * std::sqrt(mm) + 2 * std::sqrt(mm * g));
     return std::isfinite(t.terms.objective) &&
            (t.terms.objective <= report_.end.objective ||
             (t.terms.objective <= report_.end.objective + noise &&
@@ -355,9 +355,9 @@ class OrientationMinimizer {
 }  // namespace
 
 absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
-                                                   absl::Span<const uint8_t> fixed,
-                                                   const SolverControl& control,
-                                                   absl::Span<double> x) {
+                                                    absl::Span<const uint8_t> fixed,
+                                                    const SolverControl& control,
+                                                    absl::Span<double> x) {
   OrientationMinimizer minimizer(problem, fixed, control, x);
   return minimizer.Run();
 }

@@ -19,9 +19,9 @@ namespace posefair {
 // CANCELLED when control.cancelled says so. Extra memory: 272 bytes per instant (296 while the
 // model steps' band is held on non-uniform steps).
 absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
-                                                   absl::Span<const uint8_t> fixed,
-                                                   const SolverControl& control,
-                                                   absl::Span<double> x);
+                                                    absl::Span<const uint8_t> fixed,
+                                                    const SolverControl& control,
+                                                    absl::Span<double> x);
 
 }  // namespace posefair
 

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 
-
 namespace posefair {
 namespace {
 
@@ -161,16 +160,16 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
           ee.diagonal().array() += e.squaredNorm();
           before.row.diag.noalias() += g2 * ata;
           after.row.diag.noalias() += g2 * ctc;
-          after.row.sub2.noalias() += g2 * p_ca;                        // C^T A
-          here.row.sub1.noalias() -= g2 * (ea + ata + p_ca);             // ([e]x - A - C)^T A
+          after.row.sub2.noalias() += g2 * p_ca;                           // C^T A
+          here.row.sub1.noalias() -= g2 * (ea + ata + p_ca);               // ([e]x - A - C)^T A
           after.row.sub1.noalias() -= g2 * (ec.transpose() + p_ca + ctc);  // C^T ([e]x - A - C)
           // Beyond Gauss-Newton: the residual's curvature that does not shrink with u. By BCH,
           // log(exp(-d_i) exp(u) exp(d_j)) holds -d_i x d_j / 2, so 2 beta e . d2e adds
           // beta c [e]x to H(i,i+1) and -beta a [e]x to H(i-1,i). Gauss-Newton alone converges
           // only linearly at a rate ~|e| h^2 (1e-3 on noisy mocap); with it, at ~|u| times that.
           const Mat3 eh = Hat(e);
-          here.row.sub1.noalias() += (0.5 * g2 * s.a) * eh;    // H(i,i-1) = H(i-1,i)^T
-          after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;   // H(i+1,i) = H(i,i+1)^T
+          here.row.sub1.noalias() += (0.5 * g2 * s.a) * eh;   // H(i,i-1) = H(i-1,i)^T
+          after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;  // H(i+1,i) = H(i,i+1)^T
           here.row.diag.noalias() +=
               g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
         }

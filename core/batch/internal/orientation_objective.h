@@ -7,10 +7,10 @@
 #include <functional>
 
 #include "absl/types/span.h"
-#include "core/numerics/internal/banded.h"
 #include "core/batch/internal/objective_terms.h"
-#include "core/numerics/quaternion.h"
+#include "core/numerics/internal/banded.h"
 #include "core/numerics/internal/timeline.h"
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 

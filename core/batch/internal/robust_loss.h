@@ -11,7 +11,6 @@
 
 namespace posefair {
 
-
 // Tuning constants in units of the noise's per-axis standard deviation sigma. For isotropic
 // Gaussian noise |r| / sigma follows a chi distribution with 3 degrees of freedom: 5% of
 // clean frames lie beyond 2.8 sigma and one in a million beyond 5.6.

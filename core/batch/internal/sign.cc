@@ -32,8 +32,8 @@ void ApplyOutputSign(OutputSign mode, absl::Span<const double> in, absl::Span<co
                      absl::Span<double> out) {
   const size_t n = out.size() / 4;
   for (size_t k = 0; k < n; ++k) {
-    SignOutput(mode, Usable(weight, k) ? &in[4 * k] : nullptr,
-               k > 0 ? &out[4 * (k - 1)] : nullptr, &out[4 * k]);
+    SignOutput(mode, Usable(weight, k) ? &in[4 * k] : nullptr, k > 0 ? &out[4 * (k - 1)] : nullptr,
+               &out[4 * k]);
   }
 }
 

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <functional>
-
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -40,7 +39,7 @@ struct SolverReport {
   int iterations = 0;
   bool converged = false;
   TerminationType termination = TerminationType::kConvergence;
-  std::string message;  // one line, with the numbers that decided
+  std::string message;   // one line, with the numbers that decided
   ObjectiveTerms start;  // at the initial guess
   ObjectiveTerms end;    // at the returned point
   double gradient_norm = 0;

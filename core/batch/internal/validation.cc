@@ -16,9 +16,9 @@ absl::Status FrameError(size_t frame, const char* field, const std::string& what
 }
 
 absl::Status LengthError(const char* field, size_t got, size_t per_frame, size_t frames) {
-  return absl::InvalidArgumentError(absl::StrCat(
-      "field ", field, ": has ", got, " values, expected ", per_frame, " per frame (",
-      per_frame * frames, " for ", frames, " frames) or none"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("field ", field, ": has ", got, " values, expected ", per_frame, " per frame (",
+                   per_frame * frames, " for ", frames, " frames) or none"));
 }
 
 absl::Status CheckWeight(const std::optional<double>& value, const char* name) {
@@ -39,8 +39,8 @@ absl::Status CheckCutoff(const std::optional<double>& value, const char* name) {
 
 }  // namespace
 
-absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous_time,
-                           double w, const double* position, const double* orientation) {
+absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous_time, double w,
+                           const double* position, const double* orientation) {
   if (!std::isfinite(time)) {
     return FrameError(k, "time", absl::StrCat("not finite (", time, ")"));
   }
@@ -56,8 +56,9 @@ absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous
   if (position != nullptr) {
     for (int d = 0; d < 3; ++d) {
       if (!std::isfinite(position[d])) {
-        return FrameError(k, "position", absl::StrCat("component ", std::string(1, "xyz"[d]),
-                                                      " not finite (", position[d], ")"));
+        return FrameError(k, "position",
+                          absl::StrCat("component ", std::string(1, "xyz"[d]), " not finite (",
+                                       position[d], ")"));
       }
     }
   }
@@ -66,8 +67,9 @@ absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous
     for (int d = 0; d < 4; ++d) {
       const double v = orientation[d];
       if (!std::isfinite(v)) {
-        return FrameError(k, "orientation", absl::StrCat("component ", std::string(1, "wxyz"[d]),
-                                                         " not finite (", v, ")"));
+        return FrameError(
+            k, "orientation",
+            absl::StrCat("component ", std::string(1, "wxyz"[d]), " not finite (", v, ")"));
       }
       n2 += v * v;
     }
@@ -125,8 +127,8 @@ absl::Status ValidateOptions(const SmoothingOptions& o) {
         "cutoffs unset");
   }
   if (o.max_gap_seconds && !(*o.max_gap_seconds > 0 && std::isfinite(*o.max_gap_seconds))) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "option max_gap_seconds: must be finite and > 0, got ", *o.max_gap_seconds));
+    return absl::InvalidArgumentError(
+        absl::StrCat("option max_gap_seconds: must be finite and > 0, got ", *o.max_gap_seconds));
   }
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {
     return absl::InvalidArgumentError(

@@ -57,7 +57,7 @@ class LiveStrength {
 
   StreamLayout layout_;
   SmoothingOptions smoothing_;
-  std::deque<StreamFrame> history_;  // the recent frames as smoothed (time = their instant)
+  std::deque<StreamFrame> history_;   // the recent frames as smoothed (time = their instant)
   std::optional<double> next_start_;  // stream time
   std::unique_ptr<Choice> running_;
 };

@@ -46,8 +46,8 @@ absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<Band
   PentadiagonalFactor f;
   f.size_ = static_cast<int64_t>(rows.size());
   for (int64_t j = 0; j < f.size_; ++j) {
-    const double d = FactorRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr,
-                               j >= 2 ? &rows[j - 2] : nullptr);
+    const double d =
+        FactorRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr);
     if (!(d > 0) || !std::isfinite(d)) {
       return absl::FailedPreconditionError(
           absl::StrCat("band system is not positive definite at row ", j, " (pivot ", d, ")"));
@@ -196,7 +196,8 @@ bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandR
 absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows) {
   const int64_t m = static_cast<int64_t>(rows.size());
   for (int64_t j = 0; j < m; ++j) {
-    if (!FactorBlockRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr)) {
+    if (!FactorBlockRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr,
+                        j >= 2 ? &rows[j - 2] : nullptr)) {
       return absl::FailedPreconditionError(
           absl::StrCat("block band system is not positive definite at row ", j));
     }

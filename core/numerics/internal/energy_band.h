@@ -20,8 +20,7 @@ double CommonWeight(const Timeline& timeline, absl::Span<const double> weight);
 // LDL^T of W + alpha D2^T D2 with W_j the total weight of instant j's frames; O(1) memory when
 // the timeline is uniform and the weight common, O(m) otherwise.
 absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& timeline,
-                                                     absl::Span<const double> weight,
-                                                     double alpha);
+                                                     absl::Span<const double> weight, double alpha);
 
 }  // namespace posefair
 

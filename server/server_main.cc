@@ -119,24 +119,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
   return grpc::SslServerCredentials(options);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  absl::FlagsUsageConfig usage;
-  // --help lists this file's flags (absl matches files to the program name otherwise).
-  usage.contains_help_flags = [](absl::string_view file) {
-    return absl::StrContains(file, "server_main");
-  };
-  absl::SetFlagsUsageConfig(usage);
-  absl::SetProgramUsageMessage("posefair-server --listen=HOST:PORT [flags]");
-  absl::ParseCommandLine(argc, argv);
-  const size_t retained_mb =
-      static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_retained_heap_mb)));
-  posefair::RetainFreedHeap(retained_mb << 20);
-
-  int threads = absl::GetFlag(FLAGS_worker_threads);
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  posefair::WorkerPool pool(threads - 1);  // the calling handler thread works too
+// ServiceLimits from the flags (whose defaults are ServiceLimits' own).
+posefair::ServiceLimits LimitsFromFlags() {
   posefair::ServiceLimits limits;
   limits.max_frames_per_request = absl::GetFlag(FLAGS_max_frames_per_request);
   limits.max_tracks_per_request = absl::GetFlag(FLAGS_max_tracks_per_request);
@@ -146,33 +130,40 @@ int main(int argc, char** argv) {
   limits.max_streams = absl::GetFlag(FLAGS_max_streams);
   limits.max_stream_pending_frames = absl::GetFlag(FLAGS_max_stream_pending_frames);
   limits.stream_idle_timeout_seconds = absl::GetFlag(FLAGS_stream_idle_timeout_seconds);
-  posefair::MotionSmootherService service(pool, limits);
+  return limits;
+}
 
-  const std::string listen = absl::GetFlag(FLAGS_listen);
-  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
-  if (!credentials.ok()) {
-    std::fprintf(stderr, "posefair-server: %s\n",
-                 std::string(credentials.status().message()).c_str());
-    return 2;
-  }
-  std::optional<posefair::TokenAuthenticator> authenticator;
-  if (const std::string file = absl::GetFlag(FLAGS_auth_token_file); !file.empty()) {
-    absl::StatusOr<posefair::TokenAuthenticator> a = posefair::TokenAuthenticator::FromFile(file);
-    if (!a.ok()) {
-      std::fprintf(stderr, "posefair-server: %s\n", std::string(a.status().message()).c_str());
-      return 2;
-    }
-    authenticator = *std::move(a);
-    service.set_authenticator(&*authenticator);
-  }
+void ParseFlags(int argc, char** argv) {
+  absl::FlagsUsageConfig usage;
+  // --help lists this file's flags (absl matches files to the program name otherwise).
+  usage.contains_help_flags = [](absl::string_view file) {
+    return absl::StrContains(file, "server_main");
+  };
+  absl::SetFlagsUsageConfig(usage);
+  absl::SetProgramUsageMessage("posefair-server --listen=HOST:PORT [flags]");
+  absl::ParseCommandLine(argc, argv);
+}
+
+// The token file's authenticator, or none without --auth_token_file.
+absl::StatusOr<std::optional<posefair::TokenAuthenticator>> Authenticator() {
+  const std::string file = absl::GetFlag(FLAGS_auth_token_file);
+  if (file.empty()) return std::optional<posefair::TokenAuthenticator>();
+  absl::StatusOr<posefair::TokenAuthenticator> a = posefair::TokenAuthenticator::FromFile(file);
+  if (!a.ok()) return a.status();
+  return std::optional<posefair::TokenAuthenticator>(*std::move(a));
+}
+
+// The rule for leaving loopback: TLS or a token, or --insecure said out loud. False (message
+// printed) when the server must not start.
+bool ListeningIsSafe(const std::string& listen, bool authenticated) {
   const bool tls = !absl::GetFlag(FLAGS_tls_cert).empty();
-  if (!tls && !authenticator && !IsLoopback(listen)) {
+  if (!tls && !authenticated && !IsLoopback(listen)) {
     if (!absl::GetFlag(FLAGS_insecure)) {
       std::fprintf(stderr,
                    "posefair-server: refusing to listen on %s with neither TLS (--tls_cert, "
                    "--tls_key) nor a token (--auth_token_file); --insecure allows it\n",
                    listen.c_str());
-      return 2;
+      return false;
     }
     std::fprintf(stderr,
                  "posefair-server: WARNING: listening on %s without TLS or token (--insecure): "
@@ -183,16 +174,19 @@ int main(int argc, char** argv) {
                !tls                                         ? "off"
                : absl::GetFlag(FLAGS_tls_client_ca).empty() ? "on"
                                                             : "on (mutual)",
-               authenticator ? "on" : "off");
+               authenticated ? "on" : "off");
+  return true;
+}
 
-  // Before the server starts: a SIGTERM right after startup must drain too, not kill.
-  std::signal(SIGTERM, OnSignal);
-  std::signal(SIGINT, OnSignal);
+// Builds and starts the gRPC server on `listen`; null (message printed) when it cannot listen.
+std::unique_ptr<grpc::Server> StartServer(const std::string& listen,
+                                          const std::shared_ptr<grpc::ServerCredentials>& creds,
+                                          posefair::MotionSmootherService& service, int threads) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, *credentials, &port);
+  builder.AddListeningPort(listen, creds, &port);
   builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
   builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
   grpc::ResourceQuota quota("posefair");
@@ -201,21 +195,22 @@ int main(int argc, char** argv) {
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
-    std::fprintf(stderr, "posefair-server: cannot listen on %s\n",
-                 absl::GetFlag(FLAGS_listen).c_str());
-    return 1;
+    std::fprintf(stderr, "posefair-server: cannot listen on %s\n", listen.c_str());
+    return nullptr;
   }
   std::fprintf(stderr, "posefair-server: listening on %s (port %d), %d worker threads\n",
-               absl::GetFlag(FLAGS_listen).c_str(), port, threads);
+               listen.c_str(), port, threads);
+  return server;
+}
 
-  while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+// Drain: report NOT_SERVING so orchestrators send no more, refuse new calls with UNAVAILABLE
+// (clients retry elsewhere), let the calls inside handlers finish and their responses leave,
+// and only then shut down: shutting down with calls in flight, even with a deadline, loses the
+// last responses.
+void Drain(grpc::Server& server, posefair::MotionSmootherService& service) {
   std::fprintf(stderr, "posefair-server: stopping; draining for up to %.1f s\n",
                absl::GetFlag(FLAGS_grace_seconds));
-  // Drain: report NOT_SERVING so orchestrators send no more, refuse new calls with
-  // UNAVAILABLE (clients retry elsewhere), let the calls inside handlers finish and their
-  // responses leave, and only then shut down. (Shutting down with calls in
-  // flight, even with a deadline, lost the last responses: their clients saw a reset.)
-  server->GetHealthCheckService()->SetServingStatus(false);
+  server.GetHealthCheckService()->SetServingStatus(false);
   service.StartDraining();
   const auto grace_end =
       std::chrono::steady_clock::now() +
@@ -224,8 +219,42 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // responses on the wire
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
-  server->Wait();
+  server.Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
+  server.Wait();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ParseFlags(argc, argv);
+  const size_t retained_mb =
+      static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_retained_heap_mb)));
+  posefair::RetainFreedHeap(retained_mb << 20);
+
+  int threads = absl::GetFlag(FLAGS_worker_threads);
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  posefair::WorkerPool pool(threads - 1);  // the calling handler thread works too
+  posefair::MotionSmootherService service(pool, LimitsFromFlags());
+
+  const std::string listen = absl::GetFlag(FLAGS_listen);
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials = Credentials();
+  absl::StatusOr<std::optional<posefair::TokenAuthenticator>> authenticator = Authenticator();
+  for (const absl::Status& s : {credentials.status(), authenticator.status()}) {
+    if (!s.ok()) {
+      std::fprintf(stderr, "posefair-server: %s\n", std::string(s.message()).c_str());
+      return 2;
+    }
+  }
+  if (*authenticator) service.set_authenticator(&**authenticator);
+  if (!ListeningIsSafe(listen, authenticator->has_value())) return 2;
+
+  // Before the server starts: a SIGTERM right after startup must drain too, not kill.
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnSignal);
+  std::unique_ptr<grpc::Server> server = StartServer(listen, *credentials, service, threads);
+  if (server == nullptr) return 1;
+  while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  Drain(*server, service);
   server.reset();
   std::fprintf(stderr, "posefair-server: stopped\n");
   return 0;

@@ -90,6 +90,9 @@ class StoringSink : public OrientationRowSink {
 
 }  // namespace
 
+// Long: one fused streaming pass (residuals, Jacobians, gradient, normal rows, handed to the
+// sink row by row) is the point of this function. Split into passes it would read the
+// iterate and write the rows more than once, and memory traffic is what an iteration costs.
 ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const double> x,
                                 OrientationRowSink* sink) {
   const Timeline& tl = *p.timeline;

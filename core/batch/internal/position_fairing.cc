@@ -11,6 +11,9 @@
 
 namespace posefair {
 
+// Long: assembly, factorisation and both substitutions run fused over the band, with the
+// uniform-step fast path reusing the converged factor row; split into passes it would store
+// and re-read the band, which is what the direct solve's time is.
 absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
                                  absl::Span<double> x) {
   const Timeline& tl = *p.timeline;

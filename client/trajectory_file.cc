@@ -85,16 +85,113 @@ absl::StatusOr<FileFormat> FormatFromName(absl::string_view name) {
       absl::StrCat("unknown format '", name, "' (use tum, euroc or csv)"));
 }
 
+namespace {
+
+// TUM's fixed columns: timestamp tx ty tz qx qy qz qw (the orientation read scalar first).
+void SetTumColumns(TrajectoryFile& f) {
+  f.time_column = 0;
+  f.position_columns[0] = 1, f.position_columns[1] = 2, f.position_columns[2] = 3;
+  f.orientation_columns[0] = 7, f.orientation_columns[1] = 4;
+  f.orientation_columns[2] = 5, f.orientation_columns[3] = 6;
+}
+
+// The header of a CSV or EuRoC file (EuRoC's starts with '#', a plain CSV's is its first
+// line): the column map and the number of columns every data line must have.
+absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryFile& f,
+                        size_t& width) {
+  const std::vector<std::string> names = HeaderNames(stripped);
+  f.time_column = Find(names, {"timestamp", "time", "t"});
+  const bool euroc = f.format == FileFormat::kEuroc;
+  f.position_columns[0] = Find(names, {euroc ? "p_rs_r_x" : "x"});
+  f.position_columns[1] = Find(names, {euroc ? "p_rs_r_y" : "y"});
+  f.position_columns[2] = Find(names, {euroc ? "p_rs_r_z" : "z"});
+  f.orientation_columns[0] = Find(names, {euroc ? "q_rs_w" : "qw"});
+  f.orientation_columns[1] = Find(names, {euroc ? "q_rs_x" : "qx"});
+  f.orientation_columns[2] = Find(names, {euroc ? "q_rs_y" : "qy"});
+  f.orientation_columns[3] = Find(names, {euroc ? "q_rs_z" : "qz"});
+  if (f.time_column < 0) {
+    return LineError(line_number, "the header names no time column (time, t or timestamp)");
+  }
+  const int p =
+      (f.position_columns[0] >= 0) + (f.position_columns[1] >= 0) + (f.position_columns[2] >= 0);
+  const int q = (f.orientation_columns[0] >= 0) + (f.orientation_columns[1] >= 0) +
+                (f.orientation_columns[2] >= 0) + (f.orientation_columns[3] >= 0);
+  if ((p != 0 && p != 3) || (q != 0 && q != 4) || p + q == 0) {
+    return LineError(line_number,
+                     "the header needs x,y,z and/or qw,qx,qy,qz (all of a group or none)");
+  }
+  if (p == 0) f.position_columns[0] = -1;
+  if (q == 0) f.orientation_columns[0] = -1;
+  width = names.size();
+  return absl::OkStatus();
+}
+
+// A data line's time: seconds, or EuRoC's integer nanoseconds relative to the first frame
+// (`first_ns`, set by the first line) so that epoch times keep their resolution.
+absl::Status ReadTime(const std::string& text, int line_number, TrajectoryFile& f,
+                      int64_t& first_ns) {
+  if (f.format == FileFormat::kEuroc) {
+    int64_t ns;
+    if (!ParseNumber(text, ns)) {
+      return LineError(line_number, absl::StrCat("column timestamp: '", text,
+                                                 "' is not an integer of nanoseconds"));
+    }
+    if (f.time.empty()) first_ns = ns;
+    f.time.push_back(static_cast<double>(ns - first_ns) * 1e-9);
+    return absl::OkStatus();
+  }
+  double t;
+  if (!ParseNumber(text, t)) {
+    return LineError(line_number, absl::StrCat("column timestamp: '", text, "' is not a number"));
+  }
+  f.time.push_back(t);
+  return absl::OkStatus();
+}
+
+// `count` numbers from the line's `columns` (none when columns[0] < 0) appended to `to`; an
+// error names the column by `names`.
+absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number,
+                         const int* columns, int count, const char* const* names,
+                         std::vector<double>& to) {
+  if (columns[0] < 0) return absl::OkStatus();
+  for (int c = 0; c < count; ++c) {
+    double v;
+    if (!ParseNumber(fields[columns[c]], v)) {
+      return LineError(line_number, absl::StrCat("column ", names[c], ": '", fields[columns[c]],
+                                                 "' is not a number"));
+    }
+    to.push_back(v);
+  }
+  return absl::OkStatus();
+}
+
+// One data line into the columns of `f`.
+absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, size_t width,
+                          TrajectoryFile& f, int64_t& first_ns) {
+  static const char* const kTumPosition[] = {"tx", "ty", "tz"};
+  static const char* const kPosition[] = {"x", "y", "z"};
+  static const char* const kOrientation[] = {"qw", "qx", "qy", "qz"};
+  if (line.fields.size() != width) {
+    return LineError(line_number,
+                     absl::StrCat("expected ", width, " columns, found ", line.fields.size()));
+  }
+  RETURN_IF_ERROR(ReadTime(line.fields[f.time_column], line_number, f, first_ns));
+  const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
+  RETURN_IF_ERROR(
+      ReadColumns(line.fields, line_number, f.position_columns, 3, position_names, f.position));
+  RETURN_IF_ERROR(
+      ReadColumns(line.fields, line_number, f.orientation_columns, 4, kOrientation, f.orientation));
+  line.data = true;
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
                                                std::optional<FileFormat> format) {
   TrajectoryFile f;
   f.format = format ? *format : Detect(text);
-  if (f.format == FileFormat::kTum) {
-    f.time_column = 0;
-    f.position_columns[0] = 1, f.position_columns[1] = 2, f.position_columns[2] = 3;
-    f.orientation_columns[0] = 7, f.orientation_columns[1] = 4;
-    f.orientation_columns[2] = 5, f.orientation_columns[3] = 6;
-  }
+  if (f.format == FileFormat::kTum) SetTumColumns(f);
   bool header_seen = f.format == FileFormat::kTum;
   size_t width = f.format == FileFormat::kTum ? 8 : 0;
   int64_t first_ns = 0;
@@ -107,81 +204,12 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
     line.text = std::string(line_text);
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
     if (!header_seen && !stripped.empty()) {
-      // The header: EuRoC's starts with '#', a plain CSV's is its first line.
-      const std::vector<std::string> names = HeaderNames(stripped);
-      f.time_column = Find(names, {"timestamp", "time", "t"});
-      const bool euroc = f.format == FileFormat::kEuroc;
-      f.position_columns[0] = Find(names, {euroc ? "p_rs_r_x" : "x"});
-      f.position_columns[1] = Find(names, {euroc ? "p_rs_r_y" : "y"});
-      f.position_columns[2] = Find(names, {euroc ? "p_rs_r_z" : "z"});
-      f.orientation_columns[0] = Find(names, {euroc ? "q_rs_w" : "qw"});
-      f.orientation_columns[1] = Find(names, {euroc ? "q_rs_x" : "qx"});
-      f.orientation_columns[2] = Find(names, {euroc ? "q_rs_y" : "qy"});
-      f.orientation_columns[3] = Find(names, {euroc ? "q_rs_z" : "qz"});
-      if (f.time_column < 0) {
-        return LineError(line_number, "the header names no time column (time, t or timestamp)");
-      }
-      const int p = (f.position_columns[0] >= 0) + (f.position_columns[1] >= 0) +
-                    (f.position_columns[2] >= 0);
-      const int q = (f.orientation_columns[0] >= 0) + (f.orientation_columns[1] >= 0) +
-                    (f.orientation_columns[2] >= 0) + (f.orientation_columns[3] >= 0);
-      if ((p != 0 && p != 3) || (q != 0 && q != 4) || p + q == 0) {
-        return LineError(line_number,
-                         "the header needs x,y,z and/or qw,qx,qy,qz (all of a group or none)");
-      }
-      if (p == 0) f.position_columns[0] = -1;
-      if (q == 0) f.orientation_columns[0] = -1;
-      width = names.size();
+      RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, width));
       header_seen = true;
-      f.lines.push_back(std::move(line));
-      continue;
+    } else if (!stripped.empty() && stripped[0] != '#') {
+      line.fields = SplitFields(f.format == FileFormat::kTum ? stripped : line_text, f.format);
+      RETURN_IF_ERROR(ReadDataLine(line, line_number, width, f, first_ns));
     }
-    if (stripped.empty() || stripped[0] == '#') {
-      f.lines.push_back(std::move(line));
-      continue;
-    }
-    line.fields = SplitFields(f.format == FileFormat::kTum ? stripped : line_text, f.format);
-    if (line.fields.size() != width) {
-      return LineError(line_number,
-                       absl::StrCat("expected ", width, " columns, found ", line.fields.size()));
-    }
-    const std::string& time_text = line.fields[f.time_column];
-    if (f.format == FileFormat::kEuroc) {
-      int64_t ns;
-      if (!ParseNumber(time_text, ns)) {
-        return LineError(line_number, absl::StrCat("column timestamp: '", time_text,
-                                                   "' is not an integer of nanoseconds"));
-      }
-      if (f.time.empty()) first_ns = ns;
-      f.time.push_back(static_cast<double>(ns - first_ns) * 1e-9);
-    } else {
-      double t;
-      if (!ParseNumber(time_text, t)) {
-        return LineError(line_number,
-                         absl::StrCat("column timestamp: '", time_text, "' is not a number"));
-      }
-      f.time.push_back(t);
-    }
-    auto read = [&](const int* columns, int count, const char* const* names,
-                    std::vector<double>& to) -> absl::Status {
-      if (columns[0] < 0) return absl::OkStatus();
-      for (int c = 0; c < count; ++c) {
-        double v;
-        if (!ParseNumber(line.fields[columns[c]], v)) {
-          return LineError(line_number, absl::StrCat("column ", names[c], ": '",
-                                                     line.fields[columns[c]], "' is not a number"));
-        }
-        to.push_back(v);
-      }
-      return absl::OkStatus();
-    };
-    static const char* const kTumPosition[] = {"tx", "ty", "tz"};
-    static const char* const kTumOrientation[] = {"qw", "qx", "qy", "qz"};
-    static const char* const kPosition[] = {"x", "y", "z"};
-    const char* const* pnames = f.format == FileFormat::kTum ? kTumPosition : kPosition;
-    RETURN_IF_ERROR(read(f.position_columns, 3, pnames, f.position));
-    RETURN_IF_ERROR(read(f.orientation_columns, 4, kTumOrientation, f.orientation));
-    line.data = true;
     f.lines.push_back(std::move(line));
   }
   if (!header_seen) return absl::InvalidArgumentError("no header line");

@@ -171,44 +171,88 @@ absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   return absl::OkStatus();
 }
 
+struct FixedLagSmoother::Window {
+  std::vector<double> time, weight, position, orientation;
+};
+
+// Each free frame is smoothed at its instant's time (its own, or the previous one for an
+// invalid time taken as missing). Boundary instants enter as observed data equal to their
+// values; being fixed, their distance term is a constant and only their coupling through E
+// matters.
+FixedLagSmoother::Window FixedLagSmoother::BuildWindow() const {
+  const size_t b = boundary_.size();
+  const size_t n = b + frames_.size();
+  Window w;
+  w.time.resize(n);
+  w.weight.resize(n);
+  if (layout().position) w.position.resize(3 * n);
+  if (layout().orientation) w.orientation.resize(4 * n);
+  for (size_t i = 0, k = b; i < instants_.size(); ++i) {
+    for (int f = 0; f < instants_[i].frames; ++f) w.time[k++] = instants_[i].time;
+  }
+  for (size_t k = 0; k < n; ++k) {
+    const bool held = k < b;
+    if (held) w.time[k] = boundary_[k].time;
+    w.weight[k] = held ? 1.0 : frames_[k - b].weight;
+    if (layout().position) {
+      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3,
+                  &w.position[3 * k]);
+    }
+    if (layout().orientation) {
+      std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
+                  &w.orientation[4 * k]);
+    }
+  }
+  return w;
+}
+
+namespace {
+
+// Per-instant start values: the initial guess where something was observed, else the frames
+// as they came (nothing observed anywhere: they come out as they went in).
+template <typename Problem, typename Guess>
+std::vector<double> StartValues(const Problem& problem, int dim, bool seen,
+                                absl::Span<const double> data, Guess guess) {
+  const Timeline& tl = *problem.timeline;
+  std::vector<double> x(dim * tl.size());
+  if (seen) {
+    guess(problem, absl::MakeSpan(x));
+  } else {
+    for (int64_t j = 0; j < tl.size(); ++j) {
+      std::copy_n(&data[dim * tl.FrameBegin(j)], dim, &x[dim * j]);
+    }
+  }
+  return x;
+}
+
+// The window starts warm, its gradient already near zero when the data are clean (an
+// animation curve, a rig at rest): relative to that no tolerance can be met. The gradient's
+// rounding floor scales with beta / h^4 (measured: 1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz,
+// 1e-15 at 33 Hz); stop there, with a margin of ~6 over the largest seen.
+SolverControl WarmControl(const SolverControl& control, const Timeline& tl, double beta) {
+  SolverControl warm = control;
+  const double h = tl.MedianStep();
+  if (h > 0) {
+    warm.gradient_floor = 64 * std::numeric_limits<double>::epsilon() *
+                          std::sqrt(static_cast<double>(tl.size())) * (1 + beta / (h * h * h * h));
+  }
+  return warm;
+}
+
+}  // namespace
+
 absl::Status FixedLagSmoother::Solve() {
   const auto start = std::chrono::steady_clock::now();
   int iterations = 0;
   const size_t b = boundary_.size();
-  const size_t n = b + frames_.size();
-  std::vector<double> time(n), weight(n), position, orientation;
-  if (layout().position) position.resize(3 * n);
-  if (layout().orientation) orientation.resize(4 * n);
-  // Each free frame is smoothed at its instant's time (its own, or the previous one for an
-  // invalid time taken as missing).
-  for (size_t i = 0, k = b; i < instants_.size(); ++i) {
-    for (int f = 0; f < instants_[i].frames; ++f) time[k++] = instants_[i].time;
-  }
-  for (size_t k = 0; k < n; ++k) {
-    // Boundary instants enter as observed data equal to their values; being fixed, their
-    // distance term is a constant and only their coupling through E matters.
-    const bool held = k < b;
-    if (held) time[k] = boundary_[k].time;
-    weight[k] = held ? 1.0 : frames_[k - b].weight;
-    if (layout().position) {
-      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3,
-                  &position[3 * k]);
-    }
-    if (layout().orientation) {
-      std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
-                  &orientation[4 * k]);
-    }
-  }
-  const Timeline tl(time);
+  const Window w = BuildWindow();
+  const Timeline tl(w.time);
   const int64_t m = tl.size();
   std::vector<uint8_t> fixed(m, 0);
   std::fill_n(fixed.begin(), b, 1);
-  const std::vector<uint8_t> observed = ObservedInstants(tl, weight);
+  const std::vector<uint8_t> observed = ObservedInstants(tl, w.weight);
   const int64_t seen = std::count(observed.begin(), observed.end(), 1);
-
-  if (m >= 3 && !alpha_) {
-    RETURN_IF_ERROR(ResolveWeights(tl.MedianStep()));
-  }
+  if (m >= 3 && !alpha_) RETURN_IF_ERROR(ResolveWeights(tl.MedianStep()));
   // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
   const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));
   SolverControl control;
@@ -219,52 +263,34 @@ absl::Status FixedLagSmoother::Solve() {
   control.cancelled = options_.smoothing.cancelled;
 
   if (layout().position) {
-    std::vector<double> x(3 * m);
-    const PositionProblem problem{&tl, position, weight, alpha_.value_or(0)};
-    if (seen > 0) {
-      InitialPositions(problem, absl::MakeSpan(x));
-    } else {  // nothing observed anywhere: the frames come out as they went in
-      for (int64_t j = 0; j < m; ++j) std::copy_n(&position[3 * tl.FrameBegin(j)], 3, &x[3 * j]);
-    }
+    const PositionProblem problem{&tl, w.position, w.weight, alpha_.value_or(0)};
+    std::vector<double> x = StartValues(problem, 3, seen > 0, w.position, InitialPositions);
     if (solvable) {
-      absl::StatusOr<SolverReport> r =
-          FairPositionInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x));
-      if (!r.ok()) return r.status();
+      RETURN_IF_ERROR(
+          FairPositionInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x))
+              .status());
     }
-    for (size_t i = 0; i < instants_.size(); ++i)
+    for (size_t i = 0; i < instants_.size(); ++i) {
       std::copy_n(&x[3 * (b + i)], 3, instants_[i].p.data());
+    }
   }
   if (layout().orientation) {
-    std::vector<double> x(4 * m);
-    const OrientationProblem problem{&tl, orientation, weight, beta_.value_or(0)};
-    if (seen > 0) {
-      InitialOrientations(problem, absl::MakeSpan(x));
-    } else {
-      for (int64_t j = 0; j < m; ++j) std::copy_n(&orientation[4 * tl.FrameBegin(j)], 4, &x[4 * j]);
-    }
+    const OrientationProblem problem{&tl, w.orientation, w.weight, beta_.value_or(0)};
+    std::vector<double> x = StartValues(problem, 4, seen > 0, w.orientation, InitialOrientations);
     // Warm start: the instants solved before start where the last solve left them.
     for (size_t i = 0; i < warm_instants_ && i < instants_.size(); ++i) {
       std::copy_n(instants_[i].q.data(), 4, &x[4 * (b + i)]);
     }
     if (solvable) {
-      // The window starts warm, its gradient already near zero when the data are clean (an
-      // animation curve, a rig at rest): relative to that no tolerance can be met, and every
-      // solve ran to max_iterations (10x the work). The gradient's rounding floor scales with
-      // beta / h^4 (measured: 1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz, 1e-15 at 33 Hz); stop
-      // there, with a margin of ~6 over the largest seen.
-      SolverControl warm = control;
-      const double h = tl.MedianStep();
-      if (h > 0) {
-        warm.gradient_floor = 64 * std::numeric_limits<double>::epsilon() *
-                              std::sqrt(static_cast<double>(m)) * (1 + *beta_ / (h * h * h * h));
-      }
-      absl::StatusOr<SolverReport> r =
-          FairOrientationInstants(problem, fixed, Method::kExact, warm, absl::MakeSpan(x));
-      if (!r.ok()) return r.status();
-      iterations = r->iterations;
+      ASSIGN_OR_RETURN(
+          const SolverReport r,
+          FairOrientationInstants(problem, fixed, Method::kExact, WarmControl(control, tl, *beta_),
+                                  absl::MakeSpan(x)));
+      iterations = r.iterations;
     }
-    for (size_t i = 0; i < instants_.size(); ++i)
+    for (size_t i = 0; i < instants_.size(); ++i) {
       std::copy_n(&x[4 * (b + i)], 4, instants_[i].q.data());
+    }
   }
   warm_instants_ = solvable ? instants_.size() : 0;
   solved_ = true;

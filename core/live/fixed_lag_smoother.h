@@ -107,7 +107,10 @@ class FixedLagSmoother final : public StreamSmoother {
   absl::Status ResolveWeights(double median_step);
   // Automatic strength: the weights a choice found, from now on.
   absl::Status Apply(const LiveChoice& choice);
+  // Re-solves the window: boundary instants fixed, free instants from their frames.
   absl::Status Solve();
+  struct Window;  // the window's columns, boundary first (fixed_lag_smoother.cc)
+  Window BuildWindow() const;
   void EmitFront(std::vector<StreamFrame>& out);
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
               std::vector<StreamFrame>& out);

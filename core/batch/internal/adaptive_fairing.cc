@@ -10,6 +10,7 @@
 #include "core/batch/internal/curve_fairing.h"
 #include "core/numerics/cutoff.h"
 #include "core/numerics/quaternion.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -34,109 +35,164 @@ double MaxChange(const std::vector<double>& a, const std::vector<double>& b) {
   return change;
 }
 
+// The weights GCV may choose between: up to 0.4 of Nyquist, down to 0.02 Hz, but never beyond
+// lambda / h^4 = 1e11, past which the band's factorisation loses its positive pivots to
+// rounding on long tracks (seen at 2e14 with 1e6 frames at 1 kHz).
+GcvSearch WideSearch(double h, const std::function<bool()>& cancelled) {
+  const double top_cutoff = 0.4 * 0.5 / h;
+  GcvSearch wide;
+  wide.lambda_min = WeightFromCutoff(top_cutoff, h);
+  wide.lambda_max =
+      std::min(WeightFromCutoff(std::min(0.02, 0.1 * top_cutoff), h), 1e11 * h * h * h * h);
+  wide.cancelled = cancelled;
+  return wide;
+}
+
+// The rounds of choose-weight / reweight / solve, as named steps: per round Linearise,
+// Reweight (robust rounds after the first), ChooseWeight (GCV on the inliers), then Settled
+// or Solve. Class invariant: between rounds, weights_ are the frame weights of the last solve
+// and fit_ describes it.
+class AdaptiveRounds {
+ public:
+  AdaptiveRounds(const Timeline& tl, absl::Span<const double> base_weight, double start_weight,
+                 const AdaptivePlan& plan, const SolverControl& control, bool linear)
+      : tl_(tl),
+        base_weight_(base_weight),
+        plan_(plan),
+        control_(control),
+        linear_(linear),
+        robust_(plan.loss != RobustLoss::kNone),
+        wide_(WideSearch(plan.median_step, control.cancelled)),
+        weights_(base_weight.begin(), base_weight.end()),
+        warm_(control) {
+    fit_.weight = start_weight;
+    if (weights_.empty() && robust_) weights_.assign(tl.frame_count(), 1.0);
+  }
+
+  absl::StatusOr<AdaptiveFit> Run(const SolveFn& solve, const LineariseFn& linearise) {
+    for (int round = 0; round < std::max(1, plan_.max_rounds); ++round) {
+      double weight = fit_.weight;
+      linearise(weights_, lin_);
+      std::vector<double> next = round > 0 && robust_ ? Reweight(round) : weights_;
+      const std::vector<double> inliers = InlierWeights(round);
+      const LinearSmoothing problem{
+          &tl_, lin_.y,
+          inliers.empty() ? absl::Span<const double>(next) : absl::Span<const double>(inliers),
+          lin_.offset};
+      if (absl::Status s = ChooseWeight(round, problem, weight); !s.ok()) return s;
+      if (round > 0 && std::abs(std::log(weight / fit_.weight)) < 0.01 &&
+          MaxChange(next, weights_) < 1e-3) {
+        break;  // settled: the last solve stands
+      }
+      if (absl::Status s = Solve(round, weight, next, solve); !s.ok()) return s;
+      if (linear_ && !robust_) break;  // one GCV choice is exact for a linear curve
+    }
+    return fit_;
+  }
+
+ private:
+  // IRLS weights from the residuals of the last solve, and the outliers they mark. The first
+  // rounds use Huber also for Cauchy: its convex fit puts the redescending loss in the right
+  // basin.
+  std::vector<double> Reweight(int round) {
+    const RobustLoss loss =
+        plan_.loss == RobustLoss::kCauchy && round <= 2 ? RobustLoss::kHuber : plan_.loss;
+    fit_.robust_scale = RobustScale(lin_.length, base_weight_, trace_fraction_);
+    RobustWeights r = ReweightFrames(loss, lin_.length, base_weight_, fit_.robust_scale);
+    fit_.outliers = std::move(r.outliers);
+    return std::move(r.weight);
+  }
+
+  // GCV judges the weight on the inliers alone, with their own weights: the Huber-scaled
+  // weights of the outliers still pull enough to make a rougher curve look better (on raw
+  // motion capture the choice drifted a decade per round towards interpolation). Empty: judge
+  // with the round's weights.
+  std::vector<double> InlierWeights(int round) const {
+    std::vector<double> inliers;
+    if (!robust_ || round == 0) return inliers;
+    inliers.assign(base_weight_.begin(), base_weight_.end());
+    if (inliers.empty()) inliers.assign(tl_.frame_count(), 1.0);
+    for (int64_t k : fit_.outliers) inliers[k] = 0;
+    return inliers;
+  }
+
+  // GCV's choice near the last one (automatic plans), or the effective parameters at the
+  // named weight (robust plans, first round, for the noise scale).
+  absl::Status ChooseWeight(int round, const LinearSmoothing& problem, double& weight) {
+    // The same inlier set as the last search judged: the linearisation moved a little at most,
+    // and for a linear curve the search would return the same weight (most later rounds).
+    const bool same_inliers = robust_ && round >= 2 && fit_.outliers == judged_without_;
+    if (plan_.automatic && !(linear_ && same_inliers)) {
+      GcvSearch search = wide_;
+      if (round > 0) {  // near the last choice: one decade each way
+        search.lambda_min = std::max(wide_.lambda_min, weight / 10);
+        search.lambda_max = std::min(wide_.lambda_max, weight * 10);
+        search.grid_points = 9;
+      }
+      if (same_inliers) {  // a factor 2 each way
+        search.lambda_min = std::max(wide_.lambda_min, weight / 2);
+        search.lambda_max = std::min(wide_.lambda_max, weight * 2);
+        search.grid_points = 5;
+        search.refinements = 8;
+      }
+      if (robust_ && round > 0) judged_without_ = fit_.outliers;
+      absl::StatusOr<GcvPoint> gcv = MinimiseGcv(problem, search);
+      if (gcv.ok()) {
+        weight = gcv->lambda;
+        fit_.gcv_score = gcv->score;
+        TakeTrace(*gcv);
+      } else if (gcv.status().code() == absl::StatusCode::kCancelled || round == 0) {
+        return gcv.status();
+      }  // else: no trial weight factored this round; the last choice stands
+    } else if (robust_ && round == 0) {
+      ASSIGN_OR_RETURN(const GcvPoint at, EvaluateGcv(problem, weight));
+      TakeTrace(at);
+    }
+    return absl::OkStatus();
+  }
+
+  void TakeTrace(const GcvPoint& point) {
+    fit_.effective_parameters = point.trace;
+    trace_fraction_ = point.observations > 0 ? point.trace / point.observations : 0;
+  }
+
+  // The round's solve, warm after the first; "before" in the fit means the input.
+  absl::Status Solve(int round, double weight, std::vector<double>& next, const SolveFn& solve) {
+    ASSIGN_OR_RETURN(SolverReport report, solve(weight, next, round == 0 ? control_ : warm_));
+    if (round == 0) {
+      input_terms_ = report.start;
+      warm_.gradient_scale = report.initial_gradient_norm;
+    }
+    fit_.report = std::move(report);
+    fit_.report.start = input_terms_;
+    fit_.weight = weight;
+    fit_.rounds = round + 1;
+    weights_ = std::move(next);
+    return absl::OkStatus();
+  }
+
+  const Timeline& tl_;
+  const absl::Span<const double> base_weight_;
+  const AdaptivePlan& plan_;
+  const SolverControl& control_;
+  const bool linear_;
+  const bool robust_;
+  const GcvSearch wide_;
+  std::vector<double> weights_;  // the caller's, times the robust factors
+  SolverControl warm_;           // later rounds start near their optimum
+  AdaptiveFit fit_;
+  Linearisation lin_;
+  double trace_fraction_ = 0;
+  ObjectiveTerms input_terms_;
+  std::vector<int64_t> judged_without_;  // the outliers the last GCV search left out
+};
+
 absl::StatusOr<AdaptiveFit> Adapt(const Timeline& tl, absl::Span<const double> base_weight,
                                   double start_weight, const AdaptivePlan& plan,
                                   const SolverControl& control, bool linear, const SolveFn& solve,
                                   const LineariseFn& linearise) {
-  AdaptiveFit fit;
-  fit.weight = start_weight;
-  const double h = plan.median_step;
-  const double top_cutoff = 0.4 * 0.5 / h;
-  GcvSearch wide;
-  wide.lambda_min = WeightFromCutoff(top_cutoff, h);
-  // The stiff end: 0.02 Hz, but never beyond lambda / h^4 = 1e11, past which the band's
-  // factorisation loses its positive pivots to rounding on long tracks (seen at 2e14 with
-  // 1e6 frames at 1 kHz).
-  wide.lambda_max =
-      std::min(WeightFromCutoff(std::min(0.02, 0.1 * top_cutoff), h), 1e11 * h * h * h * h);
-  wide.cancelled = control.cancelled;
-  const bool robust = plan.loss != RobustLoss::kNone;
-  // Frame weights of the current round: the caller's, times the robust factors.
-  std::vector<double> weights(base_weight.begin(), base_weight.end());
-  if (weights.empty() && robust) weights.assign(tl.frame_count(), 1.0);
-  double trace_fraction = 0;
-  Linearisation lin;
-  SolverControl warm = control;  // later rounds start near their optimum
-  ObjectiveTerms input_terms;
-  std::vector<int64_t> judged_without;  // the outliers the last GCV search left out
-  for (int round = 0; round < std::max(1, plan.max_rounds); ++round) {
-    double weight = fit.weight;
-    std::vector<double> next = weights;
-    linearise(weights, lin);
-    if (round > 0 && robust) {
-      // The first rounds use Huber also for Cauchy: its convex fit puts the redescending loss
-      // in the right basin.
-      const RobustLoss loss =
-          plan.loss == RobustLoss::kCauchy && round <= 2 ? RobustLoss::kHuber : plan.loss;
-      fit.robust_scale = RobustScale(lin.length, base_weight, trace_fraction);
-      RobustWeights r = ReweightFrames(loss, lin.length, base_weight, fit.robust_scale);
-      next = std::move(r.weight);
-      fit.outliers = std::move(r.outliers);
-    }
-    // GCV judges the weight on the inliers alone, with their own weights: the Huber-scaled
-    // weights of the outliers still pull enough to make a rougher curve look better (on raw
-    // motion capture the choice drifted a decade per round towards interpolation).
-    std::vector<double> inliers;
-    if (robust && round > 0) {
-      inliers.assign(base_weight.begin(), base_weight.end());
-      if (inliers.empty()) inliers.assign(tl.frame_count(), 1.0);
-      for (int64_t k : fit.outliers) inliers[k] = 0;
-    }
-    const LinearSmoothing problem{
-        &tl, lin.y,
-        inliers.empty() ? absl::Span<const double>(next) : absl::Span<const double>(inliers),
-        lin.offset};
-    // A linear curve's GCV problem is its data and the inlier set: when the set is the one the
-    // last search judged, the search would return the same weight (most later rounds).
-    const bool same_problem = linear && robust && round >= 2 && fit.outliers == judged_without;
-    if (plan.automatic && !same_problem) {
-      GcvSearch search = wide;
-      if (round > 0) {  // near the last choice: one decade each way
-        search.lambda_min = std::max(wide.lambda_min, weight / 10);
-        search.lambda_max = std::min(wide.lambda_max, weight * 10);
-        search.grid_points = 9;
-      }
-      if (robust && round >= 2 && fit.outliers == judged_without) {
-        // The same inliers, only the linearisation moved a little: a factor 2 each way.
-        search.lambda_min = std::max(wide.lambda_min, weight / 2);
-        search.lambda_max = std::min(wide.lambda_max, weight * 2);
-        search.grid_points = 5;
-        search.refinements = 8;
-      }
-      if (robust && round > 0) judged_without = fit.outliers;
-      absl::StatusOr<GcvPoint> gcv = MinimiseGcv(problem, search);
-      if (gcv.ok()) {
-        weight = gcv->lambda;
-        fit.gcv_score = gcv->score;
-        fit.effective_parameters = gcv->trace;
-        trace_fraction = gcv->observations > 0 ? gcv->trace / gcv->observations : 0;
-      } else if (gcv.status().code() == absl::StatusCode::kCancelled || round == 0) {
-        return gcv.status();
-      }  // else: no trial weight factored this round; the last choice stands
-    } else if (robust && round == 0) {
-      absl::StatusOr<GcvPoint> at = EvaluateGcv(problem, weight);
-      if (!at.ok()) return at.status();
-      fit.effective_parameters = at->trace;
-      trace_fraction = at->observations > 0 ? at->trace / at->observations : 0;
-    }
-    if (round > 0 && std::abs(std::log(weight / fit.weight)) < 0.01 &&
-        MaxChange(next, weights) < 1e-3) {
-      break;  // settled: the last solve stands
-    }
-    absl::StatusOr<SolverReport> report = solve(weight, next, round == 0 ? control : warm);
-    if (!report.ok()) return report.status();
-    if (round == 0) {
-      input_terms = report->start;
-      warm.gradient_scale = report->initial_gradient_norm;
-    }
-    fit.report = *report;
-    fit.report.start = input_terms;  // "before" means the input, not the last round's start
-    fit.weight = weight;
-    fit.rounds = round + 1;
-    weights = std::move(next);
-    if (linear && !robust) break;  // one GCV choice is exact for a linear curve
-  }
-  return fit;
+  AdaptiveRounds rounds(tl, base_weight, start_weight, plan, control, linear);
+  return rounds.Run(solve, linearise);
 }
 
 }  // namespace

@@ -77,16 +77,51 @@ absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight
   return absl::OkStatus();
 }
 
-// The weight a curve is smoothed with, recorded in its summary with its cutoff.
+// The mean of the positive frame weights (1 without weights): the scale of D that a
+// smoothing weight is measured against.
+double TypicalWeight(absl::Span<const double> weight) {
+  double sum = 0;
+  int64_t count = 0;
+  for (double w : weight) {
+    if (w > 0) sum += w, ++count;
+  }
+  return count > 0 ? sum / count : 1.0;
+}
+
+// The weight a curve is smoothed with, recorded in its summary with its cutoff; refused when it
+// is stronger than double precision resolves (smoothing_weight.h), naming what set it.
 absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
                                   const std::optional<double>& cutoff_hz, double h,
-                                  const char* cutoff_name, CurveSummary& s) {
-  absl::StatusOr<double> w = ResolveSmoothingWeight(weight, cutoff_hz, h, cutoff_name);
-  if (!w.ok()) return w.status();
+                                  const char* weight_name, const char* cutoff_name,
+                                  absl::Span<const double> frame_weight, CurveSummary& s) {
+  ASSIGN_OR_RETURN(const double w, ResolveSmoothingWeight(weight, cutoff_hz, h, cutoff_name));
+  const char* source = weight      ? weight_name
+                       : cutoff_hz ? cutoff_name
+                                   : "weight (the default cutoff)";
+  RETURN_IF_ERROR(CheckStrength(w, h, TypicalWeight(frame_weight), source));
   s.present = true;
-  s.smoothing_weight = *w;
-  s.cutoff_hz = h > 0 ? CutoffFromWeight(*w, h) : 0;
+  s.smoothing_weight = w;
+  s.cutoff_hz = h > 0 ? CutoffFromWeight(w, h) : 0;
   return w;
+}
+
+// The guarantee that a solve never returns a non-finite value. FailedPrecondition naming
+// the curve and the frame otherwise (the input is beyond what double precision resolves).
+absl::Status CheckFinite(absl::Span<const double> out, int width, const char* curve) {
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (!std::isfinite(out[i])) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(curve, " curve: the solve gave a non-finite value at frame ", i / width,
+                       "; the input is beyond what double precision resolves at this strength"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// "position curve: " before a solver's error, so the default mode's failures name the curve.
+absl::Status InCurve(const absl::Status& status, const char* curve) {
+  if (status.ok() || status.code() == absl::StatusCode::kCancelled) return status;
+  return absl::Status(status.code(), absl::StrCat(curve, " curve: ", status.message()));
 }
 
 // D, E and the corrections at the output.
@@ -160,7 +195,7 @@ absl::Status SolveCurve(const AdaptivePlan& plan, double h, Adaptive adaptive, P
 absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                            double h, absl::Span<double> out, CurveSummary& s) {
   const absl::StatusOr<double> alpha =
-      BeginCurve(o.alpha, o.position_cutoff_hz, h, "position_cutoff_hz", s);
+      BeginCurve(o.alpha, o.position_cutoff_hz, h, "alpha", "position_cutoff_hz", in.weight, s);
   if (!alpha.ok()) return alpha.status();
   const PositionProblem problem{&tl, in.position, in.weight, *alpha};
   InstantBuffer buffer(tl, 3, out);
@@ -179,9 +214,12 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
-    RETURN_IF_ERROR(SolveCurve(
-        plan, h, [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-        [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s));
+    RETURN_IF_ERROR(InCurve(
+        SolveCurve(
+            plan, h,
+            [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s),
+        "position"));
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -190,7 +228,7 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
 absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, const Timeline& tl,
                               double h, absl::Span<double> out, CurveSummary& s) {
   const absl::StatusOr<double> beta =
-      BeginCurve(o.beta, o.orientation_cutoff_hz, h, "orientation_cutoff_hz", s);
+      BeginCurve(o.beta, o.orientation_cutoff_hz, h, "beta", "orientation_cutoff_hz", in.weight, s);
   if (!beta.ok()) return beta.status();
   const OrientationProblem problem{&tl, in.orientation, in.weight, *beta};
   InstantBuffer buffer(tl, 4, out);
@@ -205,10 +243,12 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
     }
   } else {
     const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
-    RETURN_IF_ERROR(SolveCurve(
-        plan, h,
-        [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-        [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s));
+    RETURN_IF_ERROR(InCurve(
+        SolveCurve(
+            plan, h,
+            [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+            [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s),
+        "orientation"));
     buffer.Scatter();
   }
   return absl::OkStatus();
@@ -225,9 +265,11 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
   RETURN_IF_ERROR(CheckDetermined(tl, in.weight));
   if (!in.position.empty()) {
     RETURN_IF_ERROR(FairPositions(in, options, tl, h, out.position, summary.position));
+    RETURN_IF_ERROR(CheckFinite(out.position, 3, "position"));
   }
   if (!in.orientation.empty()) {
     RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out.orientation, summary.orientation));
+    RETURN_IF_ERROR(CheckFinite(out.orientation, 4, "orientation"));
   }
   return absl::OkStatus();
 }

@@ -153,6 +153,14 @@ absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
   absl::StatusOr<double> beta =
       ResolveSmoothingWeight(o.beta, o.orientation_cutoff_hz, median_step, "orientation_cutoff_hz");
   if (!beta.ok()) return beta.status();
+  RETURN_IF_ERROR(CheckStrength(*alpha, median_step, 1.0,
+                                o.alpha                ? "alpha"
+                                : o.position_cutoff_hz ? "position_cutoff_hz"
+                                                       : "weight"));
+  RETURN_IF_ERROR(CheckStrength(*beta, median_step, 1.0,
+                                o.beta                    ? "beta"
+                                : o.orientation_cutoff_hz ? "orientation_cutoff_hz"
+                                                          : "weight"));
   alpha_ = *alpha;
   beta_ = *beta;
   past_instants_ = PastInstants(*alpha_, *beta_, median_step);

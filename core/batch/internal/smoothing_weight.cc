@@ -26,4 +26,18 @@ absl::StatusOr<double> ResolveSmoothingWeight(const std::optional<double>& weigh
   return WeightFromCutoff(std::min(kDefaultCutoffHz, nyquist / 2), h);
 }
 
+absl::Status CheckStrength(double weight, double h, double typical_weight, const char* option) {
+  if (!(h > 0) || weight == 0) return absl::OkStatus();
+  const double h4 = h * h * h * h;
+  const double strength = weight / (h4 * typical_weight);
+  if (strength <= kMaxStrength) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(
+      "option ", option, ": smoothing weight ", weight,
+      " s^4 is a strength weight/(h^4 w) = ", strength, " at this track's median step ", h,
+      " s and mean frame weight ", typical_weight, ", beyond ", kMaxStrength,
+      ", the strongest double precision resolves; the lowest cutoff "
+      "here is ",
+      CutoffFromWeight(kMaxStrength * h4 * typical_weight, h), " Hz"));
+}
+
 }  // namespace posefair

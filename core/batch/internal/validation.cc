@@ -60,6 +60,12 @@ absl::Status ValidateFrame(size_t k, double time, std::optional<double> previous
                           absl::StrCat("component ", std::string(1, "xyz"[d]), " not finite (",
                                        position[d], ")"));
       }
+      if (std::abs(position[d]) > kMaxCoordinate) {
+        return FrameError(
+            k, "position",
+            absl::StrCat("component ", std::string(1, "xyz"[d]), " is ", position[d], ", beyond ",
+                         kMaxCoordinate, ", the largest magnitude solved in double precision"));
+      }
     }
   }
   if (orientation != nullptr) {

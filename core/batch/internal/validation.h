@@ -16,9 +16,15 @@ namespace posefair {
 // it the input is more likely a bug than rounding, so it is refused.
 inline constexpr double kQuaternionNormTolerance = 1e-3;
 
+// The largest |coordinate| of a position: beyond it squares, divided differences and the
+// energy's sums leave double precision for ordinary steps (positions of 1e300 overflow).
+// UTM coordinates (1e7 m) are far inside; so is any physical length in metres.
+inline constexpr double kMaxCoordinate = 1e100;
+
 // Column lengths agree; times finite and non-decreasing; weights finite and >= 0; positions
 // and quaternions finite and quaternions of unit norm (within tolerance) wherever the weight is
-// positive (weight-0 frames may hold anything, NaN included: they are missing).
+// positive (weight-0 frames may hold anything, NaN included: they are missing); positions
+// within kMaxCoordinate.
 absl::Status ValidateTrack(const TrackView& track);
 
 // The per-frame rules of ValidateTrack for frame `index` (its number in the message): time

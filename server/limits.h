@@ -25,8 +25,14 @@ struct ServiceLimits {
   // Frames a live track may hold unsent (its fixed-lag window); past it the oldest come back
   // early. Bounds a stream's memory and its work per frame whatever lag it asks for.
   int max_stream_pending_frames = kDefaultMaxPendingFrames;
-  // Seconds a SmoothStream may wait for its client's next message; then its frames are
-  // flushed back and it ends with DEADLINE_EXCEEDED. 0: no limit.
+  // Batch calls (Smooth, SmoothChunked) in flight at once, and from one peer address; beyond:
+  // RESOURCE_EXHAUSTED naming the limit. 0: no limit.
+  int max_concurrent_calls = 64;
+  int max_calls_per_peer = 16;
+  // Threads that run the batch calls' solves (each also uses the worker pool). 0: one per core.
+  int call_threads = 0;
+  // Seconds a SmoothStream or SmoothChunked call may wait for its client's next message; then
+  // it ends with DEADLINE_EXCEEDED (a stream's frames are flushed back first). 0: no limit.
   double stream_idle_timeout_seconds = 120;
 };
 

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "posefair/v1/posefair.grpc.pb.h"
+#include "server/call_budget.h"
+#include "server/call_support.h"
 #include "server/idle_watchdog.h"
 #include "server/limits.h"
 #include "server/token_authenticator.h"
@@ -16,20 +18,21 @@
 
 namespace posefair {
 
-// Smooth and SmoothChunked on the sync API (a thread per call, the solve on the pool);
-// SmoothStream on the callback API (smooth_stream_reactor.h).
-class MotionSmootherService final
-    : public v1::MotionSmoother::WithCallbackMethod_SmoothStream<v1::MotionSmoother::Service> {
+// Every method on gRPC's callback API, so an idle or slow call holds no thread: Smooth and
+// SmoothChunked solve on the service's call threads (at most max_concurrent_calls in flight,
+// max_calls_per_peer from one address), SmoothStream on gRPC's (smooth_stream_reactor.h).
+class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
  public:
   // `pool` smooths the tracks of each request in parallel; it must outlive the service.
   MotionSmootherService(WorkerPool& pool, ServiceLimits limits);
 
-  grpc::Status Smooth(grpc::ServerContext* context, const v1::SmoothRequest* request,
-                      v1::SmoothResponse* response) override;
+  grpc::ServerUnaryReactor* Smooth(grpc::CallbackServerContext* context,
+                                   const v1::SmoothRequest* request,
+                                   v1::SmoothResponse* response) override;
 
-  grpc::Status SmoothChunked(
-      grpc::ServerContext* context,
-      grpc::ServerReaderWriter<v1::SmoothChunk, v1::SmoothChunk>* stream) override;
+  // Chunks are read as they come; a call silent for the idle limit ends (DEADLINE_EXCEEDED).
+  grpc::ServerBidiReactor<v1::SmoothChunk, v1::SmoothChunk>* SmoothChunked(
+      grpc::CallbackServerContext* context) override;
 
   // Live smoothing; see the proto. Frames are read, smoothed and written back in turn, so a
   // client that stops reading stops the server reading too (gRPC flow control), and nothing
@@ -37,7 +40,7 @@ class MotionSmootherService final
   grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* SmoothStream(
       grpc::CallbackServerContext* context) override;
 
-  // Calls inside a handler right now; a draining server waits for this to reach 0.
+  // Calls admitted and not yet finished; a draining server waits for this to reach 0.
   int in_flight() const { return in_flight_.load(); }
   // From now on new calls get UNAVAILABLE ("shutting down") at once, so clients retry
   // elsewhere while the calls already in flight finish.
@@ -49,15 +52,6 @@ class MotionSmootherService final
   void set_authenticator(const TokenAuthenticator* a) { authenticator_ = a; }
 
  private:
-  // Counts a handler for in_flight() while it runs.
-  class InFlight {
-   public:
-    explicit InFlight(std::atomic<int>& n) : n_(n) { ++n_; }
-    ~InFlight() { --n_; }
-
-   private:
-    std::atomic<int>& n_;
-  };
   std::atomic<int> in_flight_{0};
   std::atomic<int> open_streams_{0};
   // Looks at the open streams four times per idle limit (its thread starts with the first).
@@ -71,13 +65,19 @@ class MotionSmootherService final
 
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).
-  grpc::Status SmoothTracks(grpc::ServerContext* context, const v1::SmoothingOptions& options,
+  grpc::Status SmoothTracks(grpc::ServerContextBase* context, const v1::SmoothingOptions& options,
                             const std::vector<const v1::Track*>& in,
                             const std::vector<v1::Track*>& out,
                             std::vector<v1::TrackDiagnostics>& diagnostics);
 
+  // The body of Smooth, on a call thread.
+  grpc::Status SmoothBody(grpc::ServerContextBase* context, const v1::SmoothRequest* request,
+                          v1::SmoothResponse* response, CallLog& log);
+
   WorkerPool& pool_;
   ServiceLimits limits_;
+  CallBudget budget_;
+  WorkerPool calls_;  // runs the batch calls' solves; declared last, so it is joined first
 };
 
 }  // namespace posefair

@@ -45,13 +45,15 @@ ABSL_FLAG(int, max_streams, posefair::ServiceLimits().max_streams,
           "SmoothStream calls open at once; more get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(double, stream_idle_timeout_seconds,
           posefair::ServiceLimits().stream_idle_timeout_seconds,
-          "A SmoothStream whose client sends nothing for this long gets its frames back and "
-          "ends with DEADLINE_EXCEEDED (0: no limit).");
+          "A SmoothStream or SmoothChunked whose client sends nothing for this long ends with "
+          "DEADLINE_EXCEEDED, a stream's frames flushed back first (0: no limit).");
 ABSL_FLAG(int, max_stream_pending_frames, posefair::ServiceLimits().max_stream_pending_frames,
           "Frames a live track may hold unsent (its fixed-lag window); past it the oldest come "
           "back early. Bounds a stream's memory and its work per frame.");
-ABSL_FLAG(int, max_concurrent_rpcs, 64,
-          "Calls served at once (gRPC's thread limit); more wait or get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(int, max_concurrent_rpcs, posefair::ServiceLimits().max_concurrent_calls,
+          "Batch calls (Smooth, SmoothChunked) in flight at once; more get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(int, max_calls_per_peer, posefair::ServiceLimits().max_calls_per_peer,
+          "Batch calls in flight from one peer address; more get RESOURCE_EXHAUSTED. 0: no limit.");
 ABSL_FLAG(double, grace_seconds, 10,
           "On SIGTERM/SIGINT, how long in-flight calls may take to finish before being cancelled.");
 ABSL_FLAG(std::string, tls_cert, "",
@@ -130,6 +132,8 @@ posefair::ServiceLimits LimitsFromFlags() {
   limits.max_streams = absl::GetFlag(FLAGS_max_streams);
   limits.max_stream_pending_frames = absl::GetFlag(FLAGS_max_stream_pending_frames);
   limits.stream_idle_timeout_seconds = absl::GetFlag(FLAGS_stream_idle_timeout_seconds);
+  limits.max_concurrent_calls = absl::GetFlag(FLAGS_max_concurrent_rpcs);
+  limits.max_calls_per_peer = absl::GetFlag(FLAGS_max_calls_per_peer);
   return limits;
 }
 

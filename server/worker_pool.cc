@@ -33,6 +33,14 @@ void WorkerPool::Work() {
   }
 }
 
+void WorkerPool::Post(std::function<void()> job) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    queue_.push_back(std::move(job));
+  }
+  ready_.notify_one();
+}
+
 void WorkerPool::RunAll(std::vector<std::function<void()>> jobs) {
   struct Batch {
     std::mutex mu;

@@ -22,6 +22,10 @@ class WorkerPool {
   // Runs every job, on the pool's threads and the caller's, and returns when all are done.
   // The caller works too, so a batch finishes even when every worker is busy with others.
   void RunAll(std::vector<std::function<void()>> jobs);
+  // Queues one job for the pool's threads and returns at once (the batch calls of the callback
+  // API run their solves so, off gRPC's threads). Needs threads >= 1. The destructor runs what
+  // is queued, then joins.
+  void Post(std::function<void()> job);
 
  private:
   void Work();

@@ -41,6 +41,13 @@ grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames,
 
 grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bool& new_track) {
   new_track = false;
+  if (const size_t bytes = chunk.ByteSizeLong();
+      static_cast<int64_t>(bytes) > limits_.max_message_bytes) {
+    return grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        absl::StrCat("chunk ", index, " is ", bytes, " bytes, over the ", limits_.max_message_bytes,
+                     "-byte message limit: cut runs of ", v1::kFramesPerChunk, " frames"));
+  }
   if (index == 0) {
     options_ = chunk.options();
     // Options alone: the tracks follow in the next chunks.

@@ -10,6 +10,10 @@
 namespace posefair {
 
 struct ServiceLimits {
+  // Largest message a call may send or receive (bytes). A larger Smooth request gets a
+  // RESOURCE_EXHAUSTED that names SmoothChunked; the transport refuses anything past 4x this
+  // before it is parsed.
+  int64_t max_message_bytes = 4 << 20;
   // Frames in one request, summed over its tracks; beyond: RESOURCE_EXHAUSTED.
   int64_t max_frames_per_request = 10'000'000;
   // Tracks in one request or chunked call; beyond: RESOURCE_EXHAUSTED.

@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/batch/smoother.h"
+#include "proto/posefair/v1/chunking.h"
 #include "server/call_support.h"
 #include "server/chunk_gatherer.h"
 #include "server/smooth_chunked_reactor.h"
@@ -66,6 +67,15 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* contex
 grpc::Status MotionSmootherService::SmoothBody(grpc::ServerContextBase* context,
                                                const v1::SmoothRequest* request,
                                                v1::SmoothResponse* response, CallLog& log) {
+  if (const size_t bytes = request->ByteSizeLong();
+      static_cast<int64_t>(bytes) > limits_.max_message_bytes) {
+    return log.Finish(grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        absl::StrCat("the request is ", bytes, " bytes, over the ", limits_.max_message_bytes,
+                     "-byte message limit: send captures this large with SmoothChunked (runs "
+                     "of ",
+                     v1::kFramesPerChunk, " frames, proto/posefair/v1/chunking.h)")));
+  }
   int64_t frames = 0;
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
   log.Count(request->tracks_size(), frames);

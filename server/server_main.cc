@@ -1,11 +1,14 @@
 // posefair-server: the MotionSmoother service with grpc.health.v1 and server reflection,
 // configured by flags; SIGTERM/SIGINT stop accepting and drain in-flight calls.
+#include <arpa/inet.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -23,13 +26,16 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/resource_quota.h"
 #include "server/heap_retention.h"
+#include "server/listener_watchdog.h"
 #include "server/motion_smoother_service.h"
 #include "server/token_authenticator.h"
+#include "server/transport_limits.h"
 
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "Address to listen on (host:port).");
 ABSL_FLAG(int, worker_threads, 0, "Threads that smooth tracks in parallel (0: one per core).");
-ABSL_FLAG(int, max_message_bytes, 4 << 20,
-          "Largest request or response message; larger ones get RESOURCE_EXHAUSTED.");
+ABSL_FLAG(int64_t, max_message_bytes, posefair::ServiceLimits().max_message_bytes,
+          "Largest message a call may send or receive, bytes; larger Smooth requests are told to "
+          "use SmoothChunked.");
 ABSL_FLAG(int64_t, max_frames_per_request, posefair::ServiceLimits().max_frames_per_request,
           "Frames in one Smooth request, over all its tracks.");
 ABSL_FLAG(int, max_tracks_per_request, posefair::ServiceLimits().max_tracks_per_request,
@@ -54,6 +60,37 @@ ABSL_FLAG(int, max_concurrent_rpcs, posefair::ServiceLimits().max_concurrent_cal
           "Batch calls (Smooth, SmoothChunked) in flight at once; more get RESOURCE_EXHAUSTED.");
 ABSL_FLAG(int, max_calls_per_peer, posefair::ServiceLimits().max_calls_per_peer,
           "Batch calls in flight from one peer address; more get RESOURCE_EXHAUSTED. 0: no limit.");
+ABSL_FLAG(int, memory_quota_mb, posefair::TransportLimits().memory_quota_mb,
+          "Memory gRPC may use for its buffers, MB (its ResourceQuota); 0: no quota.");
+ABSL_FLAG(int, max_concurrent_streams_per_connection,
+          posefair::TransportLimits().max_concurrent_streams_per_connection,
+          "HTTP/2 streams one connection may have open.");
+ABSL_FLAG(int, max_header_list_bytes, posefair::TransportLimits().max_header_list_bytes,
+          "Largest header list a call may send (bytes).");
+ABSL_FLAG(int, min_ping_interval_seconds, posefair::TransportLimits().min_ping_interval_seconds,
+          "Client pings closer than this without data are strikes; --max_ping_strikes close "
+          "the connection.");
+ABSL_FLAG(int, max_ping_strikes, posefair::TransportLimits().max_ping_strikes,
+          "Ping strikes before a connection is closed.");
+ABSL_FLAG(int, keepalive_seconds, posefair::TransportLimits().keepalive_seconds,
+          "The server pings an idle connection this often; no answer within "
+          "--keepalive_timeout_seconds drops it.");
+ABSL_FLAG(int, keepalive_timeout_seconds, posefair::TransportLimits().keepalive_timeout_seconds,
+          "How long a keepalive ping may go unanswered.");
+ABSL_FLAG(int, max_connection_idle_seconds, posefair::TransportLimits().max_connection_idle_seconds,
+          "A connection with no call for this long is closed (0: never).");
+ABSL_FLAG(int, max_connection_age_seconds, posefair::TransportLimits().max_connection_age_seconds,
+          "Connections are asked to go away after this long (0: never), with "
+          "--max_connection_age_grace_seconds to finish their calls.");
+ABSL_FLAG(int, max_connection_age_grace_seconds,
+          posefair::TransportLimits().max_connection_age_grace_seconds,
+          "How long an aged connection's calls may take to finish.");
+ABSL_FLAG(double, listener_check_seconds, 2,
+          "How often the server connects to itself to check that its listener still accepts; "
+          "three misses in a row drain it and exit 75 for its supervisor to restart it (0: off).");
+ABSL_FLAG(int, max_rss_mb, 0,
+          "Resident size beyond which the server drains and exits 75 (0: no bound). Set it "
+          "below the container's memory limit.");
 ABSL_FLAG(double, grace_seconds, 10,
           "On SIGTERM/SIGINT, how long in-flight calls may take to finish before being cancelled.");
 ABSL_FLAG(std::string, tls_cert, "",
@@ -75,6 +112,9 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
+// The exit code once stopped: 0 for a signal, kUnhealthyExit when the watchdog stopped it.
+constexpr int kUnhealthyExit = 75;  // EX_TEMPFAIL: restart me
+std::atomic<int> g_exit_code{0};
 
 absl::StatusOr<std::string> ReadFile(const std::string& path, const char* flag) {
   std::ifstream in(path, std::ios::binary);
@@ -124,6 +164,7 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials() {
 // ServiceLimits from the flags (whose defaults are ServiceLimits' own).
 posefair::ServiceLimits LimitsFromFlags() {
   posefair::ServiceLimits limits;
+  limits.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   limits.max_frames_per_request = absl::GetFlag(FLAGS_max_frames_per_request);
   limits.max_tracks_per_request = absl::GetFlag(FLAGS_max_tracks_per_request);
   limits.max_frames_per_track = absl::GetFlag(FLAGS_max_frames_per_track);
@@ -135,6 +176,22 @@ posefair::ServiceLimits LimitsFromFlags() {
   limits.max_concurrent_calls = absl::GetFlag(FLAGS_max_concurrent_rpcs);
   limits.max_calls_per_peer = absl::GetFlag(FLAGS_max_calls_per_peer);
   return limits;
+}
+
+posefair::TransportLimits TransportLimitsFromFlags() {
+  posefair::TransportLimits l;
+  l.memory_quota_mb = absl::GetFlag(FLAGS_memory_quota_mb);
+  l.max_concurrent_streams_per_connection =
+      absl::GetFlag(FLAGS_max_concurrent_streams_per_connection);
+  l.max_header_list_bytes = absl::GetFlag(FLAGS_max_header_list_bytes);
+  l.min_ping_interval_seconds = absl::GetFlag(FLAGS_min_ping_interval_seconds);
+  l.max_ping_strikes = absl::GetFlag(FLAGS_max_ping_strikes);
+  l.keepalive_seconds = absl::GetFlag(FLAGS_keepalive_seconds);
+  l.keepalive_timeout_seconds = absl::GetFlag(FLAGS_keepalive_timeout_seconds);
+  l.max_connection_idle_seconds = absl::GetFlag(FLAGS_max_connection_idle_seconds);
+  l.max_connection_age_seconds = absl::GetFlag(FLAGS_max_connection_age_seconds);
+  l.max_connection_age_grace_seconds = absl::GetFlag(FLAGS_max_connection_age_grace_seconds);
+  return l;
 }
 
 void ParseFlags(int argc, char** argv) {
@@ -185,26 +242,60 @@ bool ListeningIsSafe(const std::string& listen, bool authenticated) {
 // Builds and starts the gRPC server on `listen`; null (message printed) when it cannot listen.
 std::unique_ptr<grpc::Server> StartServer(const std::string& listen,
                                           const std::shared_ptr<grpc::ServerCredentials>& creds,
-                                          posefair::MotionSmootherService& service, int threads) {
+                                          posefair::MotionSmootherService& service, int threads,
+                                          int& port) {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  int port = 0;
+  port = 0;
   builder.AddListeningPort(listen, creds, &port);
-  builder.SetMaxReceiveMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
-  builder.SetMaxSendMessageSize(absl::GetFlag(FLAGS_max_message_bytes));
-  grpc::ResourceQuota quota("posefair");
-  quota.SetMaxThreads(absl::GetFlag(FLAGS_max_concurrent_rpcs) + 2);
-  builder.SetResourceQuota(quota);
+  // The transport takes up to 4x the limit, so that the handler can refuse what is over it
+  // with a message that says what to do instead.
+  const int64_t max_message = absl::GetFlag(FLAGS_max_message_bytes);
+  builder.SetMaxReceiveMessageSize(
+      static_cast<int>(std::min<int64_t>(4 * max_message, std::numeric_limits<int>::max())));
+  builder.SetMaxSendMessageSize(
+      static_cast<int>(std::min<int64_t>(max_message, std::numeric_limits<int>::max())));
+  static grpc::ResourceQuota quota("posefair");
+  posefair::ApplyTransportLimits(TransportLimitsFromFlags(), quota, builder);
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
     std::fprintf(stderr, "posefair-server: cannot listen on %s\n", listen.c_str());
     return nullptr;
   }
+  // Probes may ask by service name too (Kubernetes, meshes); draining turns both off.
+  server->GetHealthCheckService()->SetServingStatus("posefair.v1.MotionSmoother", true);
   std::fprintf(stderr, "posefair-server: listening on %s (port %d), %d worker threads\n",
                listen.c_str(), port, threads);
   return server;
+}
+
+// The IPv4 address the listener watchdog connects to: the listen host, loopback for a
+// wildcard or a name; empty (no check) for an IPv6 address of its own.
+std::string WatchdogHost(const std::string& listen) {
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  in_addr ignored{};
+  if (host == "0.0.0.0" || host == "[::]" || host.empty() || host == "localhost")
+    return "127.0.0.1";
+  if (inet_pton(AF_INET, host.c_str(), &ignored) == 1) return host;
+  return "";
+}
+
+// The listener and size checks, when asked for; they stop the server with kUnhealthyExit.
+std::unique_ptr<posefair::ListenerWatchdog> StartWatchdog(const std::string& listen, int port) {
+  posefair::ListenerWatchdog::Options o;
+  o.host = WatchdogHost(listen);
+  o.port = port;
+  o.period_seconds = absl::GetFlag(FLAGS_listener_check_seconds);
+  o.max_resident_bytes = static_cast<size_t>(std::max(0, absl::GetFlag(FLAGS_max_rss_mb))) << 20;
+  if (o.host.empty() || o.period_seconds <= 0) return nullptr;
+  return std::make_unique<posefair::ListenerWatchdog>(o, [](const std::string& why) {
+    std::fprintf(stderr, "posefair-server: unhealthy: %s; draining, then exit %d\n", why.c_str(),
+                 kUnhealthyExit);
+    g_exit_code = kUnhealthyExit;
+    g_stop = true;
+  });
 }
 
 // Drain: report NOT_SERVING so orchestrators send no more, refuse new calls with UNAVAILABLE
@@ -255,11 +346,17 @@ int main(int argc, char** argv) {
   // Before the server starts: a SIGTERM right after startup must drain too, not kill.
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
-  std::unique_ptr<grpc::Server> server = StartServer(listen, *credentials, service, threads);
+  const rlim_t files = posefair::RaiseFdLimit();
+  int port = 0;
+  std::unique_ptr<grpc::Server> server = StartServer(listen, *credentials, service, threads, port);
   if (server == nullptr) return 1;
+  std::fprintf(stderr, "posefair-server: up to %llu open files\n",
+               static_cast<unsigned long long>(files));
+  std::unique_ptr<posefair::ListenerWatchdog> watchdog = StartWatchdog(listen, port);
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   Drain(*server, service);
+  watchdog.reset();
   server.reset();
   std::fprintf(stderr, "posefair-server: stopped\n");
-  return 0;
+  return g_exit_code;
 }

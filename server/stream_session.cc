@@ -33,6 +33,22 @@ void FillStats(const std::string& name, const StreamSmoother& s, v1::TrackStream
   }
 }
 
+// The first option set that a 1-euro stream cannot use, or null: it has no energy weight, no
+// solver and no loss; only output_sign applies.
+const char* FixedLagOnly(const v1::SmoothingOptions& o) {
+  if (o.has_alpha()) return "alpha";
+  if (o.has_beta()) return "beta";
+  if (o.has_position_cutoff_hz()) return "position_cutoff_hz";
+  if (o.has_orientation_cutoff_hz()) return "orientation_cutoff_hz";
+  if (o.automatic()) return "automatic";
+  if (o.method() != v1::METHOD_UNSPECIFIED) return "method";
+  if (o.tolerance() != 0) return "tolerance";
+  if (o.max_iterations() != 0) return "max_iterations";
+  if (o.robust_loss() != v1::ROBUST_LOSS_DEFAULT) return "robust_loss";
+  if (o.has_max_gap_seconds()) return "max_gap_seconds";
+  return nullptr;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
@@ -71,10 +87,6 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
   SmoothingOptions smoothing = *std::move(parsed);
   smoothing.cancelled = cancelled_;
   if (c.method() == v1::STREAM_METHOD_ONE_EURO) {
-    if (smoothing.automatic) {
-      return absl::InvalidArgumentError(
-          "config options automatic: fixed-lag only (the 1-euro filter has no energy weight)");
-    }
     OneEuroOptions o;
     o.min_cutoff_hz = OrDefault(c.one_euro_min_cutoff_hz(), o.min_cutoff_hz);
     o.speed_coefficient = OrDefault(c.one_euro_speed_coefficient(), o.speed_coefficient);
@@ -86,6 +98,12 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
     o.invalid_as_missing = c.invalid_frames_as_missing();
     absl::StatusOr<std::unique_ptr<OneEuroFilter>> f = OneEuroFilter::Create(layout, o);
     if (!f.ok()) return f.status();
+    if (const char* field = FixedLagOnly(c.options())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("config options ", field,
+                       ": fixed-lag only (the 1-euro filter takes output_sign and its one_euro_* "
+                       "settings)"));
+    }
     return std::unique_ptr<StreamSmoother>(std::move(*f));
   }
   if (c.method() != v1::STREAM_METHOD_UNSPECIFIED && c.method() != v1::STREAM_METHOD_FIXED_LAG) {

@@ -14,7 +14,13 @@ namespace {
 
 class ClientTest : public ::testing::Test {
  protected:
-  ClientTest() : service_(pool_, ServiceLimits()) {
+  // The service's message limit matches the transport's below.
+  static ServiceLimits Limits() {
+    ServiceLimits l;
+    l.max_message_bytes = 64 << 20;
+    return l;
+  }
+  ClientTest() : service_(pool_, Limits()) {
     grpc::ServerBuilder builder;
     builder.RegisterService(&service_);
     builder.SetMaxReceiveMessageSize(64 << 20);  // so the single call can be compared

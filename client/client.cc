@@ -219,11 +219,13 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
   return response;
 }
 
-absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout) {
+absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout,
+                         const std::string& service) {
   auto health = grpc::health::v1::Health::NewStub(channel);
   grpc::ClientContext context;
   SetDeadline(context, timeout);
   grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
   grpc::health::v1::HealthCheckResponse response;
   const grpc::Status status = health->Check(&context, request, &response);
   if (!status.ok()) return FromGrpcStatus(status);

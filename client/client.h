@@ -91,8 +91,10 @@ const char* ServiceConfigJson();
 // A gRPC status as the absl status of the same code and message.
 absl::Status FromGrpcStatus(const grpc::Status& status);
 
-// Asks the grpc.health.v1 service whether the server is SERVING.
-absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout);
+// Asks the grpc.health.v1 service whether the server is SERVING: as a whole (""), or for one
+// service by name ("posefair.v1.MotionSmoother").
+absl::Status CheckHealth(const std::shared_ptr<grpc::Channel>& channel, absl::Duration timeout,
+                         const std::string& service = "");
 
 }  // namespace posefair
 

@@ -6,6 +6,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -75,61 +77,81 @@ ListenerWatchdog::~ListenerWatchdog() {
   thread_.join();
 }
 
-ListenerWatchdog::Accept ListenerWatchdog::CheckAccepts() const {
-  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return Accept::kNoSocket;
+bool ListenerWatchdog::Accepted(int server_port, int client_port) {
+  return ServerSideInode(server_port, client_port) > 0;
+}
+
+void ListenerWatchdog::OpenProbe(std::chrono::steady_clock::time_point now) {
+  next_probe_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                          std::chrono::duration<double>(options_.period_seconds));
+  // Non-blocking: a full listen queue must not stall the size checks.
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  if (fd < 0) return;  // out of descriptors right now: this check says nothing
   sockaddr_in to{};
   to.sin_family = AF_INET;
   to.sin_port = htons(static_cast<uint16_t>(options_.port));
   inet_pton(AF_INET, options_.host.c_str(), &to.sin_addr);
-  Accept result = Accept::kNotAccepted;
-  if (connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) == 0) {
-    sockaddr_in me{};
-    socklen_t len = sizeof(me);
-    getsockname(fd, reinterpret_cast<sockaddr*>(&me), &len);
-    const auto end =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(options_.accept_seconds);
-    while (std::chrono::steady_clock::now() < end) {
-      if (ServerSideInode(options_.port, ntohs(me.sin_port)) > 0) {
-        result = Accept::kAccepted;
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
+  sockaddr_in me{};
+  socklen_t len = sizeof(me);
+  const bool started =
+      connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) == 0 || errno == EINPROGRESS;
+  if (!started || getsockname(fd, reinterpret_cast<sockaddr*>(&me), &len) != 0) {
+    close(fd);
+    ++not_accepted_;  // the listener refused outright
+    return;
   }
-  close(fd);
-  return result;
+  probe_.fd = fd;
+  probe_.client_port = ntohs(me.sin_port);
+  probe_.deadline = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(options_.accept_seconds));
+}
+
+void ListenerWatchdog::CloseProbe() {
+  close(probe_.fd);
+  probe_ = Probe();
+}
+
+std::string ListenerWatchdog::StepAcceptCheck(std::chrono::steady_clock::time_point now) {
+  if (probe_.fd >= 0) {
+    if (Accepted(options_.port, probe_.client_port)) {
+      not_accepted_ = 0;
+      CloseProbe();
+    } else if (now >= probe_.deadline) {
+      ++not_accepted_;
+      CloseProbe();
+    }
+  } else if (now >= next_probe_) {
+    OpenProbe(now);
+  }
+  if (not_accepted_ < options_.failures) return "";
+  return absl::StrCat("the listener on port ", options_.port, " accepted none of ", not_accepted_,
+                      " connections in a row (out of file descriptors once? gRPC then stops "
+                      "accepting)");
 }
 
 void ListenerWatchdog::Run() {
-  int not_accepted = 0;
+  const auto tick = std::chrono::duration<double>(
+      std::min(options_.size_period_seconds, options_.period_seconds));
+  next_probe_ = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mu_);
-  while (!wake_.wait_for(lock, std::chrono::duration<double>(options_.period_seconds),
-                         [this] { return stop_; })) {
+  while (!wake_.wait_for(lock, tick, [this] { return stop_; })) {
     lock.unlock();
     std::string failure;
     const size_t resident = ResidentBytes();
     if (options_.max_resident_bytes > 0 && resident > options_.max_resident_bytes) {
       failure = absl::StrCat("resident size ", resident >> 20, " MB is beyond --max_rss_mb ",
                              options_.max_resident_bytes >> 20);
-    } else {
-      const Accept a = CheckAccepts();
-      not_accepted = a == Accept::kNotAccepted ? not_accepted + 1
-                     : a == Accept::kAccepted  ? 0
-                                               : not_accepted;
-      if (not_accepted >= options_.failures) {
-        failure =
-            absl::StrCat("the listener on port ", options_.port, " accepted none of ", not_accepted,
-                         " connections in a row (out of file descriptors "
-                         "once? gRPC then stops accepting)");
-      }
+    } else if (options_.port > 0) {
+      failure = StepAcceptCheck(std::chrono::steady_clock::now());
     }
     if (!failure.empty()) {
+      if (probe_.fd >= 0) CloseProbe();
       on_failure_(failure);
       return;
     }
     lock.lock();
   }
+  if (probe_.fd >= 0) CloseProbe();
 }
 
 }  // namespace posefair

@@ -6,6 +6,7 @@
 
 #include <sys/resource.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <functional>
@@ -32,8 +33,9 @@ class ListenerWatchdog {
     double period_seconds = 2;
     double accept_seconds = 1;
     int failures = 3;
-    // Resident size beyond which the server stops (0: no bound).
+    // Resident size beyond which the server stops (0: no bound), looked at this often.
     size_t max_resident_bytes = 0;
+    double size_period_seconds = 0.05;
   };
 
   // Starts the thread; `on_failure` runs on it once, with the reason, and the checks stop.
@@ -42,13 +44,27 @@ class ListenerWatchdog {
   ListenerWatchdog(const ListenerWatchdog&) = delete;
   ListenerWatchdog& operator=(const ListenerWatchdog&) = delete;
 
-  enum class Accept { kAccepted, kNotAccepted, kNoSocket };
-  // One self-connection, and whether the server took it off the listen queue in time (the
-  // kernel's socket for it gets an inode once accepted).
-  Accept CheckAccepts() const;
+  // Whether the server took a connection off the listen queue: the kernel's socket for it
+  // gets an inode once accepted (/proc/net/tcp).
+  static bool Accepted(int server_port, int client_port);
 
  private:
+  // A self-connection waiting to be accepted, or none (fd < 0).
+  struct Probe {
+    int fd = -1;
+    int client_port = 0;
+    std::chrono::steady_clock::time_point deadline;
+  };
+
   void Run();
+  // The next step of the acceptor check; a reason when the acceptor is dead.
+  std::string StepAcceptCheck(std::chrono::steady_clock::time_point now);
+  void OpenProbe(std::chrono::steady_clock::time_point now);
+  void CloseProbe();
+
+  Probe probe_;
+  int not_accepted_ = 0;
+  std::chrono::steady_clock::time_point next_probe_;
 
   const Options options_;
   const std::function<void(const std::string&)> on_failure_;

@@ -314,6 +314,14 @@ void Drain(grpc::Server& server, posefair::MotionSmootherService& service) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // responses on the wire
+  if (g_exit_code == kUnhealthyExit) {
+    // An unhealthy server does not wait for gRPC's orderly shutdown: under a flood that takes
+    // seconds, and the process keeps growing meanwhile. Its calls are done; its supervisor
+    // restarts it.
+    std::fprintf(stderr, "posefair-server: exit %d\n", kUnhealthyExit);
+    std::fflush(stderr);
+    std::_Exit(kUnhealthyExit);
+  }
   server.Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
   server.Wait();
 }

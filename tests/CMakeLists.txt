@@ -38,3 +38,13 @@ add_test(NAME InstallConsumerTest
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_SOURCE_DIR}
                  ${PROJECT_BINARY_DIR})
 set_tests_properties(InstallConsumerTest PROPERTIES TIMEOUT 600)
+
+# posefair-server under abuse as a real process (tests/server/abuse_test.py with the raw HTTP/2
+# client h2_abuse.py): idle calls, rapid reset, CONTINUATION flood, fd exhaustion, extreme
+# values. Alone, because it measures that good calls still finish within 2 s.
+if(Python3_Interpreter_FOUND)
+  add_test(NAME AbuseTest
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/server/abuse_test.py
+                   ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server> $<TARGET_FILE:posefair>)
+  set_tests_properties(AbuseTest PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+endif()

@@ -100,6 +100,16 @@ class Connection:
             pass
 
 
+def reconnect(args, end):
+    """A new connection, retried while the server restarts; None once `end` has passed."""
+    while time.monotonic() < end:
+        try:
+            return Connection(args.host, args.port, args.source)
+        except OSError:
+            time.sleep(0.05)
+    return None
+
+
 def idle_calls(args):
     """`count` SmoothChunked calls that open and never send a chunk, held for `seconds`."""
     conns, opened = [], 0
@@ -120,7 +130,7 @@ def rapid_reset(args):
     end = time.monotonic() + args.seconds
     sent = reconnects = 0
     c = Connection(args.host, args.port, args.source)
-    while time.monotonic() < end and sent < args.count:
+    while c is not None and time.monotonic() < end and sent < args.count:
         try:
             stream = c.open_stream(args.path)
             c.send(frame(RST_STREAM, 0, stream, struct.pack(">I", CANCEL)))
@@ -128,8 +138,9 @@ def rapid_reset(args):
         except OSError:
             reconnects += 1
             c.close()
-            c = Connection(args.host, args.port, args.source)
-    c.close()
+            c = reconnect(args, end)
+    if c is not None:
+        c.close()
     print(f"rapid-reset: {sent} streams reset, {reconnects} reconnects")
 
 

@@ -45,6 +45,8 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   const std::string target = "127.0.0.1:" + std::to_string(server.port());
   auto channel = grpc::CreateChannel(target, grpc::InsecureChannelCredentials());
   ASSERT_TRUE(CheckHealth(channel, absl::Seconds(5)).ok());
+  // Probes and meshes ask by service name too.
+  EXPECT_TRUE(CheckHealth(channel, absl::Seconds(5), "posefair.v1.MotionSmoother").ok());
   // The CLI's health command.
   EXPECT_EQ(std::system((std::string(POSEFAIR_CLI) + " health --server " + target).c_str()), 0);
   const std::string out = ::testing::TempDir() + "/remote_out_" + std::to_string(getpid()) + ".txt";

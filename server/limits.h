@@ -32,7 +32,7 @@ struct ServiceLimits {
   // Batch calls (Smooth, SmoothChunked) in flight at once, and from one peer address; beyond:
   // RESOURCE_EXHAUSTED naming the limit. 0: no limit.
   int max_concurrent_calls = 64;
-  int max_calls_per_peer = 16;
+  int max_calls_per_peer = 32;
   // Threads that run the batch calls' solves (each also uses the worker pool). 0: one per core.
   int call_threads = 0;
   // Seconds a SmoothStream or SmoothChunked call may wait for its client's next message; then

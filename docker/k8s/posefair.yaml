@@ -10,12 +10,18 @@ data:
   # One flag per line (Abseil --flagfile). Sized from the benchmarks: a 1e6-frame Smooth call
   # holds ~400 B/frame (request, response, 272 B/frame solver scratch), so 1e6 frames per
   # request stay within the 1 GiB limit below with room for concurrent small calls.
+  # --max_rss_mb below that limit: a pod past it drains and exits 75 before the OOM killer
+  # would end it mid-call (docs/operations.md, "Under abuse"). Behind a proxy that sends every
+  # call from one address, set --max_calls_per_peer=0.
   server.flags: |
     --listen=0.0.0.0:50051
     --worker_threads=2
     --max_frames_per_request=1000000
     --max_message_bytes=4194304
     --max_concurrent_rpcs=64
+    --max_calls_per_peer=32
+    --memory_quota_mb=512
+    --max_rss_mb=900
     --grace_seconds=20
     --retained_heap_mb=32
     --auth_token_file=/etc/posefair/secrets/tokens
@@ -70,12 +76,12 @@ spec:
               containerPort: 50051
               protocol: TCP
           # One solve uses one core; 1e4-frame calls take ~8 ms, 1 kHz live streams 10-70 us
-          # per frame (README "Performance" and "Live smoothing").
+          # per frame (docs/performance.md, docs/cli.md "Live smoothing").
           resources:
             requests: {cpu: "1", memory: 256Mi}
             limits: {cpu: "2", memory: 1Gi}
           readinessProbe:
-            grpc: {port: 50051}
+            grpc: {port: 50051, service: posefair.v1.MotionSmoother}
             periodSeconds: 5
             failureThreshold: 2
           livenessProbe:

@@ -59,7 +59,9 @@ int main() {
     RetainFreedHeap(size_t(retained ? std::atoi(retained) : kDefaultRetainedHeapMb) << 20);
   }
   WorkerPool pool(1);
-  MotionSmootherService service(pool, ServiceLimits());
+  ServiceLimits limits;
+  limits.max_message_bytes = 64 << 20;  // as the transport below: 1e5 frames in one Smooth
+  MotionSmootherService service(pool, limits);
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);

@@ -287,3 +287,81 @@ TEST_F(ServiceTest, HealthServiceAnswersServing) {
 
 }  // namespace
 }  // namespace posefair::testing
+
+namespace posefair::testing {
+namespace {
+
+// The calls of one SmoothChunked stream: its chunks in, its status and the tracks back.
+grpc::Status RunChunked(v1::MotionSmoother::Stub& stub, const std::vector<v1::SmoothChunk>& in,
+                        std::vector<std::string>* names) {
+  grpc::ClientContext context;
+  auto stream = stub.SmoothChunked(&context);
+  for (const v1::SmoothChunk& chunk : in) stream->Write(chunk);
+  stream->WritesDone();
+  v1::SmoothChunk reply;
+  while (stream->Read(&reply)) {
+    if (names != nullptr && reply.has_diagnostics()) names->push_back(reply.track().name());
+  }
+  return stream->Finish();
+}
+
+TEST_F(ServiceTest, AnOptionsOnlyFirstChunkStartsNoTrack) {
+  v1::SmoothChunk options;
+  options.mutable_options()->set_position_cutoff_hz(4);
+  std::vector<v1::SmoothChunk> chunks = {options};
+  for (const v1::SmoothChunk& c : Chunks(ToTrack(SyntheticCurve(100, 0.01), "a"), 40)) {
+    chunks.push_back(c);
+  }
+  std::vector<std::string> names;
+  const grpc::Status status = RunChunked(*stub_, chunks, &names);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(names, std::vector<std::string>{"a"});
+}
+
+TEST_F(ServiceTest, AnOversizedRequestIsToldToUseSmoothChunked) {
+  ServiceLimits limits;
+  limits.max_message_bytes = 10000;
+  Start(limits);
+  v1::SmoothRequest request;
+  *request.add_tracks() = ToTrack(SyntheticCurve(1000, 0.01), "big");
+  v1::SmoothResponse response;
+  grpc::ClientContext context;
+  const grpc::Status status = stub_->Smooth(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(status.error_message(), ::testing::HasSubstr("with SmoothChunked"));
+}
+
+// An idle SmoothChunked call holds a slot, not a thread: others are served beside it; a peer
+// past its bound is refused with the limit named; the idle call ends after the idle limit.
+TEST_F(ServiceTest, IdleChunkedCallsAreBoundedPerPeerAndTimeOut) {
+  ServiceLimits limits;
+  limits.max_calls_per_peer = 2;
+  limits.stream_idle_timeout_seconds = 0.5;
+  Start(limits);
+  grpc::ClientContext idle1, idle2, third;
+  auto s1 = stub_->SmoothChunked(&idle1);
+  auto s2 = stub_->SmoothChunked(&idle2);
+  ASSERT_TRUE(s1->Write(Chunks(ToTrack(SyntheticCurve(10, 0.01), "x"), 10)[0]));
+  ASSERT_TRUE(s2->Write(Chunks(ToTrack(SyntheticCurve(10, 0.01), "y"), 10)[0]));
+  auto s3 = stub_->SmoothChunked(&third);
+  s3->WritesDone();
+  v1::SmoothChunk reply;
+  while (s3->Read(&reply)) {
+  }
+  const grpc::Status refused = s3->Finish();
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(), ::testing::HasSubstr("--max_calls_per_peer"));
+  for (auto* s : {&s1, &s2}) {
+    while ((*s)->Read(&reply)) {
+    }
+    const grpc::Status ended = (*s)->Finish();
+    EXPECT_EQ(ended.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << ended.error_message();
+    EXPECT_THAT(ended.error_message(), ::testing::HasSubstr("--stream_idle_timeout_seconds"));
+  }
+  // The slots are back.
+  std::vector<std::string> names;
+  EXPECT_TRUE(RunChunked(*stub_, Chunks(ToTrack(SyntheticCurve(50, 0.01), "z"), 50), &names).ok());
+}
+
+}  // namespace
+}  // namespace posefair::testing

@@ -463,5 +463,22 @@ TEST_F(StreamTest, CancelledStreamEndsItsHandler) {
   EXPECT_EQ(service_->in_flight(), 0);
 }
 
+// A 1-euro stream takes output_sign and its one_euro_* settings; a fixed-lag option (a weight
+// it would ignore) is refused, naming it.
+TEST_F(StreamTest, OneEuroRefusesFixedLagOptions) {
+  const Curve head = SyntheticCurve(50, 0.01);
+  Received got;
+  v1::StreamConfig c;
+  c.set_method(v1::STREAM_METHOD_ONE_EURO);
+  c.mutable_options()->set_alpha(1e-6);
+  const absl::Status s = Stream(c, {{"head", &head}}, got);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr("config options alpha: fixed-lag only"));
+  c.mutable_options()->clear_alpha();
+  c.mutable_options()->set_output_sign(v1::OUTPUT_SIGN_MATCH_INPUT);
+  Received ok;
+  EXPECT_TRUE(Stream(c, {{"head", &head}}, ok).ok());
+}
+
 }  // namespace
 }  // namespace posefair::testing

@@ -57,6 +57,11 @@ bool Expired(const gpr_timespec& deadline) {
   return gpr_time_cmp(gpr_now(deadline.clock_type), deadline) >= 0;
 }
 
+grpc::Status Stopped(const gpr_timespec& deadline) {
+  return Expired(deadline) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
+                           : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
+}
+
 grpc::Status Draining() {
   return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the server is shutting down");
 }

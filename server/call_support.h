@@ -17,6 +17,10 @@ grpc::Status FromAbsl(const absl::Status& status);
 // True once `deadline` (a call's raw deadline) has passed.
 bool Expired(const gpr_timespec& deadline);
 
+// How a call that stopped early ends: DEADLINE_EXCEEDED once `deadline` has passed, else
+// CANCELLED (the client cancelled).
+grpc::Status Stopped(const gpr_timespec& deadline);
+
 // UNAVAILABLE: the server is shutting down (clients retry elsewhere).
 grpc::Status Draining();
 

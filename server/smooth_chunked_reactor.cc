@@ -29,11 +29,6 @@ void SmoothChunkedReactor::ReadNext() {
   StartRead(&chunk_);
 }
 
-grpc::Status SmoothChunkedReactor::Stopped() const {
-  return Expired(deadline_) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
-                            : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
-}
-
 void SmoothChunkedReactor::CheckIdle(std::chrono::steady_clock::time_point now) {
   std::lock_guard<std::mutex> lock(mu_);
   const double limit = deps_.limits->stream_idle_timeout_seconds;
@@ -50,7 +45,7 @@ void SmoothChunkedReactor::OnReadDone(bool ok) {
   reading_ = false;
   if (ended_) return;
   if (!ok) {  // the client half-closed, or the call is over
-    if (context_->IsCancelled()) return End(Stopped());
+    if (context_->IsCancelled()) return End(Stopped(deadline_));
     deps_.calls->Post([this] { Solve(); });
     return;
   }

@@ -52,7 +52,6 @@ class SmoothChunkedReactor final : public grpc::ServerBidiReactor<v1::SmoothChun
   void Solve();  // on a call thread
   void WriteNext();
   void End(const grpc::Status& status);
-  grpc::Status Stopped() const;
 
   grpc::CallbackServerContext* context_;
   const gpr_timespec deadline_;

@@ -5,11 +5,6 @@
 #include "proto/posefair/v1/chunking.h"
 
 namespace posefair {
-namespace {
-
-// Frames per response message (64 bytes each), under the default 4 MiB limit.
-
-}  // namespace
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
                                          const StreamLimits& limits, std::atomic<int>& in_flight,
@@ -58,11 +53,6 @@ void SmoothStreamReactor::CheckIdle(std::chrono::steady_clock::time_point now) {
   WriteNext();
 }
 
-grpc::Status SmoothStreamReactor::Stopped() const {
-  return Expired(deadline_) ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "deadline exceeded")
-                            : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled");
-}
-
 void SmoothStreamReactor::OnReadDone(bool ok) {
   std::lock_guard<std::mutex> lock(mu_);
   reading_ = false;
@@ -78,7 +68,7 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
     return;
   }
   if (!ok) {  // the client half-closed, or the call is over
-    if (context_->IsCancelled()) return End(Stopped());
+    if (context_->IsCancelled()) return End(Stopped(deadline_));
     if (session_ == nullptr) return End(grpc::Status::OK);  // an empty stream
     if (absl::Status s = session_->Finish(); !s.ok()) return End(FromAbsl(s));
     after_writes_ = grpc::Status::OK;
@@ -104,7 +94,8 @@ void SmoothStreamReactor::OnReadDone(bool ok) {
   const absl::Status taken = session_->Take(request_);
   if (!taken.ok()) {
     // Frames that became final before the bad one still go out, then the error.
-    after_writes_ = taken.code() == absl::StatusCode::kCancelled ? Stopped() : FromAbsl(taken);
+    after_writes_ =
+        taken.code() == absl::StatusCode::kCancelled ? Stopped(deadline_) : FromAbsl(taken);
     ending_ = true;
   } else if (draining_) {
     if (absl::Status s = session_->Finish(); !s.ok()) return End(FromAbsl(s));
@@ -132,7 +123,7 @@ void SmoothStreamReactor::OnWriteDone(bool ok) {
   std::lock_guard<std::mutex> lock(mu_);
   if (!ok)
     return End(context_->IsCancelled()
-                   ? Stopped()
+                   ? Stopped(deadline_)
                    : grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
   WriteNext();
 }

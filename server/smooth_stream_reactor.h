@@ -47,7 +47,6 @@ class SmoothStreamReactor final
   // Writes the next queued response, or when none is left ends the call or reads again.
   void WriteNext();
   void End(const grpc::Status& status);
-  grpc::Status Stopped() const;  // CANCELLED or DEADLINE_EXCEEDED
 
   grpc::CallbackServerContext* context_;
   const gpr_timespec deadline_;

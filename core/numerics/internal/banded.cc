@@ -193,25 +193,4 @@ bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandR
   return true;
 }
 
-absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows) {
-  const int64_t m = static_cast<int64_t>(rows.size());
-  for (int64_t j = 0; j < m; ++j) {
-    if (!FactorBlockRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr,
-                        j >= 2 ? &rows[j - 2] : nullptr)) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("block band system is not positive definite at row ", j));
-    }
-  }
-  return absl::OkStatus();
-}
-
-void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b) {
-  const int64_t m = static_cast<int64_t>(factor.size());
-  for (int64_t j = 0; j < m; ++j) {
-    ForwardSubstituteBlockRow(factor[j], &b[3 * j], j >= 1 ? &b[3 * (j - 1)] : nullptr,
-                              j >= 2 ? &b[3 * (j - 2)] : nullptr);
-  }
-  BackSubstituteBlock(factor, b, [](int64_t) {});
-}
-
 }  // namespace posefair

@@ -81,9 +81,6 @@ struct BlockBandRow {
 // while it assembles (orientation_fairing streams rows straight from the objective).
 bool FactorBlockRow(BlockBandRow& row, const BlockBandRow* prev1, const BlockBandRow* prev2);
 
-// In-place block LDL^T of all rows; FailedPrecondition naming the row if a pivot is not SPD.
-absl::Status FactorBlockPentadiagonal(absl::Span<BlockBandRow> rows);
-
 // Forward substitution for one row: y_j -= L(j,j-1) y_{j-1} + L(j,j-2) y_{j-2}.
 inline void ForwardSubstituteBlockRow(const BlockBandRow& row, double* y_j, const double* y_1,
                                       const double* y_2) {
@@ -108,9 +105,6 @@ void BackSubstituteBlock(absl::Span<const BlockBandRow> factor, absl::Span<doubl
     on_row(j);
   }
 }
-
-// Solves A x = b in place (b has 3 entries per row) with a factor from the functions above.
-void SolveBlockPentadiagonal(absl::Span<const BlockBandRow> factor, absl::Span<double> b);
 
 }  // namespace posefair
 

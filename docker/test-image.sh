@@ -23,7 +23,7 @@ fail() { log "FAILED: $*"; exit 1; }
 # builds DIR/Dockerfile with DIR as the context).
 CTX=$OUT/context
 mkdir -p "$CTX"
-cp -r CMakeLists.txt core proto server client data "$CTX"/
+cp -r CMakeLists.txt cmake core proto server client data "$CTX"/
 cp docker/Dockerfile "$CTX"/Dockerfile
 cp .dockerignore "$CTX"/
 

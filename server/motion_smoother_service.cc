@@ -147,10 +147,8 @@ grpc::ServerBidiReactor<v1::SmoothChunk, v1::SmoothChunk>* MotionSmootherService
   };
   if (admitted.ok()) {
     ++in_flight_;
-    deps.on_done = [this, peer] {
-      budget_.Release(peer);
-      --in_flight_;
-    };
+    deps.on_finish = [this, peer] { budget_.Release(peer); };
+    deps.on_done = [this] { --in_flight_; };
   }
   return new SmoothChunkedReactor(context, std::move(deps), log_calls_, admitted);
 }

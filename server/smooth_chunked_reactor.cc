@@ -85,6 +85,7 @@ void SmoothChunkedReactor::OnWriteDone(bool ok) {
 void SmoothChunkedReactor::End(const grpc::Status& status) {
   if (ended_) return;
   ended_ = true;
+  if (deps_.on_finish) deps_.on_finish();
   Finish(log_.Finish(status));
 }
 

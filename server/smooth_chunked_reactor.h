@@ -28,7 +28,10 @@ struct ChunkedCallDeps {
   std::function<grpc::Status(const v1::SmoothingOptions&, const std::vector<const v1::Track*>&,
                              const std::vector<v1::Track*>&, std::vector<v1::TrackDiagnostics>&)>
       smooth;
-  // Runs once when the call is done (gives back its slot).
+  // Runs once as the call finishes, before its status is sent (gives back its budget slot, so a
+  // client that saw the status finds the slot free).
+  std::function<void()> on_finish;
+  // Runs once when the call is done (its reactor is about to go).
   std::function<void()> on_done;
 };
 

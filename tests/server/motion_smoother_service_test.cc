@@ -343,6 +343,11 @@ TEST_F(ServiceTest, IdleChunkedCallsAreBoundedPerPeerAndTimeOut) {
   auto s2 = stub_->SmoothChunked(&idle2);
   ASSERT_TRUE(s1->Write(Chunks(ToTrack(SyntheticCurve(10, 0.01), "x"), 10)[0]));
   ASSERT_TRUE(s2->Write(Chunks(ToTrack(SyntheticCurve(10, 0.01), "y"), 10)[0]));
+  // The server may take calls up in any order: the third opens once it holds the first two.
+  for (int i = 0; i < 200 && service_->in_flight() < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(service_->in_flight(), 2);
   auto s3 = stub_->SmoothChunked(&third);
   s3->WritesDone();
   v1::SmoothChunk reply;

@@ -40,14 +40,16 @@ struct ServiceLimits {
   double stream_idle_timeout_seconds = 120;
 };
 
-// What a SmoothStream call is held to: the stream's share of ServiceLimits.
+// What a SmoothStream call is held to: the stream's share of ServiceLimits (a default
+// StreamLimits is that of a default ServiceLimits).
 struct StreamLimits {
-  int max_tracks = 0;          // tracks in one stream
-  int max_pending_frames = 0;  // per track; the fixed-lag window emits early beyond it
-  int max_iterations = 0;      // the largest options.max_iterations accepted
+  int max_tracks = ServiceLimits().max_tracks_per_request;  // tracks in one stream
+  // Per track; the fixed-lag window emits early beyond it.
+  int max_pending_frames = ServiceLimits().max_stream_pending_frames;
+  int max_iterations = ServiceLimits().max_iterations;  // the largest options.max_iterations
   // A stream whose client sends nothing for this long is flushed and ended with
   // DEADLINE_EXCEEDED, so an abandoned connection cannot hold a stream slot forever. 0: never.
-  double idle_timeout_seconds = 0;
+  double idle_timeout_seconds = ServiceLimits().stream_idle_timeout_seconds;
 };
 
 inline StreamLimits StreamLimitsOf(const ServiceLimits& limits) {

@@ -46,6 +46,8 @@ const char* FixedLagOnly(const v1::SmoothingOptions& o) {
   if (o.max_iterations() != 0) return "max_iterations";
   if (o.robust_loss() != v1::ROBUST_LOSS_DEFAULT) return "robust_loss";
   if (o.has_max_gap_seconds()) return "max_gap_seconds";
+  if (o.has_position_resolution()) return "position_resolution";
+  if (o.has_orientation_resolution()) return "orientation_resolution";
   return nullptr;
 }
 

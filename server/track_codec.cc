@@ -44,6 +44,30 @@ v1::Termination ToProto(TerminationType t) {
   return v1::TERMINATION_UNSPECIFIED;
 }
 
+v1::WeightChoice ToProto(WeightChoice c) {
+  switch (c) {
+    case WeightChoice::kNamed:
+      return v1::WEIGHT_CHOICE_NAMED;
+    case WeightChoice::kDefault:
+      return v1::WEIGHT_CHOICE_DEFAULT;
+    case WeightChoice::kAutomatic:
+      return v1::WEIGHT_CHOICE_AUTOMATIC;
+  }
+  return v1::WEIGHT_CHOICE_UNSPECIFIED;
+}
+
+v1::SearchBound ToProto(SearchBound b) {
+  switch (b) {
+    case SearchBound::kNone:
+      return v1::SEARCH_BOUND_NONE;
+    case SearchBound::kLowestCutoff:
+      return v1::SEARCH_BOUND_LOWEST_CUTOFF;
+    case SearchBound::kHighestCutoff:
+      return v1::SEARCH_BOUND_HIGHEST_CUTOFF;
+  }
+  return v1::SEARCH_BOUND_NONE;
+}
+
 void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_distance(c.distance);
   d->set_energy_before(c.energy_before);
@@ -67,6 +91,10 @@ void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_termination(ToProto(c.termination));
   d->set_termination_message(c.termination_message);
   d->set_outlier_threshold(c.outlier_threshold);
+  d->set_weight_choice(ToProto(c.weight_choice));
+  d->set_search_bound(ToProto(c.search_bound));
+  d->set_search_lowest_cutoff_hz(c.search_lowest_cutoff_hz);
+  d->set_search_highest_cutoff_hz(c.search_highest_cutoff_hz);
 }
 
 }  // namespace
@@ -117,6 +145,8 @@ absl::StatusOr<SmoothingOptions> FromProto(const v1::SmoothingOptions& p) {
       break;
   }
   if (p.has_max_gap_seconds()) o.max_gap_seconds = p.max_gap_seconds();
+  if (p.has_position_resolution()) o.position_resolution = p.position_resolution();
+  if (p.has_orientation_resolution()) o.orientation_resolution = p.orientation_resolution();
   return o;
 }
 

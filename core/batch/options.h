@@ -46,8 +46,12 @@ inline constexpr double kDefaultCutoffHz = 6.0;
 // (short pieces between tracking losses, mostly); a live choice waits for more frames.
 inline constexpr int64_t kMinAutomaticInstants = 10;
 
-// Gaps longer than this split a track in the default mode (see max_gap_seconds).
+// In the default mode a track is split where no observed frame comes for longer than
+// max(kDefaultMaxGapSeconds, kDefaultMaxGapSteps x the track's median step): a tracking loss is
+// long against the track's own rhythm, so a 1 Hz track or irregular keyframes stay whole while a
+// 100 Hz capture still splits at a loss of a second (see max_gap_seconds).
 inline constexpr double kDefaultMaxGapSeconds = 1.0;
+inline constexpr double kDefaultMaxGapSteps = 10.0;
 
 struct SmoothingOptions {
   // Weight of the position strain energy in eq. (22), in s^4 (E is built from divided
@@ -74,9 +78,17 @@ struct SmoothingOptions {
   // The track is split where no frame of positive weight comes for longer than this (s, > 0),
   // and each piece is smoothed on its own: the energy never bridges a tracking loss. Frames
   // inside such a gap take the value of the nearer piece's end. Shorter gaps are filled.
-  // Unset: kDefaultMaxGapSeconds when the options name no weight and no cutoff (the default
-  // mode), never otherwise.
+  // Unset: the default-mode rule above (kDefaultMaxGapSeconds, or kDefaultMaxGapSteps median
+  // steps if longer) when the options name no weight and no cutoff, never otherwise.
   std::optional<double> max_gap_seconds;
+
+  // The finest step the input's values were written with: positions in m, orientations in rad
+  // (a quaternion printed to 10^-d per component resolves about 2 x 10^-d rad). The robust
+  // loss's noise scale is never taken below one such step, so a clean file's rounding is not
+  // read as noise with outliers: no frame within 5.6 steps of the fit (Huber) is an outlier.
+  // >= 0 and finite; unset or 0: no floor. Batch only (it bounds the robust loss).
+  std::optional<double> position_resolution;
+  std::optional<double> orientation_resolution;
 
   // Solver for both curves. Default: kExact.
   Method method = Method::kExact;

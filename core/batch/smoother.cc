@@ -100,6 +100,7 @@ absl::StatusOr<double> BeginCurve(const std::optional<double>& weight,
                                    : "weight (the default cutoff)";
   RETURN_IF_ERROR(CheckStrength(w, h, TypicalWeight(frame_weight), source));
   s.present = true;
+  s.weight_choice = weight || cutoff_hz ? WeightChoice::kNamed : WeightChoice::kDefault;
   s.smoothing_weight = w;
   s.cutoff_hz = h > 0 ? CutoffFromWeight(w, h) : 0;
   return w;
@@ -148,8 +149,10 @@ void CopySolverReport(const SolverReport& r, CurveSummary& s) {
 // named; robust as asked, else exactly when automatic (options.h).
 
 AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& weight,
-                     const std::optional<double>& cutoff_hz, const Timeline& tl, double h) {
+                     const std::optional<double>& cutoff_hz,
+                     const std::optional<double>& resolution, const Timeline& tl, double h) {
   AdaptivePlan plan;
+  plan.scale_floor = resolution.value_or(0);
   const bool enough = tl.size() >= kMinAutomaticInstants;
   plan.automatic = (o.automatic || (!weight && !cutoff_hz)) && enough;
   plan.loss = o.robust_loss.value_or(plan.automatic ? RobustLoss::kHuber : RobustLoss::kNone);
@@ -164,6 +167,12 @@ void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
   s.smoothing_weight = fit.weight;
   s.cutoff_hz = h > 0 ? CutoffFromWeight(fit.weight, h) : 0;
   s.automatic = plan.automatic;
+  if (plan.automatic) {
+    s.weight_choice = WeightChoice::kAutomatic;
+    s.search_lowest_cutoff_hz = fit.lowest_cutoff_hz;
+    s.search_highest_cutoff_hz = fit.highest_cutoff_hz;
+    s.search_bound = fit.search_bound;
+  }
   s.gcv_score = fit.gcv_score;
   s.effective_parameters = fit.effective_parameters;
   s.robust_loss = plan.loss;
@@ -213,7 +222,7 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
       if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
     }
   } else {
-    const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, tl, h);
+    const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h);
     RETURN_IF_ERROR(InCurve(
         SolveCurve(
             plan, h,
@@ -242,7 +251,7 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
       }
     }
   } else {
-    const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, tl, h);
+    const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h);
     RETURN_IF_ERROR(InCurve(
         SolveCurve(
             plan, h,
@@ -310,6 +319,10 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   track.automatic = piece.automatic;
   track.robust_loss = piece.robust_loss;
   if (largest || first) {
+    track.weight_choice = piece.weight_choice;
+    track.search_lowest_cutoff_hz = piece.search_lowest_cutoff_hz;
+    track.search_highest_cutoff_hz = piece.search_highest_cutoff_hz;
+    track.search_bound = piece.search_bound;
     track.smoothing_weight = piece.smoothing_weight;
     track.cutoff_hz = piece.cutoff_hz;
     track.gcv_score = piece.gcv_score;
@@ -326,6 +339,14 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
 
 bool DefaultMode(const SmoothingOptions& o) {
   return !o.alpha && !o.beta && !o.position_cutoff_hz && !o.orientation_cutoff_hz;
+}
+
+// The longest run without an observed frame that the energy still bridges: as asked, else in
+// the default mode long against the track's own rhythm (options.h), else unbounded.
+std::optional<double> MaxGap(const SmoothingOptions& o, const Timeline& tl) {
+  if (o.max_gap_seconds) return o.max_gap_seconds;
+  if (!DefaultMode(o)) return std::nullopt;
+  return std::max(kDefaultMaxGapSeconds, kDefaultMaxGapSteps * tl.MedianStep());
 }
 
 // Smooths each piece on its own, then gives the frames inside long gaps the value of the
@@ -394,11 +415,8 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   TrackSummary summary;
   summary.frames = static_cast<int64_t>(in.frames());
   if (in.frames() == 0) return summary;
-  const std::optional<double> max_gap = options.max_gap_seconds ? options.max_gap_seconds
-                                        : DefaultMode(options)
-                                            ? std::optional<double>(kDefaultMaxGapSeconds)
-                                            : std::nullopt;
   const Timeline tl(in.time);
+  const std::optional<double> max_gap = MaxGap(options, tl);
   std::optional<TrackPieces> split;
   if (max_gap) {
     split = SplitAtGaps(tl, in.weight, *max_gap);

@@ -17,4 +17,28 @@ const char* TerminationTypeName(TerminationType type) {
   return "UNKNOWN";
 }
 
+const char* WeightChoiceName(WeightChoice choice) {
+  switch (choice) {
+    case WeightChoice::kNamed:
+      return "NAMED";
+    case WeightChoice::kDefault:
+      return "DEFAULT";
+    case WeightChoice::kAutomatic:
+      return "AUTOMATIC";
+  }
+  return "UNKNOWN";
+}
+
+const char* SearchBoundName(SearchBound bound) {
+  switch (bound) {
+    case SearchBound::kNone:
+      return "NONE";
+    case SearchBound::kLowestCutoff:
+      return "LOWEST_CUTOFF";
+    case SearchBound::kHighestCutoff:
+      return "HIGHEST_CUTOFF";
+  }
+  return "UNKNOWN";
+}
+
 }  // namespace posefair

@@ -31,6 +31,30 @@ enum class TerminationType {
 // CLI's report use.
 const char* TerminationTypeName(TerminationType type);
 
+// Where a curve's weight came from.
+enum class WeightChoice {
+  // alpha/beta or the cutoff named in the options.
+  kNamed,
+  // Nothing named, but too few instants for GCV (kMinAutomaticInstants; short pieces between
+  // tracking losses, mostly): the default cutoff's weight (kDefaultCutoffHz).
+  kDefault,
+  // Chosen from the data by GCV (automatic).
+  kAutomatic,
+};
+
+// Whether an automatic choice sits at an end of GCV's search range, where the criterion was
+// still falling: the data asks for more (kLowestCutoff) or less (kHighestCutoff) smoothing
+// than the range allows, so the choice is a bound, not an optimum.
+enum class SearchBound {
+  kNone,
+  kLowestCutoff,
+  kHighestCutoff,
+};
+
+// "NAMED", "DEFAULT", "AUTOMATIC" and "NONE", "LOWEST_CUTOFF", "HIGHEST_CUTOFF".
+const char* WeightChoiceName(WeightChoice choice);
+const char* SearchBoundName(SearchBound bound);
+
 struct CurveSummary {
   // False when the track has no such curve; then every other field is zero.
   bool present = false;
@@ -62,7 +86,14 @@ struct CurveSummary {
   // alpha or beta actually used (s^4) and the cutoff in Hz it corresponds to at the median step.
   double smoothing_weight = 0;
   double cutoff_hz = 0;
-  // The weight was chosen by GCV; its score V = N RSS / (N - T)^2 and T, the hat matrix's
+  // Where the weight came from (of the longest piece when the track was split).
+  WeightChoice weight_choice = WeightChoice::kNamed;
+  // Automatic choices only: GCV's search range as cutoffs (Hz) and whether the choice sits at
+  // one of its ends.
+  double search_lowest_cutoff_hz = 0;
+  double search_highest_cutoff_hz = 0;
+  SearchBound search_bound = SearchBound::kNone;
+  // The weight was chosen by GCV (weight_choice == kAutomatic); its score V = N RSS / (N - T)^2 and T, the hat matrix's
   // trace (effective parameters over the 3 axes), at the choice.
   bool automatic = false;
   double gcv_score = 0;

@@ -43,6 +43,11 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   if (o.smoothing.max_gap_seconds) {
     return OptionError("max_gap_seconds", "batch only");
   }
+  if (o.smoothing.position_resolution || o.smoothing.orientation_resolution) {
+    return OptionError(o.smoothing.position_resolution ? "position_resolution"
+                                                       : "orientation_resolution",
+                       "batch only (it bounds the robust loss's noise scale)");
+  }
   if (!(std::isfinite(o.lag_seconds) && o.lag_seconds >= 0)) {
     return OptionError("lag_seconds", absl::StrCat("must be finite and >= 0, got ", o.lag_seconds));
   }

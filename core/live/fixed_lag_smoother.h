@@ -34,7 +34,7 @@ struct FixedLagOptions {
   // (and the default cutoff) are turned into alpha/beta once, with the median step of the first
   // window solved, and kept for the stream; `automatic` re-chooses them (live_strength.h). method
   // must be kExact (the paper's descent is a batch reference, far too slow per frame); the
-  // robust loss and max_gap_seconds are batch only (they judge a whole track). `cancelled` is
+  // robust loss, max_gap_seconds and the resolutions are batch only (they judge a whole track). `cancelled` is
   // only called from the thread that pushes frames.
   SmoothingOptions smoothing;
   // A frame comes out once a frame at least lag_seconds later in stream time has arrived (and

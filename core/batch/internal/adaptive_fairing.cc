@@ -35,17 +35,32 @@ double MaxChange(const std::vector<double>& a, const std::vector<double>& b) {
   return change;
 }
 
-// The weights GCV may choose between: up to 0.4 of Nyquist, down to 0.02 Hz, but never beyond
-// lambda / h^4 = 1e11, past which the band's factorisation loses its positive pivots to
-// rounding on long tracks (seen at 2e14 with 1e6 frames at 1 kHz).
+// The weights GCV may choose between: up to 0.9 of Nyquist (near interpolation, where clean
+// data's criterion turns), down to 0.02 Hz, but never beyond lambda / h^4 = 1e11, past which
+// the band's factorisation loses its positive pivots to rounding on long tracks (seen at 2e14
+// with 1e6 frames at 1 kHz).
 GcvSearch WideSearch(double h, const std::function<bool()>& cancelled) {
-  const double top_cutoff = 0.4 * 0.5 / h;
+  const double top_cutoff = 0.9 * 0.5 / h;
   GcvSearch wide;
   wide.lambda_min = WeightFromCutoff(top_cutoff, h);
   wide.lambda_max =
-      std::min(WeightFromCutoff(std::min(0.02, 0.1 * top_cutoff), h), 1e11 * h * h * h * h);
+      std::min(WeightFromCutoff(std::min(0.02, 0.05 * top_cutoff), h), 1e11 * h * h * h * h);
   wide.cancelled = cancelled;
   return wide;
+}
+
+// A choice within this distance of an end of the range (in log lambda; 1.2% in cutoff) is that
+// end: the grid holds both ends exactly, and a criterion still falling there picks the end.
+constexpr double kBoundTolerance = 0.05;
+
+SearchBound BoundOf(double weight, const GcvSearch& wide) {
+  if (std::abs(std::log(weight / wide.lambda_min)) < kBoundTolerance) {
+    return SearchBound::kHighestCutoff;
+  }
+  if (std::abs(std::log(weight / wide.lambda_max)) < kBoundTolerance) {
+    return SearchBound::kLowestCutoff;
+  }
+  return SearchBound::kNone;
 }
 
 // The rounds of choose-weight / reweight / solve, as named steps: per round Linearise,
@@ -87,6 +102,7 @@ class AdaptiveRounds {
       if (absl::Status s = Solve(round, weight, next, solve); !s.ok()) return s;
       if (linear_ && !robust_) break;  // one GCV choice is exact for a linear curve
     }
+    if (plan_.automatic) DescribeSearch();
     return fit_;
   }
 
@@ -97,7 +113,8 @@ class AdaptiveRounds {
   std::vector<double> Reweight(int round) {
     const RobustLoss loss =
         plan_.loss == RobustLoss::kCauchy && round <= 2 ? RobustLoss::kHuber : plan_.loss;
-    fit_.robust_scale = RobustScale(lin_.length, base_weight_, trace_fraction_);
+    fit_.robust_scale =
+        std::max(RobustScale(lin_.length, base_weight_, trace_fraction_), plan_.scale_floor);
     RobustWeights r = ReweightFrames(loss, lin_.length, base_weight_, fit_.robust_scale);
     fit_.outliers = std::move(r.outliers);
     return std::move(r.weight);
@@ -149,6 +166,13 @@ class AdaptiveRounds {
       TakeTrace(at);
     }
     return absl::OkStatus();
+  }
+
+  void DescribeSearch() {
+    const double h = plan_.median_step;
+    fit_.lowest_cutoff_hz = CutoffFromWeight(wide_.lambda_max, h);
+    fit_.highest_cutoff_hz = CutoffFromWeight(wide_.lambda_min, h);
+    fit_.search_bound = BoundOf(fit_.weight, wide_);
   }
 
   void TakeTrace(const GcvPoint& point) {

@@ -13,6 +13,7 @@
 #include "core/batch/internal/robust_loss.h"
 #include "core/batch/internal/solver_report.h"
 #include "core/batch/options.h"
+#include "core/batch/summary.h"
 
 namespace posefair {
 
@@ -20,8 +21,10 @@ struct AdaptivePlan {
   // Choose alpha/beta by GCV; otherwise the problem's weight is used throughout.
   bool automatic = false;
   RobustLoss loss = RobustLoss::kNone;
-  // Median step of the timeline: sets the GCV search range (cutoffs 0.02 Hz to 0.4 Nyquist).
+  // Median step of the timeline: sets the GCV search range (cutoffs 0.02 Hz to 0.9 Nyquist).
   double median_step = 0;
+  // The robust loss's noise scale is at least this (m or rad; SmoothingOptions' resolution).
+  double scale_floor = 0;
   // Rounds of reweighting and re-choosing at most (each one exact solve).
   int max_rounds = 8;
 };
@@ -34,6 +37,10 @@ struct AdaptiveFit {
   double robust_scale = 0;          // sigma of the last reweighting (m or rad; 0 without one)
   std::vector<int64_t> outliers;    // frames (of the problem) whose weight was at least halved
   int rounds = 0;
+  // Automatic plans: the search range as cutoffs (Hz) and whether the weight sits at an end.
+  double lowest_cutoff_hz = 0;
+  double highest_cutoff_hz = 0;
+  SearchBound search_bound = SearchBound::kNone;
 };
 
 // problem.alpha is the start (and, without automatic, the weight); x as for

@@ -136,6 +136,13 @@ absl::Status ValidateOptions(const SmoothingOptions& o) {
     return absl::InvalidArgumentError(
         absl::StrCat("option max_gap_seconds: must be finite and > 0, got ", *o.max_gap_seconds));
   }
+  for (const auto& [value, name] : {std::pair{o.position_resolution, "position_resolution"},
+                                    std::pair{o.orientation_resolution, "orientation_resolution"}}) {
+    if (value && !(*value >= 0 && std::isfinite(*value))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("option ", name, ": must be finite and >= 0, got ", *value));
+    }
+  }
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance)) {
     return absl::InvalidArgumentError(
         absl::StrCat("option tolerance: must be finite and >= 0, got ", o.tolerance));

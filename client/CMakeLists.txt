@@ -1,7 +1,7 @@
 # File formats, the client library and the posefair CLI.
-add_library(posefair_formats trajectory_file.cc)
+add_library(posefair_formats trajectory_file.cc kitti_pose.cc)
 target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings)
+target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings Eigen3::Eigen)
 
 add_library(posefair_client client.cc live_stream.cc)
 target_include_directories(posefair_client PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)

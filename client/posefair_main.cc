@@ -17,6 +17,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "client/client.h"
@@ -35,13 +36,16 @@ namespace {
 
 constexpr char kUsage[] =
     "usage:\n"
-    "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv] [--alpha A] [--beta B]\n"
+    "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti] [--times FILE]\n"
+    "                  [--rate HZ] [--alpha A] [--beta B]\n"
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
     "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
+    "                  [--position-resolution M] [--orientation-resolution RAD]\n"
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
     "                  [--tolerance T] [--max-iterations N] [--timeout S]\n"
     "                  [--server HOST:PORT] [--report FILE] [--plot FILE.png|FILE.svg]\n"
-    "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv] [--server HOST:PORT]\n"
+    "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti] [--times FILE]\n"
+    "                  [--rate HZ] [--server HOST:PORT]\n"
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
     "                  [--window S] [--alpha A] [--beta B] [--position-cutoff HZ]\n"
     "                  [--orientation-cutoff HZ] [--automatic]\n"
@@ -52,8 +56,11 @@ constexpr char kUsage[] =
     "with --server, also: [--tls-ca PEM [--tls-cert PEM --tls-key PEM] [--tls-server-name NAME]]\n"
     "                     [--auth-token-file FILE]\n"
     "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
-    "scalar first, extra columns kept) or CSV with a header naming time, x,y,z and/or\n"
-    "qw,qx,qy,qz; detected when --format is not given. Without --server the service runs in\n"
+    "scalar first, extra columns kept), CSV with a header naming time, x,y,z and/or\n"
+    "qw,qx,qy,qz, or KITTI poses (a row-major 3x4 [R|t] per line; times from --times FILE,\n"
+    "one per line, or --rate HZ); detected when --format is not given. The robust loss's\n"
+    "noise floor is the finest step the file's digits resolve unless the resolution options\n"
+    "say otherwise (0: none). Without --server the service runs in\n"
     "this process; HOST:PORT may be any gRPC target (dns:///name:port, ipv4:a:p,b:p), whose\n"
     "addresses share the calls (round robin). The output, in the input's format, keeps every\n"
     "frame, the timestamps as written, comments and other columns; a summary goes to stderr\n"
@@ -62,7 +69,8 @@ constexpr char kUsage[] =
     "the same way; when the server goes away (draining, lost) it reconnects and sends on\n"
     "from the first frame that did not come back (a new window starts there).\n"
     "Without --alpha/--beta/cutoffs `smooth` chooses the strength from the data (GCV), uses a\n"
-    "Huber loss against glitches and splits the track at losses over 1 s; naming a weight or\n"
+    "Huber loss against glitches and splits the track at losses over 1 s or 10 of its median\n"
+    "steps, whichever is longer; naming a weight or\n"
     "cutoff gives the paper's least squares (add --robust-loss to have both). --plot draws\n"
     "input and output with gnuplot (apt-get install gnuplot-nox). `stream` uses 6 Hz unless\n"
     "named; --automatic chooses it by GCV over the last seconds (after the first 2 s).\n";
@@ -103,7 +111,11 @@ Args Parse(int argc, char** argv) {
                                  "plot",
                                  "tolerance",
                                  "max-iterations",
-                                 "timeout"};
+                                 "timeout",
+                                 "times",
+                                 "rate",
+                                 "position-resolution",
+                                 "orientation-resolution"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
@@ -197,6 +209,30 @@ std::string Termination(const v1::CurveDiagnostics& c) {
   return absl::StrCat(name, " (", c.termination_message(), ")");
 }
 
+// Where the curve's weight came from, in words: never "as asked" for a weight no one named.
+std::string WeightSource(const v1::CurveDiagnostics& c) {
+  switch (c.weight_choice()) {
+    case v1::WEIGHT_CHOICE_AUTOMATIC:
+      if (c.search_bound() == v1::SEARCH_BOUND_HIGHEST_CUTOFF) {
+        return absl::StrFormat(
+            "automatic (GCV) at the search's highest cutoff (%.2f Hz): the data asks for no more "
+            "smoothing than that",
+            c.search_highest_cutoff_hz());
+      }
+      if (c.search_bound() == v1::SEARCH_BOUND_LOWEST_CUTOFF) {
+        return absl::StrFormat(
+            "automatic (GCV) at the search's lowest cutoff (%.3f Hz): the data asks for more "
+            "smoothing than that",
+            c.search_lowest_cutoff_hz());
+      }
+      return "automatic (GCV)";
+    case v1::WEIGHT_CHOICE_DEFAULT:
+      return "default (too few instants to choose from the data)";
+    default:
+      return "as asked";
+  }
+}
+
 void PrintSummary(const v1::TrackDiagnostics& d) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
   std::fprintf(stderr, "%s: %lld frames (%lld instants), %d input sign flips, %.1f ms\n",
@@ -214,7 +250,7 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
     }
     if (c.outliers() > c.first_outliers_size()) absl::StrAppend(&outliers, " ...");
     return absl::StrCat(
-        c.automatic() ? "automatic (GCV)" : "as asked",
+        WeightSource(c),
         c.robust_loss() == v1::ROBUST_LOSS_HUBER    ? ", Huber loss"
         : c.robust_loss() == v1::ROBUST_LOSS_CAUCHY ? ", Cauchy loss"
                                                     : ", least squares",
@@ -255,7 +291,24 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
     }
     format = *parsed;
   }
-  absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format);
+  FrameTimes times;
+  if (const auto path = Get(a, "times")) {
+    absl::StatusOr<std::vector<double>> read = ReadTimesFile(*path);
+    if (!read.ok()) {
+      code = Fail(absl::StrCat("--times: ", read.status().message()));
+      return std::nullopt;
+    }
+    times.seconds = *std::move(read);
+  }
+  if (!NumberOption(a, "rate", [&](double v) { times.rate_hz = v; })) {
+    code = 2;
+    return std::nullopt;
+  }
+  if (Get(a, "rate") && !(times.rate_hz > 0 && std::isfinite(times.rate_hz))) {
+    code = Fail("--rate: must be a finite rate > 0 in Hz", 2);
+    return std::nullopt;
+  }
+  absl::StatusOr<TrajectoryFile> trajectory = ReadTrajectoryFile(input, format, times);
   if (!trajectory.ok()) {
     code = Fail(absl::StrCat(input, ": ", trajectory.status().message()));
     return std::nullopt;
@@ -329,18 +382,41 @@ std::optional<Connection> Connect(const Args& a) {
   return c;
 }
 
-// Writes the file with the smoothed columns to -o (or stdout); exit code.
+// Writes the file with the smoothed columns to -o (or stdout); exit code. The file appears
+// whole or not at all: it is written beside its name and renamed over it.
 int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<const double> position,
                 absl::Span<const double> orientation) {
   const std::string text = FormatTrajectory(trajectory, position, orientation);
-  if (const auto o = Get(a, "o")) {
-    std::ofstream file(*o, std::ios::binary);
-    file << text;
-    if (!file) return Fail(absl::StrCat("cannot write ", *o));
-  } else {
+  const std::optional<std::string> o = Get(a, "o");
+  if (!o) {
     std::fwrite(text.data(), 1, text.size(), stdout);
+    return 0;
+  }
+  const std::string partial = absl::StrCat(*o, ".partial");
+  {
+    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
+    file << text;
+    file.close();
+    if (!file) {
+      std::remove(partial.c_str());
+      return Fail(absl::StrCat("cannot write ", *o));
+    }
+  }
+  if (std::rename(partial.c_str(), o->c_str()) != 0) {
+    std::remove(partial.c_str());
+    return Fail(absl::StrCat("cannot write ", *o, " (rename from ", partial, " failed)"));
   }
   return 0;
+}
+
+// The file's own resolution as the robust loss's floor, unless the options name one.
+void TakeResolution(const TrajectoryFile& trajectory, v1::SmoothingOptions& options) {
+  if (!options.has_position_resolution() && trajectory.position_resolution > 0) {
+    options.set_position_resolution(trajectory.position_resolution);
+  }
+  if (!options.has_orientation_resolution() && trajectory.orientation_resolution > 0) {
+    options.set_orientation_resolution(trajectory.orientation_resolution);
+  }
 }
 
 // The batch-only options of `smooth`; false (message printed) on a bad value.
@@ -356,6 +432,10 @@ bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
                                      {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
                                     [&](v1::RobustLoss l) { options.set_robust_loss(l); }) &&
          NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); }) &&
+         NumberOption(a, "position-resolution",
+                      [&](double v) { options.set_position_resolution(v); }) &&
+         NumberOption(a, "orientation-resolution",
+                      [&](double v) { options.set_orientation_resolution(v); }) &&
          NumberOption(a, "tolerance", [&](double v) { options.set_tolerance(v); }) &&
          NumberOption(a, "max-iterations", [&](double v) {
            options.set_max_iterations(static_cast<int32_t>(std::clamp(v, 0.0, 2e9)));
@@ -438,6 +518,7 @@ int SmoothCommand(const Args& a) {
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
+  TakeResolution(*trajectory, options);
 
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;

@@ -1,8 +1,10 @@
-// One reader and writer for the three formats: they differ only in separator, header, column
-// map and the unit of time, which `Layout` captures.
+// One reader and writer for the four formats: TUM, EuRoC and CSV differ only in separator,
+// header, column map and the unit of time; KITTI holds a rotation matrix and no time.
 #include "client/trajectory_file.h"
 
 #include <charconv>
+#include <cmath>
+#include <limits>
 #include <cstdint>
 #include <fstream>
 #include <sstream>
@@ -12,13 +14,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "client/kitti_pose.h"
 #include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
 
 std::vector<std::string> SplitFields(absl::string_view line, FileFormat format) {
-  if (format == FileFormat::kTum) {
+  if (format == FileFormat::kTum || format == FileFormat::kKitti) {
     return absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
   }
   return absl::StrSplit(line, ',');
@@ -31,6 +34,23 @@ bool ParseNumber(absl::string_view field, T& out) {
   const char* e = b + field.size();
   const auto r = std::from_chars(b, e, out);
   return r.ec == std::errc() && r.ptr == e && !field.empty();
+}
+
+// The step of the last printed digit of a decimal number: 10^(exponent - decimals), e.g.
+// 1e-6 for "0.123456" and "1.5e-3" -> 1e-4. Needs a text that parsed as a number.
+double PrintedStep(absl::string_view field) {
+  field = absl::StripAsciiWhitespace(field);
+  const size_t e = field.find_first_of("eE");
+  const absl::string_view mantissa = field.substr(0, e);
+  int exponent = 0;
+  if (e != absl::string_view::npos) {
+    absl::string_view rest = field.substr(e + 1);
+    if (!rest.empty() && rest[0] == '+') rest.remove_prefix(1);
+    std::from_chars(rest.data(), rest.data() + rest.size(), exponent);
+  }
+  const size_t dot = mantissa.find('.');
+  const int decimals = dot == absl::string_view::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
+  return std::pow(10.0, exponent - decimals);
 }
 
 void AppendShortest(std::string& out, double v) {
@@ -66,7 +86,10 @@ FileFormat Detect(absl::string_view text) {
     if (line.empty()) continue;
     if (absl::StrContains(line, "p_RS_R_x")) return FileFormat::kEuroc;
     if (line[0] == '#') continue;
-    return absl::StrContains(line, ",") ? FileFormat::kCsv : FileFormat::kTum;
+    if (absl::StrContains(line, ",")) return FileFormat::kCsv;
+    const std::vector<absl::string_view> fields =
+        absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
+    return fields.size() == kKittiFields ? FileFormat::kKitti : FileFormat::kTum;
   }
   return FileFormat::kTum;
 }
@@ -81,8 +104,9 @@ absl::StatusOr<FileFormat> FormatFromName(absl::string_view name) {
   if (name == "tum") return FileFormat::kTum;
   if (name == "euroc") return FileFormat::kEuroc;
   if (name == "csv") return FileFormat::kCsv;
+  if (name == "kitti") return FileFormat::kKitti;
   return absl::InvalidArgumentError(
-      absl::StrCat("unknown format '", name, "' (use tum, euroc or csv)"));
+      absl::StrCat("unknown format '", name, "' (use tum, euroc, csv or kitti)"));
 }
 
 namespace {
@@ -150,9 +174,10 @@ absl::Status ReadTime(const std::string& text, int line_number, TrajectoryFile& 
 
 // `count` numbers from the line's `columns` (none when columns[0] < 0) appended to `to`; an
 // error names the column by `names`.
+// The finest printed step of each column so far is kept in `step` (count entries).
 absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number,
                          const int* columns, int count, const char* const* names,
-                         std::vector<double>& to) {
+                         std::vector<double>& to, double* step) {
   if (columns[0] < 0) return absl::OkStatus();
   for (int c = 0; c < count; ++c) {
     double v;
@@ -161,40 +186,120 @@ absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number
                                                  "' is not a number"));
     }
     to.push_back(v);
+    step[c] = std::min(step[c], PrintedStep(fields[columns[c]]));
   }
   return absl::OkStatus();
 }
 
+// A curve's resolution from its columns' finest steps (see TrajectoryFile).
+double CurveResolution(const double* step, int count, double scale) {
+  double coarsest = 0;
+  for (int c = 0; c < count; ++c) coarsest = std::max(coarsest, step[c]);
+  return std::isfinite(coarsest) ? scale * coarsest : 0;
+}
+
+// What a parse carries from line to line.
+struct ParseState {
+  size_t width = 0;                // fields every data line must have
+  int64_t first_ns = 0;            // EuRoC's first stamp
+  double position_step[3];         // finest printed step per position column
+  double orientation_step[9];      // per quaternion column, or per KITTI rotation entry
+  ParseState() {
+    std::fill_n(position_step, 3, std::numeric_limits<double>::infinity());
+    std::fill_n(orientation_step, 9, std::numeric_limits<double>::infinity());
+  }
+};
+
+// A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
+absl::Status ReadKittiPose(const std::vector<std::string>& fields, int line_number,
+                           TrajectoryFile& f, ParseState& state) {
+  static const char* const kNames[] = {"r11", "r12", "r13", "tx",  "r21", "r22",
+                                       "r23", "ty",  "r31", "r32", "r33", "tz"};
+  double v[kKittiFields];
+  for (int c = 0; c < kKittiFields; ++c) {
+    if (!ParseNumber(fields[c], v[c])) {
+      return LineError(line_number,
+                       absl::StrCat("column ", kNames[c], ": '", fields[c], "' is not a number"));
+    }
+  }
+  double r[9];
+  for (int c = 0; c < 9; ++c) {
+    r[c] = v[kKittiRotationFields[c]];
+    state.orientation_step[c] =
+        std::min(state.orientation_step[c], PrintedStep(fields[kKittiRotationFields[c]]));
+  }
+  for (int c = 0; c < 3; ++c) {
+    f.position.push_back(v[kKittiTranslationFields[c]]);
+    state.position_step[c] =
+        std::min(state.position_step[c], PrintedStep(fields[kKittiTranslationFields[c]]));
+  }
+  double q[4];
+  if (absl::Status s = QuaternionFromRotationMatrix(r, q); !s.ok()) {
+    return LineError(line_number, std::string(s.message()));
+  }
+  f.orientation.insert(f.orientation.end(), q, q + 4);
+  return absl::OkStatus();
+}
+
 // One data line into the columns of `f`.
-absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, size_t width,
-                          TrajectoryFile& f, int64_t& first_ns) {
+absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, TrajectoryFile& f,
+                          ParseState& state) {
   static const char* const kTumPosition[] = {"tx", "ty", "tz"};
   static const char* const kPosition[] = {"x", "y", "z"};
   static const char* const kOrientation[] = {"qw", "qx", "qy", "qz"};
-  if (line.fields.size() != width) {
-    return LineError(line_number,
-                     absl::StrCat("expected ", width, " columns, found ", line.fields.size()));
+  if (line.fields.size() != state.width) {
+    return LineError(line_number, absl::StrCat("expected ", state.width, " columns, found ",
+                                               line.fields.size()));
   }
-  RETURN_IF_ERROR(ReadTime(line.fields[f.time_column], line_number, f, first_ns));
-  const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
-  RETURN_IF_ERROR(
-      ReadColumns(line.fields, line_number, f.position_columns, 3, position_names, f.position));
-  RETURN_IF_ERROR(
-      ReadColumns(line.fields, line_number, f.orientation_columns, 4, kOrientation, f.orientation));
   line.data = true;
+  if (f.format == FileFormat::kKitti) return ReadKittiPose(line.fields, line_number, f, state);
+  RETURN_IF_ERROR(ReadTime(line.fields[f.time_column], line_number, f, state.first_ns));
+  const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
+  RETURN_IF_ERROR(ReadColumns(line.fields, line_number, f.position_columns, 3, position_names,
+                              f.position, state.position_step));
+  return ReadColumns(line.fields, line_number, f.orientation_columns, 4, kOrientation,
+                     f.orientation, state.orientation_step);
+}
+
+// KITTI's times: one per pose line from the times file, or from the rate.
+absl::Status AssignKittiTimes(const FrameTimes& times, TrajectoryFile& f) {
+  const size_t frames = f.position.size() / 3;
+  if (!times.seconds.empty()) {
+    if (times.seconds.size() != frames) {
+      return absl::InvalidArgumentError(absl::StrCat("the times file has ", times.seconds.size(),
+                                                     " times for ", frames, " poses"));
+    }
+    f.time = times.seconds;
+    return absl::OkStatus();
+  }
+  if (!(times.rate_hz > 0) || !std::isfinite(times.rate_hz)) {
+    return absl::InvalidArgumentError(
+        "KITTI poses carry no times: give a times file (--times FILE) or a rate (--rate HZ)");
+  }
+  f.time.resize(frames);
+  for (size_t k = 0; k < frames; ++k) f.time[k] = static_cast<double>(k) / times.rate_hz;
   return absl::OkStatus();
+}
+
+bool Whitespace(FileFormat format) {
+  return format == FileFormat::kTum || format == FileFormat::kKitti;
 }
 
 }  // namespace
 
 absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
-                                               std::optional<FileFormat> format) {
+                                               std::optional<FileFormat> format,
+                                               const FrameTimes& times) {
   TrajectoryFile f;
   f.format = format ? *format : Detect(text);
-  if (f.format == FileFormat::kTum) SetTumColumns(f);
-  bool header_seen = f.format == FileFormat::kTum;
-  size_t width = f.format == FileFormat::kTum ? 8 : 0;
-  int64_t first_ns = 0;
+  ParseState state;
+  if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
+  if (f.format == FileFormat::kKitti) state.width = kKittiFields;
+  if (f.format != FileFormat::kKitti && (!times.seconds.empty() || times.rate_hz != 0)) {
+    return absl::InvalidArgumentError(
+        "times from a file or a rate are for KITTI poses; this file has its own timestamps");
+  }
+  bool header_seen = Whitespace(f.format);
   int line_number = 0;
   std::vector<absl::string_view> raw = absl::StrSplit(text, '\n');
   if (!raw.empty() && raw.back().empty()) raw.pop_back();  // the final newline
@@ -204,31 +309,38 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
     line.text = std::string(line_text);
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
     if (!header_seen && !stripped.empty()) {
-      RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, width));
+      RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, state.width));
       header_seen = true;
     } else if (!stripped.empty() && stripped[0] != '#') {
-      line.fields = SplitFields(f.format == FileFormat::kTum ? stripped : line_text, f.format);
-      RETURN_IF_ERROR(ReadDataLine(line, line_number, width, f, first_ns));
+      line.fields = SplitFields(Whitespace(f.format) ? stripped : line_text, f.format);
+      RETURN_IF_ERROR(ReadDataLine(line, line_number, f, state));
     }
     f.lines.push_back(std::move(line));
   }
   if (!header_seen) return absl::InvalidArgumentError("no header line");
+  if (f.format == FileFormat::kKitti) RETURN_IF_ERROR(AssignKittiTimes(times, f));
+  f.position_resolution = CurveResolution(state.position_step, 3, 1.0);
+  // A quaternion component's step q resolves 2q rad; a rotation matrix entry's step q, q rad.
+  f.orientation_resolution = f.format == FileFormat::kKitti
+                                 ? CurveResolution(state.orientation_step, 9, 1.0)
+                                 : CurveResolution(state.orientation_step, 4, 2.0);
   return f;
 }
 
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
-                                                  std::optional<FileFormat> format) {
+                                                  std::optional<FileFormat> format,
+                                                  const FrameTimes& times) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
   std::ostringstream ss;
   ss << in.rdbuf();
-  return ParseTrajectory(ss.str(), format);
+  return ParseTrajectory(ss.str(), format, times);
 }
 
 std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
                              absl::Span<const double> orientation) {
   std::string out;
-  const absl::string_view separator = f.format == FileFormat::kTum ? " " : ",";
+  const absl::string_view separator = Whitespace(f.format) ? " " : ",";
   size_t frame = 0;
   std::vector<std::string> fields;
   for (const TrajectoryFile::Line& line : f.lines) {
@@ -242,11 +354,22 @@ std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       AppendShortest(s, v);
       fields[column] = std::move(s);
     };
-    if (f.position_columns[0] >= 0 && !position.empty()) {
-      for (int c = 0; c < 3; ++c) put(f.position_columns[c], position[3 * frame + c]);
-    }
-    if (f.orientation_columns[0] >= 0 && !orientation.empty()) {
-      for (int c = 0; c < 4; ++c) put(f.orientation_columns[c], orientation[4 * frame + c]);
+    if (f.format == FileFormat::kKitti) {
+      if (!position.empty()) {
+        for (int c = 0; c < 3; ++c) put(kKittiTranslationFields[c], position[3 * frame + c]);
+      }
+      if (!orientation.empty()) {
+        double r[9];
+        RotationMatrixFromQuaternion(&orientation[4 * frame], r);
+        for (int c = 0; c < 9; ++c) put(kKittiRotationFields[c], r[c]);
+      }
+    } else {
+      if (f.position_columns[0] >= 0 && !position.empty()) {
+        for (int c = 0; c < 3; ++c) put(f.position_columns[c], position[3 * frame + c]);
+      }
+      if (f.orientation_columns[0] >= 0 && !orientation.empty()) {
+        for (int c = 0; c < 4; ++c) put(f.orientation_columns[c], orientation[4 * frame + c]);
+      }
     }
     absl::StrAppend(&out, absl::StrJoin(fields, separator), "\n");
     ++frame;

@@ -1,5 +1,5 @@
-// Tracker files as the CLI reads and writes them: TUM, EuRoC ground-truth CSV and plain CSV
-// with a header, parsed into packed columns and written back with everything else untouched.
+// Tracker files as the CLI reads and writes them: TUM, EuRoC ground-truth CSV, plain CSV
+// with a header and KITTI poses, parsed into packed columns and written back with everything else untouched.
 #ifndef POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
 #define POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
 
@@ -10,6 +10,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
+#include "client/kitti_pose.h"
 
 namespace posefair {
 
@@ -22,9 +23,13 @@ enum class FileFormat {
   // A header line naming the columns: `time` (or `t`, `timestamp`) in seconds, and `x,y,z`
   // and/or `qw,qx,qy,qz`; any other columns are kept.
   kCsv,
+  // KITTI odometry poses: `r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz`, spaces, no
+  // timestamps (times from FrameTimes); rotations are read as their nearest unit quaternion
+  // and written back as orthonormal matrices.
+  kKitti,
 };
 
-// Parses "tum", "euroc" or "csv".
+// Parses "tum", "euroc", "csv" or "kitti".
 absl::StatusOr<FileFormat> FormatFromName(absl::string_view name);
 
 struct TrajectoryFile {
@@ -46,14 +51,24 @@ struct TrajectoryFile {
   std::vector<double> time;
   std::vector<double> position;     // x, y, z per frame, or empty
   std::vector<double> orientation;  // w, x, y, z per frame, or empty
+
+  // The finest step each curve's values were written with, read off the digits: the largest
+  // over a curve's columns of the smallest step any line printed in that column (a printer
+  // that drops trailing zeros prints fewer digits only where they are zero). Metres, and
+  // radians for orientations (a component's step q resolves about 2q rad). 0 without the curve.
+  double position_resolution = 0;
+  double orientation_resolution = 0;
 };
 
-// Reads `text` in `format`, or the format detected from the first lines when none is given.
-// Errors are InvalidArgument naming the line number and the column.
+// Reads `text` in `format`, or the format detected from the first lines when none is given
+// (12 numbers on a line: KITTI). `times` gives KITTI poses their times and must be empty for
+// the other formats. Errors are InvalidArgument naming the line number and the column.
 absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
-                                               std::optional<FileFormat> format = std::nullopt);
+                                               std::optional<FileFormat> format = std::nullopt,
+                                               const FrameTimes& times = {});
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
-                                                  std::optional<FileFormat> format = std::nullopt);
+                                                  std::optional<FileFormat> format = std::nullopt,
+                                                  const FrameTimes& times = {});
 
 // The file again with its pose columns replaced by `position` and `orientation` (sized like the
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the

@@ -186,16 +186,19 @@ absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number
                                                  "' is not a number"));
     }
     to.push_back(v);
-    step[c] = std::min(step[c], PrintedStep(fields[columns[c]]));
+    if (v != 0) step[c] = std::min(step[c], PrintedStep(fields[columns[c]]));
   }
   return absl::OkStatus();
 }
 
-// A curve's resolution from its columns' finest steps (see TrajectoryFile).
+// A curve's resolution from its columns' finest steps (see TrajectoryFile); a column that only
+// printed zeros says nothing of its digits and is left out.
 double CurveResolution(const double* step, int count, double scale) {
   double coarsest = 0;
-  for (int c = 0; c < count; ++c) coarsest = std::max(coarsest, step[c]);
-  return std::isfinite(coarsest) ? scale * coarsest : 0;
+  for (int c = 0; c < count; ++c) {
+    if (std::isfinite(step[c])) coarsest = std::max(coarsest, step[c]);
+  }
+  return scale * coarsest;
 }
 
 // What a parse carries from line to line.
@@ -225,13 +228,18 @@ absl::Status ReadKittiPose(const std::vector<std::string>& fields, int line_numb
   double r[9];
   for (int c = 0; c < 9; ++c) {
     r[c] = v[kKittiRotationFields[c]];
-    state.orientation_step[c] =
-        std::min(state.orientation_step[c], PrintedStep(fields[kKittiRotationFields[c]]));
+    if (r[c] != 0) {
+      state.orientation_step[c] =
+          std::min(state.orientation_step[c], PrintedStep(fields[kKittiRotationFields[c]]));
+    }
   }
   for (int c = 0; c < 3; ++c) {
-    f.position.push_back(v[kKittiTranslationFields[c]]);
-    state.position_step[c] =
-        std::min(state.position_step[c], PrintedStep(fields[kKittiTranslationFields[c]]));
+    const double t = v[kKittiTranslationFields[c]];
+    f.position.push_back(t);
+    if (t != 0) {
+      state.position_step[c] =
+          std::min(state.position_step[c], PrintedStep(fields[kKittiTranslationFields[c]]));
+    }
   }
   double q[4];
   if (absl::Status s = QuaternionFromRotationMatrix(r, q); !s.ok()) {

@@ -53,9 +53,10 @@ struct TrajectoryFile {
   std::vector<double> orientation;  // w, x, y, z per frame, or empty
 
   // The finest step each curve's values were written with, read off the digits: the largest
-  // over a curve's columns of the smallest step any line printed in that column (a printer
-  // that drops trailing zeros prints fewer digits only where they are zero). Metres, and
-  // radians for orientations (a component's step q resolves about 2q rad). 0 without the curve.
+  // over a curve's columns of the smallest step any line printed in that column, values of 0
+  // left out (a printer that drops trailing zeros prints fewer digits only where they are
+  // zero; "0" tells nothing). Metres, and radians for orientations (a quaternion component's
+  // step q resolves about 2q rad, a matrix entry's q rad). 0: unknown, or no such curve.
   double position_resolution = 0;
   double orientation_resolution = 0;
 };

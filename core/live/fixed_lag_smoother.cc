@@ -239,16 +239,11 @@ std::vector<double> StartValues(const Problem& problem, int dim, bool seen,
 }
 
 // The window starts warm, its gradient already near zero when the data are clean (an
-// animation curve, a rig at rest): relative to that no tolerance can be met. The gradient's
-// rounding floor scales with beta / h^4 (measured: 1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz,
-// 1e-15 at 33 Hz); stop there, with a margin of ~6 over the largest seen.
+// animation curve, a rig at rest): relative to that no tolerance can be met, so it stops at
+// the gradient's rounding floor.
 SolverControl WarmControl(const SolverControl& control, const Timeline& tl, double beta) {
   SolverControl warm = control;
-  const double h = tl.MedianStep();
-  if (h > 0) {
-    warm.gradient_floor = 64 * std::numeric_limits<double>::epsilon() *
-                          std::sqrt(static_cast<double>(tl.size())) * (1 + beta / (h * h * h * h));
-  }
+  warm.gradient_floor = GradientRoundingFloor(tl.size(), tl.MedianStep(), beta);
   return warm;
 }
 

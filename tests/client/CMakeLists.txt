@@ -10,8 +10,14 @@ target_link_libraries(client_test PRIVATE posefair_client posefair_service posef
 gtest_discover_tests(client_test)
 
 add_executable(trajectory_file_test trajectory_file_test.cc)
-target_link_libraries(trajectory_file_test PRIVATE posefair_formats GTest::gtest_main GTest::gmock)
+target_link_libraries(trajectory_file_test PRIVATE posefair_formats posefair_test_support
+                      GTest::gtest_main GTest::gmock)
 gtest_discover_tests(trajectory_file_test)
+
+add_executable(kitti_pose_test kitti_pose_test.cc)
+target_link_libraries(kitti_pose_test PRIVATE posefair_formats posefair_test_support
+                      GTest::gtest_main GTest::gmock)
+gtest_discover_tests(kitti_pose_test)
 
 add_executable(load_balancing_test load_balancing_test.cc)
 target_link_libraries(load_balancing_test PRIVATE posefair_client posefair_proto_support

@@ -9,9 +9,13 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <random>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
@@ -20,6 +24,7 @@ namespace posefair::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 struct CliRun {
   int exit_code;
@@ -335,6 +340,132 @@ TEST(CliTest, BadOptionsExitWithUsage) {
   EXPECT_EQ(Posefair("smooth " + in + " --frobnicate 1").exit_code, 2);
   EXPECT_EQ(Posefair("explode").exit_code, 2);
   EXPECT_EQ(Posefair("health").exit_code, 2);
+}
+
+// Writes `n` TUM lines of the test motion at steps `step` (one per line, %.*f with `decimals`),
+// with seeded noise of `noise_m` per position axis.
+std::string TumFile(const std::string& name, int n, const std::vector<double>& times,
+                    int decimals, double noise_m, double start = 0) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, noise_m);
+  std::string text;
+  for (int k = 0; k < n; ++k) {
+    const double t = times[k] - start;
+    const double half = 0.15 * std::sin(0.05 * t);
+    absl::StrAppend(&text, absl::StrFormat("%.6f %.*f %.*f %.*f %.*f %.*f %.*f %.*f\n",
+                                           times[k], decimals, 3 * std::sin(0.02 * t) + noise(rng),
+                                           decimals, 2 * std::cos(0.013 * t) + noise(rng),
+                                           decimals, 0.5 * std::sin(0.04 * t) + noise(rng),
+                                           decimals, 0.0, decimals, 0.0, decimals,
+                                           std::sin(half), decimals, std::cos(half)));
+  }
+  return Write(name, text);
+}
+
+// Low-rate tracks and irregular keyframes: smoothed whole, the choice named as automatic.
+TEST(CliTest, LowRateAndIrregularTracksAreSmoothedWhole) {
+  std::vector<double> gps, keys{0};
+  for (int k = 0; k < 600; ++k) gps.push_back(1.7e9 + 1.4 * k);  // 0.7 Hz
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> step(0.5, 3);
+  for (int k = 1; k < 32; ++k) keys.push_back(keys.back() + step(rng));
+  for (const auto& [name, times, start] :
+       {std::tuple{"gps.txt", gps, 1.7e9}, std::tuple{"keys.txt", keys, 0.0}}) {
+    const std::string in = TumFile(name, static_cast<int>(times.size()), times, 4, 0.05, start);
+    const std::string out = Scratch(std::string("smoothed_") + name);
+    const CliRun r = Posefair("smooth " + in + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.err, Not(HasSubstr("split at tracking losses"))) << r.err;
+    EXPECT_THAT(r.err, Not(HasSubstr("as asked"))) << r.err;
+    EXPECT_THAT(r.err, HasSubstr("position:    cutoff")) << r.err;
+    EXPECT_THAT(r.err, HasSubstr("automatic (GCV)")) << r.err;
+    EXPECT_THAT(r.err, Not(HasSubstr("correction rms 0.000 mm"))) << r.err;
+    ExpectSameFramesAndTimestamps(in, out);
+  }
+}
+
+// The summary says where each weight came from: named, default for too few instants, or an
+// automatic choice at the end of the search (and which end).
+TEST(CliTest, TheSummaryNamesHowEachWeightWasChosen) {
+  // A clean capture of a motion whose acceleration wanders at every frame (a drone's): only
+  // interpolation explains it, so GCV runs to the top of its range.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> jerk(0, 0.3);
+  std::string text;
+  double a = 0, v = 0, p = 0;
+  std::vector<double> times;
+  for (int k = 0; k < 2000; ++k) {
+    times.push_back(k * 0.005);
+    absl::StrAppend(&text, absl::StrFormat("%.3f %.6f %.6f 1.0 0 0 0 1\n", k * 0.005, p, -p));
+    a += jerk(rng);
+    v += a * 0.005;
+    p += v * 0.005;
+  }
+  const std::string clean = Write("clean.txt", text);
+  const std::string report = Scratch("bound.json");
+  CliRun r = Posefair("smooth " + clean + " -o " + Scratch("c.txt") + " --report " + report);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("at the search's highest cutoff (90.00 Hz)")) << r.err;
+  EXPECT_THAT(ReadAll(report), HasSubstr("\"searchBound\": \"SEARCH_BOUND_HIGHEST_CUTOFF\""))
+      << ReadAll(report);
+  EXPECT_THAT(ReadAll(report), HasSubstr("\"weightChoice\": \"WEIGHT_CHOICE_AUTOMATIC\""));
+  r = Posefair("smooth " + TumFile("five.txt", 5, times, 4, 0.01) + " -o " + Scratch("f.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("default (too few instants"));
+  r = Posefair("smooth " + clean + " -o " + Scratch("n.txt") + " --position-cutoff 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("cutoff 5.00 Hz as asked"));
+}
+
+// A clean 200 Hz capture printed with 6 decimals: next to no outliers.
+TEST(CliTest, ACleanFilePrintedWithSixDecimalsHasNextToNoOutliers) {
+  std::vector<double> times;
+  for (int k = 0; k < 16702; ++k) times.push_back(1403715273.262143 + k * 0.005);
+  const std::string in = TumFile("clean200.txt", 16702, times, 6, 0, times[0]);
+  const std::string report = Scratch("clean.json");
+  const CliRun r = Posefair("smooth " + in + " -o " + Scratch("c200.txt") + " --report " + report);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string json = ReadAll(report);
+  int64_t outliers = 0;
+  for (size_t at = json.find("\"outliers\": \""); at != std::string::npos;
+       at = json.find("\"outliers\": \"", at + 1)) {
+    outliers += std::stoll(json.substr(at + 13));
+  }
+  EXPECT_LE(outliers, 0.01 * 16702) << r.err;
+}
+
+// KITTI poses with their times: every line back, and no smoothing returns the input.
+TEST(CliTest, KittiPosesRoundTrip) {
+  std::string poses, times;
+  for (int k = 0; k < 200; ++k) {
+    const double yaw = 0.01 * k, c = std::cos(yaw), s = std::sin(yaw);
+    absl::StrAppend(&poses, absl::StrFormat("%.17g %.17g 0 %.17g %.17g %.17g 0 %.17g 0 0 1 %.17g\n",
+                                            c, -s, 0.8 * k, s, c, 0.02 * k, 0.001 * k));
+    absl::StrAppend(&times, absl::StrFormat("%e\n", 0.1 * k));
+  }
+  const std::string in = Write("poses.txt", poses), t = Write("times.txt", times);
+  const std::string out = Scratch("kitti_out.txt");
+  CliRun r = Posefair("smooth " + in + " --times " + t + " -o " + out + " --alpha 0 --beta 0");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> a = Lines(in), b = Lines(out);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    std::istringstream x(a[i]), y(b[i]);
+    for (int f = 0; f < 12; ++f) {
+      double u, v;
+      x >> u;
+      y >> v;
+      EXPECT_NEAR(u, v, 1e-9) << "line " << i + 1 << " field " << f;
+    }
+  }
+  r = Posefair("smooth " + in + " --rate 10 -o " + Scratch("kitti_rate.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Lines(Scratch("kitti_rate.txt")).size(), a.size());
+  r = Posefair("smooth " + in + " -o " + Scratch("kitti_none.txt"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("--times FILE"));
+  EXPECT_FALSE(std::ifstream(Scratch("kitti_none.txt")).good());
+  EXPECT_EQ(Posefair("smooth " + in + " --rate -3").exit_code, 2);
 }
 
 }  // namespace

@@ -1,9 +1,10 @@
-// The three file formats: detection, columns, nanosecond times, errors with line numbers, and
+// The four file formats: detection, columns, nanosecond times, errors with line numbers, and
 // writing back with timestamps, comments and other columns untouched.
 #include "client/trajectory_file.h"
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/support/status_matchers.h"
 
 namespace posefair {
 namespace {
@@ -103,6 +104,89 @@ TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {
   EXPECT_THAT(
       std::string(ParseTrajectory(std::string(kEuroc) + "12.5,0,0,0,1,0,0,0,0\n").status().message()),
       HasSubstr("line 5: column timestamp"));
+}
+
+// Two KITTI poses: a turn about z and a translation, printed as KITTI does (%e, 6 digits).
+constexpr char kKitti[] =
+    "1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
+    "0.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 0.000000e+00\n"
+    "9.998477e-01 -1.745241e-02 0.000000e+00 1.500000e-01 1.745241e-02 9.998477e-01 "
+    "0.000000e+00 -2.000000e-02 0.000000e+00 0.000000e+00 1.000000e+00 8.000000e-01\n";
+
+TEST(TrajectoryFileTest, KittiPosesWithTheirTimes) {
+  EXPECT_EQ(ParseTrajectory(kKitti, std::nullopt, FrameTimes{{}, 10})->format, FileFormat::kKitti);
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(kKitti, FileFormat::kKitti, {{0.5, 0.6}, 0});
+  ASSERT_THAT(f, IsOk());
+  EXPECT_EQ(f->time, (std::vector<double>{0.5, 0.6}));
+  EXPECT_EQ(f->position, (std::vector<double>{0, 0, 0, 0.15, -0.02, 0.8}));
+  ASSERT_EQ(f->orientation.size(), 8u);
+  EXPECT_NEAR(2 * std::atan2(f->orientation[7], f->orientation[4]), 1.0 * M_PI / 180, 1e-6);
+  const absl::StatusOr<TrajectoryFile> at_rate = ParseTrajectory(kKitti, std::nullopt, {{}, 10});
+  ASSERT_THAT(at_rate, IsOk());
+  EXPECT_EQ(at_rate->time, (std::vector<double>{0, 0.1}));
+  // %e with 6 digits: a step relative to each value; zeros say nothing. tz's 8e-01 and r33's
+  // 1e+00 are the coarsest columns.
+  EXPECT_DOUBLE_EQ(f->position_resolution, 1e-7);
+  EXPECT_DOUBLE_EQ(f->orientation_resolution, 1e-6);
+}
+
+TEST(TrajectoryFileTest, KittiWritesOrthonormalMatricesAndKeepsEveryLine) {
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(kKitti, std::nullopt, {{}, 10});
+  ASSERT_THAT(f, IsOk());
+  const std::string out = FormatTrajectory(*f, f->position, f->orientation);
+  absl::StatusOr<TrajectoryFile> back = ParseTrajectory(out, std::nullopt, {{}, 10});
+  ASSERT_THAT(back, IsOk());
+  ASSERT_EQ(back->lines.size(), f->lines.size());
+  for (size_t i = 0; i < f->position.size(); ++i) EXPECT_EQ(back->position[i], f->position[i]);
+  for (const TrajectoryFile::Line& line : back->lines) {
+    double r[9];
+    for (int c = 0; c < 9; ++c) r[c] = std::stod(line.fields[kKittiRotationFields[c]]);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        double dot = 0;
+        for (int k = 0; k < 3; ++k) dot += r[3 * i + k] * r[3 * j + k];
+        EXPECT_NEAR(dot, i == j ? 1 : 0, 1e-12) << line.text;
+      }
+    }
+  }
+}
+
+TEST(TrajectoryFileTest, KittiErrorsNameTheLine) {
+  EXPECT_THAT(ParseTrajectory(kKitti, FileFormat::kKitti),
+              StatusIs(absl::StatusCode::kInvalidArgument, "--times FILE"));
+  EXPECT_THAT(ParseTrajectory(kKitti, FileFormat::kKitti, {{0.1, 0.2, 0.3}, 0}),
+              StatusIs(absl::StatusCode::kInvalidArgument, "3 times for 2 poses"));
+  EXPECT_THAT(ParseTrajectory(kTum, std::nullopt, {{}, 10}),
+              StatusIs(absl::StatusCode::kInvalidArgument, "for KITTI poses"));
+  std::string scaled = kKitti;
+  scaled.replace(scaled.find("9.998477e-01"), 12, "1.998477e+00");
+  EXPECT_THAT(ParseTrajectory(scaled, std::nullopt, {{}, 10}),
+              StatusIs(absl::StatusCode::kInvalidArgument, "line 2: the rotation is not orthonormal"));
+  std::string short_line = kKitti;
+  short_line.replace(short_line.find(" 8.000000e-01"), 13, "");
+  EXPECT_THAT(ParseTrajectory(short_line, FileFormat::kKitti, {{}, 10}),
+              StatusIs(absl::StatusCode::kInvalidArgument, "line 2: expected 12 columns, found 11"));
+  std::string word = kKitti;
+  word.replace(word.find("1.500000e-01"), 12, "x");
+  EXPECT_THAT(ParseTrajectory(word, FileFormat::kKitti, {{}, 10}),
+              StatusIs(absl::StatusCode::kInvalidArgument, "line 2: column tx: 'x'"));
+}
+
+TEST(TrajectoryFileTest, ResolutionIsTheFinestStepEachColumnPrinted) {
+  // TUM's 4 decimals: 1e-4 m, and 2e-4 rad for the quaternion's 1e-4.
+  absl::StatusOr<TrajectoryFile> tum = ParseTrajectory(kTum);
+  ASSERT_THAT(tum, IsOk());
+  EXPECT_DOUBLE_EQ(tum->position_resolution, 1e-4);
+  EXPECT_DOUBLE_EQ(tum->orientation_resolution, 2e-4);
+  // EuRoC's 6 decimals; trailing zeros dropped on one line do not coarsen a column.
+  absl::StatusOr<TrajectoryFile> euroc = ParseTrajectory(kEuroc);
+  ASSERT_THAT(euroc, IsOk());
+  EXPECT_DOUBLE_EQ(euroc->position_resolution, 1e-6);
+  // The CSV's "1" does not hide the 1e-7 of "0.9999875"; qy and qz print only zeros.
+  absl::StatusOr<TrajectoryFile> csv = ParseTrajectory(kCsv);
+  ASSERT_THAT(csv, IsOk());
+  EXPECT_EQ(csv->position_resolution, 0);  // no position columns
+  EXPECT_DOUBLE_EQ(csv->orientation_resolution, 2 * 1e-3);  // qx's finest is 0.005: 1e-3
 }
 
 }  // namespace

@@ -5,6 +5,7 @@ set(POSEFAIR_CORE_TESTS
   numerics/quaternion_test
   batch/adaptive_fairing_test
   batch/cross_validation_test
+  batch/default_mode_test
   batch/extreme_values_test
   batch/gaps_test
   batch/orientation_fairing_test

@@ -4,7 +4,9 @@
 #define POSEFAIR_CORE_BATCH_INTERNAL_SOLVER_REPORT_H_
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
+#include <limits>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -28,11 +30,22 @@ struct SolverControl {
   // rounds of adaptive_fairing.h) begins with a gradient already near zero, relative to which
   // the tolerance would ask for more than double precision holds.
   double gradient_scale = 0;
-  // Also stop (converged) once |grad| <= this: the rounding floor of the gradient, for a warm
-  // start whose gradient at the start is already near it (the fixed-lag window on clean data),
-  // where no relative rule can be met. Default 0: off.
+  // Also stop (converged) once |grad| <= this: the rounding floor of the gradient
+  // (GradientRoundingFloor), for a start whose gradient is already near it (clean data, a
+  // warm fixed-lag window), where no relative rule can be met. Default 0: off.
   double gradient_floor = 0;
 };
+
+// The rounding floor of eq. (23)'s gradient over `instants` instants at strength
+// weight / h^4 (unit frame weights): 64 eps sqrt(m) (1 + weight / h^4). Measured to scale with
+// the strength (1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz, 1e-15 at 33 Hz); 64 is a margin of
+// ~6 over the largest seen.
+inline double GradientRoundingFloor(int64_t instants, double median_step, double weight) {
+  if (!(median_step > 0)) return 0;
+  const double h4 = median_step * median_step * median_step * median_step;
+  return 64 * std::numeric_limits<double>::epsilon() * std::sqrt(static_cast<double>(instants)) *
+         (1 + weight / h4);
+}
 
 // Class invariant: converged == (termination == kConvergence) once a solver has returned it.
 struct SolverReport {
@@ -68,9 +81,16 @@ inline absl::StatusOr<bool> ShouldStop(const SolverControl& control, SolverRepor
   const double relative = scale > 0 ? report.gradient_norm / scale : 0;
   if (report.gradient_norm <= std::max(control.tolerance * scale, control.gradient_floor) ||
       report.end.objective <= control.target_objective) {
+    const bool at_floor = report.gradient_norm > control.tolerance * scale &&
+                          report.gradient_norm <= control.gradient_floor;
     Terminate(report, TerminationType::kConvergence,
-              absl::StrFormat("relative gradient %.3g <= tolerance %.3g after %d iterations",
-                              relative, control.tolerance, report.iterations));
+              at_floor ? absl::StrFormat("gradient %.3g at its rounding floor %.3g after %d "
+                                         "iterations (the data are clean to double precision)",
+                                         report.gradient_norm, control.gradient_floor,
+                                         report.iterations)
+                       : absl::StrFormat("relative gradient %.3g <= tolerance %.3g after %d "
+                                         "iterations",
+                                         relative, control.tolerance, report.iterations));
     return true;
   }
   if (report.iterations >= control.max_iterations) {

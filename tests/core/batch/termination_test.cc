@@ -47,18 +47,19 @@ TEST(TerminationTest, AnIterationCapIsMaxIterations) {
   EXPECT_THAT(s.orientation.termination_message, HasSubstr("1 iterations reached"));
 }
 
-// A tolerance below what double precision can reach is never met: the solve stops on its cap
-// (Levenberg-Marquardt accepts steps within G's rounding noise while the gradient falls, so it
-// rarely runs out of damping) and does not claim convergence.
-TEST(TerminationTest, ATolerancePastPrecisionIsNeverConvergence) {
+// A tolerance below what double precision can reach is never met as asked: the solve stops
+// at the gradient's rounding floor (solver_report.h), well before its cap, and says that the
+// floor decided.
+TEST(TerminationTest, ATolerancePastPrecisionStopsAtTheRoundingFloor) {
   SmoothingOptions o;
   o.position_cutoff_hz = o.orientation_cutoff_hz = 4;
   o.tolerance = 1e-300;
   o.max_iterations = 200;
   const TrackSummary s = SmoothNoisy(o);
-  EXPECT_NE(s.orientation.termination, TerminationType::kConvergence);
-  EXPECT_FALSE(s.orientation.converged);
-  EXPECT_LE(s.orientation.iterations, 200);
+  EXPECT_EQ(s.orientation.termination, TerminationType::kConvergence);
+  EXPECT_THAT(s.orientation.termination_message, HasSubstr("at its rounding floor"));
+  EXPECT_LT(s.orientation.iterations, 200);
+  EXPECT_GT(s.orientation.gradient_norm, 0);
 }
 
 TEST(TerminationTest, ACancelledSolveEndsCancelledAndSaysWhen) {

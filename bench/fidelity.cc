@@ -1,17 +1,18 @@
 // Scenario generation, the Butterworth baseline and the cutoff scans of the fidelity table.
 #include "bench/fidelity.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <string>
 
-#include <Eigen/Geometry>
 #include "absl/status/status.h"
-
 #include "client/trajectory_file.h"
+#include "core/batch/smoother.h"
 #include "core/numerics/cutoff.h"
 #include "core/numerics/quaternion.h"
-#include "core/batch/smoother.h"
 
 namespace posefair::fidelity {
 namespace {
@@ -33,11 +34,12 @@ void FiltFilt(double* values, int64_t stride, int64_t n, double cutoff_hz, doubl
   const double norm = 1 / (1 + std::sqrt(2.0) * k + k * k);
   const double b0 = k * k * norm, b1 = 2 * b0, b2 = b0;
   const double a1 = 2 * (k * k - 1) * norm, a2 = (1 - std::sqrt(2.0) * k + k * k) * norm;
-  const int64_t pad = std::min<int64_t>(n - 1, std::max<int64_t>(9, std::llround(1 / (cutoff_hz * h))));
+  const int64_t pad =
+      std::min<int64_t>(n - 1, std::max<int64_t>(9, std::llround(1 / (cutoff_hz * h))));
   std::vector<double> x(n + 2 * pad);
   for (int64_t i = 0; i < n; ++i) x[pad + i] = values[i * stride];
   for (int64_t i = 1; i <= pad; ++i) {
-    x[pad - i] = 2 * x[pad] - x[pad + i];                  // odd reflection
+    x[pad - i] = 2 * x[pad] - x[pad + i];  // odd reflection
     x[pad + n - 1 + i] = 2 * x[pad + n - 1] - x[pad + n - 1 - i];
   }
   auto pass = [&](std::vector<double>& v) {
@@ -71,7 +73,7 @@ double MedianStep(const std::vector<double>& t) {
 }
 
 std::vector<double> ScanCutoffs(double h, int points) {
-  const double lo = 0.2, hi = 0.9 * 0.5 / h;
+  const double lo = std::min(0.2, 0.01 / h), hi = 0.9 * 0.5 / h;
   std::vector<double> out;
   for (int i = 0; i < points; ++i) {
     out.push_back(lo * std::pow(hi / lo, points > 1 ? i / double(points - 1) : 0.0));
@@ -87,6 +89,55 @@ absl::StatusOr<Motion> LoadMotion(const std::string& path) {
   m.position = file->position;
   m.orientation = file->orientation;
   return m;
+}
+
+Motion VehicleTrack(double rate_hz, int frames, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> phase(0, 2 * kPi);
+  const double p1 = phase(rng), p2 = phase(rng), p3 = phase(rng);
+  Motion m;
+  constexpr int kSubsteps = 50;  // integration steps per frame
+  const double dt = 1 / (rate_hz * kSubsteps);
+  double x = 0, y = 0, z = 0, heading = 0, t = 0;
+  for (int k = 0; k < frames; ++k) {
+    const double pitch = 0.03 * std::sin(0.021 * t + p3);
+    m.time.push_back(t);
+    m.position.insert(m.position.end(), {x, y, z});
+    const Quat q = Quat(Eigen::AngleAxisd(heading, Vec3::UnitZ())) *
+                   Quat(Eigen::AngleAxisd(-pitch, Vec3::UnitY()));
+    m.orientation.insert(m.orientation.end(), {q.w(), q.x(), q.y(), q.z()});
+    for (int i = 0; i < kSubsteps; ++i, t += dt) {
+      const double speed = 10 + 3 * std::sin(0.05 * t + p1);
+      const double yaw_rate = 0.1 * std::sin(0.03 * t + p2) + 0.05 * std::sin(0.011 * t + 1);
+      const double slope = 0.03 * std::sin(0.021 * t + p3);
+      heading += yaw_rate * dt;
+      x += speed * std::cos(heading) * dt;
+      y += speed * std::sin(heading) * dt;
+      z += speed * slope * dt;
+    }
+  }
+  return m;
+}
+
+absl::StatusOr<Motion> ThroughKittiFile(const Motion& m, double rate_hz) {
+  std::string text;
+  for (size_t k = 0; k < m.frames(); ++k) {
+    double r[9];
+    RotationMatrixFromQuaternion(&m.orientation[4 * k], r);
+    const double* p = &m.position[3 * k];
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%.9e %.9e %.9e %.9e %.9e %.9e %.9e %.9e %.9e %.9e %.9e %.9e\n", r[0], r[1], r[2],
+                  p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2]);
+    text += line;
+  }
+  absl::StatusOr<TrajectoryFile> file = ParseTrajectory(text, FileFormat::kKitti, {{}, rate_hz});
+  if (!file.ok()) return file.status();
+  Motion out;
+  out.time = file->time;
+  out.position = file->position;
+  out.orientation = file->orientation;
+  return out;
 }
 
 const char* ScenarioName(Scenario s) {
@@ -150,9 +201,9 @@ Errors Compare(const Motion& truth, const Motion& estimate, const std::vector<ui
       const double e = estimate.position[3 * k + d] - truth.position[3 * k + d];
       p += e * e;
     }
-    const double angle =
-        Log(LoadQuat(&truth.orientation[4 * k]).conjugate() * LoadQuat(&estimate.orientation[4 * k]))
-            .norm();
+    const double angle = Log(LoadQuat(&truth.orientation[4 * k]).conjugate() *
+                             LoadQuat(&estimate.orientation[4 * k]))
+                             .norm();
     a += angle * angle;
   }
   Errors e;
@@ -180,13 +231,15 @@ absl::StatusOr<Reference> ResampleReference(const Motion& capture, const Motion&
       ref.motion.position[3 * i + d] =
           (1 - s) * capture.position[3 * j + d] + s * capture.position[3 * (j + 1) + d];
     }
-    StoreQuat(LoadQuat(&capture.orientation[4 * j]).slerp(s, LoadQuat(&capture.orientation[4 * (j + 1)])),
-              &ref.motion.orientation[4 * i]);
+    StoreQuat(
+        LoadQuat(&capture.orientation[4 * j]).slerp(s, LoadQuat(&capture.orientation[4 * (j + 1)])),
+        &ref.motion.orientation[4 * i]);
     ref.mask[i] = 1;
     covered.push_back(i);
   }
   if (covered.size() < 10) {
-    return absl::InvalidArgumentError("the capture covers fewer than 10 of the estimate's instants");
+    return absl::InvalidArgumentError(
+        "the capture covers fewer than 10 of the estimate's instants");
   }
   Eigen::Matrix3Xd from(3, covered.size()), to(3, covered.size());
   for (size_t c = 0; c < covered.size(); ++c) {
@@ -197,8 +250,8 @@ absl::StatusOr<Reference> ResampleReference(const Motion& capture, const Motion&
   const Eigen::Matrix3d rotation = fit.topLeftCorner<3, 3>();
   const Quat turn(rotation);
   for (size_t i : covered) {
-    const Vec3 p = rotation * Eigen::Map<const Vec3>(&ref.motion.position[3 * i]) +
-                   fit.topRightCorner<3, 1>();
+    const Vec3 p =
+        rotation * Eigen::Map<const Vec3>(&ref.motion.position[3 * i]) + fit.topRightCorner<3, 1>();
     std::copy_n(p.data(), 3, &ref.motion.position[3 * i]);
     StoreQuat(turn * LoadQuat(&ref.motion.orientation[4 * i]), &ref.motion.orientation[4 * i]);
   }
@@ -208,8 +261,9 @@ absl::StatusOr<Reference> ResampleReference(const Motion& capture, const Motion&
 absl::StatusOr<Motion> Smooth(const Motion& in, const SmoothingOptions& options,
                               TrackSummary* summary) {
   Motion out = in;
-  absl::StatusOr<TrackSummary> s = SmoothTrack(
-      in.view(), options, TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)});
+  absl::StatusOr<TrackSummary> s =
+      SmoothTrack(in.view(), options,
+                  TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)});
   if (!s.ok()) return s.status();
   if (summary != nullptr) *summary = *s;
   return out;
@@ -235,7 +289,7 @@ Motion Butterworth(const Motion& in, double position_cutoff_hz, double orientati
     }
   }
   for (int64_t k = 0; k < n && !observed.empty(); ++k) {  // ends: hold
-    const int64_t from = k < observed.front() ? observed.front()
+    const int64_t from = k < observed.front()  ? observed.front()
                          : k > observed.back() ? observed.back()
                                                : k;
     if (from == k) continue;
@@ -245,7 +299,8 @@ Motion Butterworth(const Motion& in, double position_cutoff_hz, double orientati
   // Continuous signs, then each component filtered, then renormalised.
   for (int64_t k = 1; k < n; ++k) {
     double dot = 0;
-    for (int d = 0; d < 4; ++d) dot += out.orientation[4 * k + d] * out.orientation[4 * (k - 1) + d];
+    for (int d = 0; d < 4; ++d)
+      dot += out.orientation[4 * k + d] * out.orientation[4 * (k - 1) + d];
     if (dot < 0) {
       for (int d = 0; d < 4; ++d) out.orientation[4 * k + d] = -out.orientation[4 * k + d];
     }

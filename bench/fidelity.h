@@ -27,6 +27,15 @@ struct Motion {
 
 absl::StatusOr<Motion> LoadMotion(const std::string& path);
 
+// A road vehicle at `rate_hz` for `frames` frames (speed 7-13 m/s, a wandering yaw rate, gentle
+// hills; heading and pitch as the orientation), seeded: the kind of track GPS receivers and
+// KITTI's odometry poses hold.
+Motion VehicleTrack(double rate_hz, int frames, unsigned seed);
+
+// `m` written as KITTI poses (%.9e, as 3x4 matrices) and read back through the CLI's KITTI
+// reader at `rate_hz`: the file format's own rounding and conversions included.
+absl::StatusOr<Motion> ThroughKittiFile(const Motion& m, double rate_hz);
+
 enum class Scenario {
   kNoise,     // Gaussian noise: 2 mm per position axis, 0.5 degrees per rotation axis
   kGlitches,  // the same, plus 1% of frames displaced by 5 cm and turned by 20 degrees
@@ -89,8 +98,8 @@ struct Row {
   Errors raw_observed;
 };
 
-// Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz to 0.9 Nyquist of
-// the median step) for the oracle and the Butterworth.
+// Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz, or 0.02 Nyquist
+// when lower, to 0.9 Nyquist of the median step) for the oracle and the Butterworth.
 std::vector<double> ScanCutoffs(double median_step, int points);
 double MedianStep(const std::vector<double>& t);
 

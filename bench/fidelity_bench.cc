@@ -86,21 +86,23 @@ int PrintAgainstCapture(const std::string& path) {
     // The oracle of the capture: the best of the same scan, scored against the capture.
     posefair::fidelity::Errors best{1e300, 1e300};
     double best_hz[2] = {0, 0};
-    for (double c : posefair::fidelity::ScanCutoffs(posefair::fidelity::MedianStep(noisy.time), 40)) {
+    for (double c :
+         posefair::fidelity::ScanCutoffs(posefair::fidelity::MedianStep(noisy.time), 40)) {
       posefair::SmoothingOptions o;
       o.position_cutoff_hz = o.orientation_cutoff_hz = c;
       const posefair::fidelity::Errors e = score(o);
       if (e.position_mm < best.position_mm) best.position_mm = e.position_mm, best_hz[0] = c;
       if (e.angle_deg < best.angle_deg) best.angle_deg = e.angle_deg, best_hz[1] = c;
     }
-    std::printf("  %-20s default %.3f / %.3f (%.2f / %.2f Hz); the file's oracle cutoff %.3f / "
-                "%.3f (%.2f / %.2f Hz); its Butterworth %.3f / %.3f; the capture's oracle %.3f / "
-                "%.3f (%.2f / %.2f Hz)\n",
-                posefair::fidelity::ScenarioName(s), automatic.position_mm, automatic.angle_deg,
-                r->automatic_position_hz, r->automatic_orientation_hz, at_file_oracle.position_mm,
-                at_file_oracle.angle_deg, r->oracle_position_hz, r->oracle_orientation_hz,
-                butterworth.position_mm, butterworth.angle_deg, best.position_mm, best.angle_deg,
-                best_hz[0], best_hz[1]);
+    std::printf(
+        "  %-20s default %.3f / %.3f (%.2f / %.2f Hz); the file's oracle cutoff %.3f / "
+        "%.3f (%.2f / %.2f Hz); its Butterworth %.3f / %.3f; the capture's oracle %.3f / "
+        "%.3f (%.2f / %.2f Hz)\n",
+        posefair::fidelity::ScenarioName(s), automatic.position_mm, automatic.angle_deg,
+        r->automatic_position_hz, r->automatic_orientation_hz, at_file_oracle.position_mm,
+        at_file_oracle.angle_deg, r->oracle_position_hz, r->oracle_orientation_hz,
+        butterworth.position_mm, butterworth.angle_deg, best.position_mm, best.angle_deg,
+        best_hz[0], best_hz[1]);
   }
   return 0;
 }
@@ -133,11 +135,80 @@ int PrintSeedRanges(const std::string& path, int seeds) {
     std::snprintf(buf, sizeof buf, "x%.3f-%.3f / x%.3f-%.3f", r[0].lo, r[0].hi, r[1].lo, r[1].hi);
     return std::string(buf);
   };
-  std::printf("%-32s seeds 1-%d: noise vs oracle %s; glitches vs Butterworth %s; filled vs "
-              "observed %s; filled vs the input's error %s\n",
-              std::filesystem::path(path).filename().string().c_str(), seeds, show(noise).c_str(),
-              show(glitches).c_str(), show(fill).c_str(), show(fill_vs_input).c_str());
+  std::printf(
+      "%-32s seeds 1-%d: noise vs oracle %s; glitches vs Butterworth %s; filled vs "
+      "observed %s; filled vs the input's error %s\n",
+      std::filesystem::path(path).filename().string().c_str(), seeds, show(noise).c_str(),
+      show(glitches).c_str(), show(fill).c_str(), show(fill_vs_input).c_str());
   return 0;
+}
+
+// One row of the table and its target; false when the target is not met.
+bool PrintRow(const std::string& name, Scenario s, const Row& row) {
+  const Row* r = &row;  // the table's columns, as the loop printed them
+  std::string target;
+  bool met = true;
+  char buf[256];
+  if (s == Scenario::kNoise) {
+    const double p = r->automatic.position_mm / r->oracle.position_mm;
+    const double a = r->automatic.angle_deg / r->oracle.angle_deg;
+    met = p <= 1.10 && a <= 1.10;
+    std::snprintf(buf, sizeof buf, "vs oracle x%.3f / x%.3f (<= 1.10)", p, a);
+  } else if (s == Scenario::kGlitches) {
+    const double p = r->automatic.position_mm / r->butterworth.position_mm;
+    const double a = r->automatic.angle_deg / r->butterworth.angle_deg;
+    met = p <= 0.70 && a <= 0.70;
+    std::snprintf(buf, sizeof buf, "vs Butterworth x%.3f / x%.3f (<= 0.70)", p, a);
+  } else {
+    const double p = r->filled.position_mm / r->observed.position_mm;
+    const double a = r->filled.angle_deg / r->observed.angle_deg;
+    met = p <= 2 && a <= 2;
+    std::snprintf(buf, sizeof buf,
+                  "filled/observed x%.2f / x%.2f (<= 2); filled %.2f mm / %.2f deg, the "
+                  "truth's own fill %.2f / %.2f, the input at the observed frames %.2f / "
+                  "%.2f",
+                  p, a, r->filled.position_mm, r->filled.angle_deg, r->truth_fill.position_mm,
+                  r->truth_fill.angle_deg, r->raw_observed.position_mm, r->raw_observed.angle_deg);
+  }
+  target = std::string(buf) + (met ? "  met" : "  NOT MET");
+  std::printf("%-32s %-20s | %7.3f / %7.3f | %7.3f / %7.3f | %7.3f / %7.3f | %s\n", name.c_str(),
+              posefair::fidelity::ScenarioName(s), r->automatic.position_mm, r->automatic.angle_deg,
+              r->oracle.position_mm, r->oracle.angle_deg, r->butterworth.position_mm,
+              r->butterworth.angle_deg, target.c_str());
+  std::printf(
+      "%-32s %-20s   cutoffs Hz: default %.2f / %.2f, oracle %.2f / %.2f, "
+      "Butterworth %.2f / %.2f; outliers flagged %lld\n",
+      "", "", r->automatic_position_hz, r->automatic_orientation_hz, r->oracle_position_hz,
+      r->oracle_orientation_hz, r->butterworth_position_hz, r->butterworth_orientation_hz,
+      static_cast<long long>(r->outliers));
+  return met;
+}
+
+// The kinds of trajectory the shared files lack: a 1 Hz vehicle track (a GPS receiver's
+// rate: every step longer than the 1 s gap floor) and a 10 Hz KITTI sequence read through the
+// KITTI reader; seeded noise and glitches as above.
+int PrintOtherKinds() {
+  absl::StatusOr<Motion> kitti =
+      posefair::fidelity::ThroughKittiFile(posefair::fidelity::VehicleTrack(10, 4541, 3), 10);
+  if (!kitti.ok()) {
+    std::fprintf(stderr, "KITTI: %s\n", std::string(kitti.status().message()).c_str());
+    return -1;
+  }
+  const std::pair<std::string, Motion> kinds[] = {
+      {"vehicle track, 1 Hz (1800 s)", posefair::fidelity::VehicleTrack(1, 1800, 2)},
+      {"KITTI sequence, 10 Hz (4541)", *kitti}};
+  int failures = 0;
+  for (const auto& [name, truth] : kinds) {
+    for (Scenario s : {Scenario::kNoise, Scenario::kGlitches}) {
+      absl::StatusOr<Row> r = posefair::fidelity::Evaluate(truth, s, 7, 40);
+      if (!r.ok()) {
+        std::fprintf(stderr, "%s: %s\n", name.c_str(), std::string(r.status().message()).c_str());
+        return -1;
+      }
+      failures += !PrintRow(name, s, *r);
+    }
+  }
+  return failures;
 }
 
 }  // namespace
@@ -159,45 +230,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s: %s\n", name.c_str(), std::string(r.status().message()).c_str());
         return 1;
       }
-      std::string target;
-      bool met = true;
-      char buf[256];
-      if (s == Scenario::kNoise) {
-        const double p = r->automatic.position_mm / r->oracle.position_mm;
-        const double a = r->automatic.angle_deg / r->oracle.angle_deg;
-        met = p <= 1.10 && a <= 1.10;
-        std::snprintf(buf, sizeof buf, "vs oracle x%.3f / x%.3f (<= 1.10)", p, a);
-      } else if (s == Scenario::kGlitches) {
-        const double p = r->automatic.position_mm / r->butterworth.position_mm;
-        const double a = r->automatic.angle_deg / r->butterworth.angle_deg;
-        met = p <= 0.70 && a <= 0.70;
-        std::snprintf(buf, sizeof buf, "vs Butterworth x%.3f / x%.3f (<= 0.70)", p, a);
-      } else {
-        const double p = r->filled.position_mm / r->observed.position_mm;
-        const double a = r->filled.angle_deg / r->observed.angle_deg;
-        met = p <= 2 && a <= 2;
-        std::snprintf(buf, sizeof buf,
-                      "filled/observed x%.2f / x%.2f (<= 2); filled %.2f mm / %.2f deg, the "
-                      "truth's own fill %.2f / %.2f, the input at the observed frames %.2f / "
-                      "%.2f",
-                      p, a, r->filled.position_mm, r->filled.angle_deg,
-                      r->truth_fill.position_mm, r->truth_fill.angle_deg,
-                      r->raw_observed.position_mm, r->raw_observed.angle_deg);
-      }
-      target = std::string(buf) + (met ? "  met" : "  NOT MET");
-      failures += !met;
-      std::printf("%-32s %-20s | %7.3f / %7.3f | %7.3f / %7.3f | %7.3f / %7.3f | %s\n",
-                  name.c_str(), posefair::fidelity::ScenarioName(s), r->automatic.position_mm,
-                  r->automatic.angle_deg, r->oracle.position_mm, r->oracle.angle_deg,
-                  r->butterworth.position_mm, r->butterworth.angle_deg, target.c_str());
-      std::printf("%-32s %-20s   cutoffs Hz: default %.2f / %.2f, oracle %.2f / %.2f, "
-                  "Butterworth %.2f / %.2f; outliers flagged %lld\n",
-                  "", "", r->automatic_position_hz, r->automatic_orientation_hz,
-                  r->oracle_position_hz, r->oracle_orientation_hz, r->butterworth_position_hz,
-                  r->butterworth_orientation_hz, static_cast<long long>(r->outliers));
+      failures += !PrintRow(name, s, *r);
       std::fflush(stdout);
     }
   }
+  const int other = PrintOtherKinds();
+  if (other < 0) return 1;
+  failures += other;
   std::printf("%d target(s) not met\n", failures);
   for (const std::string& path : DataFiles(argc, argv)) {
     if (PrintAgainstCapture(path) != 0) return 1;
@@ -210,8 +249,9 @@ int main(int argc, char** argv) {
   }
 
   // What the default mode costs over one named-cutoff solve, same run (best of 5 each).
-  std::printf("\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "
-              "cutoffs, best of 5\n");
+  std::printf(
+      "\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "
+      "cutoffs, best of 5\n");
   for (const std::string& path : DataFiles(argc, argv)) {
     absl::StatusOr<posefair::fidelity::Motion> m = posefair::fidelity::LoadMotion(path);
     if (!m.ok()) return 1;
@@ -224,17 +264,18 @@ int main(int argc, char** argv) {
     for (int rep = 0; rep < 5; ++rep) {
       for (int mode = 0; mode < 2; ++mode) {
         const auto t0 = std::chrono::steady_clock::now();
-        if (!posefair::fidelity::Smooth(noisy, mode == 0 ? posefair::SmoothingOptions() : named).ok()) {
+        if (!posefair::fidelity::Smooth(noisy, mode == 0 ? posefair::SmoothingOptions() : named)
+                 .ok()) {
           return 1;
         }
-        best[mode] = std::min(
-            best[mode],
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        best[mode] =
+            std::min(best[mode],
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
     }
     std::printf("%-32s %7zu frames: default %8.2f ms, named %7.2f ms, x%.1f (%.0f ns/frame)\n",
-                std::filesystem::path(path).filename().string().c_str(), m->frames(),
-                best[0] * 1e3, best[1] * 1e3, best[0] / best[1], best[0] / m->frames() * 1e9);
+                std::filesystem::path(path).filename().string().c_str(), m->frames(), best[0] * 1e3,
+                best[1] * 1e3, best[0] / best[1], best[0] / m->frames() * 1e9);
   }
   return 0;
 }

@@ -116,8 +116,28 @@ class AdaptiveRounds {
     fit_.robust_scale =
         std::max(RobustScale(lin_.length, base_weight_, trace_fraction_), plan_.scale_floor);
     RobustWeights r = ReweightFrames(loss, lin_.length, base_weight_, fit_.robust_scale);
+    KeepEnds(r);
     fit_.outliers = std::move(r.outliers);
     return std::move(r.weight);
+  }
+
+  // The frames of the first and last kEndInstants instants keep their weight and are never
+  // outliers. Eq. (22)'s end condition leaves part of the motion's acceleration in their
+  // residuals (at a weak weight up to 1/17 of a second difference: centimetres on a 1 Hz
+  // vehicle track), and downweighting them lets the end follow the extrapolation further, a
+  // feedback that ran to 0.8 m. Class invariant kept: r.outliers stays ascending.
+  void KeepEnds(RobustWeights& r) const {
+    constexpr int64_t kEndInstants = 2;
+    const int64_t m = tl_.size();
+    if (m <= 2 * kEndInstants) return;
+    const int64_t head_end = tl_.FrameBegin(kEndInstants);
+    const int64_t tail_begin = tl_.FrameBegin(m - kEndInstants);
+    auto is_end = [&](int64_t k) { return k < head_end || k >= tail_begin; };
+    for (int64_t k = 0; k < tl_.frame_count(); ++k) {
+      if (is_end(k)) r.weight[k] = base_weight_.empty() ? 1.0 : base_weight_[k];
+    }
+    r.outliers.erase(std::remove_if(r.outliers.begin(), r.outliers.end(), is_end),
+                     r.outliers.end());
   }
 
   // GCV judges the weight on the inliers alone, with their own weights: the Huber-scaled

@@ -121,13 +121,13 @@ class AdaptiveRounds {
     return std::move(r.weight);
   }
 
-  // The frames of the first and last kEndInstants instants keep their weight and are never
+  // The frames of the first and last kEndInstants (4) instants keep their weight and are never
   // outliers. Eq. (22)'s end condition leaves part of the motion's acceleration in their
   // residuals (at a weak weight up to 1/17 of a second difference: centimetres on a 1 Hz
   // vehicle track), and downweighting them lets the end follow the extrapolation further, a
   // feedback that ran to 0.8 m. Class invariant kept: r.outliers stays ascending.
   void KeepEnds(RobustWeights& r) const {
-    constexpr int64_t kEndInstants = 2;
+    constexpr int64_t kEndInstants = 4;
     const int64_t m = tl_.size();
     if (m <= 2 * kEndInstants) return;
     const int64_t head_end = tl_.FrameBegin(kEndInstants);

@@ -173,6 +173,29 @@ TEST(DefaultModeTest, TheFloorLeavesRealNoiseAlone) {
   EXPECT_EQ(plain.position.outliers, with_floor.position.outliers);
 }
 
+// A 1 Hz vehicle on a curve: the end frames' residuals carry the end condition's share of the
+// acceleration (cm), which the robust loss must not take for glitches.
+TEST(DefaultModeTest, TheEndsOfAFastLowRateTrackAreNotOutliers) {
+  Curve clean;
+  for (int k = 0; k < 600; ++k) {
+    const double angle = 10.0 * k / 70;  // 10 m/s on a 70 m circle: 1.4 m/s^2
+    clean.time.push_back(k);
+    clean.position.insert(clean.position.end(), {70 * std::cos(angle), 70 * std::sin(angle), 0});
+  }
+  Curve noisy = clean;
+  AddNoise(noisy, 21, 0.002, 0);
+  TrackSummary robust, plain;
+  const Curve a = Smooth(noisy, SmoothingOptions(), &robust);
+  SmoothingOptions o;
+  o.alpha = robust.position.smoothing_weight;  // the same weight, least squares
+  const Curve b = Smooth(noisy, o, &plain);
+  EXPECT_LT(PositionRmse(a, clean), 1.05 * PositionRmse(b, clean))
+      << robust.position.outliers << " outliers, first " << (robust.position.first_outliers.empty() ? -1 : robust.position.first_outliers[0]) << " cutoff " << robust.position.cutoff_hz;
+  for (int64_t k : robust.position.first_outliers) {
+    EXPECT_TRUE(k >= 4 && k < 596) << "frame " << k << " of an end";
+  }
+}
+
 TEST(DefaultModeTest, ResolutionsAreValidated) {
   const Curve in = SyntheticCurve(50, 0.01);
   Curve out = in;

@@ -81,14 +81,22 @@ std::vector<double> ScanCutoffs(double h, int points) {
   return out;
 }
 
-absl::StatusOr<Motion> LoadMotion(const std::string& path) {
-  absl::StatusOr<TrajectoryFile> file = ReadTrajectoryFile(path);
+namespace {
+
+// A parsed file's columns as a motion (every frame observed).
+absl::StatusOr<Motion> MotionOf(absl::StatusOr<TrajectoryFile> file) {
   if (!file.ok()) return file.status();
   Motion m;
-  m.time = file->time;
-  m.position = file->position;
-  m.orientation = file->orientation;
+  m.time = std::move(file->time);
+  m.position = std::move(file->position);
+  m.orientation = std::move(file->orientation);
   return m;
+}
+
+}  // namespace
+
+absl::StatusOr<Motion> LoadMotion(const std::string& path) {
+  return MotionOf(ReadTrajectoryFile(path));
 }
 
 Motion VehicleTrack(double rate_hz, int frames, unsigned seed) {
@@ -131,13 +139,7 @@ absl::StatusOr<Motion> ThroughKittiFile(const Motion& m, double rate_hz) {
                   p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2]);
     text += line;
   }
-  absl::StatusOr<TrajectoryFile> file = ParseTrajectory(text, FileFormat::kKitti, {{}, rate_hz});
-  if (!file.ok()) return file.status();
-  Motion out;
-  out.time = file->time;
-  out.position = file->position;
-  out.orientation = file->orientation;
-  return out;
+  return MotionOf(ParseTrajectory(text, FileFormat::kKitti, {{}, rate_hz}));
 }
 
 const char* ScenarioName(Scenario s) {

@@ -37,9 +37,14 @@ bool ParseNumber(absl::string_view field, T& out) {
 }
 
 // The step of the last printed digit of a decimal number: 10^(exponent - decimals), e.g.
-// 1e-6 for "0.123456" and "1.5e-3" -> 1e-4. Needs a text that parsed as a number.
+// 1e-6 for "0.123456" and "1.5e-3" -> 1e-4; infinity (no information) for an integer such as
+// "1", which an exact value prints as whatever the writer's precision. Needs a text that parsed
+// as a number.
 double PrintedStep(absl::string_view field) {
   field = absl::StripAsciiWhitespace(field);
+  if (field.find_first_of(".eE") == absl::string_view::npos) {
+    return std::numeric_limits<double>::infinity();
+  }
   const size_t e = field.find_first_of("eE");
   const absl::string_view mantissa = field.substr(0, e);
   int exponent = 0;
@@ -191,14 +196,13 @@ absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number
   return absl::OkStatus();
 }
 
-// A curve's resolution from its columns' finest steps (see TrajectoryFile); a column that only
-// printed zeros says nothing of its digits and is left out.
+// A curve's resolution from its columns' finest steps (see TrajectoryFile): the finest of
+// them, so a column that happens to print few digits (an identity's "1") cannot coarsen it; a
+// column that only printed zeros says nothing and is left out.
 double CurveResolution(const double* step, int count, double scale) {
-  double coarsest = 0;
-  for (int c = 0; c < count; ++c) {
-    if (std::isfinite(step[c])) coarsest = std::max(coarsest, step[c]);
-  }
-  return scale * coarsest;
+  double finest = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < count; ++c) finest = std::min(finest, step[c]);
+  return std::isfinite(finest) ? scale * finest : 0;
 }
 
 // What a parse carries from line to line.

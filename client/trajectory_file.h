@@ -52,11 +52,12 @@ struct TrajectoryFile {
   std::vector<double> position;     // x, y, z per frame, or empty
   std::vector<double> orientation;  // w, x, y, z per frame, or empty
 
-  // The finest step each curve's values were written with, read off the digits: the largest
-  // over a curve's columns of the smallest step any line printed in that column, values of 0
-  // left out (a printer that drops trailing zeros prints fewer digits only where they are
-  // zero; "0" tells nothing). Metres, and radians for orientations (a quaternion component's
-  // step q resolves about 2q rad, a matrix entry's q rad). 0: unknown, or no such curve.
+  // The finest step each curve's values were written with, read off the digits: the smallest
+  // step any line printed in any of the curve's columns, values of 0 and integers left out
+  // ("0" or an identity's "1" tell nothing). The finest, not the coarsest, because a floor set too coarse would hide real
+  // glitches, one too fine only leaves the loss as it was. Metres, and radians for
+  // orientations (a quaternion component's step q resolves about 2q rad, a matrix entry's q
+  // rad). 0: unknown, or no such curve.
   double position_resolution = 0;
   double orientation_resolution = 0;
 };

@@ -124,10 +124,10 @@ TEST(TrajectoryFileTest, KittiPosesWithTheirTimes) {
   const absl::StatusOr<TrajectoryFile> at_rate = ParseTrajectory(kKitti, std::nullopt, {{}, 10});
   ASSERT_THAT(at_rate, IsOk());
   EXPECT_EQ(at_rate->time, (std::vector<double>{0, 0.1}));
-  // %e with 6 digits: a step relative to each value; zeros say nothing. tz's 8e-01 and r33's
-  // 1e+00 are the coarsest columns.
-  EXPECT_DOUBLE_EQ(f->position_resolution, 1e-7);
-  EXPECT_DOUBLE_EQ(f->orientation_resolution, 1e-6);
+  // %e with 6 digits: a step relative to each value, zeros saying nothing; the finest is
+  // ty's -2e-02 and r12's -1.745241e-02.
+  EXPECT_DOUBLE_EQ(f->position_resolution, 1e-8);
+  EXPECT_DOUBLE_EQ(f->orientation_resolution, 1e-8);
 }
 
 TEST(TrajectoryFileTest, KittiWritesOrthonormalMatricesAndKeepsEveryLine) {
@@ -186,7 +186,13 @@ TEST(TrajectoryFileTest, ResolutionIsTheFinestStepEachColumnPrinted) {
   absl::StatusOr<TrajectoryFile> csv = ParseTrajectory(kCsv);
   ASSERT_THAT(csv, IsOk());
   EXPECT_EQ(csv->position_resolution, 0);  // no position columns
-  EXPECT_DOUBLE_EQ(csv->orientation_resolution, 2 * 1e-3);  // qx's finest is 0.005: 1e-3
+  EXPECT_DOUBLE_EQ(csv->orientation_resolution, 2 * 1e-7);
+  // An identity printed "1 0 0 0" on every line sets no floor of 2 rad: the finest column rules.
+  absl::StatusOr<TrajectoryFile> still =
+      ParseTrajectory("0.00 0.1234 0.5 1 0 0 0 1\n0.01 0.1235 0.5 1 0 0 0 1\n");
+  ASSERT_THAT(still, IsOk());
+  EXPECT_DOUBLE_EQ(still->position_resolution, 1e-4);
+  EXPECT_EQ(still->orientation_resolution, 0);  // only "1" and "0": unknown
 }
 
 }  // namespace

@@ -461,6 +461,9 @@ TEST(CliTest, KittiPosesRoundTrip) {
   r = Posefair("smooth " + in + " --rate 10 -o " + Scratch("kitti_rate.txt"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(Lines(Scratch("kitti_rate.txt")).size(), a.size());
+  r = Posefair("stream " + in + " --times " + t + " -o " + Scratch("kitti_stream.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Lines(Scratch("kitti_stream.txt")).size(), a.size());
   r = Posefair("smooth " + in + " -o " + Scratch("kitti_none.txt"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("--times FILE"));

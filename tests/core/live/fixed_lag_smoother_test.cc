@@ -305,6 +305,10 @@ TEST(FixedLagSmootherTest, RefusesBadOptions) {
   o.smoothing.max_gap_seconds = 1;
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
               HasSubstr("max_gap_seconds"));
+  o = FixedLagOptions();
+  o.smoothing.orientation_resolution = 2e-4;  // the robust loss's floor: batch only too
+  EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
+              HasSubstr("orientation_resolution: batch only"));
 }
 
 TEST(FixedLagSmootherTest, WindowBoundEmitsEarly) {

@@ -5,9 +5,11 @@
 #include <chrono>
 #include <fstream>
 #include <map>
+#include <random>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
@@ -123,12 +125,20 @@ absl::StatusOr<std::string> ReadAuthToken(const std::string& path) {
   return absl::InvalidArgumentError(absl::StrCat(path, ": no token"));
 }
 
-void Authorize(grpc::ClientContext& context, const std::string& auth_token) {
+std::string Authorize(grpc::ClientContext& context, const std::string& auth_token) {
   if (!auth_token.empty()) context.AddMetadata("authorization", "Bearer " + auth_token);
+  thread_local std::mt19937_64 rng(std::random_device{}());
+  const std::string id = absl::StrFormat("%016x", rng());
+  context.AddMetadata("x-request-id", id);
+  return id;
 }
 
-absl::Status FromGrpcStatus(const grpc::Status& s) {
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+absl::Status FromGrpcStatus(const grpc::Status& s, const std::string& request_id) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                      request_id.empty()
+                          ? s.error_message()
+                          : absl::StrCat(s.error_message(), " (request id ", request_id, ")"));
 }
 
 Client::Client(std::shared_ptr<grpc::Channel> channel, std::string auth_token)
@@ -145,10 +155,10 @@ absl::StatusOr<v1::SmoothResponse> Client::Smooth(const std::vector<v1::Track>& 
   }
   grpc::ClientContext context;
   SetDeadline(context, timeout);
-  Authorize(context, auth_token_);
+  const std::string request_id = Authorize(context, auth_token_);
   v1::SmoothResponse response;
   const grpc::Status status = stub_->Smooth(&context, request, &response);
-  if (!status.ok()) return FromGrpcStatus(status);
+  if (!status.ok()) return FromGrpcStatus(status, request_id);
   return response;
 }
 
@@ -175,7 +185,7 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
     std::chrono::system_clock::time_point deadline) {
   grpc::ClientContext context;
   context.set_deadline(deadline);
-  Authorize(context, auth_token_);
+  const std::string request_id = Authorize(context, auth_token_);
   auto stream = stub_->SmoothChunked(&context);
   bool first = true;
   for (const v1::Track& t : tracks) {
@@ -211,7 +221,7 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
     if (reply.has_diagnostics()) *response.add_diagnostics() = reply.diagnostics();
   }
   const grpc::Status status = stream->Finish();
-  if (!status.ok()) return FromGrpcStatus(status);
+  if (!status.ok()) return FromGrpcStatus(status, request_id);
   if (response.tracks_size() != static_cast<int>(tracks.size())) {
     return absl::InternalError(absl::StrCat("the server returned ", response.tracks_size(),
                                             " tracks for ", tracks.size()));

@@ -82,14 +82,16 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> CreateServiceChannel(
 // The first token of a file of tokens (one per line, '#' comments), as a client sends it.
 absl::StatusOr<std::string> ReadAuthToken(const std::string& path);
 
-// Adds 'authorization: Bearer TOKEN' to a call (nothing for an empty token).
-void Authorize(grpc::ClientContext& context, const std::string& auth_token);
+// Adds 'authorization: Bearer TOKEN' to a call (nothing for an empty token), and a new
+// request id as 'x-request-id' (the server logs it and sends it back); returns the id.
+std::string Authorize(grpc::ClientContext& context, const std::string& auth_token);
 
 // The service config CreateServiceChannel uses (JSON), for clients in other languages.
 const char* ServiceConfigJson();
 
-// A gRPC status as the absl status of the same code and message.
-absl::Status FromGrpcStatus(const grpc::Status& status);
+// A gRPC status as the absl status of the same code and message; with a request id, the
+// message ends with " (request id ID)" so an error can be found in the server's log.
+absl::Status FromGrpcStatus(const grpc::Status& status, const std::string& request_id = "");
 
 // Asks the grpc.health.v1 service whether the server is SERVING: as a whole (""), or for one
 // service by name ("posefair.v1.MotionSmoother").

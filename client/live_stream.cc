@@ -11,7 +11,7 @@ absl::StatusOr<std::unique_ptr<LiveStream>> LiveStream::Open(v1::MotionSmoother:
                                                              ResponseHandler on_response,
                                                              const std::string& auth_token) {
   std::unique_ptr<LiveStream> s(new LiveStream(std::move(on_response)));
-  Authorize(s->context_, auth_token);
+  s->request_id_ = Authorize(s->context_, auth_token);
   stub.async()->SmoothStream(&s->context_, s.get());
   *s->outgoing_.mutable_config() = config;
   s->writing_ = true;
@@ -57,7 +57,7 @@ absl::Status LiveStream::Finish() {
   RemoveHold();  // no operation starts from outside the reactions any more
   lock.lock();
   changed_.wait(lock, [this] { return done_; });
-  return FromGrpcStatus(status_);
+  return FromGrpcStatus(status_, request_id_);
 }
 
 void LiveStream::OnWriteDone(bool ok) {

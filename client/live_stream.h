@@ -48,6 +48,7 @@ class LiveStream final : public grpc::ClientBidiReactor<v1::StreamRequest, v1::S
   bool WaitWritable(std::unique_lock<std::mutex>& lock);
 
   grpc::ClientContext context_;
+  std::string request_id_;  // sent as x-request-id; named in errors
   ResponseHandler on_response_;
   v1::StreamRequest outgoing_;
   v1::StreamResponse incoming_;

@@ -12,6 +12,7 @@ PACKAGES=(
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc grpc-proto
   python3 python3-yaml openssl
   gnuplot-nox
+  prometheus-cpp-dev prometheus
   clang libclang-rt-14-dev
 )
 # Callers may add packages of their own (scripts/bench.sh adds Ceres for its comparison).

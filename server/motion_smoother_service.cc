@@ -59,6 +59,7 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* contex
       return grpc::Status(ToGrpc(s.code()), absl::StrCat("track \"", in[i]->name(), "\" (index ", i,
                                                          "): ", s.message()));
     }
+    if (reporting_.metrics != nullptr) reporting_.metrics->TrackSmoothed(*results[i]);
     diagnostics.push_back(ToProto(in[i]->name(), *results[i]));
   }
   return grpc::Status::OK;
@@ -104,7 +105,11 @@ grpc::Status MotionSmootherService::SmoothBody(grpc::ServerContextBase* context,
     response->Clear();
     return log.Finish(status);
   }
-  for (v1::TrackDiagnostics& d : diagnostics) *response->add_diagnostics() = std::move(d);
+  for (v1::TrackDiagnostics& d : diagnostics) {
+    log.AddSolveSeconds(d.solve_seconds());
+    *response->add_diagnostics() = std::move(d);
+  }
+  log.CountOut(frames);
   return log.Finish(status);
 }
 
@@ -112,7 +117,7 @@ grpc::ServerUnaryReactor* MotionSmootherService::Smooth(grpc::CallbackServerCont
                                                         const v1::SmoothRequest* request,
                                                         v1::SmoothResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  auto log = std::make_shared<CallLog>("Smooth", log_calls_);
+  auto log = std::make_shared<CallLog>("Smooth", *context, reporting_);
   grpc::Status admitted = Admit(*context);
   const std::string peer = context->peer();
   if (admitted.ok()) admitted = budget_.Acquire(peer);
@@ -150,7 +155,7 @@ grpc::ServerBidiReactor<v1::SmoothChunk, v1::SmoothChunk>* MotionSmootherService
     deps.on_finish = [this, peer] { budget_.Release(peer); };
     deps.on_done = [this] { --in_flight_; };
   }
-  return new SmoothChunkedReactor(context, std::move(deps), log_calls_, admitted);
+  return new SmoothChunkedReactor(context, std::move(deps), reporting_, admitted);
 }
 
 grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* MotionSmootherService::SmoothStream(
@@ -165,10 +170,10 @@ grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* MotionSmootherSe
                      absl::StrCat(limits_.max_streams, " live streams are open; the limit is ",
                                   limits_.max_streams));
   } else if (admitted.ok()) {
-    return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
+    return new SmoothStreamReactor(context, limits, in_flight_, draining_, reporting_, admitted,
                                    &open_streams_, idle_watchdog_.get());
   }
-  return new SmoothStreamReactor(context, limits, in_flight_, draining_, log_calls_, admitted,
+  return new SmoothStreamReactor(context, limits, in_flight_, draining_, reporting_, admitted,
                                  nullptr, nullptr);
 }
 

@@ -13,6 +13,7 @@
 #include "server/call_support.h"
 #include "server/idle_watchdog.h"
 #include "server/limits.h"
+#include "server/service_metrics.h"
 #include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
@@ -45,8 +46,17 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   // From now on new calls get UNAVAILABLE ("shutting down") at once, so clients retry
   // elsewhere while the calls already in flight finish.
   void StartDraining() { draining_ = true; }
-  // One line per call on stderr (default on); set before the server starts.
-  void set_log_calls(bool on) { log_calls_ = on; }
+  // One line per call on stderr (default on), in text or JSON; set before the server starts.
+  void set_log_calls(bool on) { reporting_.log_calls = on; }
+  void set_log_format(LogFormat format) { reporting_.format = format; }
+  // Calls, solves and streams are counted into `metrics` (null: none); it must outlive the
+  // service. Set before the server starts.
+  void set_metrics(ServiceMetrics* metrics) { reporting_.metrics = metrics; }
+  // The service's state as the metrics read it at each scrape.
+  int open_streams() const { return open_streams_.load(); }
+  const ServiceLimits& limits() const { return limits_; }
+  size_t queued_calls() { return calls_.queued(); }
+  bool draining() const { return draining_.load(); }
   // Calls must carry one of its tokens (UNAUTHENTICATED otherwise); null (default): open.
   // It must outlive the service; set before the server starts.
   void set_authenticator(const TokenAuthenticator* a) { authenticator_ = a; }
@@ -57,7 +67,7 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   // Looks at the open streams four times per idle limit (its thread starts with the first).
   std::unique_ptr<IdleWatchdog> idle_watchdog_;
   std::atomic<bool> draining_{false};
-  bool log_calls_ = true;
+  CallReporting reporting_;
   const TokenAuthenticator* authenticator_ = nullptr;
 
   // OK, or why a new call is refused: draining (UNAVAILABLE) or its token (UNAUTHENTICATED).

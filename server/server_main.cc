@@ -25,9 +25,11 @@
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/resource_quota.h"
+#include "prometheus/exposer.h"
 #include "server/heap_retention.h"
 #include "server/listener_watchdog.h"
 #include "server/motion_smoother_service.h"
+#include "server/service_metrics.h"
 #include "server/token_authenticator.h"
 #include "server/transport_limits.h"
 
@@ -104,6 +106,15 @@ ABSL_FLAG(std::string, auth_token_file, "",
           "get UNAUTHENTICATED (health checks stay open).");
 ABSL_FLAG(bool, insecure, false,
           "Allow listening on a non-loopback address with neither TLS nor a token.");
+ABSL_FLAG(std::string, metrics_listen, "",
+          "Serve Prometheus metrics on HOST:PORT at /metrics (off when empty). Beyond loopback "
+          "only with --insecure or --metrics_allow_remote.");
+ABSL_FLAG(bool, metrics_allow_remote, false,
+          "Allow --metrics_listen beyond loopback without --insecure: for a port that only the "
+          "pod network reaches (the metrics carry no secrets, but tell who reaches them how the "
+          "service runs).");
+ABSL_FLAG(std::string, log_format, "text",
+          "The per-call log line: text, or json (one object per line).");
 ABSL_FLAG(int, retained_heap_mb, posefair::kDefaultRetainedHeapMb,
           "Free heap kept mapped per allocator arena for the next calls (0: glibc's default, "
           "which returns it to the kernel and makes each large call fault its memory back in).");
@@ -131,6 +142,44 @@ bool IsLoopback(absl::string_view address) {
   const size_t colon = address.rfind(':');
   const absl::string_view host = address.substr(0, colon);
   return host == "localhost" || host == "[::1]" || absl::StartsWith(host, "127.");
+}
+
+// Starts the metrics endpoint when --metrics_listen asks for one (null otherwise), after the
+// loopback rule; `ok` false (message printed) when the server must not start.
+std::unique_ptr<prometheus::Exposer> StartMetrics(posefair::ServiceMetrics& metrics,
+                                                  posefair::MotionSmootherService& service,
+                                                  bool& ok) {
+  ok = true;
+  const std::string listen = absl::GetFlag(FLAGS_metrics_listen);
+  if (listen.empty()) return nullptr;
+  if (!IsLoopback(listen) && !absl::GetFlag(FLAGS_insecure) &&
+      !absl::GetFlag(FLAGS_metrics_allow_remote)) {
+    std::fprintf(stderr,
+                 "posefair-server: refusing metrics on %s beyond loopback; --metrics_allow_remote "
+                 "(a port only the pod network reaches) or --insecure allows it\n",
+                 listen.c_str());
+    ok = false;
+    return nullptr;
+  }
+  posefair::ServiceMetrics::ServiceState state;
+  state.calls_in_flight = [&service] { return service.in_flight(); };
+  state.max_concurrent_calls = [&service] { return service.limits().max_concurrent_calls; };
+  state.open_streams = [&service] { return service.open_streams(); };
+  state.max_streams = [&service] { return service.limits().max_streams; };
+  state.queued_jobs = [&service] { return service.queued_calls(); };
+  state.draining = [&service] { return service.draining(); };
+  metrics.SetServiceState(std::move(state));
+  absl::StatusOr<std::unique_ptr<prometheus::Exposer>> exposer = metrics.Serve(listen);
+  if (!exposer.ok()) {
+    std::fprintf(stderr, "posefair-server: %s\n", std::string(exposer.status().message()).c_str());
+    ok = false;
+    return nullptr;
+  }
+  const std::vector<int> ports = (*exposer)->GetListeningPorts();
+  std::fprintf(stderr, "posefair-server: metrics on %s (port %d)\n", listen.c_str(),
+               ports.empty() ? 0 : ports[0]);
+  service.set_metrics(&metrics);
+  return *std::move(exposer);
 }
 
 // Insecure credentials, or TLS (mutual with --tls_client_ca) from the flags.
@@ -350,6 +399,17 @@ int main(int argc, char** argv) {
   }
   if (*authenticator) service.set_authenticator(&**authenticator);
   if (!ListeningIsSafe(listen, authenticator->has_value())) return 2;
+  absl::StatusOr<posefair::LogFormat> log_format =
+      posefair::LogFormatFromName(absl::GetFlag(FLAGS_log_format));
+  if (!log_format.ok()) {
+    std::fprintf(stderr, "posefair-server: %s\n", std::string(log_format.status().message()).c_str());
+    return 2;
+  }
+  service.set_log_format(*log_format);
+  posefair::ServiceMetrics metrics;
+  bool metrics_ok = true;
+  std::unique_ptr<prometheus::Exposer> metrics_endpoint = StartMetrics(metrics, service, metrics_ok);
+  if (!metrics_ok) return 2;
 
   // Before the server starts: a SIGTERM right after startup must drain too, not kill.
   std::signal(SIGTERM, OnSignal);
@@ -365,6 +425,7 @@ int main(int argc, char** argv) {
   Drain(*server, service);
   watchdog.reset();
   server.reset();
+  metrics_endpoint.reset();
   std::fprintf(stderr, "posefair-server: stopped\n");
   return g_exit_code;
 }

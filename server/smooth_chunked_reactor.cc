@@ -6,12 +6,13 @@
 namespace posefair {
 
 SmoothChunkedReactor::SmoothChunkedReactor(grpc::CallbackServerContext* context,
-                                           ChunkedCallDeps deps, bool log_calls,
+                                           ChunkedCallDeps deps,
+                                           const CallReporting& reporting,
                                            const grpc::Status& admitted)
     : context_(context),
       deadline_(context->raw_deadline()),
       deps_(std::move(deps)),
-      log_("SmoothChunked", log_calls),
+      log_("SmoothChunked", *context, reporting),
       gatherer_(*deps_.limits) {
   if (deps_.limits->stream_idle_timeout_seconds <= 0) deps_.watchdog = nullptr;
   if (deps_.watchdog != nullptr) deps_.watchdog->Register(this);  // before mu_: lock order
@@ -67,6 +68,8 @@ void SmoothChunkedReactor::Solve() {
   const grpc::Status status = deps_.smooth(gatherer_.options(), in, out, diagnostics_);
   std::lock_guard<std::mutex> lock(mu_);
   if (!status.ok()) return End(status);
+  for (const v1::TrackDiagnostics& d : diagnostics_) log_.AddSolveSeconds(d.solve_seconds());
+  for (const v1::Track& t : tracks) log_.CountOut(t.time_size());
   WriteNext();
 }
 

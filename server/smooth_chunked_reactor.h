@@ -42,7 +42,8 @@ class SmoothChunkedReactor final : public grpc::ServerBidiReactor<v1::SmoothChun
  public:
   // Starts the call, or ends it at once with `admitted` when that is not OK. Deletes itself
   // when done.
-  SmoothChunkedReactor(grpc::CallbackServerContext* context, ChunkedCallDeps deps, bool log_calls,
+  SmoothChunkedReactor(grpc::CallbackServerContext* context, ChunkedCallDeps deps,
+                       const CallReporting& reporting,
                        const grpc::Status& admitted);
 
   void OnReadDone(bool ok) override;

@@ -3,12 +3,14 @@
 
 #include "absl/strings/str_cat.h"
 #include "proto/posefair/v1/chunking.h"
+#include "server/service_metrics.h"
 
 namespace posefair {
 
 SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
                                          const StreamLimits& limits, std::atomic<int>& in_flight,
-                                         const std::atomic<bool>& draining, bool log_calls,
+                                         const std::atomic<bool>& draining,
+                                         const CallReporting& reporting,
                                          const grpc::Status& admitted,
                                          std::atomic<int>* stream_slot, IdleWatchdog* watchdog)
     : context_(context),
@@ -17,7 +19,8 @@ SmoothStreamReactor::SmoothStreamReactor(grpc::CallbackServerContext* context,
       in_flight_(in_flight),
       draining_(draining),
       stream_slot_(stream_slot),
-      log_("SmoothStream", log_calls),
+      log_("SmoothStream", *context, reporting),
+      metrics_(reporting.metrics),
       watchdog_(limits.idle_timeout_seconds > 0 ? watchdog : nullptr) {
   ++in_flight_;
   if (watchdog_ != nullptr) watchdog_->Register(this);  // before mu_: the watchdog's lock order
@@ -112,6 +115,8 @@ void SmoothStreamReactor::WriteNext() {
   if (session_->NextResponse(v1::kFramesPerChunk, &response_)) {
     response_.mutable_stats()->set_handling_seconds(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - received_).count());
+    for (const v1::Track& t : response_.frames()) log_.CountOut(t.time_size());
+    if (metrics_ != nullptr) metrics_->StreamStats(response_.stats());
     StartWrite(&response_);
     return;
   }

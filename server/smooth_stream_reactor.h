@@ -32,7 +32,7 @@ class SmoothStreamReactor final
   // server read came back.
   SmoothStreamReactor(grpc::CallbackServerContext* context, const StreamLimits& limits,
                       std::atomic<int>& in_flight, const std::atomic<bool>& draining,
-                      bool log_calls, const grpc::Status& admitted, std::atomic<int>* stream_slot,
+                      const CallReporting& reporting, const grpc::Status& admitted, std::atomic<int>* stream_slot,
                       IdleWatchdog* watchdog);
 
   void OnReadDone(bool ok) override;
@@ -55,6 +55,7 @@ class SmoothStreamReactor final
   const std::atomic<bool>& draining_;
   std::atomic<int>* stream_slot_;
   CallLog log_;
+  ServiceMetrics* const metrics_;  // null: none
   v1::StreamRequest request_;
   v1::StreamResponse response_;
   std::unique_ptr<StreamSession> session_;

@@ -84,4 +84,9 @@ void WorkerPool::RunAll(std::vector<std::function<void()>> jobs) {
   batch->done.wait(lock, [&] { return batch->remaining == 0; });
 }
 
+size_t WorkerPool::queued() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return queue_.size();
+}
+
 }  // namespace posefair

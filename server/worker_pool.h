@@ -26,6 +26,9 @@ class WorkerPool {
   // API run their solves so, off gRPC's threads). Needs threads >= 1. The destructor runs what
   // is queued, then joins.
   void Post(std::function<void()> job);
+  // Jobs queued and not yet taken by a thread (saturation: a growing queue means the calls
+  // outrun the threads).
+  size_t queued();
 
  private:
   void Work();

@@ -36,6 +36,17 @@ SolverControl ControlFor(const SmoothingOptions& o) {
   return c;
 }
 
+// Seconds since construction, for the summary's solve times.
+class Stopwatch {
+ public:
+  double Seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
 // Where the unknowns live: the output itself when every frame is its own instant (no copy),
 // otherwise a per-instant buffer scattered to the frames at the end.
 class InstantBuffer {
@@ -273,12 +284,16 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
   summary.instants = tl.size();
   RETURN_IF_ERROR(CheckDetermined(tl, in.weight));
   if (!in.position.empty()) {
+    const Stopwatch watch;
     RETURN_IF_ERROR(FairPositions(in, options, tl, h, out.position, summary.position));
     RETURN_IF_ERROR(CheckFinite(out.position, 3, "position"));
+    summary.position.solve_seconds = watch.Seconds();
   }
   if (!in.orientation.empty()) {
+    const Stopwatch watch;
     RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out.orientation, summary.orientation));
     RETURN_IF_ERROR(CheckFinite(out.orientation, 4, "orientation"));
+    summary.orientation.solve_seconds = watch.Seconds();
   }
   return absl::OkStatus();
 }
@@ -292,6 +307,7 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   const bool first = !track.present;
   track.present = true;
   track.distance += piece.distance;
+  track.solve_seconds += piece.solve_seconds;
   track.energy_before += piece.energy_before;
   track.energy_after += piece.energy_after;
   track.objective += piece.objective;
@@ -402,7 +418,7 @@ absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, 
 
 absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOptions& options,
                                          const TrackOutput& out) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   RETURN_IF_ERROR(ValidateOptions(options));
   RETURN_IF_ERROR(ValidateTrack(in));
   if (out.position.size() != in.position.size() ||
@@ -433,8 +449,7 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
     summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
     ApplyOutputSign(options.output_sign, in.orientation, in.weight, out.orientation);
   }
-  summary.solve_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.solve_seconds = watch.Seconds();
   return summary;
 }
 

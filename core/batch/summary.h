@@ -110,6 +110,8 @@ struct CurveSummary {
   std::vector<int64_t> first_outliers;
   // Rounds of choose-weight / reweight / solve (1 for a plain solve).
   int rounds = 0;
+  // Wall time of this curve's fairing (every round and piece), seconds.
+  double solve_seconds = 0;
 };
 
 inline constexpr int kMaxListedOutliers = 10;

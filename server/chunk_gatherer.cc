@@ -28,15 +28,18 @@ void AppendRange(const google::protobuf::RepeatedField<T>& from, int begin, int 
 
 }  // namespace
 
-grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* hint) {
+grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* flag,
+                       const char* hint) {
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                      absl::StrCat(got, " ", what, " in one call; the limit is ", limit, hint));
+                      absl::StrCat(got, " ", what, " in one call; the limit is ", limit, " (--",
+                                   flag, ")", hint));
 }
 
 grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames, int64_t limit) {
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                       absl::StrCat("track \"", name, "\" (index ", index, "): ", frames,
-                                   " frames or more; the limit is ", limit, " per track"));
+                                   " frames or more; the limit is ", limit,
+                                   " per track (--max_frames_per_track)"));
 }
 
 grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bool& new_track) {
@@ -46,7 +49,8 @@ grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bo
     return grpc::Status(
         grpc::StatusCode::RESOURCE_EXHAUSTED,
         absl::StrCat("chunk ", index, " is ", bytes, " bytes, over the ", limits_.max_message_bytes,
-                     "-byte message limit: cut runs of ", v1::kFramesPerChunk, " frames"));
+                     "-byte message limit (--max_message_bytes): cut runs of ",
+                     v1::kFramesPerChunk, " frames"));
   }
   if (index == 0) {
     options_ = chunk.options();
@@ -71,7 +75,8 @@ grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bo
                         limits_.max_frames_per_track);
   }
   if (frames_ > limits_.max_frames_per_chunked_call) {
-    return Exhausted(frames_, limits_.max_frames_per_chunked_call, "frames");
+    return Exhausted(frames_, limits_.max_frames_per_chunked_call, "frames",
+                     "max_frames_per_chunked_call");
   }
   t.mutable_time()->MergeFrom(part.time());
   t.mutable_position()->MergeFrom(part.position());
@@ -87,7 +92,8 @@ grpc::Status ChunkGatherer::StartTrack(const std::string& name, int64_t index) {
                                 "together)"));
   }
   if (static_cast<int>(tracks_.size()) >= limits_.max_tracks_per_request) {
-    return Exhausted(tracks_.size() + 1, limits_.max_tracks_per_request, "tracks");
+    return Exhausted(tracks_.size() + 1, limits_.max_tracks_per_request, "tracks",
+                     "max_tracks_per_request");
   }
   tracks_.emplace_back();
   tracks_.back().set_name(name);

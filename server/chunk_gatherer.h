@@ -59,7 +59,8 @@ class ChunkReplies {
 };
 
 // RESOURCE_EXHAUSTED for a count over its limit, and for a track over max_frames_per_track.
-grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* hint = "");
+grpc::Status Exhausted(int64_t got, int64_t limit, const char* what, const char* flag,
+                       const char* hint = "");
 grpc::Status TrackTooLong(const std::string& name, size_t index, int64_t frames, int64_t limit);
 
 }  // namespace posefair

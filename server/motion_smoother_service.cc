@@ -28,7 +28,8 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* contex
   if (proto_options.max_iterations() > limits_.max_iterations) {
     return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                         absl::StrCat("option max_iterations ", proto_options.max_iterations(),
-                                     "; the limit is ", limits_.max_iterations));
+                                     "; the limit is ", limits_.max_iterations,
+                                     " (--max_iterations)"));
   }
   absl::StatusOr<SmoothingOptions> parsed = FromProto(proto_options);
   if (!parsed.ok()) {
@@ -73,7 +74,7 @@ grpc::Status MotionSmootherService::SmoothBody(grpc::ServerContextBase* context,
     return log.Finish(grpc::Status(
         grpc::StatusCode::RESOURCE_EXHAUSTED,
         absl::StrCat("the request is ", bytes, " bytes, over the ", limits_.max_message_bytes,
-                     "-byte message limit: send captures this large with SmoothChunked (runs "
+                     "-byte message limit (--max_message_bytes): send captures this large with SmoothChunked (runs "
                      "of ",
                      v1::kFramesPerChunk, " frames, proto/posefair/v1/chunking.h)")));
   }
@@ -81,11 +82,12 @@ grpc::Status MotionSmootherService::SmoothBody(grpc::ServerContextBase* context,
   for (const v1::Track& t : request->tracks()) frames += t.time_size();
   log.Count(request->tracks_size(), frames);
   if (request->tracks_size() > limits_.max_tracks_per_request) {
-    return log.Finish(Exhausted(request->tracks_size(), limits_.max_tracks_per_request, "tracks"));
+    return log.Finish(Exhausted(request->tracks_size(), limits_.max_tracks_per_request, "tracks",
+                                "max_tracks_per_request"));
   }
   if (frames > limits_.max_frames_per_request) {
     return log.Finish(Exhausted(frames, limits_.max_frames_per_request, "frames",
-                                " (SmoothChunked takes long captures)"));
+                                "max_frames_per_request", "; SmoothChunked takes long captures"));
   }
   for (int i = 0; i < request->tracks_size(); ++i) {
     if (request->tracks(i).time_size() > limits_.max_frames_per_track) {
@@ -168,7 +170,7 @@ grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* MotionSmootherSe
     admitted =
         grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                      absl::StrCat(limits_.max_streams, " live streams are open; the limit is ",
-                                  limits_.max_streams));
+                                  limits_.max_streams, " (--max_streams)"));
   } else if (admitted.ok()) {
     return new SmoothStreamReactor(context, limits, in_flight_, draining_, reporting_, admitted,
                                    &open_streams_, idle_watchdog_.get());

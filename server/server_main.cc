@@ -175,9 +175,10 @@ std::unique_ptr<prometheus::Exposer> StartMetrics(posefair::ServiceMetrics& metr
     ok = false;
     return nullptr;
   }
+  // Not "(port N)": that is the gRPC port's line, which scripts and tests read.
   const std::vector<int> ports = (*exposer)->GetListeningPorts();
-  std::fprintf(stderr, "posefair-server: metrics on %s (port %d)\n", listen.c_str(),
-               ports.empty() ? 0 : ports[0]);
+  std::fprintf(stderr, "posefair-server: metrics at http://%s:%d/metrics\n",
+               listen.substr(0, listen.rfind(':')).c_str(), ports.empty() ? 0 : ports[0]);
   service.set_metrics(&metrics);
   return *std::move(exposer);
 }

@@ -58,12 +58,14 @@ absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
   std::unique_ptr<StreamSession> s(new StreamSession(config, limits, std::move(cancelled)));
   if (config.track_names_size() > limits.max_tracks) {
     return absl::ResourceExhaustedError(absl::StrCat(
-        config.track_names_size(), " tracks in one stream; the limit is ", limits.max_tracks));
+        config.track_names_size(), " tracks in one stream; the limit is ", limits.max_tracks,
+        " (--max_tracks_per_request)"));
   }
   if (config.options().max_iterations() > limits.max_iterations) {
     return absl::ResourceExhaustedError(absl::StrCat("config options max_iterations ",
                                                      config.options().max_iterations(),
-                                                     "; the limit is ", limits.max_iterations));
+                                                     "; the limit is ", limits.max_iterations,
+                                                     " (--max_iterations)"));
   }
   // Options are checked now, not at a track's first frames, so a bad config fails at once.
   if (absl::StatusOr<std::unique_ptr<StreamSmoother>> probe = s->MakeSmoother({true, true});
@@ -132,7 +134,8 @@ absl::StatusOr<StreamSession::TrackState*> StreamSession::TrackFor(const v1::Tra
     }
     if (static_cast<int>(tracks_.size()) >= limits_.max_tracks) {
       return absl::ResourceExhaustedError(absl::StrCat(
-          "track \"", run.name(), "\": more than ", limits_.max_tracks, " tracks in one stream"));
+          "track \"", run.name(), "\": more than ", limits_.max_tracks,
+          " tracks in one stream (--max_tracks_per_request)"));
     }
     tracks_.push_back(std::make_unique<TrackState>());
     tracks_.back()->name = run.name();

@@ -3,6 +3,11 @@ target_link_libraries(motion_smoother_service_test PRIVATE posefair_service pose
                       GTest::gtest_main GTest::gmock)
 gtest_discover_tests(motion_smoother_service_test)
 
+add_executable(service_metrics_test service_metrics_test.cc)
+target_link_libraries(service_metrics_test PRIVATE posefair_service posefair_client
+                      posefair_proto_support GTest::gtest_main GTest::gmock)
+gtest_discover_tests(service_metrics_test)
+
 add_executable(server_process_test server_process_test.cc)
 target_link_libraries(server_process_test PRIVATE posefair_client posefair_proto_support
                       posefair_reflection_proto_for_tests GTest::gtest_main GTest::gmock)

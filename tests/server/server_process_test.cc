@@ -16,12 +16,15 @@
 #include <cstdlib>
 #include <cstring>
 #include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 
 #include "client/client.h"
 #include "client/live_stream.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
+#include "google/protobuf/struct.pb.h"
+#include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -90,6 +93,67 @@ TEST(ServerProcessTest, HealthThenGracefulStopWithACallInFlight) {
   EXPECT_FALSE(CheckHealth(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()),
                            absl::Milliseconds(500))
                    .ok());
+}
+
+// --log_format=json: one object per call, with the request id the client sent, the peer,
+// the RPC, frames, status and durations, encoded so any message stays valid JSON.
+TEST(ServerProcessTest, JsonLogLinesCarryTheRequestId) {
+  ServerProcess server(POSEFAIR_SERVER, {"--log_format=json"});
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::MotionSmoother::NewStub(grpc::CreateChannel(
+      "127.0.0.1:" + std::to_string(server.port()), grpc::InsecureChannelCredentials()));
+  for (const char* id : {"job-17/frame \"a\"", "job-18"}) {
+    grpc::ClientContext context;
+    context.AddMetadata("x-request-id", id);
+    v1::SmoothRequest request;
+    *request.add_tracks() = ToTrack(SyntheticCurve(200, 0.01), "t");
+    if (std::string(id) == "job-18") request.mutable_options()->set_alpha(-1);
+    v1::SmoothResponse response;
+    stub->Smooth(&context, request, &response);
+  }
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(), 0);
+  std::vector<google::protobuf::Struct> lines;
+  std::istringstream log(server.log());
+  for (std::string line; std::getline(log, line);) {
+    if (line.empty() || line[0] != '{') continue;
+    google::protobuf::Struct parsed;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &parsed).ok()) << line;
+    lines.push_back(parsed);
+  }
+  ASSERT_EQ(lines.size(), 2u) << server.log();
+  // The first id has a space: not a valid id, so the server made one.
+  const auto& ok = lines[0].fields();
+  EXPECT_EQ(ok.at("rpc").string_value(), "Smooth");
+  EXPECT_THAT(ok.at("request_id").string_value(), ::testing::MatchesRegex("[0-9a-f]{16}"));
+  EXPECT_THAT(ok.at("peer").string_value(), ::testing::StartsWith("ipv4:127.0.0.1:"));
+  EXPECT_EQ(ok.at("code").string_value(), "OK");
+  EXPECT_EQ(ok.at("level").string_value(), "info");
+  EXPECT_EQ(ok.at("tracks").number_value(), 1);
+  EXPECT_EQ(ok.at("frames_in").number_value(), 200);
+  EXPECT_EQ(ok.at("frames_out").number_value(), 200);
+  EXPECT_GT(ok.at("duration_ms").number_value(), 0);
+  EXPECT_GT(ok.at("solve_ms").number_value(), 0);
+  EXPECT_THAT(ok.at("time").string_value(), ::testing::MatchesRegex("20[0-9-]{8}T[0-9:.]{12}Z"));
+  const auto& bad = lines[1].fields();
+  EXPECT_EQ(bad.at("request_id").string_value(), "job-18");
+  EXPECT_EQ(bad.at("code").string_value(), "INVALID_ARGUMENT");
+  EXPECT_EQ(bad.at("level").string_value(), "warning");
+  EXPECT_THAT(bad.at("message").string_value(), ::testing::HasSubstr("alpha"));
+  EXPECT_EQ(bad.at("frames_out").number_value(), 0);
+}
+
+// Metrics on a port of their own: the exposition over HTTP, and the loopback rule.
+TEST(ServerProcessTest, MetricsEndpointAndItsLoopbackRule) {
+  ServerProcess server(POSEFAIR_SERVER, {"--metrics_listen=127.0.0.1:0"});
+  ASSERT_GT(server.port(), 0);
+  EXPECT_THAT(server.log_so_far(), ::testing::HasSubstr("metrics at http://127.0.0.1:"));
+  server.Signal(SIGTERM);
+  EXPECT_EQ(server.Wait(), 0);
+  ServerProcess remote(POSEFAIR_SERVER, {"--metrics_listen=0.0.0.0:0"});
+  EXPECT_EQ(remote.port(), 0);  // refused before listening
+  EXPECT_EQ(remote.Wait(), 2);
+  EXPECT_THAT(remote.log(), ::testing::HasSubstr("--metrics_allow_remote"));
 }
 
 // Bytes that are not gRPC on the port: random garbage, and the HTTP/2 preface followed by a

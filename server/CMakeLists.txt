@@ -1,15 +1,17 @@
 # gRPC adapters: the MotionSmoother service over the core, and the posefair-server binary.
 add_library(posefair_service track_codec.cc motion_smoother_service.cc worker_pool.cc
             heap_retention.cc stream_session.cc call_support.cc smooth_stream_reactor.cc idle_watchdog.cc
-            token_authenticator.cc call_budget.cc chunk_gatherer.cc smooth_chunked_reactor.cc transport_limits.cc listener_watchdog.cc
-            service_metrics.cc)
+            token_authenticator.cc call_budget.cc chunk_gatherer.cc smooth_chunked_reactor.cc transport_limits.cc listener_watchdog.cc)
 target_include_directories(posefair_service PUBLIC ${PROJECT_SOURCE_DIR})
-# Metrics with Debian's prometheus-cpp (pull exposer over civetweb): a kept library instead of a
-# hand-written exposition format and HTTP server.
-find_package(prometheus-cpp CONFIG REQUIRED)
 target_link_libraries(posefair_service PUBLIC posefair_core posefair_proto gRPC::grpc++
-                      prometheus-cpp::pull absl::time)
+                      absl::time)
+
+# Metrics with Debian's prometheus-cpp (pull exposer over civetweb): a kept library instead of a
+# hand-written exposition format and HTTP server. Only the server binary links it.
+find_package(prometheus-cpp CONFIG REQUIRED)
+add_library(posefair_metrics service_metrics.cc)
+target_link_libraries(posefair_metrics PUBLIC posefair_service prometheus-cpp::pull)
 
 add_executable(posefair-server server_main.cc)
-target_link_libraries(posefair-server PRIVATE posefair_service gRPC::grpc++_reflection
+target_link_libraries(posefair-server PRIVATE posefair_service posefair_metrics gRPC::grpc++_reflection
                       absl::flags absl::flags_parse absl::flags_usage absl::flags_usage_internal absl::strings)

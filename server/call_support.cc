@@ -14,7 +14,7 @@
 #include "absl/time/time.h"
 #include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
-#include "server/service_metrics.h"
+#include "server/call_metrics.h"
 
 namespace posefair {
 

@@ -30,7 +30,7 @@ grpc::Status Stopped(const gpr_timespec& deadline);
 // UNAVAILABLE: the server is shutting down (clients retry elsewhere).
 grpc::Status Draining();
 
-class ServiceMetrics;
+class CallMetrics;
 
 // The format of the per-call log line: `text` (one readable line) or `json` (one JSON object
 // per line, for log collectors).
@@ -44,7 +44,7 @@ struct CallReporting {
   bool log_calls = true;
   LogFormat format = LogFormat::kText;
   // Counted as calls end when not null; must outlive the service.
-  ServiceMetrics* metrics = nullptr;
+  CallMetrics* metrics = nullptr;
 };
 
 // The metadata key of a call's request id, both ways: the client's, or one the server makes,

@@ -13,7 +13,7 @@
 #include "server/call_support.h"
 #include "server/idle_watchdog.h"
 #include "server/limits.h"
-#include "server/service_metrics.h"
+#include "server/call_metrics.h"
 #include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
@@ -51,7 +51,7 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   void set_log_format(LogFormat format) { reporting_.format = format; }
   // Calls, solves and streams are counted into `metrics` (null: none); it must outlive the
   // service. Set before the server starts.
-  void set_metrics(ServiceMetrics* metrics) { reporting_.metrics = metrics; }
+  void set_metrics(CallMetrics* metrics) { reporting_.metrics = metrics; }
   // The service's state as the metrics read it at each scrape.
   int open_streams() const { return open_streams_.load(); }
   const ServiceLimits& limits() const { return limits_; }

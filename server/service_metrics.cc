@@ -213,7 +213,11 @@ class ServiceMetrics::ScrapeCollector : public prometheus::Collectable {
 ServiceMetrics::ServiceMetrics()
     : registry_(std::make_shared<prometheus::Registry>()),
       families_(std::make_unique<Families>(*registry_)),
-      scrape_(std::make_shared<ScrapeCollector>()) {}
+      scrape_(std::make_shared<ScrapeCollector>()) {
+  // Series that rules read exist from the start, at 0.
+  families_->auth_failures.Add({});
+  for (const char* curve : {"position", "orientation"}) families_->not_converged.Add({{"curve", curve}});
+}
 
 ServiceMetrics::~ServiceMetrics() = default;
 
@@ -239,7 +243,7 @@ void ServiceMetrics::CallEnded(const char* rpc, const grpc::Status& status, doub
   if (code == grpc::StatusCode::RESOURCE_EXHAUSTED) {
     families_->refusals.Add({{"limit", RefusedLimit(status.error_message())}}).Increment();
   }
-  if (code == grpc::StatusCode::UNAUTHENTICATED) AuthenticationFailed();
+  if (code == grpc::StatusCode::UNAUTHENTICATED) families_->auth_failures.Add({}).Increment();
 }
 
 void ServiceMetrics::TrackSmoothed(const TrackSummary& summary) {
@@ -267,8 +271,6 @@ void ServiceMetrics::StreamStats(const v1::StreamStats& stats) {
         .Observe(static_cast<double>(t.pending_frames()));
   }
 }
-
-void ServiceMetrics::AuthenticationFailed() { families_->auth_failures.Add({}).Increment(); }
 
 std::string ServiceMetrics::Exposition() const {
   std::vector<prometheus::MetricFamily> all = registry_->Collect();

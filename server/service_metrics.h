@@ -9,9 +9,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "core/batch/summary.h"
-#include "grpcpp/grpcpp.h"
-#include "posefair/v1/posefair.pb.h"
+#include "server/call_metrics.h"
 
 namespace prometheus {
 class Exposer;
@@ -28,10 +26,10 @@ namespace posefair {
 //   metrics.SetServiceState({[&] { return service.in_flight(); }, ...});
 //   ASSIGN_OR_RETURN(auto endpoint, metrics.Serve("127.0.0.1:9090"));
 //   service.set_metrics(&metrics);
-class ServiceMetrics {
+class ServiceMetrics final : public CallMetrics {
  public:
   ServiceMetrics();
-  ~ServiceMetrics();
+  ~ServiceMetrics() override;
   ServiceMetrics(const ServiceMetrics&) = delete;
   ServiceMetrics& operator=(const ServiceMetrics&) = delete;
 
@@ -49,13 +47,12 @@ class ServiceMetrics {
   // A call ended: requests_total and request_duration_seconds by RPC and code, frames in and
   // out, and for RESOURCE_EXHAUSTED the refusal by the limit its message names.
   void CallEnded(const char* rpc, const grpc::Status& status, double seconds, int64_t frames_in,
-                 int64_t frames_out);
+                 int64_t frames_out) override;
   // A track was smoothed: solve time, iterations, non-converged solves, automatic choices and
   // outliers, per curve.
-  void TrackSmoothed(const TrackSummary& summary);
+  void TrackSmoothed(const TrackSummary& summary) override;
   // A stream response's per-track lag and pending frames.
-  void StreamStats(const v1::StreamStats& stats);
-  void AuthenticationFailed();
+  void StreamStats(const v1::StreamStats& stats) override;
 
   // The text exposition of every metric, as a scrape gets it.
   std::string Exposition() const;

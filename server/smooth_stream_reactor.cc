@@ -3,7 +3,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "proto/posefair/v1/chunking.h"
-#include "server/service_metrics.h"
+#include "server/call_metrics.h"
 
 namespace posefair {
 

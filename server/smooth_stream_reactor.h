@@ -55,7 +55,7 @@ class SmoothStreamReactor final
   const std::atomic<bool>& draining_;
   std::atomic<int>* stream_slot_;
   CallLog log_;
-  ServiceMetrics* const metrics_;  // null: none
+  CallMetrics* const metrics_;  // null: none
   v1::StreamRequest request_;
   v1::StreamResponse response_;
   std::unique_ptr<StreamSession> session_;

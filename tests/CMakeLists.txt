@@ -22,6 +22,18 @@ if(Python3_Interpreter_FOUND)
   set_tests_properties(DeployManifestsTest PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
+# The shipped Prometheus rules and configuration, checked and unit-tested by Debian's promtool
+# (package prometheus, installed by the setup); skipped with a message where it is missing.
+set(POSEFAIR_PROMTOOL_OR_SKIP
+    "command -v promtool >/dev/null || { echo 'promtool is not installed (apt-get install prometheus): skipped'; exit 77; }; promtool")
+foreach(check "check rules ${PROJECT_SOURCE_DIR}/docker/prometheus/posefair-rules.yml"
+              "check config ${PROJECT_SOURCE_DIR}/docker/prometheus/prometheus.yml"
+              "test rules ${CMAKE_CURRENT_SOURCE_DIR}/deploy/posefair-rules.test.yml")
+  string(REGEX REPLACE "^([a-z]+) ([a-z]+) .*" "Promtool_\\1_\\2" name "${check}")
+  add_test(NAME ${name} COMMAND sh -c "${POSEFAIR_PROMTOOL_OR_SKIP} ${check}")
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()
+
 # The container image end to end (docker/test-image.sh: build, health, smooth through the port,
 # SIGTERM). About 4 minutes from scratch, seconds when the layers are cached; skipped where
 # neither Docker nor root podman with ../shared/tools/container-build.sh is available.

@@ -12,7 +12,9 @@ data:
   # request stay within the 1 GiB limit below with room for concurrent small calls.
   # --max_rss_mb below that limit: a pod past it drains and exits 75 before the OOM killer
   # would end it mid-call (docs/operations.md, "Under abuse"). Behind a proxy that sends every
-  # call from one address, set --max_calls_per_peer=0.
+  # call from one address, set --max_calls_per_peer=0. Metrics on 9090 for Prometheus: only the
+  # pod network reaches that port (no Service publishes it), hence --metrics_allow_remote;
+  # JSON log lines for the cluster's log collector.
   server.flags: |
     --listen=0.0.0.0:50051
     --worker_threads=2
@@ -25,6 +27,9 @@ data:
     --grace_seconds=20
     --retained_heap_mb=32
     --auth_token_file=/etc/posefair/secrets/tokens
+    --metrics_listen=0.0.0.0:9090
+    --metrics_allow_remote
+    --log_format=json
 ---
 # Tokens clients must send ('authorization: Bearer TOKEN'; several lines let a new one roll
 # out before the old is dropped), and slots for TLS material. Replace the values:
@@ -58,6 +63,12 @@ spec:
   template:
     metadata:
       labels: {app: posefair}
+      # For a Prometheus with Kubernetes pod discovery; docker/prometheus/prometheus.yml finds
+      # the pods through the headless Service's DNS instead.
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9090"
+        prometheus.io/path: /metrics
     spec:
       # The server's --grace_seconds (20) plus time for the last responses to leave.
       terminationGracePeriodSeconds: 25
@@ -74,6 +85,9 @@ spec:
           ports:
             - name: grpc
               containerPort: 50051
+              protocol: TCP
+            - name: metrics
+              containerPort: 9090
               protocol: TCP
           # One solve uses one core; 1e4-frame calls take ~8 ms, 1 kHz live streams 10-70 us
           # per frame (docs/performance.md, docs/cli.md "Live smoothing").

@@ -93,6 +93,19 @@ known = set(re.findall(r"^\s+--(\w+) \(", helpfull, re.M))
 for name in flags:
     check(name in known, f"--{name} is a posefair-server flag")
 check(flags.get("listen", "").endswith(f":{expose}"), "the flagfile listens on the exposed port")
+# Metrics: the flag's port is the container's metrics port and the scrape annotation's, and
+# docker/prometheus/prometheus.yml scrapes it through the headless Service.
+metrics_port = int(flags.get("metrics_listen", ":0").rsplit(":", 1)[1])
+annotations = deployment["spec"]["template"]["metadata"].get("annotations", {})
+check(ports.get("metrics") == metrics_port and metrics_port > 0,
+      f"container port metrics = --metrics_listen's port {metrics_port}")
+check(annotations.get("prometheus.io/scrape") == "true" and
+      annotations.get("prometheus.io/port") == str(metrics_port), "scrape annotations")
+prometheus_yml = yaml.safe_load(open(os.path.join(SOURCE, "docker", "prometheus", "prometheus.yml")))
+dns = prometheus_yml["scrape_configs"][0]["dns_sd_configs"][0]
+headless = [s for s in services if s["spec"].get("clusterIP") == "None"][0]["metadata"]["name"]
+check(dns["port"] == metrics_port and dns["names"][0].startswith(headless + "."),
+      f"prometheus.yml scrapes {headless} on {metrics_port}: {dns}")
 # Files the flags name are in the mounted Secret.
 secret = by_kind["Secret"][0]
 secret_mount = [m for m in container["volumeMounts"] if m["name"] == "secrets"][0]["mountPath"]
@@ -114,7 +127,7 @@ check(pod["terminationGracePeriodSeconds"] > grace,
 # The real server takes the flagfile as the pod has it (0.0.0.0, so the token is what lets it
 # listen), with the Secret's files written where the flags expect them.
 with tempfile.TemporaryDirectory() as tmp:
-    text = flagfile.replace(":50051", ":0").replace(secret_mount, tmp)
+    text = flagfile.replace(":50051", ":0").replace(f":{metrics_port}", ":0").replace(secret_mount, tmp)
     for key, value in secret.get("stringData", {}).items():
         with open(os.path.join(tmp, key), "w") as out:
             out.write(value)

@@ -4,7 +4,7 @@ target_link_libraries(motion_smoother_service_test PRIVATE posefair_service pose
 gtest_discover_tests(motion_smoother_service_test)
 
 add_executable(service_metrics_test service_metrics_test.cc)
-target_link_libraries(service_metrics_test PRIVATE posefair_service posefair_client
+target_link_libraries(service_metrics_test PRIVATE posefair_metrics posefair_client
                       posefair_proto_support GTest::gtest_main GTest::gmock)
 gtest_discover_tests(service_metrics_test)
 
@@ -28,3 +28,11 @@ target_compile_definitions(security_test PRIVATE
   POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>" POSEFAIR_CLI="$<TARGET_FILE:posefair>")
 add_dependencies(security_test posefair-server posefair)
 gtest_discover_tests(security_test)
+
+# The metrics as a real Prometheus (Debian's prometheus package) scrapes them; skipped (77)
+# where the binary is missing.
+add_test(NAME PrometheusTest
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_test.py
+                 $<TARGET_FILE:posefair-server> $<TARGET_FILE:posefair>
+                 ${PROJECT_SOURCE_DIR}/data/freiburg1_xyz-groundtruth.txt)
+set_tests_properties(PrometheusTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

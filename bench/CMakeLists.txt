@@ -11,7 +11,7 @@ if(Ceres_FOUND)
 endif()
 
 add_executable(posefair_service_bench service_bench.cc)
-target_link_libraries(posefair_service_bench PRIVATE posefair_service)
+target_link_libraries(posefair_service_bench PRIVATE posefair_service posefair_metrics)
 
 add_executable(posefair_stream_bench stream_bench.cc)
 target_link_libraries(posefair_stream_bench PRIVATE posefair_service posefair_client posefair_formats)

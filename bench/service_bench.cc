@@ -1,6 +1,7 @@
 // posefair_service_bench: what the service adds to the core (serialisation, copies,
-// validation, transport) for 1k-100k-frame tracks over loopback, and throughput with 32
-// concurrent clients sending 1k-frame requests; core and service measured in the same run.
+// validation, transport) for 1k-100k-frame tracks over loopback, throughput with 32
+// concurrent clients sending 1k-frame requests, and what Prometheus metrics add; every
+// comparison measured side by side in the same run.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -16,6 +17,7 @@
 #include "grpcpp/grpcpp.h"
 #include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"
+#include "server/service_metrics.h"
 #include "server/track_codec.h"
 
 namespace posefair {
@@ -45,6 +47,77 @@ v1::Track MakeTrack(int n) {
     t.add_orientation(q.z());
   }
   return t;
+}
+
+// A service on its own loopback port, with `metrics` (null: none) counting its calls.
+struct BenchServer {
+  BenchServer(WorkerPool& pool, const ServiceLimits& limits, CallMetrics* metrics)
+      : service(pool, limits) {
+    service.set_metrics(metrics);
+    service.set_log_calls(false);
+    grpc::ServerBuilder builder;
+    int port = 0;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    builder.SetMaxReceiveMessageSize(64 << 20);
+    builder.SetMaxSendMessageSize(64 << 20);
+    builder.RegisterService(&service);
+    server = builder.BuildAndStart();
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(64 << 20);
+    args.SetMaxSendMessageSize(64 << 20);
+    stub = v1::MotionSmoother::NewStub(grpc::CreateCustomChannel(
+        "127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials(), args));
+  }
+  MotionSmootherService service;
+  std::unique_ptr<grpc::Server> server;
+  std::unique_ptr<v1::MotionSmoother::Stub> stub;
+};
+
+// The same Smooth calls to two services, one counting into Prometheus metrics (scraped as a
+// Prometheus would, every 100 ms here) and one without, in alternating pairs.
+int CompareMetrics(WorkerPool& pool, const ServiceLimits& limits) {
+  ServiceMetrics metrics;
+  BenchServer off(pool, limits, nullptr), on(pool, limits, &metrics);
+  std::atomic<bool> stop{false};
+  std::thread scraper([&] {
+    while (!stop) {
+      metrics.Exposition();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  std::printf("\nmetrics on vs off: the same Smooth calls, alternating pairs (named 6 Hz)\n");
+  std::printf("%9s %12s %12s %10s %10s\n", "frames", "off ms", "on ms", "best", "median");
+  for (int n : {1000, 10000, 100000}) {
+    v1::SmoothRequest request;
+    *request.add_tracks() = MakeTrack(n);
+    request.mutable_options()->set_position_cutoff_hz(6);
+    request.mutable_options()->set_orientation_cutoff_hz(6);
+    std::vector<double> offs, ons, ratios;
+    const int reps = n >= 100000 ? 15 : 41;
+    for (int r = 0; r < reps; ++r) {
+      double t[2];
+      for (int side = 0; side < 2; ++side) {
+        // Which side goes first alternates, so neither always gets the warmer caches.
+        BenchServer& s = (side == 0) == (r % 2 == 0) ? off : on;
+        grpc::ClientContext context;
+        v1::SmoothResponse response;
+        const double a = Now();
+        if (!s.stub->Smooth(&context, request, &response).ok()) return 1;
+        t[&s == &off ? 0 : 1] = Now() - a;
+      }
+      offs.push_back(t[0]);
+      ons.push_back(t[1]);
+      ratios.push_back(t[1] / t[0] - 1);
+    }
+    std::sort(offs.begin(), offs.end());
+    std::sort(ons.begin(), ons.end());
+    std::sort(ratios.begin(), ratios.end());
+    std::printf("%9d %12.3f %12.3f %9.1f%% %9.1f%%\n", n, offs[0] * 1e3, ons[0] * 1e3,
+                100 * (ons[0] - offs[0]) / offs[0], 100 * ratios[ratios.size() / 2]);
+  }
+  stop = true;
+  scraper.join();
+  return 0;
 }
 
 }  // namespace
@@ -142,6 +215,7 @@ int main() {
   std::printf("%zu requests, %.0f requests/s, %.0f frames/s, latency p50 %.2f ms p99 %.2f ms\n",
               all.size(), all.size() / elapsed, 1000 * all.size() / elapsed, pct(0.5) * 1e3,
               pct(0.99) * 1e3);
+  if (const int c = CompareMetrics(pool, limits); c != 0) return c;
   server->Shutdown();
   return 0;
 }

@@ -4,7 +4,8 @@
 Starts posefair-server with --metrics_listen and Debian's prometheus (2.42) scraping it every
 second, both on loopback; sends a Smooth, a SmoothChunked (a 60000-frame file), a SmoothStream
 and a bad request through the posefair CLI; then reads the counters and histograms back
-through Prometheus' HTTP API and checks their values. Usage:
+through Prometheus' HTTP API and checks their values; `promtool check metrics` lints the
+exposition's names. Usage:
 prometheus_test.py POSEFAIR_SERVER POSEFAIR_CLI DATA_FILE. Exit 77 (skipped) when the
 prometheus binary is not installed (apt-get install prometheus).
 """
@@ -161,6 +162,13 @@ def main():
         check(value(query(api, "posefair_draining")) == 0, "not draining")
         rss = query(api, "process_resident_memory_bytes")
         check(value(rss) is not None and value(rss) > 1e6, f"process RSS {rss}")
+        # Prometheus' own lint of names, units and suffixes on the exposition as served.
+        with urllib.request.urlopen(f"http://127.0.0.1:{metrics_port}/metrics", timeout=5) as r:
+            exposition = r.read()
+        lint = subprocess.run([shutil.which("promtool") or "promtool", "check", "metrics"],
+                              input=exposition, capture_output=True)
+        check(lint.returncode == 0 and not lint.stdout.strip(),
+              f"promtool check metrics: {(lint.stdout + lint.stderr).decode().strip()}")
     finally:
         for p in (prom, server):
             p.send_signal(signal.SIGTERM)

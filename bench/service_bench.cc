@@ -51,10 +51,11 @@ v1::Track MakeTrack(int n) {
 
 // A service on its own loopback port, with `metrics` (null: none) counting its calls.
 struct BenchServer {
-  BenchServer(WorkerPool& pool, const ServiceLimits& limits, CallMetrics* metrics)
+  BenchServer(WorkerPool& pool, const ServiceLimits& limits, CallMetrics* metrics,
+              bool log_calls)
       : service(pool, limits) {
     service.set_metrics(metrics);
-    service.set_log_calls(false);
+    service.set_log_calls(log_calls);
     grpc::ServerBuilder builder;
     int port = 0;
     builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -77,7 +78,7 @@ struct BenchServer {
 // Prometheus would, every 100 ms here) and one without, in alternating pairs.
 int CompareMetrics(WorkerPool& pool, const ServiceLimits& limits) {
   ServiceMetrics metrics;
-  BenchServer off(pool, limits, nullptr), on(pool, limits, &metrics);
+  BenchServer off(pool, limits, nullptr, false), on(pool, limits, &metrics, false);
   std::atomic<bool> stop{false};
   std::thread scraper([&] {
     while (!stop) {
@@ -133,21 +134,9 @@ int main() {
   }
   WorkerPool pool(1);
   ServiceLimits limits;
-  limits.max_message_bytes = 64 << 20;  // as the transport below: 1e5 frames in one Smooth
-  MotionSmootherService service(pool, limits);
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-  builder.SetMaxReceiveMessageSize(64 << 20);
-  builder.SetMaxSendMessageSize(64 << 20);
-  builder.RegisterService(&service);
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  args.SetMaxSendMessageSize(64 << 20);
-  auto channel = grpc::CreateCustomChannel("127.0.0.1:" + std::to_string(port),
-                                           grpc::InsecureChannelCredentials(), args);
-  auto stub = v1::MotionSmoother::NewStub(channel);
+  limits.max_message_bytes = 64 << 20;  // as the transport: 1e5 frames in one Smooth
+  BenchServer bench(pool, limits, nullptr, /*log_calls=*/true);
+  v1::MotionSmoother::Stub* stub = bench.stub.get();
   std::fprintf(stderr, "(the server logs each call; its lines are on stderr)\n");
 
   std::printf("service overhead over loopback: Smooth (client to response) vs SmoothTrack alone\n");
@@ -215,7 +204,5 @@ int main() {
   std::printf("%zu requests, %.0f requests/s, %.0f frames/s, latency p50 %.2f ms p99 %.2f ms\n",
               all.size(), all.size() / elapsed, 1000 * all.size() / elapsed, pct(0.5) * 1e3,
               pct(0.99) * 1e3);
-  if (const int c = CompareMetrics(pool, limits); c != 0) return c;
-  server->Shutdown();
-  return 0;
+  return CompareMetrics(pool, limits);
 }

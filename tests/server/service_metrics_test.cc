@@ -14,6 +14,7 @@
 #include "server/motion_smoother_service.h"
 #include "server/worker_pool.h"
 #include "tests/support/proto_support.h"
+#include "tests/support/service_fixture.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -21,29 +22,23 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class ServiceMetricsTest : public ::testing::Test {
+class ServiceMetricsTest : public ServiceFixture {
  protected:
   void SetUp() override {
     ServiceLimits limits;
     limits.max_tracks_per_request = 2;
     limits.max_frames_per_track = 5000;
     limits.max_iterations = 50;
-    service_ = std::make_unique<MotionSmootherService>(pool_, limits);
-    service_->set_metrics(&metrics_);
-    ServiceMetrics::ServiceState state;  // one gauge given, the others not
-    state.calls_in_flight = [this] { return service_->in_flight(); };
-    metrics_.SetServiceState(std::move(state));
-    service_->set_log_calls(false);
-    grpc::ServerBuilder builder;
-    int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    builder.RegisterService(service_.get());
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(server_, nullptr);
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                   grpc::InsecureChannelCredentials());
-    stub_ = v1::MotionSmoother::NewStub(channel_);
+    Start(limits, [this](MotionSmootherService& service) {
+      service.set_metrics(&metrics_);
+      service.set_log_calls(false);
+      ServiceMetrics::ServiceState state;  // one gauge given, the others not
+      state.calls_in_flight = [&service] { return service.in_flight(); };
+      metrics_.SetServiceState(std::move(state));
+    });
   }
+  // The server stops before metrics_, which its calls count into, goes away.
+  void TearDown() override { server_.reset(); }
 
   // The value of one sample line of the exposition ("name{labels} value"), or -1.
   double Sample(const std::string& series) const {
@@ -60,11 +55,6 @@ class ServiceMetricsTest : public ::testing::Test {
   }
 
   ServiceMetrics metrics_;
-  WorkerPool pool_{2};
-  std::unique_ptr<MotionSmootherService> service_;
-  std::unique_ptr<grpc::Server> server_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::MotionSmoother::Stub> stub_;
 };
 
 v1::SmoothRequest Request(int tracks, int frames) {

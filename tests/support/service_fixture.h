@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_TESTS_SUPPORT_SERVICE_FIXTURE_H_
 #define POSEFAIR_TESTS_SUPPORT_SERVICE_FIXTURE_H_
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -18,9 +19,12 @@ class ServiceFixture : public ::testing::Test {
  protected:
   void SetUp() override { Start(ServiceLimits()); }
 
-  void Start(ServiceLimits limits) {
+  // `configure` (optional) sets the service up before it starts (metrics, logging).
+  void Start(ServiceLimits limits,
+             const std::function<void(MotionSmootherService&)>& configure = {}) {
     server_.reset();
     service_ = std::make_unique<MotionSmootherService>(pool_, limits);
+    if (configure) configure(*service_);
     grpc::EnableDefaultHealthCheckService(true);
     grpc::ServerBuilder builder;
     int port = 0;

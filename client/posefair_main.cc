@@ -211,26 +211,31 @@ std::string Termination(const v1::CurveDiagnostics& c) {
 
 // Where the curve's weight came from, in words: never "as asked" for a weight no one named.
 std::string WeightSource(const v1::CurveDiagnostics& c) {
+  std::string source;
   switch (c.weight_choice()) {
     case v1::WEIGHT_CHOICE_AUTOMATIC:
+      source = "automatic (GCV)";
       if (c.search_bound() == v1::SEARCH_BOUND_HIGHEST_CUTOFF) {
-        return absl::StrFormat(
-            "automatic (GCV) at the search's highest cutoff (%.2f Hz): the data asks for no more "
-            "smoothing than that",
-            c.search_highest_cutoff_hz());
+        absl::StrAppend(&source, absl::StrFormat(" at the search's highest cutoff (%.2f Hz): the "
+                                                 "data asks for no more smoothing than that",
+                                                 c.search_highest_cutoff_hz()));
+      } else if (c.search_bound() == v1::SEARCH_BOUND_LOWEST_CUTOFF) {
+        absl::StrAppend(&source, absl::StrFormat(" at the search's lowest cutoff (%.3f Hz): the "
+                                                 "data asks for more smoothing than that",
+                                                 c.search_lowest_cutoff_hz()));
       }
-      if (c.search_bound() == v1::SEARCH_BOUND_LOWEST_CUTOFF) {
-        return absl::StrFormat(
-            "automatic (GCV) at the search's lowest cutoff (%.3f Hz): the data asks for more "
-            "smoothing than that",
-            c.search_lowest_cutoff_hz());
-      }
-      return "automatic (GCV)";
+      break;
     case v1::WEIGHT_CHOICE_DEFAULT:
-      return "default (too few instants to choose from the data)";
+      source = "default (too few instants to choose from the data)";
+      break;
     default:
-      return "as asked";
+      source = "as asked";
   }
+  if (c.weight_choice() != v1::WEIGHT_CHOICE_DEFAULT && c.default_pieces() > 0) {
+    absl::StrAppend(&source, " (", c.default_pieces(),
+                    " short pieces at the default cutoff)");
+  }
+  return source;
 }
 
 void PrintSummary(const v1::TrackDiagnostics& d) {

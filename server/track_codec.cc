@@ -95,6 +95,7 @@ void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
   d->set_search_bound(ToProto(c.search_bound));
   d->set_search_lowest_cutoff_hz(c.search_lowest_cutoff_hz);
   d->set_search_highest_cutoff_hz(c.search_highest_cutoff_hz);
+  d->set_default_pieces(c.default_pieces);
 }
 
 }  // namespace

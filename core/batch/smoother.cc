@@ -308,6 +308,7 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   track.present = true;
   track.distance += piece.distance;
   track.solve_seconds += piece.solve_seconds;
+  track.default_pieces += piece.weight_choice == WeightChoice::kDefault;
   track.energy_before += piece.energy_before;
   track.energy_after += piece.energy_after;
   track.objective += piece.objective;
@@ -332,9 +333,9 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   observed_so_far += observed;
   track.max_correction = std::max(track.max_correction, piece.max_correction);
   track.effective_parameters += piece.effective_parameters;
-  track.automatic = piece.automatic;
-  track.robust_loss = piece.robust_loss;
   if (largest || first) {
+    track.automatic = piece.automatic;
+    track.robust_loss = piece.robust_loss;
     track.weight_choice = piece.weight_choice;
     track.search_lowest_cutoff_hz = piece.search_lowest_cutoff_hz;
     track.search_highest_cutoff_hz = piece.search_highest_cutoff_hz;

@@ -86,8 +86,10 @@ struct CurveSummary {
   // alpha or beta actually used (s^4) and the cutoff in Hz it corresponds to at the median step.
   double smoothing_weight = 0;
   double cutoff_hz = 0;
-  // Where the weight came from (of the longest piece when the track was split).
+  // Where the weight came from (of the longest piece when the track was split), and how many
+  // pieces of a split track got the default cutoff for being too short for GCV.
   WeightChoice weight_choice = WeightChoice::kNamed;
+  int64_t default_pieces = 0;
   // Automatic choices only: GCV's search range as cutoffs (Hz) and whether the choice sits at
   // one of its ends.
   double search_lowest_cutoff_hz = 0;

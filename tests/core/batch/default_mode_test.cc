@@ -81,6 +81,24 @@ TEST(DefaultModeTest, ALossFarBeyondTheTracksRhythmStillSplits) {
   }
 }
 
+// A split track reports its longest piece's choice and loss, and counts the short pieces that
+// got the default cutoff.
+TEST(DefaultModeTest, ASplitTrackCountsItsShortPieces) {
+  std::vector<double> times = UniformTimes(500, 0.01);
+  const std::vector<double> after = UniformTimes(5, 0.01, 8);  // after a 3 s loss
+  times.insert(times.end(), after.begin(), after.end());
+  Curve track = SlowMotion(times, 1);
+  AddNoise(track, 2, 0.002, 0.3 * kDeg);
+  TrackSummary s;
+  Smooth(track, SmoothingOptions(), &s);
+  ASSERT_EQ(s.pieces, 2);
+  EXPECT_EQ(s.position.weight_choice, WeightChoice::kAutomatic);
+  EXPECT_EQ(s.position.robust_loss, RobustLoss::kHuber);  // the long piece's, not the last's
+  EXPECT_TRUE(s.position.automatic);
+  EXPECT_EQ(s.position.default_pieces, 1);
+  EXPECT_EQ(s.orientation.default_pieces, 1);
+}
+
 TEST(DefaultModeTest, EachCurveSaysWhereItsWeightCameFrom) {
   Curve in = SyntheticCurve(300, 0.01);
   AddNoise(in, 4, 0.002, 0.3 * kDeg);

@@ -12,6 +12,7 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "server/motion_smoother_service.h"
+#include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 #include "tests/support/proto_support.h"
 #include "tests/support/service_fixture.h"
@@ -98,6 +99,29 @@ TEST_F(ServiceMetricsTest, RefusalsNameTheirLimit) {
   EXPECT_EQ(ServiceMetrics::RefusedLimit("3 calls; the limit is 2 (--max_calls_per_peer)"),
             "max_calls_per_peer");
   EXPECT_EQ(ServiceMetrics::RefusedLimit("Received message larger than max"), "other");
+}
+
+TEST_F(ServiceMetricsTest, AuthenticationFailuresAndTheStreamLimit) {
+  EXPECT_EQ(Sample("posefair_authentication_failures_total"), 0);  // exported from the start
+  const TokenAuthenticator tokens({"secret"});
+  ServiceLimits limits;
+  limits.max_streams = 0;
+  Start(limits, [&](MotionSmootherService& service) {
+    service.set_metrics(&metrics_);
+    service.set_log_calls(false);
+    service.set_authenticator(&tokens);
+  });
+  EXPECT_EQ(Smooth(Request(1, 50)).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Sample("posefair_authentication_failures_total"), 1);
+  EXPECT_EQ(Sample(R"(posefair_requests_total{code="UNAUTHENTICATED",rpc="Smooth"})"), 1);
+  grpc::ClientContext context;
+  context.AddMetadata("authorization", "Bearer secret");
+  auto call = stub_->SmoothStream(&context);
+  v1::StreamResponse response;
+  EXPECT_FALSE(call->Read(&response));
+  EXPECT_EQ(call->Finish().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(Sample(R"(posefair_refusals_total{limit="max_streams"})"), 1);
+  server_.reset();  // before `tokens` goes
 }
 
 TEST_F(ServiceMetricsTest, StreamsCountFramesAndLag) {

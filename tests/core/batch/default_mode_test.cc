@@ -28,6 +28,16 @@ Curve SlowMotion(const std::vector<double>& times, double slower) {
   return c;
 }
 
+// The default mode's summary of SlowMotion(times, slower) with seeded noise.
+TrackSummary DefaultModeSummary(const std::vector<double>& times, double slower, unsigned seed,
+                                double sigma_m, double sigma_rad) {
+  Curve track = SlowMotion(times, slower);
+  AddNoise(track, seed, sigma_m, sigma_rad);
+  TrackSummary s;
+  Smooth(track, SmoothingOptions(), &s);
+  return s;
+}
+
 std::vector<double> UniformTimes(int n, double step, double start = 0) {
   std::vector<double> t;
   for (int k = 0; k < n; ++k) t.push_back(start + k * step);
@@ -54,10 +64,7 @@ TEST(DefaultModeTest, IrregularKeyframesAreOnePiece) {
   std::uniform_real_distribution<double> step(0.5, 3.0);
   std::vector<double> times{0};
   for (int k = 1; k < 32; ++k) times.push_back(times.back() + step(rng));
-  Curve keys = SlowMotion(times, 40);
-  AddNoise(keys, 6, 0.005, 0.5 * kDeg);
-  TrackSummary s;
-  Smooth(keys, SmoothingOptions(), &s);
+  const TrackSummary s = DefaultModeSummary(times, 40, 6, 0.005, 0.5 * kDeg);
   EXPECT_EQ(s.pieces, 1);
   EXPECT_EQ(s.position.weight_choice, WeightChoice::kAutomatic);
   EXPECT_GT(s.position.rms_correction, 0);
@@ -73,10 +80,7 @@ TEST(DefaultModeTest, ALossFarBeyondTheTracksRhythmStillSplits) {
     std::vector<double> times = UniformTimes(100, c.step);
     const std::vector<double> after = UniformTimes(100, c.step, times.back() + c.jump);
     times.insert(times.end(), after.begin(), after.end());
-    Curve track = SlowMotion(times, c.step * 50);
-    AddNoise(track, 3, 0.002, 0.2 * kDeg);
-    TrackSummary s;
-    Smooth(track, SmoothingOptions(), &s);
+    const TrackSummary s = DefaultModeSummary(times, c.step * 50, 3, 0.002, 0.2 * kDeg);
     EXPECT_EQ(s.pieces, c.pieces) << "step " << c.step << " s, loss " << c.jump << " s";
   }
 }
@@ -87,10 +91,7 @@ TEST(DefaultModeTest, ASplitTrackCountsItsShortPieces) {
   std::vector<double> times = UniformTimes(500, 0.01);
   const std::vector<double> after = UniformTimes(5, 0.01, 8);  // after a 3 s loss
   times.insert(times.end(), after.begin(), after.end());
-  Curve track = SlowMotion(times, 1);
-  AddNoise(track, 2, 0.002, 0.3 * kDeg);
-  TrackSummary s;
-  Smooth(track, SmoothingOptions(), &s);
+  const TrackSummary s = DefaultModeSummary(times, 1, 2, 0.002, 0.3 * kDeg);
   ASSERT_EQ(s.pieces, 2);
   EXPECT_EQ(s.position.weight_choice, WeightChoice::kAutomatic);
   EXPECT_EQ(s.position.robust_loss, RobustLoss::kHuber);  // the long piece's, not the last's

@@ -179,6 +179,11 @@ absl::Status ReadTime(const std::string& text, int line_number, TrajectoryFile& 
 
 // `count` numbers from the line's `columns` (none when columns[0] < 0) appended to `to`; an
 // error names the column by `names`.
+// Keeps in `step` the finest printed step of a column so far; a value of 0 tells nothing.
+void NoteStep(double value, absl::string_view text, double& step) {
+  if (value != 0) step = std::min(step, PrintedStep(text));
+}
+
 // The finest printed step of each column so far is kept in `step` (count entries).
 absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number,
                          const int* columns, int count, const char* const* names,
@@ -191,7 +196,7 @@ absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number
                                                  "' is not a number"));
     }
     to.push_back(v);
-    if (v != 0) step[c] = std::min(step[c], PrintedStep(fields[columns[c]]));
+    NoteStep(v, fields[columns[c]], step[c]);
   }
   return absl::OkStatus();
 }
@@ -232,18 +237,12 @@ absl::Status ReadKittiPose(const std::vector<std::string>& fields, int line_numb
   double r[9];
   for (int c = 0; c < 9; ++c) {
     r[c] = v[kKittiRotationFields[c]];
-    if (r[c] != 0) {
-      state.orientation_step[c] =
-          std::min(state.orientation_step[c], PrintedStep(fields[kKittiRotationFields[c]]));
-    }
+    NoteStep(r[c], fields[kKittiRotationFields[c]], state.orientation_step[c]);
   }
   for (int c = 0; c < 3; ++c) {
     const double t = v[kKittiTranslationFields[c]];
     f.position.push_back(t);
-    if (t != 0) {
-      state.position_step[c] =
-          std::min(state.position_step[c], PrintedStep(fields[kKittiTranslationFields[c]]));
-    }
+    NoteStep(t, fields[kKittiTranslationFields[c]], state.position_step[c]);
   }
   double q[4];
   if (absl::Status s = QuaternionFromRotationMatrix(r, q); !s.ok()) {

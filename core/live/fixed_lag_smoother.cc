@@ -238,15 +238,6 @@ std::vector<double> StartValues(const Problem& problem, int dim, bool seen,
   return x;
 }
 
-// The window starts warm, its gradient already near zero when the data are clean (an
-// animation curve, a rig at rest): relative to that no tolerance can be met, so it stops at
-// the gradient's rounding floor.
-SolverControl WarmControl(const SolverControl& control, const Timeline& tl, double beta) {
-  SolverControl warm = control;
-  warm.gradient_floor = GradientRoundingFloor(tl.size(), tl.MedianStep(), beta);
-  return warm;
-}
-
 }  // namespace
 
 absl::Status FixedLagSmoother::Solve() {
@@ -285,15 +276,16 @@ absl::Status FixedLagSmoother::Solve() {
   if (layout().orientation) {
     const OrientationProblem problem{&tl, w.orientation, w.weight, beta_.value_or(0)};
     std::vector<double> x = StartValues(problem, 4, seen > 0, w.orientation, InitialOrientations);
-    // Warm start: the instants solved before start where the last solve left them.
+    // Warm start: the instants solved before start where the last solve left them. Its
+    // gradient is then already near zero on clean data, where the solver's rounding floor
+    // (solver_report.h) is what stops it.
     for (size_t i = 0; i < warm_instants_ && i < instants_.size(); ++i) {
       std::copy_n(instants_[i].q.data(), 4, &x[4 * (b + i)]);
     }
     if (solvable) {
       ASSIGN_OR_RETURN(
           const SolverReport r,
-          FairOrientationInstants(problem, fixed, Method::kExact, WarmControl(control, tl, *beta_),
-                                  absl::MakeSpan(x)));
+          FairOrientationInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x)));
       iterations = r.iterations;
     }
     for (size_t i = 0; i < instants_.size(); ++i) {

@@ -177,6 +177,11 @@ struct ServiceMetrics::Families {
   Family<Histogram>& stream_pending;
   Family<Counter>& refusals;
   Family<Counter>& auth_failures;
+  // Bucket bounds, built once (Add reads them only when it creates a series).
+  const Histogram::BucketBoundaries duration_buckets = Exponential(0.0005, 2, 18);
+  const Histogram::BucketBoundaries solve_buckets = Exponential(1e-5, 2, 22);
+  const Histogram::BucketBoundaries lag_buckets = Exponential(0.001, 2, 14);
+  const Histogram::BucketBoundaries pending_buckets = Exponential(1, 2, 16);
 };
 
 // The gauges read at scrape time: the service's state and the process's.
@@ -235,7 +240,7 @@ void ServiceMetrics::CallEnded(const char* rpc, const grpc::Status& status, doub
                                int64_t frames_in, int64_t frames_out) {
   const grpc::StatusCode code = status.error_code();
   families_->requests.Add({{"rpc", rpc}, {"code", StatusCodeName(code)}}).Increment();
-  families_->duration.Add({{"rpc", rpc}}, Exponential(0.0005, 2, 18)).Observe(seconds);
+  families_->duration.Add({{"rpc", rpc}}, families_->duration_buckets).Observe(seconds);
   families_->frames.Add({{"rpc", rpc}, {"direction", "in"}})
       .Increment(static_cast<double>(frames_in));
   families_->frames.Add({{"rpc", rpc}, {"direction", "out"}})
@@ -252,7 +257,8 @@ void ServiceMetrics::TrackSmoothed(const TrackSummary& summary) {
                                  std::pair<const char*, const CurveSummary*>{
                                      "orientation", &summary.orientation}}) {
     if (!c->present) continue;
-    families_->solve.Add({{"curve", curve}}, Exponential(1e-5, 2, 22)).Observe(c->solve_seconds);
+    families_->solve.Add({{"curve", curve}}, families_->solve_buckets)
+        .Observe(c->solve_seconds);
     families_->iterations.Add({{"curve", curve}}).Increment(c->iterations);
     if (!c->converged) families_->not_converged.Add({{"curve", curve}}).Increment();
     if (c->weight_choice == WeightChoice::kAutomatic) {
@@ -266,8 +272,8 @@ void ServiceMetrics::TrackSmoothed(const TrackSummary& summary) {
 
 void ServiceMetrics::StreamStats(const v1::StreamStats& stats) {
   for (const v1::TrackStreamStats& t : stats.tracks()) {
-    families_->stream_lag.Add({}, Exponential(0.001, 2, 14)).Observe(t.lag_seconds());
-    families_->stream_pending.Add({}, Exponential(1, 2, 16))
+    families_->stream_lag.Add({}, families_->lag_buckets).Observe(t.lag_seconds());
+    families_->stream_pending.Add({}, families_->pending_buckets)
         .Observe(static_cast<double>(t.pending_frames()));
   }
 }

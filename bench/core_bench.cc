@@ -101,7 +101,7 @@ struct Measurement {
 Measurement Run(const Track& t, bool positions, double weight, int reps) {
   const size_t n = t.time.size();
   std::vector<double> out(positions ? 3 * n : 4 * n);
-  TrackView view{t.time, {}, {}, {}};
+  TrackView view{t.time, {}, {}, {}, {}};
   TrackOutput o;
   SmoothingOptions options;
   if (positions) {

@@ -22,7 +22,7 @@ struct Motion {
   std::vector<double> weight;       // 1 per frame, or empty
 
   size_t frames() const { return time.size(); }
-  TrackView view() const { return TrackView{time, position, orientation, weight}; }
+  TrackView view() const { return TrackView{time, position, orientation, weight, {}}; }
 };
 
 absl::StatusOr<Motion> LoadMotion(const std::string& path);

@@ -100,7 +100,7 @@ std::vector<StreamFrame> BatchAt(const Motion& m, double cutoff_hz) {
   SmoothingOptions at;
   if (cutoff_hz > 0) at.position_cutoff_hz = at.orientation_cutoff_hz = cutoff_hz;
   Motion out = m;
-  if (!SmoothTrack(TrackView{m.time, m.position, m.orientation, {}}, at,
+  if (!SmoothTrack(TrackView{m.time, m.position, m.orientation, {}, {}}, at,
                    TrackOutput{absl::MakeSpan(out.position), absl::MakeSpan(out.orientation)})
            .ok()) {
     std::abort();
@@ -144,7 +144,7 @@ void PerFrameWork() {
       const double t = Now();
       if (!SmoothTrack(TrackView{absl::MakeConstSpan(m.time).first(k),
                                  absl::MakeConstSpan(m.position).first(3 * k),
-                                 absl::MakeConstSpan(m.orientation).first(4 * k), {}},
+                                 absl::MakeConstSpan(m.orientation).first(4 * k), {}, {}},
                        o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)})
                .ok()) {
         std::abort();

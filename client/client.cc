@@ -202,6 +202,14 @@ absl::StatusOr<v1::SmoothResponse> Client::SmoothChunkedOnce(
       AppendRange(t.position(), 3 * begin, 3 * end, part->mutable_position());
       AppendRange(t.orientation(), 4 * begin, 4 * end, part->mutable_orientation());
       AppendRange(t.weight(), begin, end, part->mutable_weight());
+      if (begin == 0 && t.has_options()) *part->mutable_options() = t.options();
+      // Every pin goes with some chunk, in order, so the server judges the list as given.
+      for (int64_t k : t.pinned_frames()) {
+        const bool last = end == n;
+        if ((k >= begin && k < end) || (last && (k < 0 || k >= n))) {
+          part->add_pinned_frames(k - begin);
+        }
+      }
       if (!stream->Write(chunk)) break;  // the server ended the call; Finish says why
       begin = end;
     } while (begin < n);

@@ -69,6 +69,14 @@ grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bo
                                 "): it carries other columns than the track's earlier chunks"));
   }
   v1::Track& t = tracks_.back();
+  if (part.has_options()) {
+    if (!new_track) {
+      return Invalid(absl::StrCat("chunk ", index, ", track \"", part.name(),
+                                  "\": a track's options belong in its first chunk only"));
+    }
+    *t.mutable_options() = part.options();
+  }
+  const int64_t offset = t.time_size();
   frames_ += part.time_size();
   if (t.time_size() + part.time_size() > limits_.max_frames_per_track) {
     return TrackTooLong(t.name(), tracks_.size() - 1, t.time_size() + part.time_size(),
@@ -82,6 +90,7 @@ grpc::Status ChunkGatherer::Take(const v1::SmoothChunk& chunk, int64_t index, bo
   t.mutable_position()->MergeFrom(part.position());
   t.mutable_orientation()->MergeFrom(part.orientation());
   t.mutable_weight()->MergeFrom(part.weight());
+  for (int64_t k : part.pinned_frames()) t.add_pinned_frames(offset + k);
   return grpc::Status::OK;
 }
 

@@ -20,31 +20,57 @@
 
 namespace posefair {
 
+grpc::Status MotionSmootherService::TrackOptions(grpc::ServerContextBase* context,
+                                                 const v1::SmoothingOptions& request,
+                                                 const v1::Track& track, size_t index,
+                                                 SmoothingOptions& options,
+                                                 std::vector<uint8_t>& pinned) const {
+  const v1::SmoothingOptions effective = EffectiveOptions(request, track);
+  const std::string where =
+      track.has_options() ? absl::StrCat("track \"", track.name(), "\" (index ", index, "): ") : "";
+  if (effective.max_iterations() > limits_.max_iterations) {
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        absl::StrCat(where, "option max_iterations ", effective.max_iterations(),
+                                     "; the limit is ", limits_.max_iterations,
+                                     " (--max_iterations)"));
+  }
+  absl::StatusOr<SmoothingOptions> parsed = FromProto(effective);
+  if (!parsed.ok()) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        absl::StrCat(where, parsed.status().message()));
+  }
+  if (absl::Status s = PinnedFlags(track, pinned); !s.ok()) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        absl::StrCat("track \"", track.name(), "\" (index ", index, "): ",
+                                     s.message()));
+  }
+  options = *std::move(parsed);
+  const gpr_timespec deadline = context->raw_deadline();
+  options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
+  return grpc::Status::OK;
+}
+
 grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* context,
                                                  const v1::SmoothingOptions& proto_options,
                                                  const std::vector<const v1::Track*>& in,
                                                  const std::vector<v1::Track*>& out,
                                                  std::vector<v1::TrackDiagnostics>& diagnostics) {
-  if (proto_options.max_iterations() > limits_.max_iterations) {
-    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                        absl::StrCat("option max_iterations ", proto_options.max_iterations(),
-                                     "; the limit is ", limits_.max_iterations,
-                                     " (--max_iterations)"));
-  }
-  absl::StatusOr<SmoothingOptions> parsed = FromProto(proto_options);
-  if (!parsed.ok()) {
-    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(parsed.status().message()));
-  }
-  SmoothingOptions options = *std::move(parsed);
   const gpr_timespec deadline = context->raw_deadline();
-  options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
   const size_t n = in.size();
+  std::vector<SmoothingOptions> options(n);
+  std::vector<std::vector<uint8_t>> pinned(n);
+  for (size_t i = 0; i < n; ++i) {
+    grpc::Status s = TrackOptions(context, proto_options, *in[i], i, options[i], pinned[i]);
+    if (!s.ok()) return s;
+  }
   std::vector<TrackOutput> outputs(n);
   for (size_t i = 0; i < n; ++i) outputs[i] = PrepareOutput(*in[i], *out[i]);
   std::vector<absl::StatusOr<TrackSummary>> results(n, absl::UnknownError("not run"));
   std::vector<std::function<void()>> jobs;
   for (size_t i = 0; i < n; ++i) {
-    jobs.push_back([&, i] { results[i] = SmoothTrack(ViewOf(*in[i]), options, outputs[i]); });
+    jobs.push_back([&, i] {
+      results[i] = SmoothTrack(ViewOf(*in[i], pinned[i]), options[i], outputs[i]);
+    });
   }
   pool_.RunAll(std::move(jobs));
   diagnostics.clear();

@@ -73,6 +73,12 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   // OK, or why a new call is refused: draining (UNAVAILABLE) or its token (UNAUTHENTICATED).
   grpc::Status Admit(const grpc::ServerContextBase& context) const;
 
+  // One track's options (the request's with the track's over them) and pinned flags; the
+  // error names the track where the fault is its own.
+  grpc::Status TrackOptions(grpc::ServerContextBase* context, const v1::SmoothingOptions& request,
+                            const v1::Track& track, size_t index, SmoothingOptions& options,
+                            std::vector<uint8_t>& pinned) const;
+
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).
   grpc::Status SmoothTracks(grpc::ServerContextBase* context, const v1::SmoothingOptions& options,

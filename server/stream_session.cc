@@ -164,6 +164,9 @@ absl::Status StreamSession::Take(const v1::StreamRequest& request) {
                                 run.orientation_size(), "/", run.weight_size(), " values for ", n,
                                 " times (3, 4 and 1 per frame, or none)"));
     }
+    if (run.pinned_frames_size() != 0 || run.has_options()) {
+      return error("field pinned_frames/options: batch only (Smooth, SmoothChunked)");
+    }
     if (!t.smoother) {
       absl::StatusOr<std::unique_ptr<StreamSmoother>> s = MakeSmoother(layout);
       if (!s.ok()) return error(std::string(s.status().message()));

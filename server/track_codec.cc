@@ -100,8 +100,66 @@ void ToProto(const CurveSummary& c, v1::CurveDiagnostics* d) {
 
 }  // namespace
 
-TrackView ViewOf(const v1::Track& t) {
-  return TrackView{View(t.time()), View(t.position()), View(t.orientation()), View(t.weight())};
+TrackView ViewOf(const v1::Track& t, absl::Span<const uint8_t> pinned) {
+  return TrackView{View(t.time()), View(t.position()), View(t.orientation()), View(t.weight()),
+                   pinned};
+}
+
+absl::Status PinnedFlags(const v1::Track& t, std::vector<uint8_t>& flags) {
+  flags.clear();
+  if (t.pinned_frames_size() == 0) return absl::OkStatus();
+  flags.assign(t.time_size(), 0);
+  int64_t previous = -1;
+  for (int i = 0; i < t.pinned_frames_size(); ++i) {
+    const int64_t k = t.pinned_frames(i);
+    if (k < 0 || k >= t.time_size()) {
+      return absl::InvalidArgumentError(absl::StrCat("field pinned_frames[", i, "]: frame ", k,
+                                                     " is out of range (the track has ",
+                                                     t.time_size(), " frames)"));
+    }
+    if (k <= previous) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("field pinned_frames[", i, "]: frame ", k, " does not come after frame ",
+                       previous, " (indices must increase)"));
+    }
+    flags[k] = 1;
+    previous = k;
+  }
+  return absl::OkStatus();
+}
+
+v1::SmoothingOptions EffectiveOptions(const v1::SmoothingOptions& request, const v1::Track& t) {
+  if (!t.has_options()) return request;
+  const v1::SmoothingOptions& own = t.options();
+  v1::SmoothingOptions o = request;
+  const bool position_named = own.has_alpha() || own.has_position_cutoff_hz();
+  const bool orientation_named = own.has_beta() || own.has_orientation_cutoff_hz();
+  if (own.automatic()) {
+    o.clear_alpha(), o.clear_beta(), o.clear_position_cutoff_hz(), o.clear_orientation_cutoff_hz();
+    o.set_automatic(true);
+  }
+  if (position_named || orientation_named) o.set_automatic(false);
+  if (position_named) {
+    o.clear_alpha(), o.clear_position_cutoff_hz();
+    if (own.has_alpha()) o.set_alpha(own.alpha());
+    if (own.has_position_cutoff_hz()) o.set_position_cutoff_hz(own.position_cutoff_hz());
+  }
+  if (orientation_named) {
+    o.clear_beta(), o.clear_orientation_cutoff_hz();
+    if (own.has_beta()) o.set_beta(own.beta());
+    if (own.has_orientation_cutoff_hz()) o.set_orientation_cutoff_hz(own.orientation_cutoff_hz());
+  }
+  if (own.method() != v1::METHOD_UNSPECIFIED) o.set_method(own.method());
+  if (own.tolerance() != 0) o.set_tolerance(own.tolerance());
+  if (own.max_iterations() != 0) o.set_max_iterations(own.max_iterations());
+  if (own.output_sign() != v1::OUTPUT_SIGN_UNSPECIFIED) o.set_output_sign(own.output_sign());
+  if (own.robust_loss() != v1::ROBUST_LOSS_DEFAULT) o.set_robust_loss(own.robust_loss());
+  if (own.has_max_gap_seconds()) o.set_max_gap_seconds(own.max_gap_seconds());
+  if (own.has_position_resolution()) o.set_position_resolution(own.position_resolution());
+  if (own.has_orientation_resolution()) {
+    o.set_orientation_resolution(own.orientation_resolution());
+  }
+  return o;
 }
 
 TrackOutput PrepareOutput(const v1::Track& in, v1::Track& out) {

@@ -88,6 +88,33 @@ absl::Status CheckDetermined(const Timeline& tl, absl::Span<const double> weight
   return absl::OkStatus();
 }
 
+// The instants a pinned frame holds (empty when none is pinned), with x set there to the first
+// pinned frame's value: `width` 3 copies the position; 4 a unit quaternion, signed into the
+// hemisphere of x's start so the curve's sign stays continuous.
+std::vector<uint8_t> HoldPinned(const Timeline& tl, absl::Span<const uint8_t> pinned,
+                                absl::Span<const double> data, int width, absl::Span<double> x) {
+  std::vector<uint8_t> fixed;
+  if (std::find_if(pinned.begin(), pinned.end(), [](uint8_t p) { return p != 0; }) ==
+      pinned.end()) {
+    return fixed;
+  }
+  fixed.assign(tl.size(), 0);
+  for (int64_t j = 0; j < tl.size(); ++j) {
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1) && !fixed[j]; ++k) {
+      if (pinned[k] == 0) continue;
+      fixed[j] = 1;
+      if (width == 3) {
+        std::copy_n(&data[3 * k], 3, &x[3 * j]);
+      } else {
+        Quat q = LoadQuat(&data[4 * k]).normalized();
+        if (q.dot(LoadQuat(&x[4 * j])) < 0) q.coeffs() = -q.coeffs();
+        StoreQuat(q, &x[4 * j]);
+      }
+    }
+  }
+  return fixed;
+}
+
 // The mean of the positive frame weights (1 without weights): the scale of D that a
 // smoothing weight is measured against.
 double TypicalWeight(absl::Span<const double> weight) {
@@ -161,8 +188,10 @@ void CopySolverReport(const SolverReport& r, CurveSummary& s) {
 
 AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& weight,
                      const std::optional<double>& cutoff_hz,
-                     const std::optional<double>& resolution, const Timeline& tl, double h) {
+                     const std::optional<double>& resolution, const Timeline& tl, double h,
+                     absl::Span<const uint8_t> fixed) {
   AdaptivePlan plan;
+  plan.fixed = fixed;
   plan.scale_floor = resolution.value_or(0);
   const bool enough = tl.size() >= kMinAutomaticInstants;
   plan.automatic = (o.automatic || (!weight && !cutoff_hz)) && enough;
@@ -233,12 +262,14 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
       if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
     }
   } else {
-    const AdaptivePlan plan = PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h);
+    const std::vector<uint8_t> fixed = HoldPinned(tl, in.pinned, in.position, 3, x);
+    const AdaptivePlan plan =
+        PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, fixed);
     RETURN_IF_ERROR(InCurve(
         SolveCurve(
             plan, h,
             [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairPositionInstants(problem, {}, o.method, ControlFor(o), x); }, s),
+            [&] { return FairPositionInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
         "position"));
     buffer.Scatter();
   }
@@ -262,12 +293,14 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
       }
     }
   } else {
-    const AdaptivePlan plan = PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h);
+    const std::vector<uint8_t> fixed = HoldPinned(tl, in.pinned, in.orientation, 4, x);
+    const AdaptivePlan plan =
+        PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, fixed);
     RETURN_IF_ERROR(InCurve(
         SolveCurve(
             plan, h,
             [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairOrientationInstants(problem, {}, o.method, ControlFor(o), x); }, s),
+            [&] { return FairOrientationInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
         "orientation"));
     buffer.Scatter();
   }
@@ -386,7 +419,7 @@ absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, 
       return span.empty() ? span : span.subspan(width * begin, width * n);
     };
     const TrackView piece{in.time.subspan(begin, n), slice(in.position, 3),
-                          slice(in.orientation, 4), slice(in.weight, 1)};
+                          slice(in.orientation, 4), slice(in.weight, 1), slice(in.pinned, 1)};
     const TrackOutput piece_out{slice(out.position, 3), slice(out.orientation, 4)};
     TrackSummary s;
     if (absl::Status status = SmoothPiece(piece, options, tl.MedianStep(), piece_out, s);

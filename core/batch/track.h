@@ -3,6 +3,8 @@
 #ifndef POSEFAIR_CORE_BATCH_TRACK_H_
 #define POSEFAIR_CORE_BATCH_TRACK_H_
 
+#include <cstdint>
+
 #include "absl/types/span.h"
 
 namespace posefair {
@@ -12,6 +14,10 @@ struct TrackView {
   absl::Span<const double> position;     // x, y, z per frame, or empty
   absl::Span<const double> orientation;  // w, x, y, z per frame (scalar first), or empty
   absl::Span<const double> weight;       // one per frame (>= 0, 0 = missing), or empty (all 1)
+  // One per frame, or empty (none): a frame with pinned[k] != 0 is a hard constraint, its
+  // instant held exactly at the frame's value (the first pinned frame's, when an instant has
+  // several). A pinned frame must be observed (weight > 0).
+  absl::Span<const uint8_t> pinned;
 
   size_t frames() const { return time.size(); }
 };

@@ -36,3 +36,7 @@ add_test(NAME PrometheusTest
                  $<TARGET_FILE:posefair-server> $<TARGET_FILE:posefair>
                  ${PROJECT_SOURCE_DIR}/data/freiburg1_xyz-groundtruth.txt)
 set_tests_properties(PrometheusTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+add_executable(track_codec_test track_codec_test.cc)
+target_link_libraries(track_codec_test PRIVATE posefair_service GTest::gtest_main GTest::gmock)
+gtest_discover_tests(track_codec_test)

@@ -93,6 +93,82 @@ TEST_F(ServiceTest, BadInputIsInvalidArgumentNamingTrackFrameAndField) {
   EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
+// Per-track options over the request's, and pinned frames, through Smooth and (with the
+// chunk offsets) through the client's SmoothChunked: equal to the core with the same options.
+TEST_F(ServiceTest, PerTrackOptionsAndPinnedFramesEqualTheCore) {
+  Curve hips = SyntheticCurve(300, 0.01), hand = SyntheticCurve(300, 0.01);
+  AddNoise(hips, 5, 0.003, 0.01);
+  AddNoise(hand, 6, 0.003, 0.01);
+  v1::SmoothRequest request;
+  request.mutable_options()->set_position_cutoff_hz(3);
+  request.mutable_options()->set_orientation_cutoff_hz(3);
+  *request.add_tracks() = ToTrack(hips, "hips");
+  v1::Track* h = request.add_tracks();
+  *h = ToTrack(hand, "hand");
+  h->mutable_options()->set_position_cutoff_hz(9);
+  for (int k : {0, 100, 101, 299}) h->add_pinned_frames(k);
+  v1::SmoothResponse response;
+  const grpc::Status status = Call(request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  SmoothingOptions o;
+  o.position_cutoff_hz = 3;
+  o.orientation_cutoff_hz = 3;
+  const Curve hips_expected = Smooth(hips, o);
+  o.position_cutoff_hz = 9;
+  std::vector<uint8_t> pinned(300, 0);
+  pinned[0] = pinned[100] = pinned[101] = pinned[299] = 1;
+  Curve hand_expected = hand;
+  TrackView view = hand.view();
+  view.pinned = pinned;
+  ASSERT_TRUE(SmoothTrack(view, o, TrackOutput{absl::MakeSpan(hand_expected.position),
+                                               absl::MakeSpan(hand_expected.orientation)})
+                  .ok());
+  for (int i = 0; i < 900; ++i) {
+    ASSERT_EQ(response.tracks(0).position(i), hips_expected.position[i]);
+    ASSERT_EQ(response.tracks(1).position(i), hand_expected.position[i]);
+  }
+  for (int d = 0; d < 3; ++d) EXPECT_EQ(response.tracks(1).position(300 + d), hand.position[300 + d]);
+  EXPECT_NEAR(response.diagnostics(1).position().cutoff_hz(), 9, 1e-9);
+  EXPECT_NEAR(response.diagnostics(0).position().cutoff_hz(), 3, 1e-9);
+
+  // Past a chunk boundary: the client cuts pins per chunk and the server puts them back.
+  const int n = 90000;
+  Curve c = SyntheticCurve(n, 0.001, true, false);
+  AddNoise(c, 7, 0.002, 0);
+  v1::Track track = ToTrack(c, "long");
+  track.mutable_options()->set_position_cutoff_hz(5);
+  for (int k : {10, 40000, 85000}) track.add_pinned_frames(k);
+  Client client(channel_);
+  client.set_max_message_bytes(1 << 20);  // 90000 frames: SmoothChunked, runs of 40000
+  absl::StatusOr<v1::SmoothResponse> chunked = client.Smooth({track}, v1::SmoothingOptions());
+  ASSERT_TRUE(chunked.ok()) << chunked.status();
+  for (int k : {10, 40000, 85000}) {
+    EXPECT_EQ(chunked->tracks(0).position(3 * k), c.position[3 * k]) << k;
+  }
+  EXPECT_NE(chunked->tracks(0).position(3 * 39999), c.position[3 * 39999]);
+  EXPECT_NEAR(chunked->diagnostics(0).position().cutoff_hz(), 5, 1e-9);
+}
+
+TEST_F(ServiceTest, BadPinsAndTrackOptionsNameTheTrack) {
+  v1::SmoothRequest request;
+  v1::Track* t = request.add_tracks();
+  *t = ToTrack(SyntheticCurve(50, 0.01), "arm");
+  t->add_pinned_frames(50);
+  v1::SmoothResponse response;
+  grpc::Status status = Call(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("track \"arm\" (index 0)"));
+  EXPECT_THAT(status.error_message(), HasSubstr("pinned_frames[0]: frame 50 is out of range"));
+  t->clear_pinned_frames();
+  t->mutable_options()->set_method(static_cast<v1::Method>(9));
+  status = Call(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("track \"arm\" (index 0): options method"));
+  t->mutable_options()->set_method(v1::METHOD_EXACT);
+  t->mutable_options()->set_max_iterations(1 << 30);
+  EXPECT_EQ(Call(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
 // An enum value from a newer client is refused by name, not silently read as the default.
 TEST_F(ServiceTest, UnknownEnumValuesAreInvalidArgumentNamingTheField) {
   v1::SmoothRequest request;

@@ -22,7 +22,7 @@ struct Curve {
   std::vector<double> weight;       // 1 per frame or empty
 
   size_t frames() const { return time.size(); }
-  TrackView view() const { return TrackView{time, position, orientation, weight}; }
+  TrackView view() const { return TrackView{time, position, orientation, weight, {}}; }
   Quat q(size_t k) const { return LoadQuat(&orientation[4 * k]); }
 };
 

@@ -249,7 +249,7 @@ absl::StatusOr<AdaptiveFit> FairPositionsAdaptive(const PositionProblem& p,
   const SolveFn solve = [&](double alpha, absl::Span<const double> weights,
                             const SolverControl& c) {
     const PositionProblem q{&tl, p.data, weights, alpha};
-    return FairPositionInstants(q, {}, method, c, x);
+    return FairPositionInstants(q, plan.fixed, method, c, x);
   };
   const LineariseFn linearise = [&](absl::Span<const double> weights, Linearisation& out) {
     // Positions are linear: y is the data itself; only the residual lengths follow x.
@@ -278,7 +278,7 @@ absl::StatusOr<AdaptiveFit> FairOrientationsAdaptive(const OrientationProblem& p
   const int64_t m = tl.size();
   const SolveFn solve = [&](double beta, absl::Span<const double> weights, const SolverControl& c) {
     const OrientationProblem q{&tl, p.data, weights, beta};
-    return FairOrientationInstants(q, {}, method, c, x);
+    return FairOrientationInstants(q, plan.fixed, method, c, x);
   };
   const LineariseFn linearise = [&](absl::Span<const double> weights, Linearisation& out) {
     // y_k = log(x^-1 q_k): the data in the tangent space at the iterate; the offset is D2^T e

@@ -25,6 +25,9 @@ struct AdaptivePlan {
   double median_step = 0;
   // The robust loss's noise scale is at least this (m or rad; SmoothingOptions' resolution).
   double scale_floor = 0;
+  // Instants held where x has them on entry (empty: none). GCV chooses the weight as if none
+  // were held (the constraints pin a few keys, not the noise level); every solve keeps them.
+  absl::Span<const uint8_t> fixed;
   // Rounds of reweighting and re-choosing at most (each one exact solve).
   int max_rounds = 8;
 };

@@ -101,6 +101,9 @@ absl::Status ValidateTrack(const TrackView& t) {
   if (!t.weight.empty() && t.weight.size() != n) {
     return LengthError("weight", t.weight.size(), 1, n);
   }
+  if (!t.pinned.empty() && t.pinned.size() != n) {
+    return LengthError("pinned", t.pinned.size(), 1, n);
+  }
   if (n > 0 && t.position.empty() && t.orientation.empty()) {
     return absl::InvalidArgumentError("track has neither position nor orientation values");
   }
@@ -110,6 +113,9 @@ absl::Status ValidateTrack(const TrackView& t) {
         t.weight.empty() ? 1.0 : t.weight[k], t.position.empty() ? nullptr : &t.position[3 * k],
         t.orientation.empty() ? nullptr : &t.orientation[4 * k]);
     if (!s.ok()) return s;
+    if (!t.pinned.empty() && t.pinned[k] != 0 && !t.weight.empty() && t.weight[k] == 0) {
+      return FrameError(k, "pinned", "a pinned frame must be observed (its weight is 0)");
+    }
   }
   return absl::OkStatus();
 }

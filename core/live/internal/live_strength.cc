@@ -43,7 +43,7 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
   o.cancelled = options.cancelled;
   std::vector<double> position_out(position.size()), orientation_out(orientation.size());
   absl::StatusOr<TrackSummary> s =
-      SmoothTrack(TrackView{time, position, orientation, weight}, o,
+      SmoothTrack(TrackView{time, position, orientation, weight, {}}, o,
                   TrackOutput{absl::MakeSpan(position_out), absl::MakeSpan(orientation_out)});
   if (!s.ok()) return s.status();
   LiveChoice choice;

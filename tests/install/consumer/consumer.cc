@@ -22,7 +22,7 @@ int main() {
   posefair::SmoothingOptions options;
   options.position_cutoff_hz = 2;
   const absl::StatusOr<posefair::TrackSummary> summary = posefair::SmoothTrack(
-      posefair::TrackView{time, position, {}, {}}, options,
+      posefair::TrackView{time, position, {}, {}, {}}, options,
       posefair::TrackOutput{absl::MakeSpan(out), {}});
   if (!summary.ok()) {
     std::fprintf(stderr, "SmoothTrack: %s\n", summary.status().ToString().c_str());

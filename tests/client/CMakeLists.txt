@@ -31,3 +31,10 @@ add_executable(plot_test plot_test.cc)
 target_link_libraries(plot_test PRIVATE posefair_plot posefair_test_support GTest::gtest_main
                       GTest::gmock)
 gtest_discover_tests(plot_test)
+
+foreach(t euler_angles_test bvh_file_test)
+  add_executable(${t} ${t}.cc)
+  target_link_libraries(${t} PRIVATE posefair_formats posefair_test_support GTest::gtest_main
+                        GTest::gmock)
+  gtest_discover_tests(${t})
+endforeach()

@@ -38,6 +38,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(absl REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+find_package(TinyGLTF REQUIRED)  # Debian's libtinygltf-dev: glTF / GLB files (client/gltf_file)
 
 add_subdirectory(core)
 add_subdirectory(proto)

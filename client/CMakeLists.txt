@@ -4,6 +4,11 @@ add_library(posefair_formats trajectory_file.cc kitti_pose.cc euler_angles.cc bv
 target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings Eigen3::Eigen)
 
+# glTF 2.0 / GLB through Debian's tinygltf (libtinygltf-dev 2.7, a shared library there).
+add_library(posefair_gltf gltf_file.cc)
+target_include_directories(posefair_gltf PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posefair_gltf PUBLIC posefair_formats PRIVATE TinyGLTF::TinyGLTF)
+
 add_library(posefair_client client.cc live_stream.cc)
 target_include_directories(posefair_client PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
 target_link_libraries(posefair_client PUBLIC posefair_proto gRPC::grpc++ absl::statusor absl::time

@@ -38,3 +38,8 @@ foreach(t euler_angles_test bvh_file_test)
                         GTest::gmock)
   gtest_discover_tests(${t})
 endforeach()
+
+add_executable(gltf_file_test gltf_file_test.cc)
+target_link_libraries(gltf_file_test PRIVATE posefair_gltf posefair_test_support TinyGLTF::TinyGLTF
+                      GTest::gtest_main GTest::gmock)
+gtest_discover_tests(gltf_file_test)

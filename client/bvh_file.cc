@@ -354,8 +354,9 @@ std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
       if (s == e) break;
       size_t end = s;
       while (end < e && !IsSpace(t[end])) ++end;
-      if (replace[c]) {
-        AppendNumber(values[f * file.channels + c], out);
+      const size_t v = f * file.channels + c;
+      if (replace[c] && values[v] != file.values[v]) {  // an unchanged value keeps its text
+        AppendNumber(values[v], out);
       } else {
         out.append(t, s, end - s);
       }

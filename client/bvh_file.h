@@ -55,7 +55,8 @@ absl::StatusOr<BvhFile> ParseBvh(std::string text);
 absl::StatusOr<BvhFile> ReadBvhFile(const std::string& path);
 
 // The file with each channel c where `replace[c]` taken from `values` (frames x channels) on
-// every frame line whose `keep_line` is 0 (empty: none kept); other values keep their text,
+// every frame line whose `keep_line` is 0 (empty: none kept); other values, and values equal
+// to what the file holds, keep their text,
 // separators and line endings stay, and the header is copied byte for byte. New values are
 // printed to 1e-10 (degrees or file units), trailing zeros dropped.
 std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,

@@ -24,6 +24,7 @@
 #include "client/client.h"
 #include "client/live_stream.h"
 #include "client/plot.h"
+#include "client/skeleton_command.h"
 #include "client/trajectory_file.h"
 #include "grpcpp/grpcpp.h"
 
@@ -142,6 +143,7 @@ v1::Track TrackOf(const std::string& input, const TrajectoryFile& trajectory) {
   track.mutable_time()->Add(trajectory.time.begin(), trajectory.time.end());
   track.mutable_position()->Add(trajectory.position.begin(), trajectory.position.end());
   track.mutable_orientation()->Add(trajectory.orientation.begin(), trajectory.orientation.end());
+  track.mutable_weight()->Add(trajectory.weight.begin(), trajectory.weight.end());
   return track;
 }
 
@@ -178,7 +180,13 @@ int SmoothCommand(const Args& a) {
   if (plot && !absl::EndsWith(*plot, ".png") && !absl::EndsWith(*plot, ".svg")) {
     return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2);
   }
+  const absl::Duration timeout = absl::Seconds(std::min(timeout_seconds, 1e9));
+  if (const std::optional<SkeletonFormat> skeleton = SkeletonFormatOf(input, Get(a, "format"))) {
+    return SmoothSkeleton(a, input, *skeleton, options, timeout);
+  }
   const std::optional<std::string> report = Get(a, "report");
+  std::vector<int64_t> pins;
+  if (!ReadPins(a, pins)) return 2;
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
@@ -187,8 +195,9 @@ int SmoothCommand(const Args& a) {
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
   Client client(connection->channel, connection->auth_token);
-  const absl::StatusOr<v1::SmoothResponse> response = client.Smooth(
-      {TrackOf(input, *trajectory)}, options, absl::Seconds(std::min(timeout_seconds, 1e9)));
+  v1::Track track = TrackOf(input, *trajectory);
+  track.mutable_pinned_frames()->Add(pins.begin(), pins.end());
+  const absl::StatusOr<v1::SmoothResponse> response = client.Smooth({track}, options, timeout);
   if (!response.ok()) {
     if (report) WriteFailureReport(*report, response.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()), ": ",

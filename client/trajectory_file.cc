@@ -138,6 +138,7 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
   f.orientation_columns[1] = Find(names, {euroc ? "q_rs_x" : "qx"});
   f.orientation_columns[2] = Find(names, {euroc ? "q_rs_y" : "qy"});
   f.orientation_columns[3] = Find(names, {euroc ? "q_rs_z" : "qz"});
+  if (!euroc) f.weight_column = Find(names, {"weight", "confidence"});
   if (f.time_column < 0) {
     return LineError(line_number, "the header names no time column (time, t or timestamp)");
   }
@@ -268,6 +269,15 @@ absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, Trajector
   const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
   RETURN_IF_ERROR(ReadColumns(line.fields, line_number, f.position_columns, 3, position_names,
                               f.position, state.position_step));
+  if (f.weight_column >= 0) {
+    const std::string& text = line.fields[f.weight_column];
+    double w;
+    if (!ParseNumber(text, w) || !(w >= 0) || !std::isfinite(w)) {
+      return LineError(line_number, absl::StrCat("column weight: '", text,
+                                                 "' is not a number >= 0"));
+    }
+    f.weight.push_back(w);
+  }
   return ReadColumns(line.fields, line_number, f.orientation_columns, 4, kOrientation,
                      f.orientation, state.orientation_step);
 }

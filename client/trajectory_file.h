@@ -21,7 +21,9 @@ enum class FileFormat {
   // nanosecond integer timestamps, scalar first, further columns (velocities, biases) kept.
   kEuroc,
   // A header line naming the columns: `time` (or `t`, `timestamp`) in seconds, and `x,y,z`
-  // and/or `qw,qx,qy,qz`; any other columns are kept.
+  // and/or `qw,qx,qy,qz`, and optionally `weight` (or `confidence`): the frame's weight in D,
+  // >= 0, 0 for a missing frame (markerless keypoints with their confidence); any other
+  // columns are kept.
   kCsv,
   // KITTI odometry poses: `r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz`, spaces, no
   // timestamps (times from FrameTimes); rotations are read as their nearest unit quaternion
@@ -45,12 +47,14 @@ struct TrajectoryFile {
   int time_column = -1;
   int position_columns[3] = {-1, -1, -1};         // x, y, z
   int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
+  int weight_column = -1;                         // CSV only
 
   // Per data frame, in file order. EuRoC times are seconds after the first frame, computed in
   // integer nanoseconds so equal and ordered stamps stay so.
   std::vector<double> time;
   std::vector<double> position;     // x, y, z per frame, or empty
   std::vector<double> orientation;  // w, x, y, z per frame, or empty
+  std::vector<double> weight;       // per frame, or empty (all 1)
 
   // The finest step each curve's values were written with, read off the digits: the smallest
   // step any line printed in any of the curve's columns, values of 0 and integers left out

@@ -43,3 +43,10 @@ add_executable(gltf_file_test gltf_file_test.cc)
 target_link_libraries(gltf_file_test PRIVATE posefair_gltf posefair_test_support TinyGLTF::TinyGLTF
                       GTest::gtest_main GTest::gmock)
 gtest_discover_tests(gltf_file_test)
+
+add_executable(skeleton_cli_test skeleton_cli_test.cc)
+target_link_libraries(skeleton_cli_test PRIVATE posefair_formats posefair_gltf posefair_test_support
+                      GTest::gtest_main GTest::gmock)
+target_compile_definitions(skeleton_cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(skeleton_cli_test posefair)
+gtest_discover_tests(skeleton_cli_test)

@@ -18,6 +18,7 @@
 #include "absl/strings/str_format.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/support/cli_runner.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -25,39 +26,6 @@ namespace {
 
 using ::testing::HasSubstr;
 using ::testing::Not;
-
-struct CliRun {
-  int exit_code;
-  std::string err;
-};
-
-// ctest runs the tests of this file in parallel processes: every scratch file is per process.
-std::string Scratch(const std::string& name) {
-  return ::testing::TempDir() + "/posefair_cli_" + std::to_string(getpid()) + "_" + name;
-}
-
-CliRun Posefair(const std::string& args) {
-  const std::string err_file = Scratch("stderr.txt");
-  const std::string command = std::string(POSEFAIR_CLI) + " " + args + " 2>" + err_file;
-  const int status = std::system(command.c_str());
-  std::ifstream in(err_file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return CliRun{WEXITSTATUS(status), ss.str()};
-}
-
-std::string Write(const std::string& name, const std::string& text) {
-  const std::string path = Scratch(name);
-  std::ofstream(path, std::ios::binary) << text;
-  return path;
-}
-
-std::vector<std::string> Lines(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
 
 std::string FirstField(const std::string& line) { return line.substr(0, line.find(' ')); }
 

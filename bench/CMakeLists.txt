@@ -33,3 +33,10 @@ target_link_libraries(posefair_fidelity PUBLIC posefair_core posefair_formats)
 add_executable(posefair_fidelity_bench fidelity_bench.cc)
 target_link_libraries(posefair_fidelity_bench PRIVATE posefair_fidelity)
 target_compile_definitions(posefair_fidelity_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Skeletons: world-space fidelity on the CMU take (BVH, GLB) and the CLI's speed on a long BVH.
+add_executable(posefair_skeleton_bench skeleton_bench.cc)
+target_link_libraries(posefair_skeleton_bench PRIVATE posefair_fidelity posefair_gltf)
+target_compile_definitions(posefair_skeleton_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           POSEFAIR_CLI="$<TARGET_FILE:posefair>")
+add_dependencies(posefair_skeleton_bench posefair)

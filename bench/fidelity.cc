@@ -25,6 +25,19 @@ Vec3 RandomUnit(std::mt19937& rng) {
   return v.normalized();
 }
 
+
+}  // namespace
+
+double MedianStep(const std::vector<double>& t) {
+  std::vector<double> steps;
+  for (size_t k = 1; k < t.size(); ++k) {
+    if (t[k] > t[k - 1]) steps.push_back(t[k] - t[k - 1]);
+  }
+  if (steps.empty()) return 0;
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  return steps[steps.size() / 2];
+}
+
 // Zero-phase second-order Butterworth over one column of `values` (stride `stride`, n rows),
 // bilinear transform with prewarping. Forward and backward square the gain, so the design's
 // own -3 dB point (gain 1/sqrt(2)) is where the two-way gain is 1/2: posefair's convention.
@@ -58,18 +71,6 @@ void FiltFilt(double* values, int64_t stride, int64_t n, double cutoff_hz, doubl
   pass(x);
   std::reverse(x.begin(), x.end());
   for (int64_t i = 0; i < n; ++i) values[i * stride] = x[pad + i];
-}
-
-}  // namespace
-
-double MedianStep(const std::vector<double>& t) {
-  std::vector<double> steps;
-  for (size_t k = 1; k < t.size(); ++k) {
-    if (t[k] > t[k - 1]) steps.push_back(t[k] - t[k - 1]);
-  }
-  if (steps.empty()) return 0;
-  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-  return steps[steps.size() / 2];
 }
 
 std::vector<double> ScanCutoffs(double h, int points) {

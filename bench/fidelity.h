@@ -98,6 +98,11 @@ struct Row {
   Errors raw_observed;
 };
 
+// Zero-phase second-order Butterworth over one column of `values` (stride `stride`, n rows,
+// step h), what Blender's and MotionBuilder's Butterworth filters do: the two-way gain is 1/2
+// at cutoff_hz, posefair's convention.
+void FiltFilt(double* values, int64_t stride, int64_t n, double cutoff_hz, double h);
+
 // Runs one file and scenario; `scan_points` cutoffs (log-spaced from 0.2 Hz, or 0.02 Nyquist
 // when lower, to 0.9 Nyquist of the median step) for the oracle and the Butterworth.
 std::vector<double> ScanCutoffs(double median_step, int points);

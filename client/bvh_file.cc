@@ -2,7 +2,11 @@
 // over the frame lines; writing walks each frame line's tokens so separators stay as read.
 #include "client/bvh_file.h"
 
+#include <algorithm>
+#include <atomic>
 #include <charconv>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -11,6 +15,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "client/parallel_for.h"
 
 namespace posefair {
 namespace {
@@ -310,15 +315,23 @@ absl::StatusOr<BvhFile> ParseBvh(std::string text) {
                                   " frame lines"));
   }
   file.values.resize(static_cast<size_t>(file.frames) * file.channels);
-  for (int64_t f = 0; f < file.frames; ++f) {
-    const auto [b, e] = lines.spans[i + f];
-    file.frame_lines.emplace_back(b, e);
-    if (absl::Status s = FrameValues(file, absl::string_view(t).substr(b, e - b),
-                                     static_cast<int>(i + f + 1), f, &file.values[f * file.channels]);
-        !s.ok()) {
-      return s;
+  for (int64_t f = 0; f < file.frames; ++f) file.frame_lines.push_back(lines.spans[i + f]);
+  // The frame lines parse on every core; the first bad line in file order is the error.
+  std::mutex merge;
+  int64_t bad_frame = file.frames;
+  absl::Status bad;
+  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
+    for (int64_t f = begin; f < end; ++f) {
+      const auto [b, e] = file.frame_lines[f];
+      absl::Status s = FrameValues(file, absl::string_view(t).substr(b, e - b),
+                                   static_cast<int>(i + f + 1), f, &file.values[f * file.channels]);
+      if (s.ok()) continue;
+      const std::lock_guard<std::mutex> lock(merge);
+      if (f < bad_frame) bad_frame = f, bad = std::move(s);
+      return;
     }
-  }
+  });
+  if (!bad.ok()) return bad;
   return file;
 }
 
@@ -330,16 +343,17 @@ absl::StatusOr<BvhFile> ReadBvhFile(const std::string& path) {
   return ParseBvh(s.str());
 }
 
-std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
-                      absl::Span<const uint8_t> replace, absl::Span<const uint8_t> keep_line) {
+namespace {
+
+// Frame lines [begin, end) with the bytes before each (line endings, blank lines) as read.
+void FormatFrames(const BvhFile& file, absl::Span<const double> values,
+                  absl::Span<const uint8_t> replace, absl::Span<const uint8_t> keep_line,
+                  int64_t begin, int64_t end, std::string& out) {
   const std::string& t = file.text;
-  std::string out;
-  out.reserve(t.size() + t.size() / 2);
-  out.append(t, 0, file.motion_begin);
-  size_t copied = file.motion_begin;
-  for (int64_t f = 0; f < file.frames; ++f) {
+  size_t copied = begin == 0 ? file.motion_begin : file.frame_lines[begin - 1].second;
+  for (int64_t f = begin; f < end; ++f) {
     const auto [b, e] = file.frame_lines[f];
-    out.append(t, copied, b - copied);  // the line ending before, and any blank line
+    out.append(t, copied, b - copied);
     copied = e;
     if (!keep_line.empty() && keep_line[f]) {
       out.append(t, b, e - b);
@@ -352,18 +366,45 @@ std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
       while (s < e && IsSpace(t[s])) ++s;
       out.append(t, p, s - p);
       if (s == e) break;
-      size_t end = s;
-      while (end < e && !IsSpace(t[end])) ++end;
+      size_t token_end = s;
+      while (token_end < e && !IsSpace(t[token_end])) ++token_end;
       const size_t v = f * file.channels + c;
       if (replace[c] && values[v] != file.values[v]) {  // an unchanged value keeps its text
         AppendNumber(values[v], out);
       } else {
-        out.append(t, s, end - s);
+        out.append(t, s, token_end - s);
       }
       ++c;
-      p = end;
+      p = token_end;
     }
   }
+}
+
+}  // namespace
+
+std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
+                      absl::Span<const uint8_t> replace, absl::Span<const uint8_t> keep_line) {
+  const std::string& t = file.text;
+  // The frames are formatted on every core, in parts joined in order.
+  std::vector<std::string> parts(std::max<size_t>(1, std::thread::hardware_concurrency()));
+  std::atomic<size_t> next{0};
+  std::vector<std::pair<int64_t, int64_t>> ranges(parts.size(), {0, 0});
+  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
+    const size_t part = next++;
+    ranges[part] = {begin, end};
+    parts[part].reserve(static_cast<size_t>((end - begin) * 1.5 * t.size() / std::max<int64_t>(file.frames, 1)));
+    FormatFrames(file, values, replace, keep_line, begin, end, parts[part]);
+  });
+  std::vector<size_t> order(parts.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranges[a] < ranges[b]; });
+  std::string out;
+  size_t size = file.motion_begin;
+  for (const std::string& p : parts) size += p.size();
+  out.reserve(size + 64);
+  out.append(t, 0, file.motion_begin);
+  for (size_t i : order) out += parts[i];
+  const size_t copied = file.frames > 0 ? file.frame_lines[file.frames - 1].second : file.motion_begin;
   out.append(t, copied, std::string::npos);
   return out;
 }

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "client/parallel_for.h"
+
 namespace posefair {
 namespace {
 
@@ -27,25 +29,26 @@ SkeletonAnimation BvhAnimation(const BvhFile& file) {
     t.name = j.name;
     t.joint = static_cast<int>(ji);
     t.time.resize(n);
-    for (int64_t k = 0; k < n; ++k) t.time[k] = k * file.frame_time;
-    if (j.has_position()) {
-      t.position.resize(3 * n);
-      for (int64_t k = 0; k < n; ++k) {
-        for (int d = 0; d < 3; ++d) t.position[3 * k + d] = file.values[k * c + j.position_channel[d]];
-      }
-    }
-    if (j.has_rotation()) {
-      t.orientation.resize(4 * n);
-      for (int64_t k = 0; k < n; ++k) {
+    if (j.has_position()) t.position.resize(3 * n);
+    if (j.has_rotation()) t.orientation.resize(4 * n);
+    a.tracks.push_back(std::move(t));
+  }
+  ParallelFor(n, [&](int64_t begin, int64_t end) {
+    for (JointTrack& t : a.tracks) {
+      const BvhJoint& j = file.joints[t.joint];
+      for (int64_t k = begin; k < end; ++k) {
+        const double* row = &file.values[k * c];
+        t.time[k] = k * file.frame_time;
+        for (int d = 0; d < 3 && j.has_position(); ++d) t.position[3 * k + d] = row[j.position_channel[d]];
+        if (!j.has_rotation()) continue;
         EulerAngles e;
-        for (int i = 0; i < 3; ++i) e[i] = file.values[k * c + j.rotation_channel[i]] * kDegree;
+        for (int i = 0; i < 3; ++i) e[i] = row[j.rotation_channel[i]] * kDegree;
         const Eigen::Quaterniond q = QuaternionFromEuler(e, j.rotation_order);
         double* o = &t.orientation[4 * k];
         o[0] = q.w(), o[1] = q.x(), o[2] = q.y(), o[3] = q.z();
       }
     }
-    a.tracks.push_back(std::move(t));
-  }
+  });
   return a;
 }
 
@@ -60,6 +63,12 @@ std::vector<double> BvhValues(const BvhFile& file, const std::vector<JointTrack>
       if (!t.position.empty()) replace[j.position_channel[d]] = 1;
       if (!t.orientation.empty()) replace[j.rotation_channel[d]] = 1;
     }
+  }
+  // Each track writes its own channels: the tracks go to the cores in turn.
+  ParallelFor(static_cast<int64_t>(smoothed.size()), [&](int64_t first, int64_t last) {
+  for (int64_t ti = first; ti < last; ++ti) {
+    const JointTrack& t = smoothed[ti];
+    const BvhJoint& j = file.joints[t.joint];
     for (int64_t k = 0; k < file.frames; ++k) {
       if (!keep_line.empty() && keep_line[k]) continue;
       if (!t.position.empty()) {
@@ -88,6 +97,7 @@ std::vector<double> BvhValues(const BvhFile& file, const std::vector<JointTrack>
       for (int i = 0; i < 3; ++i) row[j.rotation_channel[i]] = written[i] / kDegree;
     }
   }
+  }, /*grain=*/1);
   return values;
 }
 

@@ -1,6 +1,8 @@
 // posefair: the command-line client. `posefair smooth` fairs a tracker file through the service
 // (an in-process server by default, so one command works on a fresh machine; or --server);
 // `posefair stream` replays one through live smoothing.
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -352,6 +354,12 @@ int HealthCommand(const Args& a) {
 
 int main(int argc, char** argv) {
   using namespace posefair;
+  // A capture's columns are tens to hundreds of megabytes, allocated and freed a few times
+  // between parse, solve and write: glibc keeps freed blocks for reuse instead of giving them
+  // back and faulting fresh pages in again (measured: 7.1 s -> 5.8 s on a 72 000-frame BVH).
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_TOP_PAD, 64 << 20);
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
+
+#include "client/parallel_for.h"
 
 namespace posefair {
 namespace {
@@ -28,8 +31,8 @@ void Sample(const std::vector<double>& time, const std::vector<double>& v, int w
             size_t& cursor, double* out) {
   const size_t n = time.size();
   while (cursor + 1 < n && time[cursor + 1] <= t) ++cursor;
-  if (t <= time[0] || cursor + 1 >= n) {
-    const size_t k = t <= time[0] ? 0 : n - 1;
+  if (t <= time[0] || cursor + 1 >= n || t == time[cursor]) {  // before, after, or at a key
+    const size_t k = t <= time[0] ? 0 : cursor + 1 >= n ? n - 1 : cursor;
     std::copy_n(&v[width * k], width, out);
     return;
   }
@@ -112,18 +115,32 @@ std::vector<JointDisplacement> WorldDisplacements(const Rig& rig,
   times.erase(std::unique(times.begin(), times.end()), times.end());
   const size_t n = rig.joints.size();
   std::vector<JointDisplacement> out(n);
+  std::mutex merge;
   std::vector<double> sum(n, 0);
-  Poser a(rig, before), b(rig, after);
-  for (double t : times) {
-    const std::vector<double>& wa = a.At(t);
-    const std::vector<double>& wb = b.At(t);
-    for (size_t j = 0; j < n; ++j) {
-      const double d = std::hypot(wa[3 * j] - wb[3 * j], wa[3 * j + 1] - wb[3 * j + 1],
-                                  wa[3 * j + 2] - wb[3 * j + 2]);
-      sum[j] += d * d;
-      if (d > out[j].max) out[j].max = d, out[j].max_time = t;
+  ParallelFor(static_cast<int64_t>(times.size()), [&](int64_t begin, int64_t end) {
+    std::vector<JointDisplacement> part(n);
+    std::vector<double> part_sum(n, 0);
+    Poser a(rig, before), b(rig, after);
+    for (int64_t i = begin; i < end; ++i) {
+      const double t = times[i];
+      const std::vector<double>& wa = a.At(t);
+      const std::vector<double>& wb = b.At(t);
+      for (size_t j = 0; j < n; ++j) {
+        const double d = std::hypot(wa[3 * j] - wb[3 * j], wa[3 * j + 1] - wb[3 * j + 1],
+                                    wa[3 * j + 2] - wb[3 * j + 2]);
+        part_sum[j] += d * d;
+        if (d > part[j].max) part[j].max = d, part[j].max_time = t;
+      }
     }
-  }
+    const std::lock_guard<std::mutex> lock(merge);
+    for (size_t j = 0; j < n; ++j) {
+      sum[j] += part_sum[j];
+      if (part[j].max > out[j].max ||
+          (part[j].max == out[j].max && part[j].max_time < out[j].max_time)) {
+        out[j].max = part[j].max, out[j].max_time = part[j].max_time;
+      }
+    }
+  });
   for (size_t j = 0; j < n; ++j) {
     out[j].name = rig.joints[j].name;
     out[j].rms = times.empty() ? 0 : std::sqrt(sum[j] / times.size());

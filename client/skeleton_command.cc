@@ -342,6 +342,26 @@ int Plot(const std::string& plot, const Args& a, const LoadedSkeleton& s, const 
   return 0;
 }
 
+// Through --server's client, or straight into the in-process service (the same code as
+// a call, without serialising and chunking a capture that can be hundreds of megabytes).
+absl::StatusOr<v1::SmoothResponse> Smooth(const Connection& c, const std::vector<v1::Track>& tracks,
+                                          const v1::SmoothingOptions& options,
+                                          absl::Duration timeout) {
+  if (c.service == nullptr) {
+    return Client(c.channel, c.auth_token).Smooth(tracks, options, timeout);
+  }
+  v1::SmoothResponse r;
+  std::vector<const v1::Track*> in;
+  std::vector<v1::Track*> out;
+  for (const v1::Track& t : tracks) in.push_back(&t), out.push_back(r.add_tracks());
+  std::vector<v1::TrackDiagnostics> diagnostics;
+  const grpc::Status s = c.service->SmoothInProcess(
+      options, in, out, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
+  if (!s.ok()) return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+  for (v1::TrackDiagnostics& d : diagnostics) *r.add_diagnostics() = std::move(d);
+  return r;
+}
+
 }  // namespace
 
 std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
@@ -370,9 +390,8 @@ int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat forma
   if (!sel) return 2;
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
-  Client client(connection->channel, connection->auth_token);
   const std::optional<std::string> report = Get(a, "report");
-  const absl::StatusOr<v1::SmoothResponse> r = client.Smooth(sel->request, options, timeout);
+  const absl::StatusOr<v1::SmoothResponse> r = Smooth(*connection, sel->request, options, timeout);
   if (!r.ok()) {
     if (report) WriteFailureReport(*report, r.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(r.status().code()), ": ",

@@ -20,7 +20,21 @@
 
 namespace posefair {
 
-grpc::Status MotionSmootherService::TrackOptions(grpc::ServerContextBase* context,
+MotionSmootherService::CallStop MotionSmootherService::StopOf(grpc::ServerContextBase* context) {
+  const gpr_timespec deadline = context->raw_deadline();
+  return CallStop{[context, deadline] { return context->IsCancelled() || Expired(deadline); },
+                  [deadline] { return Expired(deadline); }};
+}
+
+grpc::Status MotionSmootherService::SmoothInProcess(
+    const v1::SmoothingOptions& options, const std::vector<const v1::Track*>& in,
+    const std::vector<v1::Track*>& out, std::vector<v1::TrackDiagnostics>& diagnostics,
+    std::chrono::system_clock::time_point deadline) {
+  auto expired = [deadline] { return std::chrono::system_clock::now() >= deadline; };
+  return SmoothTracks(CallStop{expired, expired}, options, in, out, diagnostics);
+}
+
+grpc::Status MotionSmootherService::TrackOptions(const CallStop& stop,
                                                  const v1::SmoothingOptions& request,
                                                  const v1::Track& track, size_t index,
                                                  SmoothingOptions& options,
@@ -45,22 +59,20 @@ grpc::Status MotionSmootherService::TrackOptions(grpc::ServerContextBase* contex
                                      s.message()));
   }
   options = *std::move(parsed);
-  const gpr_timespec deadline = context->raw_deadline();
-  options.cancelled = [context, deadline] { return context->IsCancelled() || Expired(deadline); };
+  options.cancelled = stop.cancelled;
   return grpc::Status::OK;
 }
 
-grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* context,
+grpc::Status MotionSmootherService::SmoothTracks(const CallStop& stop,
                                                  const v1::SmoothingOptions& proto_options,
                                                  const std::vector<const v1::Track*>& in,
                                                  const std::vector<v1::Track*>& out,
                                                  std::vector<v1::TrackDiagnostics>& diagnostics) {
-  const gpr_timespec deadline = context->raw_deadline();
   const size_t n = in.size();
   std::vector<SmoothingOptions> options(n);
   std::vector<std::vector<uint8_t>> pinned(n);
   for (size_t i = 0; i < n; ++i) {
-    grpc::Status s = TrackOptions(context, proto_options, *in[i], i, options[i], pinned[i]);
+    grpc::Status s = TrackOptions(stop, proto_options, *in[i], i, options[i], pinned[i]);
     if (!s.ok()) return s;
   }
   std::vector<TrackOutput> outputs(n);
@@ -78,7 +90,7 @@ grpc::Status MotionSmootherService::SmoothTracks(grpc::ServerContextBase* contex
     if (!results[i].ok()) {
       const absl::Status& s = results[i].status();
       if (s.code() == absl::StatusCode::kCancelled) {
-        return Expired(deadline)
+        return stop.expired()
                    ? grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
                                   "deadline exceeded while smoothing")
                    : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while smoothing");
@@ -128,7 +140,8 @@ grpc::Status MotionSmootherService::SmoothBody(grpc::ServerContextBase* context,
     out.push_back(response->add_tracks());
   }
   std::vector<v1::TrackDiagnostics> diagnostics;
-  const grpc::Status status = SmoothTracks(context, request->options(), in, out, diagnostics);
+  const grpc::Status status =
+      SmoothTracks(StopOf(context), request->options(), in, out, diagnostics);
   if (!status.ok()) {
     response->Clear();
     return log.Finish(status);
@@ -176,7 +189,7 @@ grpc::ServerBidiReactor<v1::SmoothChunk, v1::SmoothChunk>* MotionSmootherService
                                 const std::vector<const v1::Track*>& in,
                                 const std::vector<v1::Track*>& out,
                                 std::vector<v1::TrackDiagnostics>& diagnostics) {
-    return SmoothTracks(context, options, in, out, diagnostics);
+    return SmoothTracks(StopOf(context), options, in, out, diagnostics);
   };
   if (admitted.ok()) {
     ++in_flight_;

@@ -4,6 +4,8 @@
 #define POSEFAIR_SERVER_MOTION_SMOOTHER_SERVICE_H_
 
 #include <atomic>
+#include <chrono>
+#include <functional>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -61,7 +63,25 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   // It must outlive the service; set before the server starts.
   void set_authenticator(const TokenAuthenticator* a) { authenticator_ = a; }
 
+  // Smooths `in` into `out` exactly as a Smooth call would (the per-track options rule, the
+  // iteration limit, validation, pinned frames, tracks in parallel on the pool) for a client
+  // in this process that holds its tracks already: no message is serialised, chunked or
+  // copied. DEADLINE_EXCEEDED once `timeout` has passed.
+  grpc::Status SmoothInProcess(const v1::SmoothingOptions& options,
+                               const std::vector<const v1::Track*>& in,
+                               const std::vector<v1::Track*>& out,
+                               std::vector<v1::TrackDiagnostics>& diagnostics,
+                               std::chrono::system_clock::time_point deadline);
+
  private:
+  // How a batch call stops early: `cancelled` is polled by the solver; `expired` tells a
+  // passed deadline (DEADLINE_EXCEEDED) from a cancellation (CANCELLED).
+  struct CallStop {
+    std::function<bool()> cancelled;
+    std::function<bool()> expired;
+  };
+  static CallStop StopOf(grpc::ServerContextBase* context);
+
   std::atomic<int> in_flight_{0};
   std::atomic<int> open_streams_{0};
   // Looks at the open streams four times per idle limit (its thread starts with the first).
@@ -75,13 +95,13 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
 
   // One track's options (the request's with the track's over them) and pinned flags; the
   // error names the track where the fault is its own.
-  grpc::Status TrackOptions(grpc::ServerContextBase* context, const v1::SmoothingOptions& request,
+  grpc::Status TrackOptions(const CallStop& stop, const v1::SmoothingOptions& request,
                             const v1::Track& track, size_t index, SmoothingOptions& options,
                             std::vector<uint8_t>& pinned) const;
 
   // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
   // track decides the status (its name and index in the message).
-  grpc::Status SmoothTracks(grpc::ServerContextBase* context, const v1::SmoothingOptions& options,
+  grpc::Status SmoothTracks(const CallStop& stop, const v1::SmoothingOptions& options,
                             const std::vector<const v1::Track*>& in,
                             const std::vector<v1::Track*>& out,
                             std::vector<v1::TrackDiagnostics>& diagnostics);

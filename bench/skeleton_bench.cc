@@ -84,7 +84,7 @@ Result Evaluate(const Case& c) {
   Result r;
   r.automatic = WorldRmse(c.rig, c.truth, SmoothAll(c.noisy, SmoothingOptions()));
   r.best = r.butterworth = INFINITY;
-  for (double hz : fidelity::ScanCutoffs(c.h, 14)) {
+  for (double hz : fidelity::ScanCutoffs(c.h, 24)) {
     if (hz < 0.5) continue;
     const double e = WorldRmse(c.rig, c.truth, SmoothAll(c.noisy, Named(hz)));
     if (e < r.best) r.best = e, r.best_hz = hz;

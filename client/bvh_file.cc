@@ -270,9 +270,15 @@ absl::Status FrameValues(const BvhFile& file, absl::string_view line, int n, int
   return absl::OkStatus();
 }
 
-// Appends `v` to 1e-10, without trailing zeros ("-0" as "0").
+// Appends `v` to 1e-10, without trailing zeros ("-0" as "0"); magnitudes from 1e15 up, where
+// fixed notation has no digits to spare, in the shortest form that reads back the same.
 void AppendNumber(double v, std::string& out) {
   char buffer[64];
+  if (!(std::abs(v) < 1e15)) {
+    const auto r = std::to_chars(buffer, buffer + sizeof(buffer), v);
+    out.append(buffer, r.ptr);
+    return;
+  }
   const auto r = std::to_chars(buffer, buffer + sizeof(buffer), v, std::chars_format::fixed, 10);
   char* end = r.ptr;
   while (end > buffer && end[-1] == '0') --end;

@@ -91,8 +91,9 @@ absl::StatusOr<FrameTable> WriteFrames(const std::string& data_path, const PlotI
       for (int d = 0; d < 3; ++d) {
         s += std::pow(in.position_out[3 * k + d] - in.position_in[3 * k + d], 2);
       }
-      mm = 1e3 * std::sqrt(s);
-      p_out = in.position_outlier_threshold > 0 && mm > 1e3 * in.position_outlier_threshold;
+      const double scale = in.metres ? 1e3 : 1.0;
+      mm = scale * std::sqrt(s);
+      p_out = in.position_outlier_threshold > 0 && mm > scale * in.position_outlier_threshold;
     }
     Quat qi(1, 0, 0, 0), qo(1, 0, 0, 0);
     if (has_orientation) {
@@ -175,16 +176,16 @@ void ComponentsPanel(std::ostringstream& gp, const std::string& data, const std:
 // The last panel: the correction per frame (peaks), outliers marked from every row.
 void CorrectionPanel(std::ostringstream& gp, const std::string& data, const std::string& peaks,
                      const FrameTable& table, int gap_count, bool has_position,
-                     bool has_orientation) {
+                     bool has_orientation, const char* unit) {
   gp << "set title "
      << Quoted(absl::StrCat("correction per frame; outliers: ", table.position_outliers,
                             " position, ", table.orientation_outliers,
                             " orientation; gaps shaded: ", gap_count))
-     << "\nset ylabel 'mm'\nset y2label 'degrees'\nset y2tics\nset ytics nomirror\nplot ";
+     << "\nset ylabel '" << unit << "'\nset y2label 'degrees'\nset y2tics\nset ytics nomirror\nplot ";
   std::vector<std::string> series;
   if (has_position) {
     series.push_back(
-        absl::StrCat(peaks, " using 1:2 with lines lc rgb '#1f77b4' title 'position (mm)'"));
+        absl::StrCat(peaks, " using 1:2 with lines lc rgb '#1f77b4' title 'position (", unit, ")'"));
     series.push_back(absl::StrCat(data,
                                   " using 1:($18 > 0 ? $16 : 1/0) with points pt 7 ps 0.8 lc rgb "
                                   "'#d62728' title 'position outlier'"));
@@ -264,12 +265,16 @@ absl::Status WritePlot(const std::string& path, const PlotInput& in, const PlotO
      << "set grid\nset key outside right top\nset xlabel 'time (s)'\n"
      << "set xrange [0:" << std::max(in.time[n - 1] - in.time[0], 1e-9) << "]\n"
      << gaps;
-  if (has_position) ComponentsPanel(gp, data, every, "position", "m", {"x", "y", "z"}, 2, 5);
+  if (has_position) {
+    ComponentsPanel(gp, data, every, "position", in.metres ? "m" : "file units", {"x", "y", "z"}, 2,
+                    5);
+  }
   if (has_orientation) {
     ComponentsPanel(gp, data, every, "orientation (unit quaternion)", "", {"w", "x", "y", "z"}, 8,
                     12);
   }
-  CorrectionPanel(gp, data, Quoted(peaks_path), table, gap_count, has_position, has_orientation);
+  CorrectionPanel(gp, data, Quoted(peaks_path), table, gap_count, has_position, has_orientation,
+                  in.metres ? "mm" : "file units");
   gp << "unset multiplot\n";
   {
     std::ofstream script(script_path);

@@ -22,6 +22,9 @@ struct PlotInput {
   double orientation_outlier_threshold = 0;
   // Steps longer than this are shaded as gaps (s); 0: three times the median step.
   double gap_seconds = 0;
+  // Positions in metres (axes in m, corrections in mm); false: in the file's own units
+  // (skeleton files), drawn unscaled.
+  bool metres = true;
 };
 
 struct PlotOptions {

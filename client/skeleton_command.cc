@@ -334,6 +334,7 @@ int Plot(const std::string& plot, const Args& a, const LoadedSkeleton& s, const 
     p.time = times;
     p.position_in = in;
     p.position_out = out;
+    p.metres = false;
     std::string file = plot;
     if (n > 0) file.insert(file.size() - 4, absl::StrCat("-", names[n]));
     if (absl::Status st = WritePlot(file, p); !st.ok()) return Fail(std::string(st.message()));

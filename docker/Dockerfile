@@ -7,7 +7,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       build-essential cmake libeigen3-dev libabsl-dev \
       libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc grpc-proto \
-      prometheus-cpp-dev \
+      prometheus-cpp-dev libtinygltf-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY CMakeLists.txt ./
@@ -22,16 +22,16 @@ RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DPOSEFAIR_BUILD_TESTS=OFF \
  && strip /build/server/posefair-server /build/client/posefair
 
 # ---- runtime: the shared libraries the binaries link (libgrpc++1.51 pulls gRPC, protobuf,
-# Abseil, re2, c-ares and OpenSSL; libprometheus-cpp-pull1.0 the metrics and civetweb), a
-# non-root user, nothing else
+# Abseil, re2, c-ares and OpenSSL; libprometheus-cpp-pull1.0 the metrics and civetweb;
+# libtinygltf2d the CLI's glTF files), a non-root user, nothing else
 FROM debian:bookworm-slim
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libgrpc++1.51 \
-      libprometheus-cpp-pull1.0 \
+      libprometheus-cpp-pull1.0 libtinygltf2d \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --no-create-home --shell /usr/sbin/nologin posefair
 COPY --from=build /build/server/posefair-server /build/client/posefair /usr/local/bin/
-COPY data/freiburg1_xyz-groundtruth.txt /usr/share/posefair/freiburg1_xyz-groundtruth.txt
+COPY data/freiburg1_xyz-groundtruth.txt data/cmu_131_01_walk_2s.bvh /usr/share/posefair/
 USER 10001
 EXPOSE 50051
 # Metrics when --metrics_listen=0.0.0.0:9090 is passed (with --metrics_allow_remote or

@@ -13,6 +13,7 @@ PACKAGES=(
   python3 python3-yaml openssl
   gnuplot-nox
   prometheus-cpp-dev prometheus
+  libtinygltf-dev
   clang libclang-rt-14-dev
 )
 # Callers may add packages of their own (scripts/bench.sh adds Ceres for its comparison).

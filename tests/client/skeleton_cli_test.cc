@@ -170,6 +170,22 @@ TEST(SkeletonCliTest, BadInputFailsNamingTheLineOrFrameAndLeavesNoFile) {
   EXPECT_THAT(r.err, HasSubstr("'cutoff=3' is not one of"));
 }
 
+TEST(SkeletonCliTest, PlotsTheChosenJointsInWorldSpace) {
+  const std::string in = BundledDataPath("cmu_131_01_walk_2s.bvh");
+  const std::string plot = Scratch("feet.png"), out = Scratch("plotted.bvh");
+  std::remove(plot.c_str());
+  const std::string second = plot.substr(0, plot.size() - 4) + "-Head.png";
+  std::remove(second.c_str());
+  CliRun r = Posefair(absl::StrCat("smooth ", in, " -o ", out, " --plot ", plot,
+                                   " --plot-joints 'LeftToe End,Head'"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::ifstream(plot).good());
+  EXPECT_TRUE(std::ifstream(second).good());
+  r = Posefair(absl::StrCat("smooth ", in, " -o ", out, " --plot ", plot, " --plot-joints Tail"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--plot-joints: no joint \"Tail\""));
+}
+
 TEST(SkeletonCliTest, BlendersGlbRoundTrips) {
   const std::string in = SharedDataPath("cmu_131_01_walk_blender.glb");
   if (in.empty()) GTEST_SKIP() << "../shared/data is not here";

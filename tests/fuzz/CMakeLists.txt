@@ -1,10 +1,11 @@
 # libFuzzer targets (clang, -DPOSEFAIR_FUZZ=ON; scripts/fuzz.sh builds and runs them).
-foreach(f request_fuzzer stream_fuzzer trajectory_fuzzer)
+foreach(f request_fuzzer stream_fuzzer trajectory_fuzzer bvh_fuzzer)
   add_executable(${f} ${f}.cc)
   target_link_options(${f} PRIVATE -fsanitize=fuzzer)
 endforeach()
 target_link_libraries(request_fuzzer PRIVATE posefair_service)
 target_link_libraries(stream_fuzzer PRIVATE posefair_service)
 target_link_libraries(trajectory_fuzzer PRIVATE posefair_formats)
+target_link_libraries(bvh_fuzzer PRIVATE posefair_formats)
 add_executable(make_seeds make_seeds.cc)
 target_link_libraries(make_seeds PRIVATE posefair_formats posefair_proto)

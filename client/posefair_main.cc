@@ -1,8 +1,6 @@
 // posefair: the command-line client. `posefair smooth` fairs a tracker file through the service
 // (an in-process server by default, so one command works on a fresh machine; or --server);
 // `posefair stream` replays one through live smoothing.
-#include <malloc.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,6 +25,7 @@
 #include "client/live_stream.h"
 #include "client/plot.h"
 #include "client/skeleton_command.h"
+#include "server/heap_retention.h"
 #include "client/trajectory_file.h"
 #include "grpcpp/grpcpp.h"
 
@@ -35,7 +34,7 @@ namespace {
 
 constexpr char kUsage[] =
     "usage:\n"
-    "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti] [--times FILE]\n"
+    "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti|bvh|gltf] [--times FILE]\n"
     "                  [--rate HZ] [--alpha A] [--beta B]\n"
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
     "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
@@ -43,6 +42,9 @@ constexpr char kUsage[] =
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
     "                  [--tolerance T] [--max-iterations N] [--timeout S]\n"
     "                  [--server HOST:PORT] [--report FILE] [--plot FILE.png|FILE.svg]\n"
+    "                  [--pin FRAMES e.g. 0,120-130]\n"
+    "                  skeletons (.bvh .gltf .glb): [--joint 'GLOB:position-cutoff=HZ,...']...\n"
+    "                  [--joints GLOB,...] [--exclude-joints GLOB,...] [--plot-joints NAME,...]\n"
     "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti] [--times FILE]\n"
     "                  [--rate HZ] [--server HOST:PORT]\n"
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
@@ -56,8 +58,10 @@ constexpr char kUsage[] =
     "                     [--auth-token-file FILE]\n"
     "INPUT: TUM (timestamp tx ty tz qx qy qz qw), EuRoC ground-truth CSV (ns timestamps,\n"
     "scalar first, extra columns kept), CSV with a header naming time, x,y,z and/or\n"
-    "qw,qx,qy,qz, or KITTI poses (a row-major 3x4 [R|t] per line; times from --times FILE,\n"
-    "one per line, or --rate HZ); detected when --format is not given. The robust loss's\n"
+    "qw,qx,qy,qz (and weight or confidence per frame), KITTI poses (a row-major 3x4 [R|t]\n"
+    "per line; times from --times FILE, one per line, or --rate HZ), or a skeleton: BVH,\n"
+    "glTF or GLB (every animated joint one track, written back in kind; see docs/cli.md);\n"
+    "detected when --format is not given. The robust loss's\n"
     "noise floor is the finest step the file's digits resolve unless the resolution options\n"
     "say otherwise (0: none). Without --server the service runs in\n"
     "this process; HOST:PORT may be any gRPC target (dns:///name:port, ipv4:a:p,b:p), whose\n"
@@ -355,11 +359,9 @@ int HealthCommand(const Args& a) {
 int main(int argc, char** argv) {
   using namespace posefair;
   // A capture's columns are tens to hundreds of megabytes, allocated and freed a few times
-  // between parse, solve and write: glibc keeps freed blocks for reuse instead of giving them
-  // back and faulting fresh pages in again (measured: 7.1 s -> 5.8 s on a 72 000-frame BVH).
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  mallopt(M_TOP_PAD, 64 << 20);
+  // between parse, solve and write: freed memory stays mapped for the next phase instead of
+  // being faulted in again (on a 72 000-frame BVH 7.1 s -> 5.8 s).
+  RetainFreedHeap(size_t{1} << 30);
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

@@ -236,6 +236,21 @@ TEST_F(StreamTest, ConfigAndFramingErrors) {
   EXPECT_EQ(columns.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(columns.message(), HasSubstr("track \"head\", frame 5: carries other columns"));
 
+  // Pinned frames and per-track options are batch only.
+  for (int field = 0; field < 2; ++field) {
+    s = LiveStream::Open(*stub_, FixedLag(0.05), got.Handler());
+    ASSERT_TRUE(s.ok());
+    v1::StreamRequest pinned;
+    v1::Track* run = pinned.add_frames();
+    *run = FramesOf(head, "head", 0, 5);
+    if (field == 0) run->add_pinned_frames(2);
+    if (field == 1) run->mutable_options()->set_position_cutoff_hz(3);
+    (*s)->Send(pinned);
+    const absl::Status batch_only = (*s)->Finish();
+    EXPECT_EQ(batch_only.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_THAT(batch_only.message(), HasSubstr("pinned_frames/options: batch only"));
+  }
+
   s = LiveStream::Open(*stub_, FixedLag(0.05), got.Handler());
   ASSERT_TRUE(s.ok());
   v1::StreamRequest again;

@@ -255,11 +255,17 @@ void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDi
   for (const v1::TrackDiagnostics& d : r.diagnostics()) solve += d.solve_seconds();
   std::fprintf(stderr, "%d joints smoothed in one request, %.1f ms of solves (%.1f ms wall)\n",
                r.diagnostics_size(), solve * 1e3, seconds * 1e3);
-  if (r.diagnostics_size() > 0) {
-    std::fprintf(stderr, "  weights: position %s; orientation %s\n",
-                 WeightSource(r.diagnostics(0).position()).c_str(),
-                 WeightSource(r.diagnostics(0).orientation()).c_str());
+  // How the weights were chosen, as the first joint with each curve says.
+  std::string weights;
+  for (const bool position : {true, false}) {
+    for (const v1::TrackDiagnostics& d : r.diagnostics()) {
+      if (!(position ? d.has_position() : d.has_orientation())) continue;
+      absl::StrAppend(&weights, weights.empty() ? "" : "; ", position ? "position " : "orientation ",
+                      WeightSource(position ? d.position() : d.orientation()));
+      break;
+    }
   }
+  if (!weights.empty()) std::fprintf(stderr, "  weights: %s\n", weights.c_str());
   for (const v1::TrackDiagnostics& d : r.diagnostics()) PrintJointLine(d);
   for (const GroupDisplacement& g : groups) {
     std::fprintf(stderr, "world displacement of the joints (%s, file units): rms / max\n",

@@ -8,13 +8,12 @@
 #include <mutex>
 #include <thread>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "client/file_io.h"
 #include "client/parallel_for.h"
 
 namespace posefair {
@@ -270,22 +269,39 @@ absl::Status FrameValues(const BvhFile& file, absl::string_view line, int n, int
   return absl::OkStatus();
 }
 
-// Appends `v` to 1e-10, without trailing zeros ("-0" as "0"); magnitudes from 1e15 up, where
-// fixed notation has no digits to spare, in the shortest form that reads back the same.
+// Appends `v` to 1e-10, without trailing zeros ("-0" as "0"): below 1e8 as an integer count
+// of 1e-10 (exact to half a step; millions of values a file, so no general formatter), beyond
+// by std::to_chars, fixed to 1e15 and shortest from there, where fixed notation has no digits
+// to spare.
 void AppendNumber(double v, std::string& out) {
+  constexpr uint64_t kSteps = 10'000'000'000;  // 1e-10 steps per unit
   char buffer[64];
-  if (!(std::abs(v) < 1e15)) {
-    const auto r = std::to_chars(buffer, buffer + sizeof(buffer), v);
-    out.append(buffer, r.ptr);
+  if (!(std::abs(v) < 1e8)) {
+    const auto r = std::abs(v) < 1e15
+                       ? std::to_chars(buffer, buffer + sizeof(buffer), v, std::chars_format::fixed, 10)
+                       : std::to_chars(buffer, buffer + sizeof(buffer), v);
+    char* end = r.ptr;
+    if (std::abs(v) < 1e15) {
+      while (end[-1] == '0') --end;
+      if (end[-1] == '.') --end;
+    }
+    out.append(buffer, end);
     return;
   }
-  const auto r = std::to_chars(buffer, buffer + sizeof(buffer), v, std::chars_format::fixed, 10);
-  char* end = r.ptr;
-  while (end > buffer && end[-1] == '0') --end;
-  if (end > buffer && end[-1] == '.') --end;
-  if (end - buffer == 2 && buffer[0] == '-' && buffer[1] == '0') {
+  const uint64_t scaled = static_cast<uint64_t>(std::llround(std::abs(v) * 1e10));
+  if (scaled == 0) {
     out.push_back('0');
     return;
+  }
+  if (v < 0) out.push_back('-');
+  char* end = std::to_chars(buffer, buffer + sizeof(buffer), scaled / kSteps).ptr;
+  uint64_t fraction = scaled % kSteps;
+  if (fraction != 0) {
+    *end++ = '.';
+    int digits = 10;
+    while (fraction % 10 == 0) fraction /= 10, --digits;
+    for (int i = digits - 1; i >= 0; --i) end[i] = static_cast<char>('0' + fraction % 10), fraction /= 10;
+    end += digits;
   }
   out.append(buffer, end);
 }
@@ -342,11 +358,9 @@ absl::StatusOr<BvhFile> ParseBvh(std::string text) {
 }
 
 absl::StatusOr<BvhFile> ReadBvhFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
-  std::ostringstream s;
-  s << in.rdbuf();
-  return ParseBvh(s.str());
+  absl::StatusOr<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return ParseBvh(*std::move(text));
 }
 
 namespace {

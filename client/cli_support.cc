@@ -10,6 +10,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "client/client.h"
+#include "client/file_io.h"
 #include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
 
@@ -263,22 +264,9 @@ bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
          });
 }
 
-int WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string partial = absl::StrCat(path, ".partial");
-  {
-    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-    file << text;
-    file.close();
-    if (!file) {
-      std::remove(partial.c_str());
-      return Fail(absl::StrCat("cannot write ", path));
-    }
-  }
-  if (std::rename(partial.c_str(), path.c_str()) != 0) {
-    std::remove(partial.c_str());
-    return Fail(absl::StrCat("cannot write ", path, " (rename from ", partial, " failed)"));
-  }
-  return 0;
+int WriteOutputFile(const std::string& path, const std::string& text) {
+  const absl::Status s = WriteFileAtomically(path, text);
+  return s.ok() ? 0 : Fail(std::string(s.message()));
 }
 
 int WriteJson(const std::string& path, const google::protobuf::Message& message) {

@@ -129,7 +129,7 @@ int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<cons
     std::fwrite(text.data(), 1, text.size(), stdout);
     return 0;
   }
-  return WriteFileAtomically(*o, text);
+  return WriteOutputFile(*o, text);
 }
 
 // The file's own resolution as the robust loss's floor, unless the options name one.

@@ -196,7 +196,7 @@ int Write(const Args& a, const LoadedSkeleton& s, const Selection& sel,
     std::fwrite(text.data(), 1, text.size(), stdout);
     return 0;
   }
-  return WriteFileAtomically(*o, text);
+  return WriteOutputFile(*o, text);
 }
 
 // World displacements per animation group: the summary table's rows and the report's.

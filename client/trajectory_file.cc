@@ -12,6 +12,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "client/file_io.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/kitti_pose.h"
@@ -351,11 +352,9 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format,
                                                   const FrameTimes& times) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ParseTrajectory(ss.str(), format, times);
+  absl::StatusOr<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return text.status();
+  return ParseTrajectory(*text, format, times);
 }
 
 std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> position,

@@ -160,6 +160,20 @@ TEST(BvhFileTest, KeptLinesAndUnreplacedChannelsKeepTheirText) {
   }
 }
 
+TEST(BvhFileTest, NewValuesArePrintedTo1e10WithoutTrailingZeros) {
+  const std::string text =
+      "HIERARCHY\nROOT r\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n}\n"
+      "MOTION\nFrames: 3\nFrame Time: 0.1\n1 2 3\n4 5 6\n7 8 9\n";
+  absl::StatusOr<BvhFile> f = ParseBvh(text);
+  ASSERT_TRUE(f.ok()) << f.status();
+  const std::vector<double> values = {-1e-12, 1.25,  -3.0000000001, 123456789.5, 1e20, 5e-11,
+                                      -0.0,   -2e9, 0.12345678912};
+  const std::vector<uint8_t> replace(3, 1);
+  const std::string out = FormatBvh(*f, values, replace, {});
+  EXPECT_THAT(out, HasSubstr("\n0 1.25 -3.0000000001\n123456789.5 1e+20 0.0000000001\n"
+                             "0 -2000000000 0.1234567891\n"));
+}
+
 TEST(BvhFileTest, MalformedFilesNameTheLineAndJoint) {
   const std::string good = OddLayout(3);
   auto error = [](const std::string& text) {

@@ -51,7 +51,7 @@ void Sample(const std::vector<double>& time, const std::vector<double>& v, int w
 // Samples every track at increasing times and does the forward kinematics.
 class Poser {
  public:
-  Poser(const Rig& rig, const std::vector<JointTrack>& tracks)
+  Poser(const Rig& rig, const TrackSet& tracks)
       : rig_(rig), tracks_(tracks), order_(ParentsFirst(rig)), cursors_(2 * tracks.size(), 0) {}
 
   // World positions at t, 3 per joint; t must not decrease between calls.
@@ -64,7 +64,7 @@ class Poser {
       local_r_[j] = rig_.joints[j].rotation;
     }
     for (size_t i = 0; i < tracks_.size(); ++i) {
-      const JointTrack& tr = tracks_[i];
+      const JointTrack& tr = *tracks_[i];
       if (tr.time.empty()) continue;
       double v[4];
       if (!tr.position.empty()) {
@@ -96,7 +96,7 @@ class Poser {
 
  private:
   const Rig& rig_;
-  const std::vector<JointTrack>& tracks_;
+  const TrackSet& tracks_;
   const std::vector<int> order_;
   std::vector<size_t> cursors_;
   std::vector<Eigen::Vector3d> local_t_, world_t_;
@@ -106,11 +106,10 @@ class Poser {
 
 }  // namespace
 
-std::vector<JointDisplacement> WorldDisplacements(const Rig& rig,
-                                                  const std::vector<JointTrack>& before,
-                                                  const std::vector<JointTrack>& after) {
+std::vector<JointDisplacement> WorldDisplacements(const Rig& rig, const TrackSet& before,
+                                                  const TrackSet& after) {
   std::vector<double> times;
-  for (const JointTrack& t : before) times.insert(times.end(), t.time.begin(), t.time.end());
+  for (const JointTrack* t : before) times.insert(times.end(), t->time.begin(), t->time.end());
   std::sort(times.begin(), times.end());
   times.erase(std::unique(times.begin(), times.end()), times.end());
   const size_t n = rig.joints.size();
@@ -148,9 +147,15 @@ std::vector<JointDisplacement> WorldDisplacements(const Rig& rig,
   return out;
 }
 
-std::vector<double> WorldPositions(const Rig& rig, const std::vector<JointTrack>& tracks, double t) {
+std::vector<double> WorldPositions(const Rig& rig, const TrackSet& tracks, double t) {
   Poser p(rig, tracks);
   return p.At(t);
+}
+
+std::vector<double> WorldPositions(const Rig& rig, const std::vector<JointTrack>& tracks, double t) {
+  TrackSet set;
+  for (const JointTrack& track : tracks) set.push_back(&track);
+  return WorldPositions(rig, set, t);
 }
 
 }  // namespace posefair

@@ -49,11 +49,13 @@ struct JointDisplacement {
   double max = 0;
   double max_time = 0;  // seconds, where max is reached
 };
-std::vector<JointDisplacement> WorldDisplacements(const Rig& rig,
-                                                  const std::vector<JointTrack>& before,
-                                                  const std::vector<JointTrack>& after);
+// Tracks by pointer, so a caller's subset of the animation is not copied.
+using TrackSet = std::vector<const JointTrack*>;
+std::vector<JointDisplacement> WorldDisplacements(const Rig& rig, const TrackSet& before,
+                                                  const TrackSet& after);
 
 // World positions of every rig joint at time t (3 per joint), for tests and plots.
+std::vector<double> WorldPositions(const Rig& rig, const TrackSet& tracks, double t);
 std::vector<double> WorldPositions(const Rig& rig, const std::vector<JointTrack>& tracks, double t);
 
 }  // namespace posefair

@@ -210,11 +210,11 @@ std::vector<GroupDisplacement> Displacements(const LoadedSkeleton& s, const Sele
                                              const std::vector<JointTrack>& smoothed) {
   std::vector<GroupDisplacement> out;
   for (size_t g = 0; g < s.group_names.size(); ++g) {
-    std::vector<JointTrack> before, after;
+    TrackSet before, after;
     for (size_t i = 0; i < sel.index.size(); ++i) {
       if (s.group[sel.index[i]] != static_cast<int>(g)) continue;
-      before.push_back(s.animation.tracks[sel.index[i]]);
-      after.push_back(smoothed[i]);
+      before.push_back(&s.animation.tracks[sel.index[i]]);
+      after.push_back(&smoothed[i]);
     }
     if (before.empty()) continue;
     GroupDisplacement d;
@@ -320,12 +320,13 @@ int Plot(const std::string& plot, const Args& a, const LoadedSkeleton& s, const 
     names.push_back(groups[0].joints[groups[0].largest].name);
   }
   const Rig& rig = s.animation.rig;
-  std::vector<JointTrack> before;
-  for (size_t i : sel.index) {
-    if (s.group[i] == s.group[sel.index[0]]) before.push_back(s.animation.tracks[i]);
+  TrackSet before, after;
+  for (size_t i = 0; i < sel.index.size(); ++i) {
+    if (s.group[sel.index[i]] != s.group[sel.index[0]]) continue;
+    before.push_back(&s.animation.tracks[sel.index[i]]);
+    after.push_back(&smoothed[i]);
   }
-  std::vector<JointTrack> after(smoothed.begin(), smoothed.begin() + before.size());
-  const std::vector<double>& times = before[0].time;
+  const std::vector<double>& times = before[0]->time;
   for (size_t n = 0; n < names.size(); ++n) {
     int joint = -1;
     for (size_t j = 0; j < rig.joints.size(); ++j) joint = rig.joints[j].name == names[n] ? j : joint;
@@ -406,7 +407,11 @@ int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat forma
   }
   std::vector<JointTrack> smoothed;
   for (size_t i = 0; i < sel->index.size(); ++i) {
-    JointTrack t = s->animation.tracks[sel->index[i]];
+    const JointTrack& in = s->animation.tracks[sel->index[i]];
+    JointTrack t;
+    t.name = in.name;
+    t.joint = in.joint;
+    t.time = in.time;
     const v1::Track& out = r->tracks(static_cast<int>(i));
     t.position.assign(out.position().begin(), out.position().end());
     t.orientation.assign(out.orientation().begin(), out.orientation().end());

@@ -402,30 +402,42 @@ void FormatFrames(const BvhFile& file, absl::Span<const double> values,
 
 }  // namespace
 
+std::vector<std::string> FormatBvhPieces(const BvhFile& file, absl::Span<const double> values,
+                                         absl::Span<const uint8_t> replace,
+                                         absl::Span<const uint8_t> keep_line) {
+  const std::string& t = file.text;
+  const size_t cores = std::max<size_t>(1, std::thread::hardware_concurrency());
+  // Piece 0 is the header; then one piece per core's range of frames, in order; the last
+  // holds what follows the last frame line.
+  std::vector<std::string> pieces(cores + 1);
+  pieces[0] = t.substr(0, file.motion_begin);
+  std::vector<std::pair<int64_t, size_t>> order;  // (first frame, piece)
+  std::mutex merge;
+  std::atomic<size_t> next{1};
+  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
+    const size_t piece = next++;
+    {
+      const std::lock_guard<std::mutex> lock(merge);
+      order.emplace_back(begin, piece);
+    }
+    pieces[piece].reserve(static_cast<size_t>(
+        (end - begin) * 1.5 * t.size() / std::max<int64_t>(file.frames, 1)));
+    FormatFrames(file, values, replace, keep_line, begin, end, pieces[piece]);
+  });
+  std::sort(order.begin(), order.end());
+  std::vector<std::string> out;
+  out.push_back(std::move(pieces[0]));
+  for (const auto& [begin, piece] : order) out.push_back(std::move(pieces[piece]));
+  const size_t copied =
+      file.frames > 0 ? file.frame_lines[file.frames - 1].second : file.motion_begin;
+  out.back().append(t, copied, std::string::npos);
+  return out;
+}
+
 std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
                       absl::Span<const uint8_t> replace, absl::Span<const uint8_t> keep_line) {
-  const std::string& t = file.text;
-  // The frames are formatted on every core, in parts joined in order.
-  std::vector<std::string> parts(std::max<size_t>(1, std::thread::hardware_concurrency()));
-  std::atomic<size_t> next{0};
-  std::vector<std::pair<int64_t, int64_t>> ranges(parts.size(), {0, 0});
-  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
-    const size_t part = next++;
-    ranges[part] = {begin, end};
-    parts[part].reserve(static_cast<size_t>((end - begin) * 1.5 * t.size() / std::max<int64_t>(file.frames, 1)));
-    FormatFrames(file, values, replace, keep_line, begin, end, parts[part]);
-  });
-  std::vector<size_t> order(parts.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ranges[a] < ranges[b]; });
   std::string out;
-  size_t size = file.motion_begin;
-  for (const std::string& p : parts) size += p.size();
-  out.reserve(size + 64);
-  out.append(t, 0, file.motion_begin);
-  for (size_t i : order) out += parts[i];
-  const size_t copied = file.frames > 0 ? file.frame_lines[file.frames - 1].second : file.motion_begin;
-  out.append(t, copied, std::string::npos);
+  for (const std::string& piece : FormatBvhPieces(file, values, replace, keep_line)) out += piece;
   return out;
 }
 

@@ -62,6 +62,12 @@ absl::StatusOr<BvhFile> ReadBvhFile(const std::string& path);
 std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,
                       absl::Span<const uint8_t> replace, absl::Span<const uint8_t> keep_line);
 
+// The same text as consecutive pieces (formatted on every core), for writing without joining
+// them first: a 10-minute take's text is 50-100 MB.
+std::vector<std::string> FormatBvhPieces(const BvhFile& file, absl::Span<const double> values,
+                                         absl::Span<const uint8_t> replace,
+                                         absl::Span<const uint8_t> keep_line);
+
 }  // namespace posefair
 
 #endif  // POSEFAIR_CLIENT_BVH_FILE_H_

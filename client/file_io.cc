@@ -22,11 +22,15 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
   return text;
 }
 
-absl::Status WriteFileAtomically(const std::string& path, absl::string_view text) {
+namespace {
+
+absl::Status WritePieces(const std::string& path, const absl::string_view* pieces, size_t count) {
   const std::string partial = absl::StrCat(path, ".partial");
   {
     std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-    file.write(text.data(), static_cast<std::streamsize>(text.size()));
+    for (size_t i = 0; i < count; ++i) {
+      file.write(pieces[i].data(), static_cast<std::streamsize>(pieces[i].size()));
+    }
     file.close();
     if (!file) {
       std::remove(partial.c_str());
@@ -39,6 +43,17 @@ absl::Status WriteFileAtomically(const std::string& path, absl::string_view text
         absl::StrCat("cannot write ", path, " (rename from ", partial, " failed)"));
   }
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status WriteFileAtomically(const std::string& path, absl::string_view text) {
+  return WritePieces(path, &text, 1);
+}
+
+absl::Status WriteFileAtomically(const std::string& path, const std::vector<std::string>& pieces) {
+  const std::vector<absl::string_view> views(pieces.begin(), pieces.end());
+  return WritePieces(path, views.data(), views.size());
 }
 
 }  // namespace posefair

@@ -4,6 +4,7 @@
 #define POSEFAIR_CLIENT_FILE_IO_H_
 
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
@@ -16,6 +17,8 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path);
 // Writes `text` to PATH.partial and renames it to `path`; on failure removes the partial file
 // and says which step failed.
 absl::Status WriteFileAtomically(const std::string& path, absl::string_view text);
+// The same for a text in consecutive pieces.
+absl::Status WriteFileAtomically(const std::string& path, const std::vector<std::string>& pieces);
 
 }  // namespace posefair
 

@@ -23,6 +23,7 @@
 #include "client/cli_support.h"
 #include "client/client.h"
 #include "client/live_stream.h"
+#include "client/huge_page_heap.h"
 #include "client/plot.h"
 #include "client/skeleton_command.h"
 #include "server/heap_retention.h"
@@ -358,6 +359,7 @@ int HealthCommand(const Args& a) {
 
 int main(int argc, char** argv) {
   using namespace posefair;
+  RestartWithHugePageHeap(argv);
   // A capture's columns are tens to hundreds of megabytes, allocated and freed a few times
   // between parse, solve and write: freed memory stays mapped for the next phase instead of
   // being faulted in again (on a 72 000-frame BVH 7.1 s -> 5.8 s).

@@ -15,6 +15,7 @@
 #include "client/bvh_file.h"
 #include "client/bvh_skeleton.h"
 #include "client/client.h"
+#include "client/file_io.h"
 #include "client/gltf_file.h"
 #include "client/plot.h"
 #include "client/skeleton.h"
@@ -191,12 +192,13 @@ int Write(const Args& a, const LoadedSkeleton& s, const Selection& sel,
   const std::vector<uint8_t> keep = PinFlags(sel.request[0]);
   std::vector<uint8_t> replace;
   const std::vector<double> values = BvhValues(*s.bvh, smoothed, keep, replace);
-  const std::string text = FormatBvh(*s.bvh, values, replace, keep);
+  const std::vector<std::string> pieces = FormatBvhPieces(*s.bvh, values, replace, keep);
   if (!o) {
-    std::fwrite(text.data(), 1, text.size(), stdout);
+    for (const std::string& p : pieces) std::fwrite(p.data(), 1, p.size(), stdout);
     return 0;
   }
-  return WriteOutputFile(*o, text);
+  const absl::Status written = WriteFileAtomically(*o, pieces);
+  return written.ok() ? 0 : Fail(std::string(written.message()));
 }
 
 // World displacements per animation group: the summary table's rows and the report's.

@@ -4,9 +4,7 @@
 #include "client/bvh_file.h"
 
 #include <cmath>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "client/bvh_skeleton.h"
@@ -18,13 +16,6 @@ namespace posefair {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Two roots' worth of layouts: XYZ and YXZ orders, position channels on a child, tabs, a name
 // with spaces and non-ASCII letters, "JOINT name {" on one line, CRLF on some lines, and a

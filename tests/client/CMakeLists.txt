@@ -47,6 +47,7 @@ gtest_discover_tests(gltf_file_test)
 add_executable(skeleton_cli_test skeleton_cli_test.cc)
 target_link_libraries(skeleton_cli_test PRIVATE posefair_formats posefair_gltf posefair_test_support
                       GTest::gtest_main GTest::gmock)
-target_compile_definitions(skeleton_cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>")
-add_dependencies(skeleton_cli_test posefair)
+target_compile_definitions(skeleton_cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>"
+                           POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
+add_dependencies(skeleton_cli_test posefair posefair-server)
 gtest_discover_tests(skeleton_cli_test)

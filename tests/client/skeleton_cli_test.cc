@@ -14,6 +14,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/server_process.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -145,6 +146,23 @@ TEST(SkeletonCliTest, OverridesExclusionsAndPinsDoWhatTheySay) {
   EXPECT_THAT(summary.err, HasSubstr("2 joints smoothed"));
   EXPECT_THAT(summary.err, ::testing::ContainsRegex("LeftKnee +orientation +10.00 Hz"));
   EXPECT_THAT(summary.err, ::testing::ContainsRegex("Hips +position +4.00 Hz.*orientation +4.00 Hz"));
+}
+
+// The in-process path hands the tracks to the service directly; --server sends them over
+// gRPC: the same per-joint options, pins and bytes out.
+TEST(SkeletonCliTest, InProcessAndRemoteGiveTheSameFile) {
+  ServerProcess server(POSEFAIR_SERVER);
+  ASSERT_GT(server.port(), 0);
+  const std::string in = Write("remote.bvh", NoisyTake(Take(), 3));
+  const std::string local = Scratch("local-out.bvh"), remote = Scratch("remote-out.bvh");
+  const std::string options =
+      " --joint 'Left*:orientation-cutoff=9' --pin 3,50-60 --exclude-joints 'RThumb'";
+  CliRun r = Posefair(absl::StrCat("smooth ", in, " -o ", local, options));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = Posefair(absl::StrCat("smooth ", in, " -o ", remote, options, " --server 127.0.0.1:",
+                            server.port()));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Lines(local), Lines(remote));
 }
 
 TEST(SkeletonCliTest, BadInputFailsNamingTheLineOrFrameAndLeavesNoFile) {

@@ -48,12 +48,12 @@ double WorldRmse(const Rig& rig, const std::vector<JointTrack>& truth,
 
 std::vector<JointTrack> SmoothAll(const std::vector<JointTrack>& in, const SmoothingOptions& o) {
   std::vector<JointTrack> out = in;
-  for (JointTrack& t : out) {
-    const JointTrack& src = in[&t - out.data()];
+  for (size_t i = 0; i < in.size(); ++i) {
+    const JointTrack& src = in[i];
     const TrackView view{src.time, src.position, src.orientation, {}, {}};
-    if (!SmoothTrack(view, o, TrackOutput{absl::MakeSpan(t.position), absl::MakeSpan(t.orientation)})
+    if (!SmoothTrack(view, o, TrackOutput{absl::MakeSpan(out[i].position), absl::MakeSpan(out[i].orientation)})
              .ok()) {
-      std::fprintf(stderr, "smoothing %s failed\n", t.name.c_str());
+      std::fprintf(stderr, "smoothing %s failed\n", src.name.c_str());
       std::exit(1);
     }
   }

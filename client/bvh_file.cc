@@ -3,10 +3,7 @@
 #include "client/bvh_file.h"
 
 #include <algorithm>
-#include <atomic>
 #include <charconv>
-#include <mutex>
-#include <thread>
 #include <cmath>
 
 #include "absl/strings/ascii.h"
@@ -339,21 +336,17 @@ absl::StatusOr<BvhFile> ParseBvh(std::string text) {
   file.values.resize(static_cast<size_t>(file.frames) * file.channels);
   for (int64_t f = 0; f < file.frames; ++f) file.frame_lines.push_back(lines.spans[i + f]);
   // The frame lines parse on every core; the first bad line in file order is the error.
-  std::mutex merge;
-  int64_t bad_frame = file.frames;
-  absl::Status bad;
-  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
-    for (int64_t f = begin; f < end; ++f) {
+  std::vector<absl::Status> bad(ParallelParts(file.frames));
+  ParallelForParts(file.frames, [&](int64_t part, int64_t begin, int64_t end) {
+    for (int64_t f = begin; f < end && bad[part].ok(); ++f) {
       const auto [b, e] = file.frame_lines[f];
-      absl::Status s = FrameValues(file, absl::string_view(t).substr(b, e - b),
-                                   static_cast<int>(i + f + 1), f, &file.values[f * file.channels]);
-      if (s.ok()) continue;
-      const std::lock_guard<std::mutex> lock(merge);
-      if (f < bad_frame) bad_frame = f, bad = std::move(s);
-      return;
+      bad[part] = FrameValues(file, absl::string_view(t).substr(b, e - b),
+                              static_cast<int>(i + f + 1), f, &file.values[f * file.channels]);
     }
   });
-  if (!bad.ok()) return bad;
+  for (const absl::Status& s : bad) {
+    if (!s.ok()) return s;
+  }
   return file;
 }
 
@@ -406,32 +399,20 @@ std::vector<std::string> FormatBvhPieces(const BvhFile& file, absl::Span<const d
                                          absl::Span<const uint8_t> replace,
                                          absl::Span<const uint8_t> keep_line) {
   const std::string& t = file.text;
-  const size_t cores = std::max<size_t>(1, std::thread::hardware_concurrency());
-  // Piece 0 is the header; then one piece per core's range of frames, in order; the last
-  // holds what follows the last frame line.
-  std::vector<std::string> pieces(cores + 1);
+  // Piece 0 is the header, then one piece per part's frames, in order; the last also holds
+  // what follows the last frame line.
+  std::vector<std::string> pieces(ParallelParts(file.frames) + 1);
   pieces[0] = t.substr(0, file.motion_begin);
-  std::vector<std::pair<int64_t, size_t>> order;  // (first frame, piece)
-  std::mutex merge;
-  std::atomic<size_t> next{1};
-  ParallelFor(file.frames, [&](int64_t begin, int64_t end) {
-    const size_t piece = next++;
-    {
-      const std::lock_guard<std::mutex> lock(merge);
-      order.emplace_back(begin, piece);
-    }
-    pieces[piece].reserve(static_cast<size_t>(
-        (end - begin) * 1.5 * t.size() / std::max<int64_t>(file.frames, 1)));
-    FormatFrames(file, values, replace, keep_line, begin, end, pieces[piece]);
+  ParallelForParts(file.frames, [&](int64_t part, int64_t begin, int64_t end) {
+    std::string& piece = pieces[part + 1];
+    piece.reserve(static_cast<size_t>((end - begin) * 1.5 * t.size() /
+                                      std::max<int64_t>(file.frames, 1)));
+    FormatFrames(file, values, replace, keep_line, begin, end, piece);
   });
-  std::sort(order.begin(), order.end());
-  std::vector<std::string> out;
-  out.push_back(std::move(pieces[0]));
-  for (const auto& [begin, piece] : order) out.push_back(std::move(pieces[piece]));
   const size_t copied =
       file.frames > 0 ? file.frame_lines[file.frames - 1].second : file.motion_begin;
-  out.back().append(t, copied, std::string::npos);
-  return out;
+  pieces.back().append(t, copied, std::string::npos);
+  return pieces;
 }
 
 std::string FormatBvh(const BvhFile& file, absl::Span<const double> values,

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
 
 #include "client/parallel_for.h"
 
@@ -114,11 +113,12 @@ std::vector<JointDisplacement> WorldDisplacements(const Rig& rig, const TrackSet
   times.erase(std::unique(times.begin(), times.end()), times.end());
   const size_t n = rig.joints.size();
   std::vector<JointDisplacement> out(n);
-  std::mutex merge;
-  std::vector<double> sum(n, 0);
-  ParallelFor(static_cast<int64_t>(times.size()), [&](int64_t begin, int64_t end) {
-    std::vector<JointDisplacement> part(n);
-    std::vector<double> part_sum(n, 0);
+  const int64_t count = static_cast<int64_t>(times.size());
+  const int64_t parts = ParallelParts(count);
+  // Each part's sums and maxima, merged in time order below (the earliest max wins ties).
+  std::vector<std::vector<JointDisplacement>> part_max(parts, std::vector<JointDisplacement>(n));
+  std::vector<std::vector<double>> part_sum(parts, std::vector<double>(n, 0));
+  ParallelForParts(count, [&](int64_t part, int64_t begin, int64_t end) {
     Poser a(rig, before), b(rig, after);
     for (int64_t i = begin; i < end; ++i) {
       const double t = times[i];
@@ -127,19 +127,19 @@ std::vector<JointDisplacement> WorldDisplacements(const Rig& rig, const TrackSet
       for (size_t j = 0; j < n; ++j) {
         const double d = std::hypot(wa[3 * j] - wb[3 * j], wa[3 * j + 1] - wb[3 * j + 1],
                                     wa[3 * j + 2] - wb[3 * j + 2]);
-        part_sum[j] += d * d;
-        if (d > part[j].max) part[j].max = d, part[j].max_time = t;
-      }
-    }
-    const std::lock_guard<std::mutex> lock(merge);
-    for (size_t j = 0; j < n; ++j) {
-      sum[j] += part_sum[j];
-      if (part[j].max > out[j].max ||
-          (part[j].max == out[j].max && part[j].max_time < out[j].max_time)) {
-        out[j].max = part[j].max, out[j].max_time = part[j].max_time;
+        part_sum[part][j] += d * d;
+        JointDisplacement& m = part_max[part][j];
+        if (d > m.max) m.max = d, m.max_time = t;
       }
     }
   });
+  std::vector<double> sum(n, 0);
+  for (int64_t part = 0; part < parts; ++part) {
+    for (size_t j = 0; j < n; ++j) {
+      sum[j] += part_sum[part][j];
+      if (part_max[part][j].max > out[j].max) out[j] = part_max[part][j];
+    }
+  }
   for (size_t j = 0; j < n; ++j) {
     out[j].name = rig.joints[j].name;
     out[j].rms = times.empty() ? 0 : std::sqrt(sum[j] / times.size());

@@ -166,14 +166,11 @@ std::optional<Selection> Select(const Args& a, const LoadedSkeleton& s) {
   return sel;
 }
 
-// Per frame (BVH) or key, whether --pin holds it: those keep their text / bytes.
+// Per frame (BVH) or key, whether --pin holds it: those keep their text / bytes. The pins
+// are valid here (the smoothing accepted them).
 std::vector<uint8_t> PinFlags(const v1::Track& t) {
   std::vector<uint8_t> flags;
-  if (t.pinned_frames_size() == 0) return flags;
-  flags.assign(t.time_size(), 0);
-  for (int64_t k : t.pinned_frames()) {
-    if (k >= 0 && k < t.time_size()) flags[k] = 1;
-  }
+  (void)PinnedFlags(t, flags);
   return flags;
 }
 
@@ -367,7 +364,7 @@ absl::StatusOr<v1::SmoothResponse> Smooth(const Connection& c, const std::vector
   std::vector<v1::TrackDiagnostics> diagnostics;
   const grpc::Status s = c.service->SmoothInProcess(
       options, in, out, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
-  if (!s.ok()) return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+  if (!s.ok()) return FromGrpcStatus(s);
   for (v1::TrackDiagnostics& d : diagnostics) *r.add_diagnostics() = std::move(d);
   return r;
 }

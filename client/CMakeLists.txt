@@ -9,8 +9,16 @@ add_library(posefair_gltf gltf_file.cc)
 target_include_directories(posefair_gltf PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_gltf PUBLIC posefair_formats PRIVATE TinyGLTF::TinyGLTF)
 
+# The channels' service config (retries, balancing) is one JSON file, shared with client/python.
+set(POSEFAIR_SERVICE_CONFIG_FILE ${PROJECT_SOURCE_DIR}/proto/posefair/v1/service_config.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${POSEFAIR_SERVICE_CONFIG_FILE})
+file(READ ${POSEFAIR_SERVICE_CONFIG_FILE} POSEFAIR_SERVICE_CONFIG_JSON)
+configure_file(service_config_json.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/client/service_config_json.h @ONLY)
+
 add_library(posefair_client client.cc live_stream.cc)
-target_include_directories(posefair_client PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
+target_include_directories(posefair_client PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>
+                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(posefair_client PUBLIC posefair_proto gRPC::grpc++ absl::statusor absl::time
                       absl::strings)
 
@@ -23,3 +31,4 @@ target_link_libraries(posefair_plot PUBLIC posefair_core absl::status absl::stri
 add_executable(posefair posefair_main.cc cli_support.cc skeleton_command.cc huge_page_heap.cc)
 target_link_libraries(posefair PRIVATE posefair_client posefair_formats posefair_gltf posefair_plot
                       posefair_service)
+add_subdirectory(python)

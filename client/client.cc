@@ -19,6 +19,7 @@
 #include "grpcpp/security/credentials.h"
 #include "grpcpp/support/channel_arguments.h"
 #include "proto/posefair/v1/chunking.h"
+#include "client/service_config_json.h"
 
 namespace posefair {
 namespace {
@@ -57,27 +58,7 @@ absl::Duration GoneBackoff(int attempt) {
                   absl::Seconds(1));
 }
 
-const char* ServiceConfigJson() {
-  // Retries: up to 5 attempts, backing off 0.1 s, 0.2 s, 0.4 s, 0.8 s (jittered by gRPC).
-  // UNAVAILABLE: a draining or lost server. CANCELLED: gRPC 1.51 ends calls that reach a
-  // server as it shuts down, before any handler saw them, with CANCELLED (grpc/grpc#41785);
-  // both calls are pure functions of their request, so running one again is safe. The call's
-  // deadline bounds all its attempts together.
-  return R"json({
-  "loadBalancingConfig": [{"round_robin": {}}],
-  "methodConfig": [{
-    "name": [{"service": "posefair.v1.MotionSmoother", "method": "Smooth"},
-             {"service": "grpc.health.v1.Health", "method": "Check"}],
-    "retryPolicy": {
-      "maxAttempts": 5,
-      "initialBackoff": "0.1s",
-      "maxBackoff": "1s",
-      "backoffMultiplier": 2,
-      "retryableStatusCodes": ["UNAVAILABLE", "CANCELLED"]
-    }
-  }]
-})json";
-}
+const char* ServiceConfigJson() { return kServiceConfigJson; }
 
 std::shared_ptr<grpc::Channel> CreateServiceChannel(const std::string& target) {
   return *CreateServiceChannel(target, ConnectionOptions());

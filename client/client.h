@@ -11,6 +11,7 @@
 #include "absl/time/time.h"
 #include "grpcpp/channel.h"
 #include "posefair/v1/posefair.grpc.pb.h"
+#include "proto/posefair/v1/chunking.h"
 
 namespace posefair {
 
@@ -42,7 +43,7 @@ class Client {
 
   std::unique_ptr<v1::MotionSmoother::Stub> stub_;
   std::string auth_token_;
-  size_t max_message_bytes_ = 3u << 20;  // margin under 4 MiB for framing
+  size_t max_message_bytes_ = v1::kMaxUnchunkedRequestBytes;
 };
 
 // Whether a call failed because its server went away: UNAVAILABLE (draining, or the connection
@@ -86,7 +87,12 @@ absl::StatusOr<std::string> ReadAuthToken(const std::string& path);
 // request id as 'x-request-id' (the server logs it and sends it back); returns the id.
 std::string Authorize(grpc::ClientContext& context, const std::string& auth_token);
 
-// The service config CreateServiceChannel uses (JSON), for clients in other languages.
+// The service config CreateServiceChannel uses (JSON; proto/posefair/v1/service_config.json,
+// which client/python reads too). Retries of Smooth and health checks: up to 5 attempts,
+// backing off 0.1 s, 0.2 s, 0.4 s, 0.8 s (jittered by gRPC), on UNAVAILABLE (a draining or
+// lost server) and CANCELLED (gRPC 1.51 ends calls that reach a server as it shuts down, before
+// any handler saw them, grpc/grpc#41785); both calls are pure functions of their request, so
+// running one again is safe. The call's deadline bounds all its attempts together.
 const char* ServiceConfigJson();
 
 // A gRPC status as the absl status of the same code and message; with a request id, the

@@ -14,6 +14,8 @@ PACKAGES=(
   gnuplot-nox
   prometheus-cpp-dev prometheus
   libtinygltf-dev
+  python3-grpcio python3-protobuf python3-numpy
+  blender
   clang libclang-rt-14-dev
 )
 # Callers may add packages of their own (scripts/bench.sh adds Ceres for its comparison).

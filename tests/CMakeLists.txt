@@ -9,6 +9,7 @@ target_link_libraries(posefair_proto_support PUBLIC posefair_test_support posefa
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(python)
 if(POSEFAIR_BUILD_BENCH)
   add_subdirectory(bench)  # tests of the bench programs' shared code
 endif()

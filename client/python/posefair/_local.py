@@ -104,6 +104,8 @@ class LocalServer:
                 process.wait()
         if self._reader is not None:
             self._reader.join(5)
+        if process.stderr is not None:
+            process.stderr.close()
         _RUNNING.discard(self)
 
 

@@ -62,6 +62,8 @@ class Stream:
         try:
             for item in self._source:
                 yield self._request(item)
+        except GeneratorExit:  # gRPC closes the source when the call has ended
+            raise
         except BaseException as e:  # noqa: B902 - any failure of the source ends the call
             self._source_error = e
             if self._call is not None:

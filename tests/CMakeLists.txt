@@ -10,6 +10,7 @@ add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(python)
+add_subdirectory(blender)
 if(POSEFAIR_BUILD_BENCH)
   add_subdirectory(bench)  # tests of the bench programs' shared code
 endif()

@@ -73,6 +73,11 @@ class LocalServer:
         if not self._ready.wait(self.startup_timeout) or self.port is None:
             tail = "; ".join(self.lines()[-5:])
             code = self.process.poll()
+            if code is None and self._reader is not None and not self._reader.is_alive():
+                try:  # its log ended: the server is exiting
+                    code = self.process.wait(5)
+                except subprocess.TimeoutExpired:
+                    pass
             self.stop()
             state = (f"exited with code {code}" if code is not None else
                      f"did not report its port within {self.startup_timeout} s")

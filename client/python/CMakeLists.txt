@@ -68,3 +68,16 @@ add_custom_command(
   DEPENDS ${addon_sources} ${generated} ${copied} ${package}/_build.py
   COMMENT "Blender add-on posefair_blender.zip")
 add_custom_target(posefair_blender_zip ALL DEPENDS ${POSEFAIR_BLENDER_ZIP})
+
+# cmake --install: the package where Debian's python3 finds it under the prefix
+# (/usr/local/lib/python3.11/dist-packages for the default prefix), and the add-on's zip.
+execute_process(COMMAND ${POSEFAIR_PYTHON} -c "import sys; print('%d.%d' % sys.version_info[:2])"
+                OUTPUT_VARIABLE POSEFAIR_PYTHON_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE
+                RESULT_VARIABLE python_found)
+if(python_found EQUAL 0)
+  set(POSEFAIR_PYTHON_SITE lib/python${POSEFAIR_PYTHON_VERSION}/dist-packages CACHE STRING
+      "Where cmake --install puts the Python package, under the prefix")
+  install(DIRECTORY ${package} DESTINATION ${POSEFAIR_PYTHON_SITE}
+          PATTERN "__pycache__" EXCLUDE)
+endif()
+install(FILES ${POSEFAIR_BLENDER_ZIP} DESTINATION share/posefair)

@@ -158,9 +158,10 @@ def location_errors(keys, values, clean):
     return errors
 
 
-def check_smoothing(label, keys, before, clean, run):
+def check_smoothing(label, keys, before, clean, run, undo):
+    """Runs the operator; checks frames, pins and errors, and with `undo` undo and redo."""
     bpy.ops.ed.undo_push(message="noisy keys")
-    run()  # as from the UI: EXEC_DEFAULT with an undo step
+    run()
     after = snapshot(keys)
     for key in keys:
         check(np.array_equal(after[key][0], before[key][0]), f"{label} {key}: key frames kept")
@@ -173,6 +174,8 @@ def check_smoothing(label, keys, before, clean, run):
         for owner in old:
             check(new[owner] <= old[owner] / 2,
                   f"{label} {owner} {name}: error {old[owner]:.5f} -> {new[owner]:.5f} (<= 1/2)")
+    if not undo:
+        return
     bpy.ops.ed.undo()
     undone = snapshot(keys)
     check(all(np.array_equal(undone[k][1], before[k][1]) for k in keys),
@@ -210,10 +213,11 @@ def main():
         bpy.context.view_layer.objects.active = bpy.data.objects["Body"]
         bpy.data.objects["Body"].select_set(True)
         check_smoothing("object mode", body_keys, snapshot(body_keys), clean,
-                        lambda: bpy.ops.posefair.smooth("EXEC_DEFAULT", True, position_cutoff_hz=4,
+                        lambda: bpy.ops.posefair.smooth(position_cutoff_hz=4,
                                                         orientation_cutoff_hz=4,
                                                         keep_selected_keys=True,
-                                                        server=f"127.0.0.1:{port}"))
+                                                        server=f"127.0.0.1:{port}"),
+                        undo=False)
         # Pose mode, both bones, automatic strength, the add-on's own local server.
         bpy.data.objects["Body"].select_set(False)
         rig = bpy.data.objects["Rig"]
@@ -223,8 +227,10 @@ def main():
         for bone in rig.data.bones:
             bone.select = True
         check_smoothing("pose mode", rig_keys, snapshot(rig_keys), clean,
+                        # As from the UI: EXEC_DEFAULT with an undo step.
                         lambda: bpy.ops.posefair.smooth("EXEC_DEFAULT", True,
-                                                        keep_selected_keys=True))
+                                                        keep_selected_keys=True),
+                        undo=True)
         # A server that is not there: a Blender error report, the keys untouched.
         before = snapshot(rig_keys)
         try:

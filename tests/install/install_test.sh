@@ -14,3 +14,16 @@ cmake -S "$src/tests/install/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="
       -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
 cmake --build "$work/consumer" -j2 > "$work/build.log" || { cat "$work/build.log"; exit 1; }
 "$work/consumer/consumer"
+
+# The Python package as scripts/install-python.sh installs it: Debian's python3 imports it from
+# the prefix and its local() finds the installed server on PATH.
+site=$(find "$work/prefix/lib" -maxdepth 3 -name dist-packages -type d | head -1)
+test -f "$work/prefix/share/posefair/posefair_blender.zip"
+PATH="$work/prefix/bin:$PATH" PYTHONPATH="$site" POSEFAIR_SERVER= /usr/bin/python3 -c '
+import os, numpy as np, posefair
+assert posefair.__file__.startswith(os.environ["PYTHONPATH"]), posefair.__file__
+with posefair.local() as client:
+    assert client.local_server.binary.endswith("/prefix/bin/posefair-server"), client.local_server.binary
+    r = client.smooth(np.arange(100) / 100, position=np.zeros((100, 3)))
+    assert r.position.shape == (100, 3)
+print("installed Python package: ok")'

@@ -18,7 +18,7 @@ import grpc
 import numpy as np
 
 import posefair
-from posefair import _local, _options
+from posefair import _local, _options, _wire, tracks
 from posefair.v1 import posefair_pb2 as pb
 
 SERVER = os.environ["POSEFAIR_SERVER"]
@@ -347,6 +347,34 @@ class LocalTest(unittest.TestCase):
     def test_a_server_that_cannot_start_is_an_error(self):
         with self.assertRaisesRegex(posefair.Error, "exited with code"):
             posefair.local(server_binary=SERVER, args=["--no_such_flag"])
+
+
+class WireTest(unittest.TestCase):
+    """The numpy codec (posefair._wire) against the generated classes, byte for byte."""
+
+    def test_tracks_encode_as_the_generated_classes_do(self):
+        t, p, q = motion(1000, seed=8)
+        track = posefair.Track(t, position=p, orientation=q, weight=np.linspace(0, 1, 1000),
+                               pinned_frames=[3, 999], options={"alpha": 2e-5})
+        ours = tracks.encode("hmd", track).join()
+        reference = reference_request({"hmd": track}, {}).tracks[0].SerializeToString()
+        self.assertEqual(ours, reference)
+        run = tracks.encode("hmd", track, 500, 1000).join()
+        self.assertEqual(list(pb.Track.FromString(run).pinned_frames), [499])
+        self.assertTrue(np.array_equal(pb.Track.FromString(run).time, t[500:]))
+
+    def test_decoding_reads_packed_and_unpacked_columns(self):
+        t, p, _ = motion(50, seed=9)
+        packed = pb.Track(name="a", time=t, position=p.ravel())
+        decoded = _wire.decode_track(memoryview(packed.SerializeToString()),
+                                              (0, packed.ByteSize()))
+        self.assertEqual(decoded.name, "a")
+        self.assertTrue(np.array_equal(decoded.time, t))
+        self.assertTrue(np.array_equal(decoded.position, p.ravel()))
+        # The same values one field each (wire type 1), as another encoder may send them.
+        unpacked = b"".join(bytes([0x11]) + v.tobytes() for v in t.astype("<f8"))
+        decoded = _wire.decode_track(memoryview(unpacked), (0, len(unpacked)))
+        self.assertTrue(np.array_equal(decoded.time, t))
 
 
 class InterfaceTest(unittest.TestCase):

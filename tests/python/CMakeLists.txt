@@ -9,3 +9,10 @@ if(TARGET posefair_python)
   set_tests_properties(PythonClientTest PROPERTIES TIMEOUT 600 ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;POSEFAIR_SERVER=$<TARGET_FILE:posefair-server>;POSEFAIR_CPP_ROUNDTRIP=$<TARGET_FILE:cpp_client_roundtrip>")
 endif()
+
+if(TARGET posefair_python)
+  add_test(NAME PythonExamplesTest
+           COMMAND ${POSEFAIR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples_test.py)
+  set_tests_properties(PythonExamplesTest PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;POSEFAIR_SERVER=$<TARGET_FILE:posefair-server>")
+endif()

@@ -28,7 +28,8 @@ target_include_directories(posefair_plot PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_plot PUBLIC posefair_core absl::status absl::strings)
 
 # The command-line client; it embeds the service for the default, in-process path.
-add_executable(posefair posefair_main.cc cli_support.cc skeleton_command.cc huge_page_heap.cc)
+add_executable(posefair posefair_main.cc cli_support.cc skeleton_command.cc huge_page_heap.cc
+               batch_command.cc status_line.cc)
 target_link_libraries(posefair PRIVATE posefair_client posefair_formats posefair_gltf posefair_plot
                       posefair_service)
 add_subdirectory(python)

@@ -7,10 +7,12 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "client/client.h"
 #include "client/file_io.h"
+#include "client/status_line.h"
 #include "google/protobuf/struct.pb.h"
 #include "google/protobuf/util/json_util.h"
 
@@ -53,7 +55,8 @@ Args Parse(int argc, char** argv) {
                                  "joints",
                                  "exclude-joints",
                                  "pin",
-                                 "plot-joints"};
+                                 "plot-joints",
+                                 "jobs"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
@@ -99,8 +102,36 @@ std::optional<std::string> Get(const Args& a, const std::string& name) {
   return it->second;
 }
 
+namespace {
+thread_local MessageCapture* capture = nullptr;
+}  // namespace
+
+MessageCapture::MessageCapture() : outer_(capture) { capture = this; }
+MessageCapture::~MessageCapture() { capture = outer_; }
+
+namespace {
+thread_local PhaseWatch* watch = nullptr;
+}  // namespace
+
+PhaseWatch::PhaseWatch() : since_(absl::ToUnixNanos(absl::Now())), outer_(watch) { watch = this; }
+PhaseWatch::~PhaseWatch() { watch = outer_; }
+
+void Phase(const char* name) {
+  if (watch == nullptr) return;
+  watch->since_.store(absl::ToUnixNanos(absl::Now()));
+  watch->phase_.store(name);
+}
+
+void Say(const std::string& line) {
+  if (capture != nullptr) {
+    absl::StrAppend(&capture->text_, line, absl::EndsWith(line, "\n") ? "" : "\n");
+    return;
+  }
+  PrintAboveStatus(absl::EndsWith(line, "\n") ? line : absl::StrCat(line, "\n"));
+}
+
 int Fail(const std::string& message, int code) {
-  std::fprintf(stderr, "posefair: %s\n", message.c_str());
+  Say(absl::StrCat("posefair: ", message));
   return code;
 }
 
@@ -147,12 +178,11 @@ std::string WeightSource(const v1::CurveDiagnostics& c) {
 
 void PrintSummary(const v1::TrackDiagnostics& d) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
-  std::fprintf(stderr, "%s: %lld frames (%lld instants), %d input sign flips, %.1f ms\n",
-               d.name().c_str(), static_cast<long long>(d.frames()),
-               static_cast<long long>(d.instants()), d.input_sign_flips(), d.solve_seconds() * 1e3);
+  Say("%s: %d frames (%d instants), %d input sign flips, %.1f ms", d.name(), d.frames(),
+      d.instants(), d.input_sign_flips(), d.solve_seconds() * 1e3);
   if (d.pieces() > 1) {
-    std::fprintf(stderr, "  split at tracking losses into %lld pieces; %lld frames in the losses\n",
-                 static_cast<long long>(d.pieces()), static_cast<long long>(d.unbridged_frames()));
+    Say("  split at tracking losses into %d pieces; %d frames in the losses", d.pieces(),
+        d.unbridged_frames());
   }
   // How the strength and the loss were chosen, and what the loss set aside.
   auto how = [](const v1::CurveDiagnostics& c, double unit, const char* unit_name) {
@@ -174,21 +204,18 @@ void PrintSummary(const v1::TrackDiagnostics& d) {
   };
   if (d.has_position()) {
     const v1::CurveDiagnostics& c = d.position();
-    std::fprintf(stderr,
-                 "  position:    cutoff %.2f Hz %s; correction rms %.3f mm, max %.3f mm, energy "
-                 "%.4g -> %.4g, %s\n",
-                 c.cutoff_hz(), how(c, 1e3, "mm").c_str(), c.rms_correction() * 1e3,
-                 c.max_correction() * 1e3, c.energy_before(), c.energy_after(),
-                 Termination(c).c_str());
+    Say("  position:    cutoff %.2f Hz %s; correction rms %.3f mm, max %.3f mm, energy "
+        "%.4g -> %.4g, %s",
+        c.cutoff_hz(), how(c, 1e3, "mm"), c.rms_correction() * 1e3, c.max_correction() * 1e3,
+        c.energy_before(), c.energy_after(), Termination(c));
   }
   if (d.has_orientation()) {
     const v1::CurveDiagnostics& c = d.orientation();
-    std::fprintf(stderr,
-                 "  orientation: cutoff %.2f Hz %s; correction rms %.3f deg, max %.3f deg, energy "
-                 "%.4g -> %.4g, %d iterations, converged %s, %s\n",
-                 c.cutoff_hz(), how(c, kDeg, "deg").c_str(), c.rms_correction() * kDeg,
-                 c.max_correction() * kDeg, c.energy_before(), c.energy_after(), c.iterations(),
-                 c.converged() ? "yes" : "NO", Termination(c).c_str());
+    Say("  orientation: cutoff %.2f Hz %s; correction rms %.3f deg, max %.3f deg, energy "
+        "%.4g -> %.4g, %d iterations, converged %s, %s",
+        c.cutoff_hz(), how(c, kDeg, "deg"), c.rms_correction() * kDeg, c.max_correction() * kDeg,
+        c.energy_before(), c.energy_after(), c.iterations(), c.converged() ? "yes" : "NO",
+        Termination(c));
   }
 }
 
@@ -242,6 +269,25 @@ std::optional<Connection> Connect(const Args& a) {
   c.channel = c.server->InProcessChannel(grpc::ChannelArguments());
   return c;
 }
+absl::StatusOr<v1::SmoothResponse> SmoothThrough(const Connection& c,
+                                                 const std::vector<v1::Track>& tracks,
+                                                 const v1::SmoothingOptions& options,
+                                                 absl::Duration timeout) {
+  if (c.service == nullptr) {
+    return Client(c.channel, c.auth_token).Smooth(tracks, options, timeout);
+  }
+  v1::SmoothResponse r;
+  std::vector<const v1::Track*> in;
+  std::vector<v1::Track*> out;
+  for (const v1::Track& t : tracks) in.push_back(&t), out.push_back(r.add_tracks());
+  std::vector<v1::TrackDiagnostics> diagnostics;
+  const grpc::Status s = c.service->SmoothInProcess(
+      options, in, out, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
+  if (!s.ok()) return FromGrpcStatus(s);
+  for (v1::TrackDiagnostics& d : diagnostics) *r.add_diagnostics() = std::move(d);
+  return r;
+}
+
 bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
   return ReadSmoothingOptions(a, options) &&
          EnumOption<v1::Method>(

@@ -3,6 +3,8 @@
 #ifndef POSEFAIR_CLIENT_CLI_SUPPORT_H_
 #define POSEFAIR_CLIENT_CLI_SUPPORT_H_
 
+#include <atomic>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
@@ -10,8 +12,12 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "google/protobuf/message.h"
 #include "grpcpp/grpcpp.h"
 #include "posefair/v1/posefair.pb.h"
@@ -34,7 +40,50 @@ Args Parse(int argc, char** argv);
 
 std::optional<std::string> Get(const Args& a, const std::string& name);
 
-// Prints "posefair: MESSAGE" to stderr; returns `code`.
+// The smooth command's messages (summaries, notes, failures) go to stderr, or, on a thread
+// that holds a MessageCapture (a file of a batch, smoothed beside others), into that capture,
+// which the batch prints with the file's outcome so that files do not interleave.
+void Say(const std::string& line);
+template <typename... T>
+void Say(const absl::FormatSpec<T...>& format, const T&... values) {
+  Say(absl::StrFormat(format, values...));
+}
+class MessageCapture {
+ public:
+  MessageCapture();
+  ~MessageCapture();
+  MessageCapture(const MessageCapture&) = delete;
+  MessageCapture& operator=(const MessageCapture&) = delete;
+  // The lines said on this thread since construction, each ending in a newline.
+  const std::string& text() const { return text_; }
+
+ private:
+  friend void Say(const std::string& line);
+  std::string text_;
+  MessageCapture* outer_;
+};
+
+// The phase of the file the calling thread is smoothing ("reading", "solving", "writing"),
+// for a status line to show: recorded by the thread's PhaseWatch, ignored without one.
+void Phase(const char* name);
+class PhaseWatch {
+ public:
+  PhaseWatch();
+  ~PhaseWatch();
+  PhaseWatch(const PhaseWatch&) = delete;
+  PhaseWatch& operator=(const PhaseWatch&) = delete;
+  // The latest phase ("" before any) and how long it has lasted; any thread may ask.
+  std::string phase() const { return phase_.load(); }
+  absl::Duration elapsed() const { return absl::Now() - absl::FromUnixNanos(since_.load()); }
+
+ private:
+  friend void Phase(const char* name);
+  std::atomic<const char*> phase_{""};
+  std::atomic<int64_t> since_;
+  PhaseWatch* outer_;
+};
+
+// Says "posefair: MESSAGE"; returns `code`.
 int Fail(const std::string& message, int code = 1);
 
 // Reads a number option into `set`; false (with a message) if it is not a number.
@@ -87,6 +136,13 @@ struct Connection {
   std::shared_ptr<grpc::Channel> channel;
 };
 std::optional<Connection> Connect(const Args& a);
+
+// Smooths through --server's client, or straight into the in-process service (the same code
+// as a call, without serialising and chunking a capture that can be hundreds of megabytes).
+absl::StatusOr<v1::SmoothResponse> SmoothThrough(const Connection& c,
+                                                 const std::vector<v1::Track>& tracks,
+                                                 const v1::SmoothingOptions& options,
+                                                 absl::Duration timeout);
 
 // One track's diagnostics as summary lines on stderr, and the words for how its weight was
 // chosen and why its solve stopped.

@@ -21,11 +21,13 @@
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "client/cli_support.h"
+#include "client/batch_command.h"
 #include "client/client.h"
 #include "client/live_stream.h"
 #include "client/huge_page_heap.h"
 #include "client/plot.h"
 #include "client/skeleton_command.h"
+#include "client/status_line.h"
 #include "server/heap_retention.h"
 #include "client/trajectory_file.h"
 #include "grpcpp/grpcpp.h"
@@ -36,6 +38,7 @@ namespace {
 constexpr char kUsage[] =
     "usage:\n"
     "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti|bvh|gltf] [--times FILE]\n"
+    "  posefair smooth INPUT... | FOLDER -o OUTPUT_FOLDER [--jobs N] [--report FOLDER] [options]\n"
     "                  [--rate HZ] [--alpha A] [--beta B]\n"
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
     "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
@@ -62,7 +65,10 @@ constexpr char kUsage[] =
     "qw,qx,qy,qz (and weight or confidence per frame), KITTI poses (a row-major 3x4 [R|t]\n"
     "per line; times from --times FILE, one per line, or --rate HZ), or a skeleton: BVH,\n"
     "glTF or GLB (every animated joint one track, written back in kind; see docs/cli.md);\n"
-    "detected when --format is not given. The robust loss's\n"
+    "detected when --format is not given. Several inputs or a folder (its files, not\n"
+    "hidden ones) are smoothed --jobs at a time (default: one per core) into OUTPUT_FOLDER\n"
+    "under the same names, with progress on stderr and a table at the end; exit 1 if any\n"
+    "failed. The robust loss's\n"
     "noise floor is the finest step the file's digits resolve unless the resolution options\n"
     "say otherwise (0: none). Without --server the service runs in\n"
     "this process; HOST:PORT may be any gRPC target (dns:///name:port, ipv4:a:p,b:p), whose\n"
@@ -169,48 +175,57 @@ int PlotResult(const std::string& plot, const std::string& input, const Trajecto
   p.orientation_outlier_threshold = d.orientation().outlier_threshold();
   p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
   if (absl::Status s = WritePlot(plot, p); !s.ok()) return Fail(std::string(s.message()));
-  std::fprintf(stderr, "plot written to %s\n", plot.c_str());
+  Say("plot written to %s", plot);
   return 0;
 }
 
-int SmoothCommand(const Args& a) {
-  if (a.positional.size() != 1) return Fail(absl::StrCat("smooth takes one INPUT\n", kUsage), 2);
-  const std::string input = a.positional[0];
-  v1::SmoothingOptions options;
+// What `smooth` reads before any file: the options and the call's timeout; false (message
+// printed) on a bad value.
+bool ReadSmoothCommand(const Args& a, v1::SmoothingOptions& options, absl::Duration& timeout) {
   double timeout_seconds = 600;
   if (!ReadBatchOptions(a, options) ||
       !NumberOption(a, "timeout", [&](double v) { timeout_seconds = v; })) {
-    return 2;
+    return false;
   }
-  if (!(timeout_seconds > 0)) return Fail("--timeout: must be > 0 seconds", 2);
+  if (!(timeout_seconds > 0)) return Fail("--timeout: must be > 0 seconds", 2), false;
   const std::optional<std::string> plot = Get(a, "plot");
   if (plot && !absl::EndsWith(*plot, ".png") && !absl::EndsWith(*plot, ".svg")) {
-    return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2);
+    return Fail(absl::StrCat("--plot ", *plot, ": the file must end in .png or .svg"), 2), false;
   }
-  const absl::Duration timeout = absl::Seconds(std::min(timeout_seconds, 1e9));
+  timeout = absl::Seconds(std::min(timeout_seconds, 1e9));
+  return true;
+}
+
+// One file, as `posefair smooth INPUT` smooths it: read, smooth through `connection`, write -o
+// (or stdout), the summary, --plot, --report; `frames` set once read. Exit code.
+int SmoothFile(const Args& a, const std::string& input, const Connection& connection,
+               const v1::SmoothingOptions& common, absl::Duration timeout, int64_t* frames) {
   if (const std::optional<SkeletonFormat> skeleton = SkeletonFormatOf(input, Get(a, "format"))) {
-    return SmoothSkeleton(a, input, *skeleton, options, timeout);
+    return SmoothSkeleton(a, input, *skeleton, connection, common, timeout, frames);
   }
   const std::optional<std::string> report = Get(a, "report");
   std::vector<int64_t> pins;
   if (!ReadPins(a, pins)) return 2;
   int code = 0;
+  Phase("reading");
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
+  *frames = static_cast<int64_t>(trajectory->time.size());
+  v1::SmoothingOptions options = common;
   TakeResolution(*trajectory, options);
 
-  std::optional<Connection> connection = Connect(a);
-  if (!connection) return 1;
-  Client client(connection->channel, connection->auth_token);
-  v1::Track track = TrackOf(input, *trajectory);
-  track.mutable_pinned_frames()->Add(pins.begin(), pins.end());
-  const absl::StatusOr<v1::SmoothResponse> response = client.Smooth({track}, options, timeout);
+  std::vector<v1::Track> tracks(1, TrackOf(input, *trajectory));
+  tracks[0].mutable_pinned_frames()->Add(pins.begin(), pins.end());
+  Phase("solving");
+  const absl::StatusOr<v1::SmoothResponse> response =
+      SmoothThrough(connection, tracks, options, timeout);
   if (!response.ok()) {
     if (report) WriteFailureReport(*report, response.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()), ": ",
                              response.status().message()));
   }
   const v1::Track& out = response->tracks(0);
+  Phase("writing");
   if (int c = WriteOutput(a, *trajectory,
                           absl::MakeConstSpan(out.position().data(), out.position_size()),
                           absl::MakeConstSpan(out.orientation().data(), out.orientation_size()));
@@ -218,7 +233,7 @@ int SmoothCommand(const Args& a) {
     return c;
   }
   for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
-  if (plot) {
+  if (const std::optional<std::string> plot = Get(a, "plot")) {
     if (int c = PlotResult(*plot, input, *trajectory, options, out, response->diagnostics(0));
         c != 0) {
       return c;
@@ -228,6 +243,36 @@ int SmoothCommand(const Args& a) {
   v1::SmoothResponse diagnostics;
   *diagnostics.mutable_diagnostics() = response->diagnostics();
   return WriteJson(*report, diagnostics);
+}
+
+int SmoothCommand(const Args& a) {
+  if (a.positional.empty()) return Fail(absl::StrCat("smooth takes an INPUT\n", kUsage), 2);
+  v1::SmoothingOptions options;
+  absl::Duration timeout;
+  if (!ReadSmoothCommand(a, options, timeout)) return 2;
+  std::optional<Connection> connection = Connect(a);
+  if (!connection) return 1;
+  if (IsBatch(a.positional)) {
+    return SmoothFiles(a, [&](const Args& file_args, const std::string& input, int64_t* frames) {
+      return SmoothFile(file_args, input, *connection, options, timeout, frames);
+    });
+  }
+  const std::string input = a.positional[0];
+  int64_t frames = 0;
+  if (!StderrIsTerminal()) return SmoothFile(a, input, *connection, options, timeout, &frames);
+  // On a terminal a long file shows its phase as it goes, and what it says comes after.
+  PhaseWatch watch;
+  MessageCapture said;
+  int code;
+  {
+    StatusLine status([&] {
+      return absl::StrFormat("posefair: %s: %s (%.1f s)", Basename(input), watch.phase(),
+                             absl::ToDoubleSeconds(watch.elapsed()));
+    });
+    code = SmoothFile(a, input, *connection, options, timeout, &frames);
+  }
+  PrintAboveStatus(said.text());
+  return code;
 }
 
 // The options of `stream`; false (message printed) on a bad value.

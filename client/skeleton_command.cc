@@ -245,15 +245,15 @@ void PrintJointLine(const v1::TrackDiagnostics& d) {
       absl::StrAppend(&line, " ", Termination(*c));
     }
   }
-  std::fprintf(stderr, "%s\n", line.c_str());
+  Say(line);
 }
 
 void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDisplacement>& groups,
                           double seconds) {
   double solve = 0;
   for (const v1::TrackDiagnostics& d : r.diagnostics()) solve += d.solve_seconds();
-  std::fprintf(stderr, "%d joints smoothed in one request, %.1f ms of solves (%.1f ms wall)\n",
-               r.diagnostics_size(), solve * 1e3, seconds * 1e3);
+  Say("%d joints smoothed in one request, %.1f ms of solves (%.1f ms wall)", r.diagnostics_size(),
+      solve * 1e3, seconds * 1e3);
   // How the weights were chosen, as the first joint with each curve says.
   std::string weights;
   for (const bool position : {true, false}) {
@@ -264,18 +264,15 @@ void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDi
       break;
     }
   }
-  if (!weights.empty()) std::fprintf(stderr, "  weights: %s\n", weights.c_str());
+  if (!weights.empty()) Say("  weights: %s", weights);
   for (const v1::TrackDiagnostics& d : r.diagnostics()) PrintJointLine(d);
   for (const GroupDisplacement& g : groups) {
-    std::fprintf(stderr, "world displacement of the joints (%s, file units): rms / max\n",
-                 g.name.c_str());
+    Say("world displacement of the joints (%s, file units): rms / max", g.name);
     for (const JointDisplacement& j : g.joints) {
-      std::fprintf(stderr, "  %-24s %.4g / %.4g at %.3f s\n", j.name.c_str(), j.rms, j.max,
-                   j.max_time);
+      Say("  %-24s %.4g / %.4g at %.3f s", j.name, j.rms, j.max, j.max_time);
     }
     const JointDisplacement& big = g.joints[g.largest];
-    std::fprintf(stderr, "largest: %s, rms %.4g, max %.4g at %.3f s\n", big.name.c_str(), big.rms,
-                 big.max, big.max_time);
+    Say("largest: %s, rms %.4g, max %.4g at %.3f s", big.name, big.rms, big.max, big.max_time);
   }
 }
 
@@ -344,29 +341,9 @@ int Plot(const std::string& plot, const Args& a, const LoadedSkeleton& s, const 
     std::string file = plot;
     if (n > 0) file.insert(file.size() - 4, absl::StrCat("-", names[n]));
     if (absl::Status st = WritePlot(file, p); !st.ok()) return Fail(std::string(st.message()));
-    std::fprintf(stderr, "plot written to %s\n", file.c_str());
+    Say("plot written to %s", file);
   }
   return 0;
-}
-
-// Through --server's client, or straight into the in-process service (the same code as
-// a call, without serialising and chunking a capture that can be hundreds of megabytes).
-absl::StatusOr<v1::SmoothResponse> Smooth(const Connection& c, const std::vector<v1::Track>& tracks,
-                                          const v1::SmoothingOptions& options,
-                                          absl::Duration timeout) {
-  if (c.service == nullptr) {
-    return Client(c.channel, c.auth_token).Smooth(tracks, options, timeout);
-  }
-  v1::SmoothResponse r;
-  std::vector<const v1::Track*> in;
-  std::vector<v1::Track*> out;
-  for (const v1::Track& t : tracks) in.push_back(&t), out.push_back(r.add_tracks());
-  std::vector<v1::TrackDiagnostics> diagnostics;
-  const grpc::Status s = c.service->SmoothInProcess(
-      options, in, out, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
-  if (!s.ok()) return FromGrpcStatus(s);
-  for (v1::TrackDiagnostics& d : diagnostics) *r.add_diagnostics() = std::move(d);
-  return r;
 }
 
 }  // namespace
@@ -389,16 +366,19 @@ std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
 }
 
 int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat format,
-                   const v1::SmoothingOptions& options, absl::Duration timeout) {
+                   const Connection& connection, const v1::SmoothingOptions& options,
+                   absl::Duration timeout, int64_t* frames) {
   const auto start = absl::Now();
+  Phase("reading");
   std::optional<LoadedSkeleton> s = Load(input, format);
   if (!s) return 1;
   std::optional<Selection> sel = Select(a, *s);
   if (!sel) return 2;
-  std::optional<Connection> connection = Connect(a);
-  if (!connection) return 1;
+  for (const v1::Track& t : sel->request) *frames = std::max<int64_t>(*frames, t.time_size());
   const std::optional<std::string> report = Get(a, "report");
-  const absl::StatusOr<v1::SmoothResponse> r = Smooth(*connection, sel->request, options, timeout);
+  Phase("solving");
+  const absl::StatusOr<v1::SmoothResponse> r =
+      SmoothThrough(connection, sel->request, options, timeout);
   if (!r.ok()) {
     if (report) WriteFailureReport(*report, r.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(r.status().code()), ": ",
@@ -416,6 +396,7 @@ int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat forma
     t.orientation.assign(out.orientation().begin(), out.orientation().end());
     smoothed.push_back(std::move(t));
   }
+  Phase("writing");
   if (int c = Write(a, *s, *sel, smoothed); c != 0) return c;
   const std::vector<GroupDisplacement> groups = Displacements(*s, *sel, smoothed);
   PrintSkeletonSummary(*r, groups, absl::ToDoubleSeconds(absl::Now() - start));

@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_CLIENT_SKELETON_COMMAND_H_
 #define POSEFAIR_CLIENT_SKELETON_COMMAND_H_
 
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -20,9 +21,11 @@ std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
 
 // Smooths the skeleton file `input` with `options` for every joint, --joint overrides on top,
 // --joints / --exclude-joints choosing the joints and --pin the frames (keys) held; writes -o
-// (a BVH also to stdout), the summary to stderr and --report / --plot. Exit code.
+// (a BVH also to stdout), the summary (Say) and --report / --plot, through `connection`; sets
+// `frames` to the longest joint track's frame count once the file is read. Exit code.
 int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat format,
-                   const v1::SmoothingOptions& options, absl::Duration timeout);
+                   const Connection& connection, const v1::SmoothingOptions& options,
+                   absl::Duration timeout, int64_t* frames);
 
 }  // namespace posefair
 

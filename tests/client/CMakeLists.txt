@@ -51,3 +51,16 @@ target_compile_definitions(skeleton_cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE
                            POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
 add_dependencies(skeleton_cli_test posefair posefair-server)
 gtest_discover_tests(skeleton_cli_test)
+
+add_executable(batch_cli_test batch_cli_test.cc)
+target_link_libraries(batch_cli_test PRIVATE posefair_test_support GTest::gtest_main GTest::gmock)
+target_compile_definitions(batch_cli_test PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>"
+                           POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
+add_dependencies(batch_cli_test posefair posefair-server)
+gtest_discover_tests(batch_cli_test)
+
+# The progress display on a terminal: the CLI under a pseudo-terminal (Python's pty).
+add_test(NAME BatchProgressTtyTest
+         COMMAND ${POSEFAIR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/batch_progress_tty_test.py
+                 $<TARGET_FILE:posefair> ${PROJECT_SOURCE_DIR})
+set_tests_properties(BatchProgressTtyTest PROPERTIES TIMEOUT 300)

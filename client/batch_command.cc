@@ -5,15 +5,18 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
 
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "absl/time/clock.h"
 #include "client/status_line.h"
 
@@ -39,6 +42,44 @@ struct Outcome {
 
 bool Hidden(const std::string& name) {
   return absl::StartsWith(name, ".") || absl::EndsWith(name, ".partial");
+}
+
+// The command's inputs: its positionals, then the lines of --input-list (blank and '#'
+// lines left out); nullopt (message said) when the list cannot be read.
+std::optional<std::vector<std::string>> InputPaths(const Args& a) {
+  std::vector<std::string> paths = a.positional;
+  const std::optional<std::string> list = Get(a, "input-list");
+  if (!list) return paths;
+  std::ifstream in(*list);
+  if (!in) {
+    Fail(absl::StrCat("--input-list ", *list, ": cannot read it"), 2);
+    return std::nullopt;
+  }
+  for (std::string line; std::getline(in, line);) {
+    absl::string_view path = absl::StripAsciiWhitespace(line);
+    if (!path.empty() && path[0] != '#') paths.emplace_back(path);
+  }
+  return paths;
+}
+
+// --share K/N: this run's share of the inputs, every N-th from the K-th (a Kubernetes Indexed
+// Job's completion index K of N); all of them without it. False (message said) if malformed.
+bool TakeShare(const Args& a, std::vector<Input>& inputs) {
+  const std::optional<std::string> share = Get(a, "share");
+  if (!share) return true;
+  const std::vector<std::string> parts = absl::StrSplit(*share, '/');
+  int k, n;
+  if (parts.size() != 2 || !absl::SimpleAtoi(parts[0], &k) || !absl::SimpleAtoi(parts[1], &n) ||
+      n < 1 || k < 0 || k >= n) {
+    Fail(absl::StrCat("--share ", *share, ": use K/N with 0 <= K < N"), 2);
+    return false;
+  }
+  std::vector<Input> mine;
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    if (static_cast<int>(i % n) == k) mine.push_back(inputs[i]);
+  }
+  inputs = std::move(mine);
+  return true;
 }
 
 // The inputs, folders expanded; nullopt (message said) when one is missing or two share a name.
@@ -72,8 +113,7 @@ std::optional<std::vector<Input>> ListInputs(const std::vector<std::string>& pat
       return std::nullopt;
     }
   }
-  if (inputs.empty()) Fail("no input files", 2);
-  return inputs.empty() ? std::nullopt : std::optional(inputs);
+  return inputs;
 }
 
 // The folder `flag` names, made if missing; nullopt (message said) when it cannot be.
@@ -217,9 +257,10 @@ void PrintTable(const Batch& batch, double seconds) {
 
 }  // namespace
 
-bool IsBatch(const std::vector<std::string>& inputs) {
+bool IsBatch(const Args& a) {
   std::error_code error;
-  return inputs.size() > 1 || (inputs.size() == 1 && fs::is_directory(inputs[0], error));
+  return a.positional.size() > 1 || Get(a, "input-list") || Get(a, "share") ||
+         (a.positional.size() == 1 && fs::is_directory(a.positional[0], error));
 }
 
 int SmoothFiles(const Args& a, const FileSmoother& smooth) {
@@ -228,8 +269,16 @@ int SmoothFiles(const Args& a, const FileSmoother& smooth) {
   int jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (!NumberOption(a, "jobs", [&](double v) { jobs = static_cast<int>(v); })) return 2;
   if (jobs < 1) return Fail("--jobs: must be at least 1", 2);
-  std::optional<std::vector<Input>> inputs = ListInputs(a.positional);
+  const std::optional<std::vector<std::string>> paths = InputPaths(a);
+  if (!paths) return 2;
+  std::optional<std::vector<Input>> inputs = ListInputs(*paths);
   if (!inputs) return 2;
+  if (inputs->empty()) return Fail("no input files", 2);
+  if (!TakeShare(a, *inputs)) return 2;
+  if (inputs->empty()) {
+    Say("posefair: no inputs in share %s: nothing to do", *Get(a, "share"));
+    return 0;
+  }
   const std::optional<fs::path> out = OutputFolder(a, "o");
   if (!out) return 2;
   const std::optional<fs::path> reports = OutputFolder(a, "report");

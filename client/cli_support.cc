@@ -56,7 +56,9 @@ Args Parse(int argc, char** argv) {
                                  "exclude-joints",
                                  "pin",
                                  "plot-joints",
-                                 "jobs"};
+                                 "jobs",
+                                 "input-list",
+                                 "share"};
   static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {

@@ -38,7 +38,8 @@ namespace {
 constexpr char kUsage[] =
     "usage:\n"
     "  posefair smooth INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti|bvh|gltf] [--times FILE]\n"
-    "  posefair smooth INPUT... | FOLDER -o OUTPUT_FOLDER [--jobs N] [--report FOLDER] [options]\n"
+    "  posefair smooth INPUT... | FOLDER | --input-list FILE -o OUTPUT_FOLDER [--jobs N]\n"
+    "                  [--share K/N] [--report FOLDER] [options]\n"
     "                  [--rate HZ] [--alpha A] [--beta B]\n"
     "                  [--position-cutoff HZ] [--orientation-cutoff HZ] [--automatic]\n"
     "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
@@ -68,7 +69,8 @@ constexpr char kUsage[] =
     "detected when --format is not given. Several inputs or a folder (its files, not\n"
     "hidden ones) are smoothed --jobs at a time (default: one per core) into OUTPUT_FOLDER\n"
     "under the same names, with progress on stderr and a table at the end; exit 1 if any\n"
-    "failed. The robust loss's\n"
+    "failed. --input-list reads input paths, one per line; --share K/N takes every N-th\n"
+    "input from the K-th (a Kubernetes Indexed Job's index K of N). The robust loss's\n"
     "noise floor is the finest step the file's digits resolve unless the resolution options\n"
     "say otherwise (0: none). Without --server the service runs in\n"
     "this process; HOST:PORT may be any gRPC target (dns:///name:port, ipv4:a:p,b:p), whose\n"
@@ -246,13 +248,15 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
 }
 
 int SmoothCommand(const Args& a) {
-  if (a.positional.empty()) return Fail(absl::StrCat("smooth takes an INPUT\n", kUsage), 2);
+  if (a.positional.empty() && !Get(a, "input-list")) {
+    return Fail(absl::StrCat("smooth takes an INPUT\n", kUsage), 2);
+  }
   v1::SmoothingOptions options;
   absl::Duration timeout;
   if (!ReadSmoothCommand(a, options, timeout)) return 2;
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
-  if (IsBatch(a.positional)) {
+  if (IsBatch(a)) {
     return SmoothFiles(a, [&](const Args& file_args, const std::string& input, int64_t* frames) {
       return SmoothFile(file_args, input, *connection, options, timeout, frames);
     });

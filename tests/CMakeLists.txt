@@ -22,6 +22,11 @@ if(Python3_Interpreter_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/manifests_test.py
                    ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server>)
   set_tests_properties(DeployManifestsTest PROPERTIES SKIP_RETURN_CODE 77)
+  # The farm's Indexed Job: its exact command for each index against three servers.
+  add_test(NAME BatchJobTest
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/batch_job_test.py
+                   ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server> $<TARGET_FILE:posefair>)
+  set_tests_properties(BatchJobTest PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # The shipped Prometheus rules and configuration, checked and unit-tested by Debian's promtool

@@ -7,7 +7,7 @@ the Secret and the headless Service of docker/k8s/posefair.yaml. Then the Job's 
 for each of its three indices, at once as the Job runs them, against three posefair-server
 processes standing for the replicas (the manifest's target, paths and index substituted, the
 Secret's token file required by the servers): every input is smoothed exactly once, every
-output and report is written, and every server took calls. Usage: batch_job_test.py SOURCE_DIR
+output and report is written, and the servers took one call per input. Usage: batch_job_test.py SOURCE_DIR
 POSEFAIR_SERVER POSEFAIR_CLI. Exit 77 (skipped) without PyYAML.
 """
 import os
@@ -135,10 +135,14 @@ try:
         base = os.path.basename(n)
         check(os.path.getsize(os.path.join(out, base)) > 0, f"{base} written")
         check(os.path.exists(os.path.join(reports, base + ".json")), f"{base}'s report written")
+    calls = []
     for process, port in servers:
         process.terminate()
-        log = process.communicate(timeout=30)[1]
-        check(len(re.findall(r"Smooth tracks=", log)) >= 1, f"the server on {port} took calls")
+        calls.append(len(re.findall(r"Smooth tracks=", process.communicate(timeout=30)[1])))
+    # One call per input, over the replicas: round robin picks among those whose connection
+    # is up, so how a pod's first calls spread depends on which connects first (the spread
+    # itself is LoadBalancingTest's).
+    check(sum(calls) == len(names), f"one call per input, over the three servers: {calls}")
 finally:
     shutil.rmtree(work)
 

@@ -40,3 +40,11 @@ target_link_libraries(posefair_skeleton_bench PRIVATE posefair_fidelity posefair
 target_compile_definitions(posefair_skeleton_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            POSEFAIR_CLI="$<TARGET_FILE:posefair>")
 add_dependencies(posefair_skeleton_bench posefair)
+
+# The CLI end to end on long TUM files against the core's solve (the big-files issue).
+add_executable(posefair_cli_bench cli_bench.cc)
+target_link_libraries(posefair_cli_bench PRIVATE posefair_core posefair_formats)
+target_include_directories(posefair_cli_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(posefair_cli_bench PRIVATE POSEFAIR_CLI="$<TARGET_FILE:posefair>"
+                           POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>")
+add_dependencies(posefair_cli_bench posefair posefair-server)

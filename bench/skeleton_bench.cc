@@ -14,6 +14,7 @@
 #include <random>
 #include <thread>
 
+#include "bench/child_process.h"
 #include "bench/fidelity.h"
 #include "client/bvh_file.h"
 #include "client/bvh_skeleton.h"
@@ -314,25 +315,9 @@ double SolveSeconds(const SkeletonAnimation& a) {
 
 // The CLI end to end: wall seconds and CPU seconds of the child.
 std::pair<double, double> CliSeconds(const std::string& in, const std::string& out) {
-  const double start = Now();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    freopen("/dev/null", "w", stderr);
-    execl(POSEFAIR_CLI, POSEFAIR_CLI, "smooth", in.c_str(), "-o", out.c_str(), "--position-cutoff",
-          "6", "--orientation-cutoff", "6", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  int status = 0;
-  rusage usage{};
-  wait4(pid, &status, 0, &usage);
-  const double wall = Now() - start;
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::fprintf(stderr, "posefair smooth failed\n");
-    std::exit(1);
-  }
-  const double cpu = usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6 + usage.ru_stime.tv_sec +
-                     usage.ru_stime.tv_usec * 1e-6;
-  return {wall, cpu};
+  const ChildRun run = RunChild({POSEFAIR_CLI, "smooth", in, "-o", out, "--position-cutoff", "6",
+                                 "--orientation-cutoff", "6"});
+  return {run.wall_seconds, run.cpu_seconds};
 }
 
 void SpeedTable() {

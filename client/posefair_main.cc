@@ -23,6 +23,7 @@
 #include "client/cli_support.h"
 #include "client/batch_command.h"
 #include "client/client.h"
+#include "client/file_io.h"
 #include "client/live_stream.h"
 #include "client/huge_page_heap.h"
 #include "client/plot.h"
@@ -132,13 +133,14 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
 // whole or not at all: it is written beside its name and renamed over it.
 int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<const double> position,
                 absl::Span<const double> orientation) {
-  const std::string text = FormatTrajectory(trajectory, position, orientation);
+  const std::vector<std::string> pieces = FormatTrajectoryPieces(trajectory, position, orientation);
   const std::optional<std::string> o = Get(a, "o");
   if (!o) {
-    std::fwrite(text.data(), 1, text.size(), stdout);
+    for (const std::string& piece : pieces) std::fwrite(piece.data(), 1, piece.size(), stdout);
     return 0;
   }
-  return WriteOutputFile(*o, text);
+  const absl::Status s = WriteFileAtomically(*o, pieces);
+  return s.ok() ? 0 : Fail(std::string(s.message()));
 }
 
 // The file's own resolution as the robust loss's floor, unless the options name one.
@@ -163,15 +165,15 @@ v1::Track TrackOf(const std::string& input, const TrajectoryFile& trajectory) {
 }
 
 // --plot: input against output, outliers marked by the threshold the solve used.
-int PlotResult(const std::string& plot, const std::string& input, const TrajectoryFile& trajectory,
+int PlotResult(const std::string& plot, const std::string& input, const v1::Track& in,
                const v1::SmoothingOptions& options, const v1::Track& out,
                const v1::TrackDiagnostics& d) {
   PlotInput p;
   p.title = Basename(input);
-  p.time = trajectory.time;
-  p.position_in = trajectory.position;
+  p.time = absl::MakeConstSpan(in.time().data(), in.time_size());
+  p.position_in = absl::MakeConstSpan(in.position().data(), in.position_size());
   p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
-  p.orientation_in = trajectory.orientation;
+  p.orientation_in = absl::MakeConstSpan(in.orientation().data(), in.orientation_size());
   p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
   p.position_outlier_threshold = d.position().outlier_threshold();
   p.orientation_outlier_threshold = d.orientation().outlier_threshold();
@@ -210,14 +212,19 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   if (!ReadPins(a, pins)) return 2;
   int code = 0;
   Phase("reading");
-  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
   *frames = static_cast<int64_t>(trajectory->time.size());
   v1::SmoothingOptions options = common;
   TakeResolution(*trajectory, options);
 
+  // The request holds the columns from here on; the file keeps its text for the writer.
   std::vector<v1::Track> tracks(1, TrackOf(input, *trajectory));
   tracks[0].mutable_pinned_frames()->Add(pins.begin(), pins.end());
+  for (std::vector<double>* column : {&trajectory->time, &trajectory->position,
+                                      &trajectory->orientation, &trajectory->weight}) {
+    std::vector<double>().swap(*column);
+  }
   Phase("solving");
   const absl::StatusOr<v1::SmoothResponse> response =
       SmoothThrough(connection, tracks, options, timeout);
@@ -236,7 +243,7 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   }
   for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
   if (const std::optional<std::string> plot = Get(a, "plot")) {
-    if (int c = PlotResult(*plot, input, *trajectory, options, out, response->diagnostics(0));
+    if (int c = PlotResult(*plot, input, tracks[0], options, out, response->diagnostics(0));
         c != 0) {
       return c;
     }

@@ -2,6 +2,8 @@
 // header, column map and the unit of time; KITTI holds a rotation matrix and no time.
 #include "client/trajectory_file.h"
 
+#include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -16,16 +18,37 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/kitti_pose.h"
+#include "client/parallel_for.h"
 #include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
 
-std::vector<std::string> SplitFields(absl::string_view line, FileFormat format) {
-  if (format == FileFormat::kTum || format == FileFormat::kKitti) {
-    return absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
+bool Whitespace(FileFormat format) {
+  return format == FileFormat::kTum || format == FileFormat::kKitti;
+}
+
+// A data line's fields into `out` (cleared first): TUM and KITTI split the trimmed line at runs
+// of spaces and tabs, CSV and EuRoC the line at every comma. No allocation once `out` has grown.
+void SplitFields(absl::string_view line, FileFormat format, std::vector<absl::string_view>& out) {
+  out.clear();
+  if (!Whitespace(format)) {
+    for (size_t begin = 0;;) {
+      const size_t comma = line.find(',', begin);
+      out.push_back(line.substr(begin, comma == absl::string_view::npos ? comma : comma - begin));
+      if (comma == absl::string_view::npos) return;
+      begin = comma + 1;
+    }
   }
-  return absl::StrSplit(line, ',');
+  line = absl::StripAsciiWhitespace(line);
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  while (p < end) {
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    const char* begin = p;
+    while (p < end && *p != ' ' && *p != '\t') ++p;
+    if (p > begin) out.emplace_back(begin, static_cast<size_t>(p - begin));
+  }
 }
 
 template <typename T>  // double or int64_t
@@ -43,20 +66,30 @@ bool ParseNumber(absl::string_view field, T& out) {
 // as a number.
 double PrintedStep(absl::string_view field) {
   field = absl::StripAsciiWhitespace(field);
-  if (field.find_first_of(".eE") == absl::string_view::npos) {
+  size_t dot = absl::string_view::npos, e = absl::string_view::npos;
+  for (size_t i = 0; i < field.size() && e == absl::string_view::npos; ++i) {
+    if (field[i] == '.') dot = i;
+    if (field[i] == 'e' || field[i] == 'E') e = i;
+  }
+  if (dot == absl::string_view::npos && e == absl::string_view::npos) {
     return std::numeric_limits<double>::infinity();
   }
-  const size_t e = field.find_first_of("eE");
-  const absl::string_view mantissa = field.substr(0, e);
   int exponent = 0;
   if (e != absl::string_view::npos) {
     absl::string_view rest = field.substr(e + 1);
     if (!rest.empty() && rest[0] == '+') rest.remove_prefix(1);
     std::from_chars(rest.data(), rest.data() + rest.size(), exponent);
   }
-  const size_t dot = mantissa.find('.');
-  const int decimals = dot == absl::string_view::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
-  return std::pow(10.0, exponent - decimals);
+  const size_t mantissa = e == absl::string_view::npos ? field.size() : e;
+  const int decimals = dot == absl::string_view::npos ? 0 : static_cast<int>(mantissa - dot - 1);
+  // Powers of ten a printed number has (10^-30 .. 10^30) from a table; others by pow.
+  static const auto* const kPowers = [] {
+    auto* table = new std::array<double, 61>;
+    for (int k = -30; k <= 30; ++k) (*table)[k + 30] = std::pow(10.0, k);
+    return table;
+  }();
+  const int k = exponent - decimals;
+  return k >= -30 && k <= 30 ? (*kPowers)[k + 30] : std::pow(10.0, k);
 }
 
 void AppendShortest(std::string& out, double v) {
@@ -159,7 +192,7 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
 
 // A data line's time: seconds, or EuRoC's integer nanoseconds relative to the first frame
 // (`first_ns`, set by the first line) so that epoch times keep their resolution.
-absl::Status ReadTime(const std::string& text, int line_number, TrajectoryFile& f,
+absl::Status ReadTime(absl::string_view text, int line_number, TrajectoryFile& f,
                       int64_t& first_ns) {
   if (f.format == FileFormat::kEuroc) {
     int64_t ns;
@@ -187,7 +220,9 @@ void NoteStep(double value, absl::string_view text, double& step) {
 }
 
 // The finest printed step of each column so far is kept in `step` (count entries).
-absl::Status ReadColumns(const std::vector<std::string>& fields, int line_number,
+using Fields = absl::Span<const absl::string_view>;
+
+absl::Status ReadColumns(Fields fields, int line_number,
                          const int* columns, int count, const char* const* names,
                          std::vector<double>& to, double* step) {
   if (columns[0] < 0) return absl::OkStatus();
@@ -225,7 +260,7 @@ struct ParseState {
 };
 
 // A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
-absl::Status ReadKittiPose(const std::vector<std::string>& fields, int line_number,
+absl::Status ReadKittiPose(Fields fields, int line_number,
                            TrajectoryFile& f, ParseState& state) {
   static const char* const kNames[] = {"r11", "r12", "r13", "tx",  "r21", "r22",
                                        "r23", "ty",  "r31", "r32", "r33", "tz"};
@@ -254,24 +289,22 @@ absl::Status ReadKittiPose(const std::vector<std::string>& fields, int line_numb
   return absl::OkStatus();
 }
 
-// One data line into the columns of `f`.
-absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, TrajectoryFile& f,
-                          ParseState& state) {
+// One data line's fields into the columns of `f`.
+absl::Status ReadDataLine(Fields fields, int line_number, TrajectoryFile& f, ParseState& state) {
   static const char* const kTumPosition[] = {"tx", "ty", "tz"};
   static const char* const kPosition[] = {"x", "y", "z"};
   static const char* const kOrientation[] = {"qw", "qx", "qy", "qz"};
-  if (line.fields.size() != state.width) {
+  if (fields.size() != state.width) {
     return LineError(line_number, absl::StrCat("expected ", state.width, " columns, found ",
-                                               line.fields.size()));
+                                               fields.size()));
   }
-  line.data = true;
-  if (f.format == FileFormat::kKitti) return ReadKittiPose(line.fields, line_number, f, state);
-  RETURN_IF_ERROR(ReadTime(line.fields[f.time_column], line_number, f, state.first_ns));
+  if (f.format == FileFormat::kKitti) return ReadKittiPose(fields, line_number, f, state);
+  RETURN_IF_ERROR(ReadTime(fields[f.time_column], line_number, f, state.first_ns));
   const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
-  RETURN_IF_ERROR(ReadColumns(line.fields, line_number, f.position_columns, 3, position_names,
+  RETURN_IF_ERROR(ReadColumns(fields, line_number, f.position_columns, 3, position_names,
                               f.position, state.position_step));
   if (f.weight_column >= 0) {
-    const std::string& text = line.fields[f.weight_column];
+    const absl::string_view text = fields[f.weight_column];
     double w;
     if (!ParseNumber(text, w) || !(w >= 0) || !std::isfinite(w)) {
       return LineError(line_number, absl::StrCat("column weight: '", text,
@@ -279,8 +312,20 @@ absl::Status ReadDataLine(TrajectoryFile::Line& line, int line_number, Trajector
     }
     f.weight.push_back(w);
   }
-  return ReadColumns(line.fields, line_number, f.orientation_columns, 4, kOrientation,
+  return ReadColumns(fields, line_number, f.orientation_columns, 4, kOrientation,
                      f.orientation, state.orientation_step);
+}
+
+// Room for every line and frame of `f.text` up front: no vector grows while parsing.
+void Reserve(TrajectoryFile& f) {
+  const size_t lines = static_cast<size_t>(std::count(f.text.begin(), f.text.end(), '\n')) + 1;
+  f.lines.reserve(lines);
+  f.time.reserve(lines);
+  if (f.position_columns[0] >= 0 || f.format == FileFormat::kKitti) f.position.reserve(3 * lines);
+  if (f.orientation_columns[0] >= 0 || f.format == FileFormat::kKitti) {
+    f.orientation.reserve(4 * lines);
+  }
+  if (f.weight_column >= 0) f.weight.reserve(lines);
 }
 
 // KITTI's times: one per pose line from the times file, or from the rate.
@@ -303,17 +348,14 @@ absl::Status AssignKittiTimes(const FrameTimes& times, TrajectoryFile& f) {
   return absl::OkStatus();
 }
 
-bool Whitespace(FileFormat format) {
-  return format == FileFormat::kTum || format == FileFormat::kKitti;
-}
-
 }  // namespace
 
-absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
+absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
                                                std::optional<FileFormat> format,
                                                const FrameTimes& times) {
   TrajectoryFile f;
-  f.format = format ? *format : Detect(text);
+  f.text = std::move(text);
+  f.format = format ? *format : Detect(f.text);
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
   if (f.format == FileFormat::kKitti) state.width = kKittiFields;
@@ -322,22 +364,27 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
         "times from a file or a rate are for KITTI poses; this file has its own timestamps");
   }
   bool header_seen = Whitespace(f.format);
+  if (header_seen) Reserve(f);
+  const absl::string_view all = f.text;
+  std::vector<absl::string_view> fields;
   int line_number = 0;
-  std::vector<absl::string_view> raw = absl::StrSplit(text, '\n');
-  if (!raw.empty() && raw.back().empty()) raw.pop_back();  // the final newline
-  for (absl::string_view line_text : raw) {
+  for (size_t begin = 0; begin < all.size();) {
+    const size_t newline = std::min(all.find('\n', begin), all.size());
     ++line_number;
-    TrajectoryFile::Line line;
-    line.text = std::string(line_text);
+    TrajectoryFile::Line line{begin, static_cast<uint32_t>(newline - begin), false};
+    const absl::string_view line_text = all.substr(begin, newline - begin);
+    begin = newline + 1;
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
     if (!header_seen && !stripped.empty()) {
       RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, state.width));
       header_seen = true;
+      Reserve(f);
     } else if (!stripped.empty() && stripped[0] != '#') {
-      line.fields = SplitFields(Whitespace(f.format) ? stripped : line_text, f.format);
-      RETURN_IF_ERROR(ReadDataLine(line, line_number, f, state));
+      SplitFields(line_text, f.format, fields);
+      RETURN_IF_ERROR(ReadDataLine(fields, line_number, f, state));
+      line.data = true;
     }
-    f.lines.push_back(std::move(line));
+    f.lines.push_back(line);
   }
   if (!header_seen) return absl::InvalidArgumentError("no header line");
   if (f.format == FileFormat::kKitti) RETURN_IF_ERROR(AssignKittiTimes(times, f));
@@ -349,52 +396,111 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
   return f;
 }
 
+std::vector<absl::string_view> TrajectoryFile::Fields(size_t i) const {
+  std::vector<absl::string_view> fields;
+  SplitFields(LineText(i), format, fields);
+  return fields;
+}
+
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format,
                                                   const FrameTimes& times) {
   absl::StatusOr<std::string> text = ReadWholeFile(path);
   if (!text.ok()) return text.status();
-  return ParseTrajectory(*text, format, times);
+  return ParseTrajectory(*std::move(text), format, times);
+}
+
+namespace {
+
+// The columns a data line's frame replaces, with the frame's values, in column order.
+struct Replaced {
+  int column[12];
+  double value[12];
+  int count = 0;
+  void Add(int c, double v) { column[count] = c, value[count] = v, ++count; }
+};
+
+Replaced ReplacedOf(const TrajectoryFile& f, absl::Span<const double> position,
+                    absl::Span<const double> orientation, size_t frame) {
+  Replaced r;
+  if (f.format == FileFormat::kKitti) {
+    if (!position.empty()) {
+      for (int c = 0; c < 3; ++c) r.Add(kKittiTranslationFields[c], position[3 * frame + c]);
+    }
+    if (!orientation.empty()) {
+      double m[9];
+      RotationMatrixFromQuaternion(&orientation[4 * frame], m);
+      for (int c = 0; c < 9; ++c) r.Add(kKittiRotationFields[c], m[c]);
+    }
+    return r;
+  }
+  if (f.position_columns[0] >= 0 && !position.empty()) {
+    for (int c = 0; c < 3; ++c) r.Add(f.position_columns[c], position[3 * frame + c]);
+  }
+  if (f.orientation_columns[0] >= 0 && !orientation.empty()) {
+    for (int c = 0; c < 4; ++c) r.Add(f.orientation_columns[c], orientation[4 * frame + c]);
+  }
+  return r;
+}
+
+// Lines [begin, end) of `f`, the first data line among them frame `frame`, appended to `out`.
+void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
+                 absl::Span<const double> orientation, size_t begin, size_t end, size_t frame,
+                 std::string& out) {
+  const char separator = Whitespace(f.format) ? ' ' : ',';
+  std::vector<absl::string_view> fields;
+  for (size_t i = begin; i < end; ++i) {
+    const absl::string_view text = f.LineText(i);
+    if (!f.lines[i].data) {
+      out.append(text.data(), text.size());
+      out += '\n';
+      continue;
+    }
+    SplitFields(text, f.format, fields);
+    const Replaced r = ReplacedOf(f, position, orientation, frame++);
+    for (size_t c = 0; c < fields.size(); ++c) {
+      if (c > 0) out += separator;
+      int k = 0;
+      while (k < r.count && r.column[k] != static_cast<int>(c)) ++k;
+      if (k < r.count) {
+        AppendShortest(out, r.value[k]);
+      } else {
+        out.append(fields[c].data(), fields[c].size());
+      }
+    }
+    out += '\n';
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& f,
+                                                absl::Span<const double> position,
+                                                absl::Span<const double> orientation) {
+  const int64_t n = static_cast<int64_t>(f.lines.size());
+  const int64_t parts = ParallelParts(n, 16384);
+  // Each part's first frame: the data lines before it.
+  std::vector<size_t> first_frame(parts + 1, 0);
+  for (int64_t p = 0, i = 0, frames = 0; p < parts; ++p) {
+    for (const int64_t begin = n * p / parts; i < begin; ++i) frames += f.lines[i].data;
+    first_frame[p] = static_cast<size_t>(frames);
+  }
+  std::vector<std::string> pieces(parts);
+  ParallelForParts(
+      n,
+      [&](int64_t part, int64_t begin, int64_t end) {
+        pieces[part].reserve(static_cast<size_t>(
+            (end > begin ? f.lines[end - 1].begin + f.lines[end - 1].size - f.lines[begin].begin
+                         : 0) + (end - begin) * 8));
+        FormatLines(f, position, orientation, begin, end, first_frame[part], pieces[part]);
+      },
+      16384);
+  return pieces;
 }
 
 std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
                              absl::Span<const double> orientation) {
-  std::string out;
-  const absl::string_view separator = Whitespace(f.format) ? " " : ",";
-  size_t frame = 0;
-  std::vector<std::string> fields;
-  for (const TrajectoryFile::Line& line : f.lines) {
-    if (!line.data) {
-      absl::StrAppend(&out, line.text, "\n");
-      continue;
-    }
-    fields = line.fields;
-    auto put = [&](int column, double v) {
-      std::string s;
-      AppendShortest(s, v);
-      fields[column] = std::move(s);
-    };
-    if (f.format == FileFormat::kKitti) {
-      if (!position.empty()) {
-        for (int c = 0; c < 3; ++c) put(kKittiTranslationFields[c], position[3 * frame + c]);
-      }
-      if (!orientation.empty()) {
-        double r[9];
-        RotationMatrixFromQuaternion(&orientation[4 * frame], r);
-        for (int c = 0; c < 9; ++c) put(kKittiRotationFields[c], r[c]);
-      }
-    } else {
-      if (f.position_columns[0] >= 0 && !position.empty()) {
-        for (int c = 0; c < 3; ++c) put(f.position_columns[c], position[3 * frame + c]);
-      }
-      if (f.orientation_columns[0] >= 0 && !orientation.empty()) {
-        for (int c = 0; c < 4; ++c) put(f.orientation_columns[c], orientation[4 * frame + c]);
-      }
-    }
-    absl::StrAppend(&out, absl::StrJoin(fields, separator), "\n");
-    ++frame;
-  }
-  return out;
+  return absl::StrJoin(FormatTrajectoryPieces(f, position, orientation), "");
 }
 
 }  // namespace posefair

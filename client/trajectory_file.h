@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
 #define POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,14 +37,22 @@ absl::StatusOr<FileFormat> FormatFromName(absl::string_view name);
 
 struct TrajectoryFile {
   FileFormat format = FileFormat::kTum;
-  // Every line as read; data lines also as fields, so unchanged fields are written back as
-  // they were (timestamps byte for byte).
+  // The file as read, and every line of it as a span of `text` (without its '\n'); data lines
+  // are split into fields again when written, so unchanged fields go back as they were
+  // (timestamps byte for byte). Class invariant: every Line lies within `text`.
+  std::string text;
   struct Line {
-    std::string text;
+    size_t begin = 0;
+    uint32_t size = 0;
     bool data = false;
-    std::vector<std::string> fields;
   };
   std::vector<Line> lines;
+  absl::string_view LineText(size_t i) const {
+    return absl::string_view(text).substr(lines[i].begin, lines[i].size);
+  }
+  // The fields of line i as the reader split it (TUM and KITTI: by spaces and tabs, the line
+  // trimmed; CSV and EuRoC: by commas).
+  std::vector<absl::string_view> Fields(size_t i) const;
   int time_column = -1;
   int position_columns[3] = {-1, -1, -1};         // x, y, z
   int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
@@ -69,7 +78,7 @@ struct TrajectoryFile {
 // Reads `text` in `format`, or the format detected from the first lines when none is given
 // (12 numbers on a line: KITTI). `times` gives KITTI poses their times and must be empty for
 // the other formats. Errors are InvalidArgument naming the line number and the column.
-absl::StatusOr<TrajectoryFile> ParseTrajectory(absl::string_view text,
+absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
                                                std::optional<FileFormat> format = std::nullopt,
                                                const FrameTimes& times = {});
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
@@ -78,7 +87,11 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
 
 // The file again with its pose columns replaced by `position` and `orientation` (sized like the
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the
-// same double; every other byte of a line is kept.
+// same double; every other byte of a line is kept. As consecutive pieces, formatted on every
+// core; FormatTrajectory joins them.
+std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& file,
+                                                absl::Span<const double> position,
+                                                absl::Span<const double> orientation);
 std::string FormatTrajectory(const TrajectoryFile& file, absl::Span<const double> position,
                              absl::Span<const double> orientation);
 

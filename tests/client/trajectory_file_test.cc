@@ -78,10 +78,10 @@ TEST(TrajectoryFileTest, WritingBackKeepsEverythingButThePoses) {
     ASSERT_EQ(back->lines.size(), f->lines.size());
     for (size_t i = 0; i < f->lines.size(); ++i) {
       if (!f->lines[i].data) {
-        EXPECT_EQ(back->lines[i].text, f->lines[i].text);
+        EXPECT_EQ(back->LineText(i), f->LineText(i));
         continue;
       }
-      EXPECT_EQ(back->lines[i].fields[f->time_column], f->lines[i].fields[f->time_column]);
+      EXPECT_EQ(back->Fields(i)[f->time_column], f->Fields(i)[f->time_column]);
     }
   }
   // Unchanged values write back byte for byte where they were already shortest, and columns
@@ -138,14 +138,15 @@ TEST(TrajectoryFileTest, KittiWritesOrthonormalMatricesAndKeepsEveryLine) {
   ASSERT_THAT(back, IsOk());
   ASSERT_EQ(back->lines.size(), f->lines.size());
   for (size_t i = 0; i < f->position.size(); ++i) EXPECT_EQ(back->position[i], f->position[i]);
-  for (const TrajectoryFile::Line& line : back->lines) {
+  for (size_t line = 0; line < back->lines.size(); ++line) {
+    const std::vector<absl::string_view> fields = back->Fields(line);
     double r[9];
-    for (int c = 0; c < 9; ++c) r[c] = std::stod(line.fields[kKittiRotationFields[c]]);
+    for (int c = 0; c < 9; ++c) r[c] = std::stod(std::string(fields[kKittiRotationFields[c]]));
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         double dot = 0;
         for (int k = 0; k < 3; ++k) dot += r[3 * i + k] * r[3 * j + k];
-        EXPECT_NEAR(dot, i == j ? 1 : 0, 1e-12) << line.text;
+        EXPECT_NEAR(dot, i == j ? 1 : 0, 1e-12) << back->LineText(line);
       }
     }
   }

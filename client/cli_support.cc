@@ -271,6 +271,43 @@ std::optional<Connection> Connect(const Args& a) {
   c.channel = c.server->InProcessChannel(grpc::ChannelArguments());
   return c;
 }
+absl::StatusOr<std::vector<v1::TrackDiagnostics>> SmoothColumns(
+    const Connection& c, const std::vector<ColumnTrack>& tracks,
+    const v1::SmoothingOptions& options, absl::Duration timeout,
+    std::vector<SmoothedColumns>& out) {
+  out.assign(tracks.size(), SmoothedColumns());
+  std::vector<v1::TrackDiagnostics> diagnostics;
+  if (c.service != nullptr) {
+    std::vector<MotionSmootherService::InProcessTrack> in;
+    for (size_t i = 0; i < tracks.size(); ++i) {
+      out[i].position.resize(tracks[i].columns.position.size());
+      out[i].orientation.resize(tracks[i].columns.orientation.size());
+      in.push_back({tracks[i].meta, tracks[i].columns,
+                    TrackOutput{absl::MakeSpan(out[i].position), absl::MakeSpan(out[i].orientation)}});
+    }
+    const grpc::Status s =
+        c.service->SmoothInProcess(options, in, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
+    if (!s.ok()) return FromGrpcStatus(s);
+    return diagnostics;
+  }
+  std::vector<v1::Track> request;
+  for (const ColumnTrack& t : tracks) {
+    v1::Track& r = request.emplace_back(t.meta);
+    r.mutable_time()->Add(t.columns.time.begin(), t.columns.time.end());
+    r.mutable_position()->Add(t.columns.position.begin(), t.columns.position.end());
+    r.mutable_orientation()->Add(t.columns.orientation.begin(), t.columns.orientation.end());
+    r.mutable_weight()->Add(t.columns.weight.begin(), t.columns.weight.end());
+  }
+  absl::StatusOr<v1::SmoothResponse> r = Client(c.channel, c.auth_token).Smooth(request, options, timeout);
+  if (!r.ok()) return r.status();
+  for (int i = 0; i < r->tracks_size(); ++i) {
+    out[i].position.assign(r->tracks(i).position().begin(), r->tracks(i).position().end());
+    out[i].orientation.assign(r->tracks(i).orientation().begin(), r->tracks(i).orientation().end());
+  }
+  diagnostics.assign(r->diagnostics().begin(), r->diagnostics().end());
+  return diagnostics;
+}
+
 absl::StatusOr<v1::SmoothResponse> SmoothThrough(const Connection& c,
                                                  const std::vector<v1::Track>& tracks,
                                                  const v1::SmoothingOptions& options,

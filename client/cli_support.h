@@ -20,6 +20,7 @@
 #include "absl/strings/str_format.h"
 #include "google/protobuf/message.h"
 #include "grpcpp/grpcpp.h"
+#include "core/batch/track.h"
 #include "posefair/v1/posefair.pb.h"
 #include "server/motion_smoother_service.h"
 #include "server/worker_pool.h"
@@ -136,6 +137,23 @@ struct Connection {
   std::shared_ptr<grpc::Channel> channel;
 };
 std::optional<Connection> Connect(const Args& a);
+
+// A track given as views over the caller's columns: name, pinned frames and own options in
+// `meta` (its columns unused), the frames in `columns`; and where its results go.
+struct ColumnTrack {
+  v1::Track meta;
+  TrackView columns;
+};
+struct SmoothedColumns {
+  std::vector<double> position, orientation;  // sized like the input's columns
+};
+// Smooths `tracks` into `out` (one each, same order); diagnostics in order. In-process the core
+// reads the columns where they are and writes the results into `out`; through --server they go
+// into one request (the only copy).
+absl::StatusOr<std::vector<v1::TrackDiagnostics>> SmoothColumns(
+    const Connection& c, const std::vector<ColumnTrack>& tracks,
+    const v1::SmoothingOptions& options, absl::Duration timeout,
+    std::vector<SmoothedColumns>& out);
 
 // Smooths through --server's client, or straight into the in-process service (the same code
 // as a call, without serialising and chunking a capture that can be hundreds of megabytes).

@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_CLIENT_FILE_IO_H_
 #define POSEFAIR_CLIENT_FILE_IO_H_
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,50 @@ namespace posefair {
 
 // NotFound when the file cannot be opened, Internal when it cannot be read.
 absl::StatusOr<std::string> ReadWholeFile(const std::string& path);
+
+// A file's bytes, read-only: a regular file mapped from the page cache (no copy, no freshly
+// zeroed pages), or a text held (what is not a regular file is read whole).
+//
+// Example:
+//   absl::StatusOr<FileBytes> bytes = FileBytes::Read("capture.txt");
+//   if (bytes.ok()) Parse(bytes->view());
+class FileBytes {
+ public:
+  FileBytes() = default;
+  explicit FileBytes(std::string text) : owned_(std::move(text)) {}
+  static absl::StatusOr<FileBytes> Read(const std::string& path);
+  FileBytes(FileBytes&& other) noexcept;
+  FileBytes& operator=(FileBytes&& other) noexcept;
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  ~FileBytes();
+
+  absl::string_view view() const {
+    return mapped_ != nullptr ? absl::string_view(mapped_, size_) : absl::string_view(owned_);
+  }
+
+ private:
+  std::string owned_;
+  const char* mapped_ = nullptr;  // the mapping, or null when owned_ holds the bytes
+  size_t size_ = 0;
+};
+
+// A file written in consecutive parts to PATH.partial and renamed to `path` by Commit(); a
+// writer destroyed before Commit() removes the partial file, so no half-written file remains.
+class AtomicFileWriter {
+ public:
+  static absl::StatusOr<AtomicFileWriter> Open(const std::string& path);
+  AtomicFileWriter(AtomicFileWriter&& other) noexcept;
+  AtomicFileWriter& operator=(AtomicFileWriter&&) = delete;
+  ~AtomicFileWriter();
+  absl::Status Append(absl::string_view text);
+  absl::Status Commit();
+
+ private:
+  AtomicFileWriter(std::string path, std::FILE* file) : path_(std::move(path)), file_(file) {}
+  std::string path_;
+  std::FILE* file_ = nullptr;
+};
 
 // Writes `text` to PATH.partial and renames it to `path`; on failure removes the partial file
 // and says which step failed.

@@ -153,28 +153,17 @@ void TakeResolution(const TrajectoryFile& trajectory, v1::SmoothingOptions& opti
   }
 }
 
-// The request's track: the parsed columns, named after the file.
-v1::Track TrackOf(const std::string& input, const TrajectoryFile& trajectory) {
-  v1::Track track;
-  track.set_name(Basename(input));
-  track.mutable_time()->Add(trajectory.time.begin(), trajectory.time.end());
-  track.mutable_position()->Add(trajectory.position.begin(), trajectory.position.end());
-  track.mutable_orientation()->Add(trajectory.orientation.begin(), trajectory.orientation.end());
-  track.mutable_weight()->Add(trajectory.weight.begin(), trajectory.weight.end());
-  return track;
-}
-
 // --plot: input against output, outliers marked by the threshold the solve used.
-int PlotResult(const std::string& plot, const std::string& input, const v1::Track& in,
-               const v1::SmoothingOptions& options, const v1::Track& out,
+int PlotResult(const std::string& plot, const std::string& input, const TrajectoryFile& trajectory,
+               const v1::SmoothingOptions& options, const SmoothedColumns& out,
                const v1::TrackDiagnostics& d) {
   PlotInput p;
   p.title = Basename(input);
-  p.time = absl::MakeConstSpan(in.time().data(), in.time_size());
-  p.position_in = absl::MakeConstSpan(in.position().data(), in.position_size());
-  p.position_out = absl::MakeConstSpan(out.position().data(), out.position_size());
-  p.orientation_in = absl::MakeConstSpan(in.orientation().data(), in.orientation_size());
-  p.orientation_out = absl::MakeConstSpan(out.orientation().data(), out.orientation_size());
+  p.time = trajectory.time;
+  p.position_in = trajectory.position;
+  p.position_out = out.position;
+  p.orientation_in = trajectory.orientation;
+  p.orientation_out = out.orientation;
   p.position_outlier_threshold = d.position().outlier_threshold();
   p.orientation_outlier_threshold = d.orientation().outlier_threshold();
   p.gap_seconds = options.has_max_gap_seconds() ? options.max_gap_seconds() : 0;
@@ -212,46 +201,38 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   if (!ReadPins(a, pins)) return 2;
   int code = 0;
   Phase("reading");
-  std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
   if (!trajectory) return code;
   *frames = static_cast<int64_t>(trajectory->time.size());
   v1::SmoothingOptions options = common;
   TakeResolution(*trajectory, options);
 
-  // The request holds the columns from here on; the file keeps its text for the writer.
-  std::vector<v1::Track> tracks(1, TrackOf(input, *trajectory));
-  tracks[0].mutable_pinned_frames()->Add(pins.begin(), pins.end());
-  for (std::vector<double>* column : {&trajectory->time, &trajectory->position,
-                                      &trajectory->orientation, &trajectory->weight}) {
-    std::vector<double>().swap(*column);
-  }
+  std::vector<ColumnTrack> tracks(1);
+  tracks[0].meta.set_name(Basename(input));
+  tracks[0].meta.mutable_pinned_frames()->Add(pins.begin(), pins.end());
+  tracks[0].columns = TrackView{trajectory->time, trajectory->position, trajectory->orientation,
+                                trajectory->weight, {}};
   Phase("solving");
-  const absl::StatusOr<v1::SmoothResponse> response =
-      SmoothThrough(connection, tracks, options, timeout);
-  if (!response.ok()) {
-    if (report) WriteFailureReport(*report, response.status());
-    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(response.status().code()), ": ",
-                             response.status().message()));
+  std::vector<SmoothedColumns> out;
+  const absl::StatusOr<std::vector<v1::TrackDiagnostics>> diagnostics =
+      SmoothColumns(connection, tracks, options, timeout, out);
+  if (!diagnostics.ok()) {
+    if (report) WriteFailureReport(*report, diagnostics.status());
+    return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(diagnostics.status().code()),
+                             ": ", diagnostics.status().message()));
   }
-  const v1::Track& out = response->tracks(0);
   Phase("writing");
-  if (int c = WriteOutput(a, *trajectory,
-                          absl::MakeConstSpan(out.position().data(), out.position_size()),
-                          absl::MakeConstSpan(out.orientation().data(), out.orientation_size()));
-      c != 0) {
-    return c;
-  }
-  for (const v1::TrackDiagnostics& d : response->diagnostics()) PrintSummary(d);
+  if (int c = WriteOutput(a, *trajectory, out[0].position, out[0].orientation); c != 0) return c;
+  for (const v1::TrackDiagnostics& d : *diagnostics) PrintSummary(d);
   if (const std::optional<std::string> plot = Get(a, "plot")) {
-    if (int c = PlotResult(*plot, input, tracks[0], options, out, response->diagnostics(0));
-        c != 0) {
+    if (int c = PlotResult(*plot, input, *trajectory, options, out[0], (*diagnostics)[0]); c != 0) {
       return c;
     }
   }
   if (!report) return 0;
-  v1::SmoothResponse diagnostics;
-  *diagnostics.mutable_diagnostics() = response->diagnostics();
-  return WriteJson(*report, diagnostics);
+  v1::SmoothResponse r;
+  r.mutable_diagnostics()->Add(diagnostics->begin(), diagnostics->end());
+  return WriteJson(*report, r);
 }
 
 int SmoothCommand(const Args& a) {

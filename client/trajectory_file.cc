@@ -318,7 +318,8 @@ absl::Status ReadDataLine(Fields fields, int line_number, TrajectoryFile& f, Par
 
 // Room for every line and frame of `f.text` up front: no vector grows while parsing.
 void Reserve(TrajectoryFile& f) {
-  const size_t lines = static_cast<size_t>(std::count(f.text.begin(), f.text.end(), '\n')) + 1;
+  const absl::string_view text = f.text.view();
+  const size_t lines = static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
   f.lines.reserve(lines);
   f.time.reserve(lines);
   if (f.position_columns[0] >= 0 || f.format == FileFormat::kKitti) f.position.reserve(3 * lines);
@@ -350,12 +351,11 @@ absl::Status AssignKittiTimes(const FrameTimes& times, TrajectoryFile& f) {
 
 }  // namespace
 
-absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
-                                               std::optional<FileFormat> format,
+absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<FileFormat> format,
                                                const FrameTimes& times) {
   TrajectoryFile f;
   f.text = std::move(text);
-  f.format = format ? *format : Detect(f.text);
+  f.format = format ? *format : Detect(f.text.view());
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
   if (f.format == FileFormat::kKitti) state.width = kKittiFields;
@@ -365,7 +365,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
   }
   bool header_seen = Whitespace(f.format);
   if (header_seen) Reserve(f);
-  const absl::string_view all = f.text;
+  const absl::string_view all = f.text.view();
   std::vector<absl::string_view> fields;
   int line_number = 0;
   for (size_t begin = 0; begin < all.size();) {
@@ -405,9 +405,9 @@ std::vector<absl::string_view> TrajectoryFile::Fields(size_t i) const {
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format,
                                                   const FrameTimes& times) {
-  absl::StatusOr<std::string> text = ReadWholeFile(path);
-  if (!text.ok()) return text.status();
-  return ParseTrajectory(*std::move(text), format, times);
+  absl::StatusOr<FileBytes> bytes = FileBytes::Read(path);
+  if (!bytes.ok()) return bytes.status();
+  return ParseTrajectory(*std::move(bytes), format, times);
 }
 
 namespace {

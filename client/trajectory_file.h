@@ -11,6 +11,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/types/span.h"
+#include "client/file_io.h"
 #include "client/kitti_pose.h"
 
 namespace posefair {
@@ -40,7 +41,7 @@ struct TrajectoryFile {
   // The file as read, and every line of it as a span of `text` (without its '\n'); data lines
   // are split into fields again when written, so unchanged fields go back as they were
   // (timestamps byte for byte). Class invariant: every Line lies within `text`.
-  std::string text;
+  FileBytes text;
   struct Line {
     size_t begin = 0;
     uint32_t size = 0;
@@ -48,7 +49,7 @@ struct TrajectoryFile {
   };
   std::vector<Line> lines;
   absl::string_view LineText(size_t i) const {
-    return absl::string_view(text).substr(lines[i].begin, lines[i].size);
+    return text.view().substr(lines[i].begin, lines[i].size);
   }
   // The fields of line i as the reader split it (TUM and KITTI: by spaces and tabs, the line
   // trimmed; CSV and EuRoC: by commas).
@@ -78,9 +79,19 @@ struct TrajectoryFile {
 // Reads `text` in `format`, or the format detected from the first lines when none is given
 // (12 numbers on a line: KITTI). `times` gives KITTI poses their times and must be empty for
 // the other formats. Errors are InvalidArgument naming the line number and the column.
-absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
+absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text,
                                                std::optional<FileFormat> format = std::nullopt,
                                                const FrameTimes& times = {});
+inline absl::StatusOr<TrajectoryFile> ParseTrajectory(std::string text,
+                                                      std::optional<FileFormat> format = std::nullopt,
+                                                      const FrameTimes& times = {}) {
+  return ParseTrajectory(FileBytes(std::move(text)), format, times);
+}
+inline absl::StatusOr<TrajectoryFile> ParseTrajectory(const char* text,
+                                                      std::optional<FileFormat> format = std::nullopt,
+                                                      const FrameTimes& times = {}) {
+  return ParseTrajectory(std::string(text), format, times);
+}
 absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format = std::nullopt,
                                                   const FrameTimes& times = {});

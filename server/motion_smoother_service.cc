@@ -34,10 +34,20 @@ grpc::Status MotionSmootherService::SmoothInProcess(
   return SmoothTracks(CallStop{expired, expired}, options, in, out, diagnostics);
 }
 
+grpc::Status MotionSmootherService::SmoothInProcess(
+    const v1::SmoothingOptions& options, const std::vector<InProcessTrack>& tracks,
+    std::vector<v1::TrackDiagnostics>& diagnostics,
+    std::chrono::system_clock::time_point deadline) {
+  auto expired = [deadline] { return std::chrono::system_clock::now() >= deadline; };
+  std::vector<TrackJob> jobs;
+  for (const InProcessTrack& t : tracks) jobs.push_back(TrackJob{&t.meta, t.columns, t.out});
+  return SmoothJobs(CallStop{expired, expired}, options, std::move(jobs), diagnostics);
+}
+
 grpc::Status MotionSmootherService::TrackOptions(const CallStop& stop,
                                                  const v1::SmoothingOptions& request,
-                                                 const v1::Track& track, size_t index,
-                                                 SmoothingOptions& options,
+                                                 const v1::Track& track, int64_t frames,
+                                                 size_t index, SmoothingOptions& options,
                                                  std::vector<uint8_t>& pinned) const {
   const v1::SmoothingOptions effective = EffectiveOptions(request, track);
   const std::string where =
@@ -53,7 +63,7 @@ grpc::Status MotionSmootherService::TrackOptions(const CallStop& stop,
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         absl::StrCat(where, parsed.status().message()));
   }
-  if (absl::Status s = PinnedFlags(track, pinned); !s.ok()) {
+  if (absl::Status s = PinnedFlags(track, frames, pinned); !s.ok()) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         absl::StrCat("track \"", track.name(), "\" (index ", index, "): ",
                                      s.message()));
@@ -64,29 +74,40 @@ grpc::Status MotionSmootherService::TrackOptions(const CallStop& stop,
 }
 
 grpc::Status MotionSmootherService::SmoothTracks(const CallStop& stop,
-                                                 const v1::SmoothingOptions& proto_options,
+                                                 const v1::SmoothingOptions& options,
                                                  const std::vector<const v1::Track*>& in,
                                                  const std::vector<v1::Track*>& out,
                                                  std::vector<v1::TrackDiagnostics>& diagnostics) {
-  const size_t n = in.size();
+  std::vector<TrackJob> jobs;
+  for (size_t i = 0; i < in.size(); ++i) {
+    jobs.push_back(TrackJob{in[i], ViewOf(*in[i]), PrepareOutput(*in[i], *out[i])});
+  }
+  return SmoothJobs(stop, options, std::move(jobs), diagnostics);
+}
+
+grpc::Status MotionSmootherService::SmoothJobs(const CallStop& stop,
+                                               const v1::SmoothingOptions& proto_options,
+                                               std::vector<TrackJob> jobs,
+                                               std::vector<v1::TrackDiagnostics>& diagnostics) {
+  const size_t n = jobs.size();
   std::vector<SmoothingOptions> options(n);
   std::vector<std::vector<uint8_t>> pinned(n);
   for (size_t i = 0; i < n; ++i) {
-    grpc::Status s = TrackOptions(stop, proto_options, *in[i], i, options[i], pinned[i]);
+    grpc::Status s = TrackOptions(stop, proto_options, *jobs[i].meta,
+                                  static_cast<int64_t>(jobs[i].columns.time.size()), i, options[i],
+                                  pinned[i]);
     if (!s.ok()) return s;
+    jobs[i].columns.pinned = pinned[i];
   }
-  std::vector<TrackOutput> outputs(n);
-  for (size_t i = 0; i < n; ++i) outputs[i] = PrepareOutput(*in[i], *out[i]);
   std::vector<absl::StatusOr<TrackSummary>> results(n, absl::UnknownError("not run"));
-  std::vector<std::function<void()>> jobs;
+  std::vector<std::function<void()>> work;
   for (size_t i = 0; i < n; ++i) {
-    jobs.push_back([&, i] {
-      results[i] = SmoothTrack(ViewOf(*in[i], pinned[i]), options[i], outputs[i]);
-    });
+    work.push_back([&, i] { results[i] = SmoothTrack(jobs[i].columns, options[i], jobs[i].out); });
   }
-  pool_.RunAll(std::move(jobs));
+  pool_.RunAll(std::move(work));
   diagnostics.clear();
   for (size_t i = 0; i < n; ++i) {
+    const std::string& name = jobs[i].meta->name();
     if (!results[i].ok()) {
       const absl::Status& s = results[i].status();
       if (s.code() == absl::StatusCode::kCancelled) {
@@ -95,11 +116,11 @@ grpc::Status MotionSmootherService::SmoothTracks(const CallStop& stop,
                                   "deadline exceeded while smoothing")
                    : grpc::Status(grpc::StatusCode::CANCELLED, "call cancelled while smoothing");
       }
-      return grpc::Status(ToGrpc(s.code()), absl::StrCat("track \"", in[i]->name(), "\" (index ", i,
-                                                         "): ", s.message()));
+      return grpc::Status(ToGrpc(s.code()),
+                          absl::StrCat("track \"", name, "\" (index ", i, "): ", s.message()));
     }
     if (reporting_.metrics != nullptr) reporting_.metrics->TrackSmoothed(*results[i]);
-    diagnostics.push_back(ToProto(in[i]->name(), *results[i]));
+    diagnostics.push_back(ToProto(name, *results[i]));
   }
   return grpc::Status::OK;
 }

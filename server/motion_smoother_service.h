@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/batch/track.h"
 #include "posefair/v1/posefair.grpc.pb.h"
 #include "server/call_budget.h"
 #include "server/call_support.h"
@@ -73,6 +74,21 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
                                std::vector<v1::TrackDiagnostics>& diagnostics,
                                std::chrono::system_clock::time_point deadline);
 
+  // A track smoothed in this process from the caller's own columns: `meta` gives its name,
+  // pinned frames and options (its columns are not read), `columns` views its frames and
+  // `out` is sized like them. The views must stay valid for the call.
+  struct InProcessTrack {
+    v1::Track meta;
+    TrackView columns;
+    TrackOutput out;
+  };
+  // The same as SmoothInProcess above without any message: the columns are read where they are
+  // and the results written where the caller wants them.
+  grpc::Status SmoothInProcess(const v1::SmoothingOptions& options,
+                               const std::vector<InProcessTrack>& tracks,
+                               std::vector<v1::TrackDiagnostics>& diagnostics,
+                               std::chrono::system_clock::time_point deadline);
+
  private:
   // How a batch call stops early: `cancelled` is polled by the solver; `expired` tells a
   // passed deadline (DEADLINE_EXCEEDED) from a cancellation (CANCELLED).
@@ -93,14 +109,24 @@ class MotionSmootherService final : public v1::MotionSmoother::CallbackService {
   // OK, or why a new call is refused: draining (UNAVAILABLE) or its token (UNAUTHENTICATED).
   grpc::Status Admit(const grpc::ServerContextBase& context) const;
 
-  // One track's options (the request's with the track's over them) and pinned flags; the
-  // error names the track where the fault is its own.
+  // One track's options (the request's with the track's over them) and pinned flags for its
+  // `frames`; the error names the track where the fault is its own.
   grpc::Status TrackOptions(const CallStop& stop, const v1::SmoothingOptions& request,
-                            const v1::Track& track, size_t index, SmoothingOptions& options,
-                            std::vector<uint8_t>& pinned) const;
+                            const v1::Track& track, int64_t frames, size_t index,
+                            SmoothingOptions& options, std::vector<uint8_t>& pinned) const;
 
-  // Smooths in[i] into out[i] in parallel; diagnostics in the same order. The first failing
-  // track decides the status (its name and index in the message).
+  // One track of a batch: name, pins and options from `meta`, frames from `columns`.
+  struct TrackJob {
+    const v1::Track* meta;
+    TrackView columns;
+    TrackOutput out;
+  };
+  // Smooths every job in parallel; diagnostics in the same order. The first failing track
+  // decides the status (its name and index in the message).
+  grpc::Status SmoothJobs(const CallStop& stop, const v1::SmoothingOptions& options,
+                          std::vector<TrackJob> jobs,
+                          std::vector<v1::TrackDiagnostics>& diagnostics);
+  // The jobs of proto tracks: in[i] smoothed into out[i].
   grpc::Status SmoothTracks(const CallStop& stop, const v1::SmoothingOptions& options,
                             const std::vector<const v1::Track*>& in,
                             const std::vector<v1::Track*>& out,

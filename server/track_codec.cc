@@ -105,17 +105,17 @@ TrackView ViewOf(const v1::Track& t, absl::Span<const uint8_t> pinned) {
                    pinned};
 }
 
-absl::Status PinnedFlags(const v1::Track& t, std::vector<uint8_t>& flags) {
+absl::Status PinnedFlags(const v1::Track& t, int64_t frames, std::vector<uint8_t>& flags) {
   flags.clear();
   if (t.pinned_frames_size() == 0) return absl::OkStatus();
-  flags.assign(t.time_size(), 0);
+  flags.assign(static_cast<size_t>(frames), 0);
   int64_t previous = -1;
   for (int i = 0; i < t.pinned_frames_size(); ++i) {
     const int64_t k = t.pinned_frames(i);
-    if (k < 0 || k >= t.time_size()) {
+    if (k < 0 || k >= frames) {
       return absl::InvalidArgumentError(absl::StrCat("field pinned_frames[", i, "]: frame ", k,
                                                      " is out of range (the track has ",
-                                                     t.time_size(), " frames)"));
+                                                     frames, " frames)"));
     }
     if (k <= previous) {
       return absl::InvalidArgumentError(
@@ -126,6 +126,10 @@ absl::Status PinnedFlags(const v1::Track& t, std::vector<uint8_t>& flags) {
     previous = k;
   }
   return absl::OkStatus();
+}
+
+absl::Status PinnedFlags(const v1::Track& t, std::vector<uint8_t>& flags) {
+  return PinnedFlags(t, t.time_size(), flags);
 }
 
 v1::SmoothingOptions EffectiveOptions(const v1::SmoothingOptions& request, const v1::Track& t) {

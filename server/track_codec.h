@@ -21,6 +21,8 @@ TrackView ViewOf(const v1::Track& track, absl::Span<const uint8_t> pinned = {});
 // The track's pinned_frames as one flag per frame (left empty when none is pinned).
 // INVALID_ARGUMENT naming the entry for an index out of range or not after the one before.
 absl::Status PinnedFlags(const v1::Track& track, std::vector<uint8_t>& flags);
+// The same for a track whose columns are held elsewhere: `frames` of them.
+absl::Status PinnedFlags(const v1::Track& track, int64_t frames, std::vector<uint8_t>& flags);
 
 // The request's options with the track's own over them (the rule at Track.options in
 // posefair.proto); the request's unchanged when the track has none.

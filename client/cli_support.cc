@@ -308,25 +308,6 @@ absl::StatusOr<std::vector<v1::TrackDiagnostics>> SmoothColumns(
   return diagnostics;
 }
 
-absl::StatusOr<v1::SmoothResponse> SmoothThrough(const Connection& c,
-                                                 const std::vector<v1::Track>& tracks,
-                                                 const v1::SmoothingOptions& options,
-                                                 absl::Duration timeout) {
-  if (c.service == nullptr) {
-    return Client(c.channel, c.auth_token).Smooth(tracks, options, timeout);
-  }
-  v1::SmoothResponse r;
-  std::vector<const v1::Track*> in;
-  std::vector<v1::Track*> out;
-  for (const v1::Track& t : tracks) in.push_back(&t), out.push_back(r.add_tracks());
-  std::vector<v1::TrackDiagnostics> diagnostics;
-  const grpc::Status s = c.service->SmoothInProcess(
-      options, in, out, diagnostics, absl::ToChronoTime(absl::Now() + timeout));
-  if (!s.ok()) return FromGrpcStatus(s);
-  for (v1::TrackDiagnostics& d : diagnostics) *r.add_diagnostics() = std::move(d);
-  return r;
-}
-
 bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
   return ReadSmoothingOptions(a, options) &&
          EnumOption<v1::Method>(

@@ -126,9 +126,9 @@ std::string Basename(const std::string& path);
 bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options);
 bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options);
 
-// The service: --server's, or one in this process behind gRPC's in-process channel, which is
-// the same service behind the same client code as a remote one (a worker per core, so the
-// tracks of one request are smoothed in parallel).
+// The service: --server's, or one in this process (a worker per core, so the tracks of one
+// request are smoothed in parallel). Batch smoothing calls the in-process service directly
+// (SmoothColumns); streams go through gRPC's in-process channel, the same client code as remote.
 struct Connection {
   std::string auth_token;
   std::unique_ptr<WorkerPool> pool;
@@ -154,13 +154,6 @@ absl::StatusOr<std::vector<v1::TrackDiagnostics>> SmoothColumns(
     const Connection& c, const std::vector<ColumnTrack>& tracks,
     const v1::SmoothingOptions& options, absl::Duration timeout,
     std::vector<SmoothedColumns>& out);
-
-// Smooths through --server's client, or straight into the in-process service (the same code
-// as a call, without serialising and chunking a capture that can be hundreds of megabytes).
-absl::StatusOr<v1::SmoothResponse> SmoothThrough(const Connection& c,
-                                                 const std::vector<v1::Track>& tracks,
-                                                 const v1::SmoothingOptions& options,
-                                                 absl::Duration timeout);
 
 // One track's diagnostics as summary lines on stderr, and the words for how its weight was
 // chosen and why its solve stopped.

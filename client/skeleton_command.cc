@@ -122,10 +122,11 @@ bool ReadOverride(const std::string& text, JointOverride& o) {
   return true;
 }
 
-// The tracks to smooth (indices into the animation's), each with its request track.
+// The tracks to smooth (indices into the animation's), each as views over the animation's
+// columns with its name, pins and options.
 struct Selection {
   std::vector<size_t> index;
-  std::vector<v1::Track> request;
+  std::vector<ColumnTrack> request;
 };
 
 std::optional<Selection> Select(const Args& a, const LoadedSkeleton& s) {
@@ -144,11 +145,10 @@ std::optional<Selection> Select(const Args& a, const LoadedSkeleton& s) {
   for (size_t i = 0; i < s.animation.tracks.size(); ++i) {
     const JointTrack& t = s.animation.tracks[i];
     if ((only && !MatchesAny(only, t, rig)) || MatchesAny(exclude, t, rig)) continue;
-    v1::Track r;
+    ColumnTrack c;
+    c.columns = TrackView{t.time, t.position, t.orientation, {}, {}};
+    v1::Track& r = c.meta;
     r.set_name(t.name);
-    r.mutable_time()->Add(t.time.begin(), t.time.end());
-    r.mutable_position()->Add(t.position.begin(), t.position.end());
-    r.mutable_orientation()->Add(t.orientation.begin(), t.orientation.end());
     r.mutable_pinned_frames()->Add(pins.begin(), pins.end());
     for (const JointOverride& o : overrides) {
       if (!Matches(o.pattern, t, rig)) continue;
@@ -157,7 +157,7 @@ std::optional<Selection> Select(const Args& a, const LoadedSkeleton& s) {
       *r.mutable_options() = EffectiveOptions(r.options(), merged);  // later overrides win
     }
     sel.index.push_back(i);
-    sel.request.push_back(std::move(r));
+    sel.request.push_back(std::move(c));
   }
   if (sel.index.empty()) {
     Fail("no joint to smooth: --joints / --exclude-joints leave none of the file's animated joints");
@@ -168,9 +168,9 @@ std::optional<Selection> Select(const Args& a, const LoadedSkeleton& s) {
 
 // Per frame (BVH) or key, whether --pin holds it: those keep their text / bytes. The pins
 // are valid here (the smoothing accepted them).
-std::vector<uint8_t> PinFlags(const v1::Track& t) {
+std::vector<uint8_t> PinFlags(const ColumnTrack& t) {
   std::vector<uint8_t> flags;
-  (void)PinnedFlags(t, flags);
+  (void)PinnedFlags(t.meta, static_cast<int64_t>(t.columns.time.size()), flags);
   return flags;
 }
 
@@ -180,7 +180,7 @@ int Write(const Args& a, const LoadedSkeleton& s, const Selection& sel,
   if (s.format == SkeletonFormat::kGltf) {
     if (!o) return Fail("glTF output needs -o FILE (.gltf or .glb)", 2);
     std::vector<std::vector<uint8_t>> keep;
-    for (const v1::Track& t : sel.request) keep.push_back(PinFlags(t));
+    for (const ColumnTrack& t : sel.request) keep.push_back(PinFlags(t));
     if (absl::Status st = s.gltf->Write(*o, smoothed, keep); !st.ok()) {
       return Fail(std::string(st.message()));
     }
@@ -248,16 +248,17 @@ void PrintJointLine(const v1::TrackDiagnostics& d) {
   Say(line);
 }
 
-void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDisplacement>& groups,
+void PrintSkeletonSummary(const std::vector<v1::TrackDiagnostics>& diagnostics,
+                          const std::vector<GroupDisplacement>& groups,
                           double seconds) {
   double solve = 0;
-  for (const v1::TrackDiagnostics& d : r.diagnostics()) solve += d.solve_seconds();
-  Say("%d joints smoothed in one request, %.1f ms of solves (%.1f ms wall)", r.diagnostics_size(),
+  for (const v1::TrackDiagnostics& d : diagnostics) solve += d.solve_seconds();
+  Say("%d joints smoothed in one request, %.1f ms of solves (%.1f ms wall)", diagnostics.size(),
       solve * 1e3, seconds * 1e3);
   // How the weights were chosen, as the first joint with each curve says.
   std::string weights;
   for (const bool position : {true, false}) {
-    for (const v1::TrackDiagnostics& d : r.diagnostics()) {
+    for (const v1::TrackDiagnostics& d : diagnostics) {
       if (!(position ? d.has_position() : d.has_orientation())) continue;
       absl::StrAppend(&weights, weights.empty() ? "" : "; ", position ? "position " : "orientation ",
                       WeightSource(position ? d.position() : d.orientation()));
@@ -265,7 +266,7 @@ void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDi
     }
   }
   if (!weights.empty()) Say("  weights: %s", weights);
-  for (const v1::TrackDiagnostics& d : r.diagnostics()) PrintJointLine(d);
+  for (const v1::TrackDiagnostics& d : diagnostics) PrintJointLine(d);
   for (const GroupDisplacement& g : groups) {
     Say("world displacement of the joints (%s, file units): rms / max", g.name);
     for (const JointDisplacement& j : g.joints) {
@@ -276,10 +277,10 @@ void PrintSkeletonSummary(const v1::SmoothResponse& r, const std::vector<GroupDi
   }
 }
 
-int WriteReport(const std::string& path, const v1::SmoothResponse& r,
+int WriteReport(const std::string& path, const std::vector<v1::TrackDiagnostics>& r,
                 const std::vector<GroupDisplacement>& groups) {
   v1::SmoothResponse diagnostics;
-  *diagnostics.mutable_diagnostics() = r.diagnostics();
+  diagnostics.mutable_diagnostics()->Add(r.begin(), r.end());
   std::string json;
   google::protobuf::Struct report;
   if (!google::protobuf::util::MessageToJsonString(diagnostics, &json).ok() ||
@@ -374,11 +375,14 @@ int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat forma
   if (!s) return 1;
   std::optional<Selection> sel = Select(a, *s);
   if (!sel) return 2;
-  for (const v1::Track& t : sel->request) *frames = std::max<int64_t>(*frames, t.time_size());
+  for (const ColumnTrack& t : sel->request) {
+    *frames = std::max<int64_t>(*frames, static_cast<int64_t>(t.columns.time.size()));
+  }
   const std::optional<std::string> report = Get(a, "report");
   Phase("solving");
-  const absl::StatusOr<v1::SmoothResponse> r =
-      SmoothThrough(connection, sel->request, options, timeout);
+  std::vector<SmoothedColumns> out;
+  const absl::StatusOr<std::vector<v1::TrackDiagnostics>> r =
+      SmoothColumns(connection, sel->request, options, timeout, out);
   if (!r.ok()) {
     if (report) WriteFailureReport(*report, r.status());
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(r.status().code()), ": ",
@@ -391,9 +395,8 @@ int SmoothSkeleton(const Args& a, const std::string& input, SkeletonFormat forma
     t.name = in.name;
     t.joint = in.joint;
     t.time = in.time;
-    const v1::Track& out = r->tracks(static_cast<int>(i));
-    t.position.assign(out.position().begin(), out.position().end());
-    t.orientation.assign(out.orientation().begin(), out.orientation().end());
+    t.position = std::move(out[i].position);
+    t.orientation = std::move(out[i].orientation);
     smoothed.push_back(std::move(t));
   }
   Phase("writing");

@@ -133,13 +133,21 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
 // whole or not at all: it is written beside its name and renamed over it.
 int WriteOutput(const Args& a, const TrajectoryFile& trajectory, absl::Span<const double> position,
                 absl::Span<const double> orientation) {
-  const std::vector<std::string> pieces = FormatTrajectoryPieces(trajectory, position, orientation);
   const std::optional<std::string> o = Get(a, "o");
   if (!o) {
-    for (const std::string& piece : pieces) std::fwrite(piece.data(), 1, piece.size(), stdout);
+    (void)WriteTrajectory(trajectory, position, orientation, [](absl::string_view block) {
+      std::fwrite(block.data(), 1, block.size(), stdout);
+      return absl::OkStatus();
+    });
     return 0;
   }
-  const absl::Status s = WriteFileAtomically(*o, pieces);
+  absl::StatusOr<AtomicFileWriter> file = AtomicFileWriter::Open(*o);
+  absl::Status s = file.status();
+  if (s.ok()) {
+    s = WriteTrajectory(trajectory, position, orientation,
+                        [&](absl::string_view block) { return file->Append(block); });
+  }
+  if (s.ok()) s = file->Commit();
   return s.ok() ? 0 : Fail(std::string(s.message()));
 }
 

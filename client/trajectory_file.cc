@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <limits>
 #include <cstdint>
@@ -474,27 +478,72 @@ void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
 
 }  // namespace
 
+absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
+                             absl::Span<const double> orientation,
+                             const std::function<absl::Status(absl::string_view)>& sink) {
+  // Blocks of lines, formatted by one thread a core at most kAhead blocks ahead of the sink.
+  constexpr size_t kBlockLines = 32768, kAhead = 4;
+  const size_t n = f.lines.size(), blocks = (n + kBlockLines - 1) / kBlockLines;
+  std::vector<size_t> first_frame(blocks + 1, 0);
+  for (size_t k = 0, frames = 0; k < blocks; ++k) {
+    first_frame[k] = frames;
+    for (size_t i = k * kBlockLines; i < std::min(n, (k + 1) * kBlockLines); ++i) {
+      frames += f.lines[i].data;
+    }
+  }
+  std::vector<std::string> text(blocks);
+  std::vector<char> done(blocks, 0);
+  std::mutex mu;
+  std::condition_variable changed;
+  size_t next = 0, written = 0;
+  bool stop = false;
+  auto format = [&] {
+    std::unique_lock<std::mutex> lock(mu);
+    while (!stop && next < blocks) {
+      const size_t k = next++;
+      changed.wait(lock, [&] { return stop || k < written + kAhead; });
+      if (stop) break;
+      lock.unlock();
+      std::string out;
+      const size_t begin = k * kBlockLines, end = std::min(n, begin + kBlockLines);
+      out.reserve(f.lines[end - 1].begin + f.lines[end - 1].size - f.lines[begin].begin +
+                  (end - begin) * 8);
+      FormatLines(f, position, orientation, begin, end, first_frame[k], out);
+      lock.lock();
+      text[k] = std::move(out);
+      done[k] = 1;
+      changed.notify_all();
+    }
+  };
+  std::vector<std::thread> workers;
+  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  for (size_t w = 0; w < std::min(cores, blocks); ++w) workers.emplace_back(format);
+  absl::Status status;
+  for (size_t k = 0; k < blocks && status.ok(); ++k) {
+    std::string block;
+    {
+      std::unique_lock<std::mutex> lock(mu);
+      changed.wait(lock, [&] { return done[k] != 0; });
+      block.swap(text[k]);
+    }
+    status = sink(block);
+    std::lock_guard<std::mutex> lock(mu);
+    written = k + 1;
+    stop = !status.ok();
+    changed.notify_all();
+  }
+  for (std::thread& t : workers) t.join();
+  return status;
+}
+
 std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& f,
                                                 absl::Span<const double> position,
                                                 absl::Span<const double> orientation) {
-  const int64_t n = static_cast<int64_t>(f.lines.size());
-  const int64_t parts = ParallelParts(n, 16384);
-  // Each part's first frame: the data lines before it.
-  std::vector<size_t> first_frame(parts + 1, 0);
-  for (int64_t p = 0, i = 0, frames = 0; p < parts; ++p) {
-    for (const int64_t begin = n * p / parts; i < begin; ++i) frames += f.lines[i].data;
-    first_frame[p] = static_cast<size_t>(frames);
-  }
-  std::vector<std::string> pieces(parts);
-  ParallelForParts(
-      n,
-      [&](int64_t part, int64_t begin, int64_t end) {
-        pieces[part].reserve(static_cast<size_t>(
-            (end > begin ? f.lines[end - 1].begin + f.lines[end - 1].size - f.lines[begin].begin
-                         : 0) + (end - begin) * 8));
-        FormatLines(f, position, orientation, begin, end, first_frame[part], pieces[part]);
-      },
-      16384);
+  std::vector<std::string> pieces;
+  (void)WriteTrajectory(f, position, orientation, [&](absl::string_view block) {
+    pieces.emplace_back(block);
+    return absl::OkStatus();
+  });
   return pieces;
 }
 

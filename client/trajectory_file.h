@@ -4,6 +4,7 @@
 #define POSEFAIR_CLIENT_TRAJECTORY_FILE_H_
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -100,6 +101,11 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the
 // same double; every other byte of a line is kept. As consecutive pieces, formatted on every
 // core; FormatTrajectory joins them.
+// The same handed to `sink` in consecutive blocks as they are ready, formatted on every core a
+// few blocks ahead of it (memory stays a few blocks); the first error of `sink` ends it.
+absl::Status WriteTrajectory(const TrajectoryFile& file, absl::Span<const double> position,
+                             absl::Span<const double> orientation,
+                             const std::function<absl::Status(absl::string_view)>& sink);
 std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& file,
                                                 absl::Span<const double> position,
                                                 absl::Span<const double> orientation);

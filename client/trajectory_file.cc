@@ -196,23 +196,21 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
 
 // A data line's time: seconds, or EuRoC's integer nanoseconds relative to the first frame
 // (`first_ns`, set by the first line) so that epoch times keep their resolution.
-absl::Status ReadTime(absl::string_view text, int line_number, TrajectoryFile& f,
-                      int64_t& first_ns) {
-  if (f.format == FileFormat::kEuroc) {
+absl::Status ReadTime(absl::string_view text, int line_number, FileFormat format,
+                      std::optional<int64_t>& first_ns, double& time) {
+  if (format == FileFormat::kEuroc) {
     int64_t ns;
     if (!ParseNumber(text, ns)) {
       return LineError(line_number, absl::StrCat("column timestamp: '", text,
                                                  "' is not an integer of nanoseconds"));
     }
-    if (f.time.empty()) first_ns = ns;
-    f.time.push_back(static_cast<double>(ns - first_ns) * 1e-9);
+    if (!first_ns) first_ns = ns;
+    time = static_cast<double>(ns - *first_ns) * 1e-9;
     return absl::OkStatus();
   }
-  double t;
-  if (!ParseNumber(text, t)) {
+  if (!ParseNumber(text, time)) {
     return LineError(line_number, absl::StrCat("column timestamp: '", text, "' is not a number"));
   }
-  f.time.push_back(t);
   return absl::OkStatus();
 }
 
@@ -228,7 +226,7 @@ using Fields = absl::Span<const absl::string_view>;
 
 absl::Status ReadColumns(Fields fields, int line_number,
                          const int* columns, int count, const char* const* names,
-                         std::vector<double>& to, double* step) {
+                         double* to, double* step) {
   if (columns[0] < 0) return absl::OkStatus();
   for (int c = 0; c < count; ++c) {
     double v;
@@ -236,7 +234,7 @@ absl::Status ReadColumns(Fields fields, int line_number,
       return LineError(line_number, absl::StrCat("column ", names[c], ": '", fields[columns[c]],
                                                  "' is not a number"));
     }
-    to.push_back(v);
+    to[c] = v;
     NoteStep(v, fields[columns[c]], step[c]);
   }
   return absl::OkStatus();
@@ -254,7 +252,7 @@ double CurveResolution(const double* step, int count, double scale) {
 // What a parse carries from line to line.
 struct ParseState {
   size_t width = 0;                // fields every data line must have
-  int64_t first_ns = 0;            // EuRoC's first stamp
+  std::optional<int64_t> first_ns;  // EuRoC's first stamp, once read
   double position_step[3];         // finest printed step per position column
   double orientation_step[9];      // per quaternion column, or per KITTI rotation entry
   ParseState() {
@@ -264,8 +262,16 @@ struct ParseState {
 };
 
 // A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
-absl::Status ReadKittiPose(Fields fields, int line_number,
-                           TrajectoryFile& f, ParseState& state) {
+// Where one data line's values go: its frame's entries of the file's columns (null where the
+// file has no such column).
+struct Slot {
+  double* time;
+  double* position;
+  double* orientation;
+  double* weight;
+};
+
+absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, const Slot& slot) {
   static const char* const kNames[] = {"r11", "r12", "r13", "tx",  "r21", "r22",
                                        "r23", "ty",  "r31", "r32", "r33", "tz"};
   double v[kKittiFields];
@@ -282,19 +288,18 @@ absl::Status ReadKittiPose(Fields fields, int line_number,
   }
   for (int c = 0; c < 3; ++c) {
     const double t = v[kKittiTranslationFields[c]];
-    f.position.push_back(t);
+    slot.position[c] = t;
     NoteStep(t, fields[kKittiTranslationFields[c]], state.position_step[c]);
   }
-  double q[4];
-  if (absl::Status s = QuaternionFromRotationMatrix(r, q); !s.ok()) {
+  if (absl::Status s = QuaternionFromRotationMatrix(r, slot.orientation); !s.ok()) {
     return LineError(line_number, std::string(s.message()));
   }
-  f.orientation.insert(f.orientation.end(), q, q + 4);
   return absl::OkStatus();
 }
 
 // One data line's fields into the columns of `f`.
-absl::Status ReadDataLine(Fields fields, int line_number, TrajectoryFile& f, ParseState& state) {
+absl::Status ReadDataLine(Fields fields, int line_number, const TrajectoryFile& f,
+                          ParseState& state, const Slot& slot) {
   static const char* const kTumPosition[] = {"tx", "ty", "tz"};
   static const char* const kPosition[] = {"x", "y", "z"};
   static const char* const kOrientation[] = {"qw", "qx", "qy", "qz"};
@@ -302,35 +307,122 @@ absl::Status ReadDataLine(Fields fields, int line_number, TrajectoryFile& f, Par
     return LineError(line_number, absl::StrCat("expected ", state.width, " columns, found ",
                                                fields.size()));
   }
-  if (f.format == FileFormat::kKitti) return ReadKittiPose(fields, line_number, f, state);
-  RETURN_IF_ERROR(ReadTime(fields[f.time_column], line_number, f, state.first_ns));
+  if (f.format == FileFormat::kKitti) return ReadKittiPose(fields, line_number, state, slot);
+  RETURN_IF_ERROR(
+      ReadTime(fields[f.time_column], line_number, f.format, state.first_ns, *slot.time));
   const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
   RETURN_IF_ERROR(ReadColumns(fields, line_number, f.position_columns, 3, position_names,
-                              f.position, state.position_step));
+                              slot.position, state.position_step));
   if (f.weight_column >= 0) {
     const absl::string_view text = fields[f.weight_column];
-    double w;
+    double& w = *slot.weight;
     if (!ParseNumber(text, w) || !(w >= 0) || !std::isfinite(w)) {
       return LineError(line_number, absl::StrCat("column weight: '", text,
                                                  "' is not a number >= 0"));
     }
-    f.weight.push_back(w);
   }
   return ReadColumns(fields, line_number, f.orientation_columns, 4, kOrientation,
-                     f.orientation, state.orientation_step);
+                     slot.orientation, state.orientation_step);
 }
 
-// Room for every line and frame of `f.text` up front: no vector grows while parsing.
-void Reserve(TrajectoryFile& f) {
-  const absl::string_view text = f.text.view();
-  const size_t lines = static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
-  f.lines.reserve(lines);
-  f.time.reserve(lines);
-  if (f.position_columns[0] >= 0 || f.format == FileFormat::kKitti) f.position.reserve(3 * lines);
-  if (f.orientation_columns[0] >= 0 || f.format == FileFormat::kKitti) {
-    f.orientation.reserve(4 * lines);
+bool DataLine(absl::string_view line) {
+  const absl::string_view stripped = absl::StripAsciiWhitespace(line);
+  return !stripped.empty() && stripped[0] != '#';
+}
+
+bool HasPosition(const TrajectoryFile& f) {
+  return f.position_columns[0] >= 0 || f.format == FileFormat::kKitti;
+}
+bool HasOrientation(const TrajectoryFile& f) {
+  return f.orientation_columns[0] >= 0 || f.format == FileFormat::kKitti;
+}
+
+// Frame k's slot in the file's columns.
+Slot SlotOf(TrajectoryFile& f, size_t k) {
+  return Slot{f.format == FileFormat::kKitti ? nullptr : &f.time[k],
+              HasPosition(f) ? &f.position[3 * k] : nullptr,
+              HasOrientation(f) ? &f.orientation[4 * k] : nullptr,
+              f.weight_column >= 0 ? &f.weight[k] : nullptr};
+}
+
+// A run of whole lines of the text parsed on its own thread: counted first, then read into
+// the columns from its first line and frame on.
+struct Part {
+  size_t begin = 0, end = 0;   // bytes of the text
+  size_t lines = 0, frames = 0;
+  size_t first_line = 0, first_frame = 0;
+  ParseState state;
+  absl::Status status;
+};
+
+void CountPart(absl::string_view text, Part& part) {
+  for (size_t b = part.begin; b < part.end;) {
+    const size_t newline = std::min(text.find('\n', b), part.end);
+    ++part.lines;
+    part.frames += DataLine(text.substr(b, newline - b));
+    b = newline + 1;
   }
-  if (f.weight_column >= 0) f.weight.reserve(lines);
+}
+
+void ReadPart(absl::string_view text, TrajectoryFile& f, Part& part) {
+  std::vector<absl::string_view> fields;
+  size_t line = part.first_line, frame = part.first_frame;
+  for (size_t b = part.begin; b < part.end; ++line) {
+    const size_t newline = std::min(text.find('\n', b), part.end);
+    const absl::string_view line_text = text.substr(b, newline - b);
+    f.lines[line] = TrajectoryFile::Line{b, static_cast<uint32_t>(newline - b), false};
+    b = newline + 1;
+    if (!DataLine(line_text)) continue;
+    SplitFields(line_text, f.format, fields);
+    part.status = ReadDataLine(fields, static_cast<int>(line + 1), f, part.state, SlotOf(f, frame));
+    if (!part.status.ok()) return;
+    f.lines[line].data = true;
+    ++frame;
+  }
+}
+
+// The lines after the first data line (from byte `begin`, line `lines`, frame 1), parsed on
+// every core; the column steps merged into `state`. The first error by line wins.
+absl::Status ReadRest(TrajectoryFile& f, size_t begin, ParseState& state) {
+  const absl::string_view text = f.text.view();
+  const int64_t bytes = static_cast<int64_t>(text.size() - begin);
+  std::vector<Part> parts(static_cast<size_t>(ParallelParts(bytes, int64_t{1} << 20)));
+  for (size_t p = 0; p < parts.size(); ++p) {
+    size_t b = begin + static_cast<size_t>(bytes * static_cast<int64_t>(p) /
+                                           static_cast<int64_t>(parts.size()));
+    if (p > 0) {  // the start of the line that holds byte b
+      const size_t newline = text.find('\n', b - 1);
+      b = newline == absl::string_view::npos ? text.size() : newline + 1;
+    }
+    parts[p].begin = p > 0 ? std::max(b, parts[p - 1].begin) : begin;
+    if (p > 0) parts[p - 1].end = parts[p].begin;
+  }
+  parts.back().end = text.size();
+  ParallelFor(static_cast<int64_t>(parts.size()),
+              [&](int64_t b, int64_t e) { for (int64_t p = b; p < e; ++p) CountPart(text, parts[p]); },
+              1);
+  size_t lines = f.lines.size(), frames = 1;
+  for (Part& part : parts) {
+    part.first_line = lines, part.first_frame = frames;
+    lines += part.lines, frames += part.frames;
+    part.state = state;
+  }
+  f.lines.resize(lines);
+  if (f.format != FileFormat::kKitti) f.time.resize(frames);
+  if (HasPosition(f)) f.position.resize(3 * frames);
+  if (HasOrientation(f)) f.orientation.resize(4 * frames);
+  if (f.weight_column >= 0) f.weight.resize(frames);
+  ParallelFor(static_cast<int64_t>(parts.size()),
+              [&](int64_t b, int64_t e) { for (int64_t p = b; p < e; ++p) ReadPart(text, f, parts[p]); },
+              1);
+  for (const Part& part : parts) {
+    RETURN_IF_ERROR(part.status);
+    for (int c = 0; c < 3; ++c) state.position_step[c] = std::min(state.position_step[c], part.state.position_step[c]);
+    for (int c = 0; c < 9; ++c) {
+      state.orientation_step[c] = std::min(state.orientation_step[c], part.state.orientation_step[c]);
+    }
+  }
+  return absl::OkStatus();
 }
 
 // KITTI's times: one per pose line from the times file, or from the rate.
@@ -367,14 +459,15 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
     return absl::InvalidArgumentError(
         "times from a file or a rate are for KITTI poses; this file has its own timestamps");
   }
+  // Up to the first data line in order (the header, EuRoC's first stamp), the rest in parallel.
   bool header_seen = Whitespace(f.format);
-  if (header_seen) Reserve(f);
   const absl::string_view all = f.text.view();
   std::vector<absl::string_view> fields;
-  int line_number = 0;
+  double first[9];  // the first frame's values until the columns are sized
+  const Slot first_slot{&first[0], &first[1], &first[4], &first[8]};
   for (size_t begin = 0; begin < all.size();) {
     const size_t newline = std::min(all.find('\n', begin), all.size());
-    ++line_number;
+    const int line_number = static_cast<int>(f.lines.size()) + 1;
     TrajectoryFile::Line line{begin, static_cast<uint32_t>(newline - begin), false};
     const absl::string_view line_text = all.substr(begin, newline - begin);
     begin = newline + 1;
@@ -382,11 +475,18 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
     if (!header_seen && !stripped.empty()) {
       RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, state.width));
       header_seen = true;
-      Reserve(f);
-    } else if (!stripped.empty() && stripped[0] != '#') {
+    } else if (DataLine(line_text)) {
       SplitFields(line_text, f.format, fields);
-      RETURN_IF_ERROR(ReadDataLine(fields, line_number, f, state));
+      RETURN_IF_ERROR(ReadDataLine(fields, line_number, f, state, first_slot));
       line.data = true;
+      f.lines.push_back(line);
+      RETURN_IF_ERROR(ReadRest(f, std::min(begin, all.size()), state));
+      const Slot slot = SlotOf(f, 0);
+      if (slot.time) *slot.time = first[0];
+      if (slot.position) std::copy_n(&first[1], 3, slot.position);
+      if (slot.orientation) std::copy_n(&first[4], 4, slot.orientation);
+      if (slot.weight) *slot.weight = first[8];
+      break;
     }
     f.lines.push_back(line);
   }

@@ -2,6 +2,11 @@
 // writing back with timestamps, comments and other columns untouched.
 #include "client/trajectory_file.h"
 
+#include <algorithm>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/status_matchers.h"
@@ -194,6 +199,47 @@ TEST(TrajectoryFileTest, ResolutionIsTheFinestStepEachColumnPrinted) {
   ASSERT_THAT(still, IsOk());
   EXPECT_DOUBLE_EQ(still->position_resolution, 1e-4);
   EXPECT_EQ(still->orientation_resolution, 0);  // only "1" and "0": unknown
+}
+
+// Files of several megabytes are parsed in parts on every core: the same columns, lines and
+// errors (by line number) as one pass would give, across the parts' boundaries.
+TEST(TrajectoryFileTest, LongFilesParseInPartsAsInOnePass) {
+  constexpr int kFrames = 60000;  // ~4 MB: more than one part
+  std::string tum = "# a long capture\n";
+  std::string euroc = "#timestamp,p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],"
+                      "q_RS_y [],q_RS_z []\n";
+  for (int i = 0; i < kFrames; ++i) {
+    absl::StrAppend(&tum, 100 + i * 0.01, " ", i * 1e-3, " 0.5 -", i * 2e-3, " 0 0 0 1\n");
+    absl::StrAppend(&euroc, 1403636580838555648 + int64_t{5000000} * i, ",", i * 1e-3,
+                    ",0.25,0,1,0,0,0\n");
+    if (i == kFrames / 2) tum += "# halfway\n";
+  }
+  for (const std::string& text : {tum, euroc}) {
+    absl::StatusOr<TrajectoryFile> f = ParseTrajectory(text);
+    ASSERT_THAT(f, IsOk());
+    ASSERT_EQ(f->time.size(), static_cast<size_t>(kFrames));
+    ASSERT_EQ(f->position.size(), 3u * kFrames);
+    for (int i = 0; i < kFrames; i += 997) {
+      EXPECT_EQ(f->position[3 * i], std::stod(absl::StrCat(i * 1e-3))) << i;
+      if (f->format == FileFormat::kEuroc) EXPECT_NEAR(f->time[i], i * 5e-3, 1e-9) << i;
+      if (f->format == FileFormat::kTum) EXPECT_EQ(f->time[i], std::stod(absl::StrCat(100 + i * 0.01)));
+    }
+    size_t data = 0;
+    for (size_t i = 0; i < f->lines.size(); ++i) data += f->lines[i].data;
+    EXPECT_EQ(data, static_cast<size_t>(kFrames));
+    EXPECT_EQ(FormatTrajectory(*f, f->position, f->orientation).size() > 0, true);
+    EXPECT_EQ(f->position_resolution, 1e-3);  // the finest step printed in any part: "0.001"
+  }
+  // A bad value deep in the second part is named by its own line.
+  const size_t at = tum.find("\n", tum.size() * 3 / 4) + 1;  // the start of a line
+  const size_t line = static_cast<size_t>(std::count(tum.begin(), tum.begin() + at, '\n')) + 1;
+  std::string bad = tum;
+  bad.replace(at, bad.find(' ', at) - at, "x");
+  EXPECT_THAT(std::string(ParseTrajectory(bad).status().message()),
+              HasSubstr(absl::StrCat("line ", line, ": column timestamp: 'x'")));
+  // The earliest of two errors in different parts wins.
+  bad.replace(tum.find("\n", 1000) + 1, 3, "1 2");
+  EXPECT_THAT(std::string(ParseTrajectory(bad).status().message()), HasSubstr("columns, found"));
 }
 
 }  // namespace

@@ -175,12 +175,76 @@ std::pair<double, bool> RunDescent(const Track& t, bool positions, double weight
   return {Seconds(a, std::chrono::steady_clock::now()), reached};
 }
 
+// Every strength real data has (the big-files issue): alpha/h^4 = beta/h^4 = 1, 1e3, 1e5 and
+// 1e7 (1 kHz at ~6 Hz and ~1 Hz cutoffs are ~5e5 and ~1e8), uniform and jittered steps, at
+// 1e6 frames, one thread, to the default relative gradient 1e-10. Targets: positions <= 10
+// ns/frame of solve, orientations <= 700 ns/frame.
+void StrengthTable(int n) {
+  const double h = 1e-3, h4 = h * h * h * h;
+  std::printf("\nevery strength, %d frames, one thread, relative gradient 1e-10\n", n);
+  std::printf("%-12s %-9s %8s %12s %10s %6s %10s %s\n", "curve", "steps", "kappa", "ns/frame",
+              "solve", "iters", "converged", "target");
+  for (bool jitter : {false, true}) {
+    const Track t = MakeTrack(n, h, jitter);
+    for (bool positions : {true, false}) {
+      for (double kappa : {1.0, 1e3, 1e5, 1e7}) {
+        const Measurement m = Run(t, positions, kappa * h4, 2);
+        const CurveSummary& c = positions ? m.summary.position : m.summary.orientation;
+        const double solve = positions ? PositionSolveNsPerFrame(t, kappa * h4, 2) : m.ns_per_frame;
+        const bool met = positions ? solve <= 10 : solve <= 700;
+        char solve_text[32];
+        std::snprintf(solve_text, sizeof(solve_text), "%.1f", solve);
+        std::printf("%-12s %-9s %8.0e %12.1f %10s %6d %10s %s\n",
+                    positions ? "position" : "orientation", jitter ? "jittered" : "uniform", kappa,
+                    m.ns_per_frame, positions ? solve_text : "-", c.iterations,
+                    c.converged ? "yes" : "no",
+                    met ? (positions ? "<= 10: met" : "<= 700: met")
+                        : (positions ? "<= 10: NOT met" : "<= 700: NOT met"));
+      }
+    }
+  }
+}
+
+// The default mode (GCV strength, Huber loss, gap splitting) against a named 6 Hz cutoff on
+// the same track, both curves in one SmoothTrack. Target (the big-files issue): at most 3x.
+void DefaultModeTable(const std::vector<int>& sizes) {
+  std::printf("\nthe default mode against a named 6 Hz cutoff, both curves, one thread\n");
+  std::printf("%9s %14s %14s %8s %s\n", "frames", "named ns/frame", "default ns/fr", "ratio",
+              "target");
+  for (int n : sizes) {
+    const Track t = MakeTrack(n, 1e-3);
+    std::vector<double> p(3 * n), q(4 * n);
+    const TrackView view{t.time, t.position, t.orientation, {}, {}};
+    const TrackOutput out{absl::MakeSpan(p), absl::MakeSpan(q)};
+    auto best = [&](const SmoothingOptions& options) {
+      double seconds = 1e300;
+      for (int r = 0; r < 2; ++r) {
+        const auto a = std::chrono::steady_clock::now();
+        if (!SmoothTrack(view, options, out).ok()) std::exit(1);
+        seconds = std::min(seconds, Seconds(a, std::chrono::steady_clock::now()));
+      }
+      return seconds * 1e9 / n;
+    };
+    SmoothingOptions named;
+    named.position_cutoff_hz = 6;
+    named.orientation_cutoff_hz = 6;
+    const double a = best(named), b = best(SmoothingOptions());
+    std::printf("%9d %14.1f %14.1f %7.2fx %s\n", n, a, b, b / a,
+                b <= 3 * a ? "<= 3x: met" : "<= 3x: NOT met");
+  }
+}
+
 }  // namespace
 }  // namespace posefair
 
 int main(int argc, char** argv) {
   using namespace posefair;
   const bool quick = argc > 1 && std::string(argv[1]) == "--quick";
+  if (argc > 1 && std::string(argv[1]) == "--strengths") {
+    StrengthTable(1000000);
+    DefaultModeTable({100000, 1000000});
+    return 0;
+  }
   const double h = 1e-3;
   const double h4 = h * h * h * h;
   std::printf("posefair core benchmark: one thread, h = 1 ms, 2 mm / 0.5 deg noise\n");
@@ -240,5 +304,7 @@ int main(int argc, char** argv) {
                   gd_seconds * 1e3 / exact_ms, reached ? "" : " (GD did not reach it: a lower bound)");
     }
   }
+  StrengthTable(quick ? 100000 : 1000000);
+  DefaultModeTable(quick ? std::vector<int>{100000} : std::vector<int>{100000, 1000000});
   return 0;
 }

@@ -22,12 +22,7 @@ using ::posefair::testing::Scratch;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-std::string Read(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string Read(const fs::path& path) { return testing::ReadText(path.string()); }
 
 // A fresh folder with the bundled TUM trajectory (whole and cut), the bundled BVH, a CSV and
 // one malformed file.

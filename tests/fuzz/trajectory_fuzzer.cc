@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 
 #include "client/trajectory_file.h"
 
@@ -11,7 +12,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (std::optional<posefair::FileFormat> format :
        {std::optional<posefair::FileFormat>(), std::optional(posefair::FileFormat::kTum),
         std::optional(posefair::FileFormat::kEuroc), std::optional(posefair::FileFormat::kCsv)}) {
-    absl::StatusOr<posefair::TrajectoryFile> file = posefair::ParseTrajectory(text, format);
+    absl::StatusOr<posefair::TrajectoryFile> file = posefair::ParseTrajectory(std::string(text), format);
     if (!file.ok()) continue;
     (void)posefair::FormatTrajectory(*file, file->position, file->orientation);
   }

@@ -131,8 +131,9 @@ int main(int argc, char** argv) {
                                              "--position-cutoff", "6", "--orientation-cutoff", "6"};
     std::vector<std::string> remote = smooth;
     remote.insert(remote.end(), {"--server", target});
+    // The solve is the denominator: twice per round, so its best is not one noisy sample.
     for (int rep = 0; rep < (frames > 1'000'000 ? 2 : 3); ++rep) {
-      row.solve = std::min(row.solve, SolveSeconds(*parsed));
+      row.solve = std::min({row.solve, SolveSeconds(*parsed), SolveSeconds(*parsed)});
       const ChildRun local = RunChild(smooth);
       if (local.wall_seconds < row.local.wall_seconds) row.local = local;
       const ChildRun far = RunChild(remote);

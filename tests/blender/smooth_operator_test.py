@@ -10,7 +10,6 @@ on the add-on's own local server; checks key counts and frames, the error to the
 pinned keys, undo, and errors reported as Blender reports.
 """
 import math
-import os
 import subprocess
 import sys
 import traceback

@@ -1,7 +1,6 @@
 """examples/python/ run as a user runs them, on the bundled trajectory, each with its own local
 server (POSEFAIR_SERVER names the built one)."""
 import os
-import re
 import shutil
 import subprocess
 import sys

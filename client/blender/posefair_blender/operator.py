@@ -1,10 +1,7 @@
 """POSEFAIR_OT_smooth: smooths the selected objects' and pose bones' location and rotation
 F-curves in one posefair request, as named steps: gather the curves, connect, smooth, write.
 """
-import os
-
 import bpy
-import numpy as np
 
 from . import fcurves
 

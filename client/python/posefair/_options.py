@@ -8,9 +8,8 @@ with or without the prefix, in any case ("huber", "ROBUST_LOSS_HUBER").
 from __future__ import annotations
 
 import inspect
-import math
 import numbers
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, List, Mapping, Optional, Union
 
 from google.protobuf import descriptor as _descriptor
 
@@ -128,7 +127,3 @@ def with_options(function, *field_lists):
     function.__doc__ = (function.__doc__ or "") + "\n    Options (docs/protocol.md):\n" + "\n".join(
         "    " + line for fields in field_lists for line in describe(fields).splitlines())
     return function
-
-
-def is_finite_number(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and math.isfinite(value)

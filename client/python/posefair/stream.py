@@ -13,7 +13,7 @@ import grpc
 import numpy as np
 
 from posefair import _messages, _wire
-from posefair.errors import Error, from_rpc_error, invalid_argument
+from posefair.errors import from_rpc_error, invalid_argument
 from posefair.tracks import Smoothed, Track, encode, smoothed
 from posefair.v1 import posefair_pb2 as pb
 

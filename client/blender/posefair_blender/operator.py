@@ -1,6 +1,8 @@
 """POSEFAIR_OT_smooth: smooths the selected objects' and pose bones' location and rotation
 F-curves in one posefair request, as named steps: gather the curves, connect, smooth, write.
 """
+import traceback
+
 import bpy
 
 from . import fcurves
@@ -71,6 +73,14 @@ class POSEFAIR_OT_smooth(bpy.types.Operator):
         progress = _Progress(context, 4)
         try:
             return self._smooth(context, progress)
+        except ImportError as e:  # the package's modules or Debian's grpc/protobuf missing
+            self.report({"ERROR"}, f"posefair: cannot load the posefair package ({e}); "
+                                   "install python3-grpcio, python3-protobuf and python3-numpy")
+            return {"CANCELLED"}
+        except Exception as e:  # noqa: B902 - a Blender report, not a traceback, for users
+            traceback.print_exc()  # the details go to the console
+            self.report({"ERROR"}, f"posefair: {type(e).__name__}: {e}")
+            return {"CANCELLED"}
         finally:
             progress.end()
 

@@ -10,26 +10,45 @@
 
 namespace posefair {
 
-absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
+namespace {
+
+// What every trial weight shares: W y summed per instant, each instant's total weight and N.
+// Class invariant: weighted_y has 3 entries and total 1 per instant of the problem.
+struct GcvSums {
+  std::vector<double> weighted_y, total;
+  double observations = 0;
+};
+
+GcvSums SumsOf(const LinearSmoothing& p) {
   const Timeline& tl = *p.timeline;
   const int64_t m = tl.size();
-  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, lambda);
-  if (!factor.ok()) return factor.status();
-  std::vector<double> fit(3 * m, 0.0), total(m, 0.0);
-  GcvPoint point;
-  point.lambda = lambda;
+  GcvSums sums{std::vector<double>(3 * m, 0.0), std::vector<double>(m, 0.0), 0};
   for (int64_t j = 0; j < m; ++j) {
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       const double w = p.weight.empty() ? 1.0 : p.weight[k];
       if (w == 0) continue;
-      total[j] += w;
-      point.observations += 3;
-      for (int d = 0; d < 3; ++d) fit[3 * j + d] += w * p.y[3 * k + d];
-    }
-    if (!p.offset.empty()) {
-      for (int d = 0; d < 3; ++d) fit[3 * j + d] -= lambda * p.offset[3 * j + d];
+      sums.total[j] += w;
+      sums.observations += 3;
+      for (int d = 0; d < 3; ++d) sums.weighted_y[3 * j + d] += w * p.y[3 * k + d];
     }
   }
+  return sums;
+}
+
+// One trial weight with the shared sums; `fit` (3 per instant) is scratch.
+absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& sums, double lambda,
+                                     std::vector<double>& fit) {
+  const Timeline& tl = *p.timeline;
+  const int64_t m = tl.size();
+  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, lambda);
+  if (!factor.ok()) return factor.status();
+  fit = sums.weighted_y;
+  if (!p.offset.empty()) {
+    for (int64_t i = 0; i < 3 * m; ++i) fit[i] -= lambda * p.offset[i];
+  }
+  GcvPoint point;
+  point.lambda = lambda;
+  point.observations = sums.observations;
   factor->Solve<3>(fit.data(), 3);
   for (int64_t j = 0; j < m; ++j) {
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
@@ -44,11 +63,18 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
   // Reuse `fit` for the inverse's diagonal.
   fit.resize(m);
   factor->InverseDiagonal(absl::MakeSpan(fit));
-  for (int64_t j = 0; j < m; ++j) point.trace += 3 * total[j] * fit[j];
+  for (int64_t j = 0; j < m; ++j) point.trace += 3 * sums.total[j] * fit[j];
   const double dof = point.observations - point.trace;
   point.score = dof > 0 ? point.observations * point.rss / (dof * dof)
                         : std::numeric_limits<double>::infinity();
   return point;
+}
+
+}  // namespace
+
+absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
+  std::vector<double> fit;
+  return EvaluateGcv(p, SumsOf(p), lambda, fit);
 }
 
 absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& s) {
@@ -60,9 +86,11 @@ absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& 
   GcvPoint best;
   best.score = std::numeric_limits<double>::infinity();
   int best_index = 0;
+  const GcvSums sums = SumsOf(p);
+  std::vector<double> fit;
   auto trial = [&](double log_lambda) -> absl::StatusOr<GcvPoint> {
     if (s.cancelled && s.cancelled()) return absl::CancelledError("smoothing cancelled");
-    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, std::exp(log_lambda));
+    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, sums, std::exp(log_lambda), fit);
     if (!v.ok()) {
       // At the stiffest weights of a long track W + lambda K is SPD only in exact arithmetic
       // (rounding gave a negative pivot at 1e6 frames, 0.02 Hz): such a weight is no choice.

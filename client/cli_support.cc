@@ -330,11 +330,6 @@ bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
          });
 }
 
-int WriteOutputFile(const std::string& path, const std::string& text) {
-  const absl::Status s = WriteFileAtomically(path, text);
-  return s.ok() ? 0 : Fail(std::string(s.message()));
-}
-
 int WriteJson(const std::string& path, const google::protobuf::Message& message) {
   std::string json;
   google::protobuf::util::JsonPrintOptions print;

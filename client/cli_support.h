@@ -161,8 +161,6 @@ void PrintSummary(const v1::TrackDiagnostics& d);
 std::string WeightSource(const v1::CurveDiagnostics& c);
 std::string Termination(const v1::CurveDiagnostics& c);
 
-// Writes `text` to `path` whole or not at all (to PATH.partial, then renamed); exit code.
-int WriteOutputFile(const std::string& path, const std::string& text);
 
 // Writes `message` as indented JSON to `path`; exit code.
 int WriteJson(const std::string& path, const google::protobuf::Message& message);

@@ -7,6 +7,7 @@
 #include <regex>
 #include <string>
 
+#include "absl/time/clock.h"
 #include "client/client.h"
 #include "gmock/gmock.h"
 #include "grpcpp/grpcpp.h"
@@ -81,6 +82,10 @@ TEST_F(ServiceMetricsTest, CallsAreCountedByRpcAndCode) {
   EXPECT_EQ(Sample(R"(posefair_solve_seconds_count{curve="orientation"})"), 1);
   EXPECT_GT(Sample(R"(posefair_solver_iterations_total{curve="orientation"})"), 0);
   EXPECT_EQ(Sample(R"(posefair_automatic_choices_total{bound="NONE",curve="position"})"), 1);
+  // A call leaves the count just after its response is sent, so the client may look first.
+  for (int i = 0; i < 200 && Sample("posefair_calls_in_flight") != 0; ++i) {
+    absl::SleepFor(absl::Milliseconds(10));
+  }
   EXPECT_EQ(Sample("posefair_calls_in_flight"), 0);
   EXPECT_EQ(Sample("posefair_max_concurrent_calls"), -1);  // not given: not exported
   EXPECT_GT(Sample("process_resident_memory_bytes"), 0);

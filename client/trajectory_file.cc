@@ -5,13 +5,13 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <condition_variable>
+#include <cstdint>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <thread>
-#include <cmath>
-#include <limits>
-#include <cstdint>
 #include <fstream>
 #include <sstream>
 
@@ -19,7 +19,6 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "client/file_io.h"
-#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "client/kitti_pose.h"
 #include "client/parallel_for.h"
@@ -261,7 +260,6 @@ struct ParseState {
   }
 };
 
-// A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
 // Where one data line's values go: its frame's entries of the file's columns (null where the
 // file has no such column).
 struct Slot {
@@ -271,6 +269,7 @@ struct Slot {
   double* weight;
 };
 
+// A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
 absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, const Slot& slot) {
   static const char* const kNames[] = {"r11", "r12", "r13", "tx",  "r21", "r22",
                                        "r23", "ty",  "r31", "r32", "r33", "tz"};
@@ -355,34 +354,43 @@ struct Part {
   absl::Status status;
 };
 
-void CountPart(absl::string_view text, Part& part) {
-  for (size_t b = part.begin; b < part.end;) {
-    const size_t newline = std::min(text.find('\n', b), part.end);
-    ++part.lines;
-    part.frames += DataLine(text.substr(b, newline - b));
-    b = newline + 1;
+// Calls `line(begin, size)` for each line of text[begin, end) (the '\n' left out) until it
+// returns false.
+template <typename Line>
+void ForEachLine(absl::string_view text, size_t begin, size_t end, Line line) {
+  while (begin < end) {
+    const size_t newline = std::min(text.find('\n', begin), end);
+    if (!line(begin, newline - begin)) return;
+    begin = newline + 1;
   }
+}
+
+void CountPart(absl::string_view text, Part& part) {
+  ForEachLine(text, part.begin, part.end, [&](size_t b, size_t size) {
+    ++part.lines;
+    part.frames += DataLine(text.substr(b, size));
+    return true;
+  });
 }
 
 void ReadPart(absl::string_view text, TrajectoryFile& f, Part& part) {
   std::vector<absl::string_view> fields;
   size_t line = part.first_line, frame = part.first_frame;
-  for (size_t b = part.begin; b < part.end; ++line) {
-    const size_t newline = std::min(text.find('\n', b), part.end);
-    const absl::string_view line_text = text.substr(b, newline - b);
-    f.lines[line] = TrajectoryFile::Line{b, static_cast<uint32_t>(newline - b), false};
-    b = newline + 1;
-    if (!DataLine(line_text)) continue;
-    SplitFields(line_text, f.format, fields);
-    part.status = ReadDataLine(fields, static_cast<int>(line + 1), f, part.state, SlotOf(f, frame));
-    if (!part.status.ok()) return;
-    f.lines[line].data = true;
-    ++frame;
-  }
+  ForEachLine(text, part.begin, part.end, [&](size_t b, size_t size) {
+    TrajectoryFile::Line& l = f.lines[line];
+    l = TrajectoryFile::Line{b, static_cast<uint32_t>(size), false};
+    const int number = static_cast<int>(++line);
+    if (!DataLine(text.substr(b, size))) return true;
+    SplitFields(text.substr(b, size), f.format, fields);
+    part.status = ReadDataLine(fields, number, f, part.state, SlotOf(f, frame++));
+    l.data = part.status.ok();
+    return part.status.ok();
+  });
 }
 
-// The lines after the first data line (from byte `begin`, line `lines`, frame 1), parsed on
-// every core; the column steps merged into `state`. The first error by line wins.
+// The lines after the first data line (from byte `begin`; lines and frames after those in `f`
+// and its first frame), parsed on every core, one part each; the column steps merged into
+// `state`. The first error by line wins.
 absl::Status ReadRest(TrajectoryFile& f, size_t begin, ParseState& state) {
   const absl::string_view text = f.text.view();
   const int64_t bytes = static_cast<int64_t>(text.size() - begin);
@@ -398,9 +406,9 @@ absl::Status ReadRest(TrajectoryFile& f, size_t begin, ParseState& state) {
     if (p > 0) parts[p - 1].end = parts[p].begin;
   }
   parts.back().end = text.size();
-  ParallelFor(static_cast<int64_t>(parts.size()),
-              [&](int64_t b, int64_t e) { for (int64_t p = b; p < e; ++p) CountPart(text, parts[p]); },
-              1);
+  const int64_t n = static_cast<int64_t>(parts.size());
+  // ParallelParts(n, 1) is n here: one part a thread.
+  ParallelForParts(n, [&](int64_t p, int64_t, int64_t) { CountPart(text, parts[p]); }, 1);
   size_t lines = f.lines.size(), frames = 1;
   for (Part& part : parts) {
     part.first_line = lines, part.first_frame = frames;
@@ -412,14 +420,15 @@ absl::Status ReadRest(TrajectoryFile& f, size_t begin, ParseState& state) {
   if (HasPosition(f)) f.position.resize(3 * frames);
   if (HasOrientation(f)) f.orientation.resize(4 * frames);
   if (f.weight_column >= 0) f.weight.resize(frames);
-  ParallelFor(static_cast<int64_t>(parts.size()),
-              [&](int64_t b, int64_t e) { for (int64_t p = b; p < e; ++p) ReadPart(text, f, parts[p]); },
-              1);
+  ParallelForParts(n, [&](int64_t p, int64_t, int64_t) { ReadPart(text, f, parts[p]); }, 1);
   for (const Part& part : parts) {
     RETURN_IF_ERROR(part.status);
-    for (int c = 0; c < 3; ++c) state.position_step[c] = std::min(state.position_step[c], part.state.position_step[c]);
+    for (int c = 0; c < 3; ++c) {
+      state.position_step[c] = std::min(state.position_step[c], part.state.position_step[c]);
+    }
     for (int c = 0; c < 9; ++c) {
-      state.orientation_step[c] = std::min(state.orientation_step[c], part.state.orientation_step[c]);
+      state.orientation_step[c] =
+          std::min(state.orientation_step[c], part.state.orientation_step[c]);
     }
   }
   return absl::OkStatus();
@@ -465,31 +474,32 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
   std::vector<absl::string_view> fields;
   double first[9];  // the first frame's values until the columns are sized
   const Slot first_slot{&first[0], &first[1], &first[4], &first[8]};
-  for (size_t begin = 0; begin < all.size();) {
-    const size_t newline = std::min(all.find('\n', begin), all.size());
+  absl::Status status;
+  ForEachLine(all, 0, all.size(), [&](size_t begin, size_t size) {
     const int line_number = static_cast<int>(f.lines.size()) + 1;
-    TrajectoryFile::Line line{begin, static_cast<uint32_t>(newline - begin), false};
-    const absl::string_view line_text = all.substr(begin, newline - begin);
-    begin = newline + 1;
+    f.lines.push_back(TrajectoryFile::Line{begin, static_cast<uint32_t>(size), false});
+    const absl::string_view line_text = all.substr(begin, size);
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
     if (!header_seen && !stripped.empty()) {
-      RETURN_IF_ERROR(ReadHeader(stripped, line_number, f, state.width));
+      status = ReadHeader(stripped, line_number, f, state.width);
       header_seen = true;
-    } else if (DataLine(line_text)) {
-      SplitFields(line_text, f.format, fields);
-      RETURN_IF_ERROR(ReadDataLine(fields, line_number, f, state, first_slot));
-      line.data = true;
-      f.lines.push_back(line);
-      RETURN_IF_ERROR(ReadRest(f, std::min(begin, all.size()), state));
-      const Slot slot = SlotOf(f, 0);
-      if (slot.time) *slot.time = first[0];
-      if (slot.position) std::copy_n(&first[1], 3, slot.position);
-      if (slot.orientation) std::copy_n(&first[4], 4, slot.orientation);
-      if (slot.weight) *slot.weight = first[8];
-      break;
+      return status.ok();
     }
-    f.lines.push_back(line);
-  }
+    if (!DataLine(line_text)) return true;
+    SplitFields(line_text, f.format, fields);
+    status = ReadDataLine(fields, line_number, f, state, first_slot);
+    if (!status.ok()) return false;
+    f.lines.back().data = true;
+    status = ReadRest(f, std::min(begin + size + 1, all.size()), state);
+    if (!status.ok()) return false;
+    const Slot slot = SlotOf(f, 0);
+    if (slot.time) *slot.time = first[0];
+    if (slot.position) std::copy_n(&first[1], 3, slot.position);
+    if (slot.orientation) std::copy_n(&first[4], 4, slot.orientation);
+    if (slot.weight) *slot.weight = first[8];
+    return false;  // ReadRest read the rest
+  });
+  RETURN_IF_ERROR(status);
   if (!header_seen) return absl::InvalidArgumentError("no header line");
   if (f.format == FileFormat::kKitti) RETURN_IF_ERROR(AssignKittiTimes(times, f));
   f.position_resolution = CurveResolution(state.position_step, 3, 1.0);
@@ -584,7 +594,7 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
   // Blocks of lines, formatted by one thread a core at most kAhead blocks ahead of the sink.
   constexpr size_t kBlockLines = 32768, kAhead = 4;
   const size_t n = f.lines.size(), blocks = (n + kBlockLines - 1) / kBlockLines;
-  std::vector<size_t> first_frame(blocks + 1, 0);
+  std::vector<size_t> first_frame(blocks, 0);
   for (size_t k = 0, frames = 0; k < blocks; ++k) {
     first_frame[k] = frames;
     for (size_t i = k * kBlockLines; i < std::min(n, (k + 1) * kBlockLines); ++i) {
@@ -636,20 +646,14 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
   return status;
 }
 
-std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& f,
-                                                absl::Span<const double> position,
-                                                absl::Span<const double> orientation) {
-  std::vector<std::string> pieces;
-  (void)WriteTrajectory(f, position, orientation, [&](absl::string_view block) {
-    pieces.emplace_back(block);
-    return absl::OkStatus();
-  });
-  return pieces;
-}
-
 std::string FormatTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
                              absl::Span<const double> orientation) {
-  return absl::StrJoin(FormatTrajectoryPieces(f, position, orientation), "");
+  std::string out;
+  (void)WriteTrajectory(f, position, orientation, [&](absl::string_view block) {
+    out.append(block.data(), block.size());
+    return absl::OkStatus();
+  });
+  return out;
 }
 
 }  // namespace posefair

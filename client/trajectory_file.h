@@ -99,16 +99,12 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
 
 // The file again with its pose columns replaced by `position` and `orientation` (sized like the
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the
-// same double; every other byte of a line is kept. As consecutive pieces, formatted on every
-// core; FormatTrajectory joins them.
-// The same handed to `sink` in consecutive blocks as they are ready, formatted on every core a
-// few blocks ahead of it (memory stays a few blocks); the first error of `sink` ends it.
+// same double; every other byte of a line is kept. WriteTrajectory hands it to `sink` in
+// consecutive blocks as they are ready, formatted on every core a few blocks ahead of it
+// (memory stays a few blocks); the first error of `sink` ends it. FormatTrajectory returns it.
 absl::Status WriteTrajectory(const TrajectoryFile& file, absl::Span<const double> position,
                              absl::Span<const double> orientation,
                              const std::function<absl::Status(absl::string_view)>& sink);
-std::vector<std::string> FormatTrajectoryPieces(const TrajectoryFile& file,
-                                                absl::Span<const double> position,
-                                                absl::Span<const double> orientation);
 std::string FormatTrajectory(const TrajectoryFile& file, absl::Span<const double> position,
                              absl::Span<const double> orientation);
 

@@ -12,6 +12,9 @@
 namespace posefair {
 namespace {
 
+// Back to the line's start and erase it.
+constexpr char kEraseLine[] = "\r\x1b[K";
+
 // The line on screen now; empty when none. Guarded by screen_mu.
 std::mutex screen_mu;
 std::string on_screen;
@@ -24,7 +27,7 @@ size_t Columns() {
 }
 
 void Show(const std::string& line) {  // screen_mu held
-  std::fputs("\r\x1b[K", stderr);
+  std::fputs(kEraseLine, stderr);
   std::fputs(line.c_str(), stderr);
   std::fflush(stderr);
   on_screen = line;
@@ -40,7 +43,7 @@ bool StderrIsTerminal() {
 void PrintAboveStatus(const std::string& text) {
   std::lock_guard<std::mutex> lock(screen_mu);
   const std::string status = on_screen;
-  if (!status.empty()) std::fputs("\r\x1b[K", stderr);
+  if (!status.empty()) std::fputs(kEraseLine, stderr);
   std::fputs(text.c_str(), stderr);
   if (!status.empty()) Show(status);
   std::fflush(stderr);
@@ -62,7 +65,7 @@ StatusLine::~StatusLine() {
   wake_.notify_all();
   ticker_.join();
   std::lock_guard<std::mutex> lock(screen_mu);
-  std::fputs("\r\x1b[K", stderr);
+  std::fputs(kEraseLine, stderr);
   std::fflush(stderr);
   on_screen.clear();
 }

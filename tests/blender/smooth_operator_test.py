@@ -230,6 +230,17 @@ def main():
                         lambda: bpy.ops.posefair.smooth("EXEC_DEFAULT", True,
                                                         keep_selected_keys=True),
                         undo=True)
+        # The selected keys' range: only keys from the first to the last selected one move.
+        before = snapshot(rig_keys)
+        bpy.ops.posefair.smooth(frame_range="SELECTED_KEYS", position_cutoff_hz=4,
+                                orientation_cutoff_hz=4, server=f"127.0.0.1:{port}")
+        after = snapshot(rig_keys)
+        for key in rig_keys:
+            frames = before[key][0]
+            outside = (frames < min(PINNED)) | (frames > max(PINNED))
+            check(np.array_equal(after[key][1][outside], before[key][1][outside]) and
+                  not np.array_equal(after[key][1][~outside], before[key][1][~outside]),
+                  f"selected keys' range {key}: keys outside it unchanged, inside smoothed")
         # A server that is not there: a Blender error report, the keys untouched.
         before = snapshot(rig_keys)
         try:

@@ -81,7 +81,11 @@ def keys(curve):
 
 def selected_range(groups):
     """The first and last selected key frame of the groups' curves, or None."""
-    frames = [f[s] for g in groups for c in g.curves if c for f, _, s in [keys(c)]]
+    frames = []
+    for group in groups:
+        for curve in filter(None, group.curves):
+            key_frames, _, selected = keys(curve)
+            frames.append(key_frames[selected])
     frames = np.concatenate(frames) if frames else np.zeros(0)
     return (float(frames.min()), float(frames.max())) if frames.size else None
 

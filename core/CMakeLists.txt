@@ -50,6 +50,8 @@ add_library(posefair_live
   live/one_euro_filter.cc
   live/stream_smoother.cc
   live/internal/live_strength.cc
+  live/internal/orientation_recursion.cc
+  live/internal/position_recursion.cc
 )
 target_compile_options(posefair_live PRIVATE ${POSEFAIR_CORE_FLAGS})
 target_link_libraries(posefair_live PUBLIC posefair_batch Threads::Threads)

@@ -1,5 +1,5 @@
-// The window: the held boundary instants then the free frames (recent past, then pending),
-// solved with the batch solvers (curve_fairing.h), the boundary fixed, warm-started.
+// The pending instants over the two recursions (core/live/internal/*_recursion.h), with the
+// batch's own initial guess where the objective has no optimum yet.
 #include "core/live/fixed_lag_smoother.h"
 
 #include <algorithm>
@@ -8,12 +8,13 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
-#include "core/batch/internal/curve_fairing.h"
 #include "core/batch/internal/initial_guess.h"
 #include "core/batch/internal/sign.h"
 #include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/validation.h"
 #include "core/batch/smoother.h"
+#include "core/live/internal/orientation_recursion.h"
+#include "core/live/internal/position_recursion.h"
 #include "core/numerics/cutoff.h"
 #include "core/numerics/internal/timeline.h"
 #include "core/numerics/status_macros.h"
@@ -21,14 +22,28 @@
 namespace posefair {
 namespace {
 
-// Eq. (22)/(23) couple three consecutive instants, so two fixed ones carry all the past.
-constexpr size_t kBoundaryInstants = 2;
-
 absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
 }
 
+// How far back orientation deltas are checked (kSettlePeriods of the cutoff beta gives).
+int64_t SettleInstants(double beta, double h) {
+  const double cutoff = CutoffFromWeight(beta, h);
+  if (!(cutoff > 0) || !(h > 0)) return kRebuildInstants;
+  const double instants = std::ceil(kSettlePeriods / cutoff / h);
+  if (!(instants < static_cast<double>(kRebuildInstants))) return kRebuildInstants;
+  return std::max(kMinSettleInstants, static_cast<int64_t>(instants));
+}
+
 }  // namespace
+
+// The recursions of the curves that have a positive weight, counting instants from `base` (the
+// first instant they were given).
+struct FixedLagSmoother::Recursions {
+  int64_t base = 0;
+  std::optional<PositionRecursion> position;
+  std::optional<OrientationRecursion> orientation;
+};
 
 absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
     StreamLayout layout, const FixedLagOptions& o) {
@@ -76,23 +91,32 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
     live_ = std::make_unique<LiveStrength>(layout, options.smoothing);
 }
 
+FixedLagSmoother::~FixedLagSmoother() = default;
+
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
   if (live_) live_->Observe(frame, instant);
-  const bool any_out = emitted_instants_ > 0 || !boundary_.empty();
-  if (frames_.size() == emitted_frames_ && any_out && instant == last_out_.time) {
-    // Another measurement of an instant already out: it gets that value (never revised).
-    EmitAs(frame, last_out_.p, last_out_.q, out);
+  StreamFrame at = frame;
+  at.time = instant;
+  if (instants_.empty() && last_out_ && instant == last_out_->time) {
+    // Another measurement of an instant already out: it gets that value (never revised), and
+    // its data counts for the instants still to come.
+    EmitAs(frame, last_out_->p, last_out_->q, out);
+    const Kept k{instant_count_ - 1, at};
+    history_.push_back(k);
+    if (recursions_) Feed(k);
     return absl::OkStatus();
   }
-  frames_.push_back(frame);
-  if (instants_.empty() || instant > instants_.back().time) {
-    instants_.push_back(Instant{instant, 1, {}, {1, 0, 0, 0}});
+  const bool new_instant = instant_count_ == 0 ||
+                           instant > (instants_.empty() ? last_out_->time : instants_.back().time);
+  if (new_instant) {
+    instants_.push_back(Instant{instant, instant_count_++, 1});
   } else {
     ++instants_.back().frames;
   }
-  solved_ = false;
+  frames_.push_back(frame);
+  if (recursions_) Feed(Kept{instant_count_ - 1, at});
   return absl::OkStatus();
 }
 
@@ -104,46 +128,35 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
       RETURN_IF_ERROR(Apply(**choice));
     }
   }
-  if (solved_ || instants_.size() == emitted_instants_) return absl::OkStatus();
-  // Until the first frame is due nothing would come out, so the solves start then.
-  if (alpha_.has_value() || EmissionDue()) {  // alpha and beta are resolved together
-    RETURN_IF_ERROR(Solve());
+  if (instants_.empty()) return absl::OkStatus();
+  // Three instants give the first step median (and the first energy term).
+  if (!alpha_ && instant_count_ >= 3) {
+    std::vector<double> times;
+    for (const Kept& k : history_) {
+      if (times.empty() || k.frame.time > times.back()) times.push_back(k.frame.time);
+    }
+    for (const Instant& i : instants_) times.push_back(i.time);
+    RETURN_IF_ERROR(ResolveWeights(Timeline(times).MedianStep()));
+    Rebuild();
   }
-  while (EmissionDue()) EmitFront(out);
+  EmitDue(out, /*all=*/false);
   return absl::OkStatus();
 }
 
 absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
   if (live_) live_->Abandon();
-  if (instants_.size() == emitted_instants_) return absl::OkStatus();
-  if (!solved_) {
-    RETURN_IF_ERROR(Solve());
-  }
-  while (instants_.size() > emitted_instants_) EmitFront(out);
+  EmitDue(out, /*all=*/true);
   return absl::OkStatus();
 }
 
-size_t FixedLagSmoother::PastInstants(double alpha, double beta, double h) const {
-  double cutoff = std::numeric_limits<double>::infinity();
-  if (layout().position) cutoff = std::min(cutoff, CutoffFromWeight(alpha, h));
-  if (layout().orientation) cutoff = std::min(cutoff, CutoffFromWeight(beta, h));
-  const double lag = std::max(options_.lag_seconds, options_.lag_frames * h);
-  const double past = kFreeSpanPeriods / cutoff - lag;
-  if (!(past > 0) || !(h > 0)) return 0;
-  // A weight stiff enough to have no cutoff above 0 makes past infinite: the bound, not a cast.
-  const double instants = std::ceil(past / h);
-  return instants < kMaxPastInstants ? static_cast<size_t>(instants) : kMaxPastInstants;
-}
-
 bool FixedLagSmoother::EmissionDue() const {
-  if (instants_.size() == emitted_instants_) return false;
-  const Instant& first = instants_[emitted_instants_];
+  if (instants_.empty()) return false;
+  const Instant& first = instants_.front();
   const double span = instants_.back().time - first.time;
-  const size_t unsent = frames_.size() - emitted_frames_;
-  const int64_t after = static_cast<int64_t>(unsent) - first.frames;
+  const int64_t after = static_cast<int64_t>(frames_.size()) - first.frames;
   const bool forced =
       (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
-      unsent > static_cast<size_t>(options_.max_pending_frames);
+      frames_.size() > static_cast<size_t>(options_.max_pending_frames);
   const bool lagged =
       span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
@@ -168,7 +181,7 @@ absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
                                                           : "weight"));
   alpha_ = *alpha;
   beta_ = *beta;
-  past_instants_ = PastInstants(*alpha_, *beta_, median_step);
+  median_step_ = median_step;
   return absl::OkStatus();
 }
 
@@ -178,125 +191,136 @@ absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   }
   if (choice.alpha) alpha_ = *choice.alpha;
   if (choice.beta) beta_ = *choice.beta;
-  past_instants_ = PastInstants(*alpha_, *beta_, choice.median_step);
+  median_step_ = choice.median_step;
   ++tunings_;
-  solved_ = false;  // the window is solved again with the new weights
+  Rebuild();
   return absl::OkStatus();
 }
 
-struct FixedLagSmoother::Window {
-  std::vector<double> time, weight, position, orientation;
-};
+void FixedLagSmoother::Feed(const Kept& k) {
+  Recursions& r = *recursions_;
+  const int64_t local = k.instant - r.base;
+  if (r.position) {
+    if (local == r.position->size()) r.position->AddInstant(k.frame.time);
+    r.position->AddFrame(k.frame.weight, k.frame.position);
+  }
+  if (r.orientation) {
+    if (local == r.orientation->size()) r.orientation->AddInstant(k.frame.time);
+    r.orientation->AddFrame(k.frame.weight, k.frame.orientation);
+  }
+}
 
-// Each free frame is smoothed at its instant's time (its own, or the previous one for an
-// invalid time taken as missing). Boundary instants enter as observed data equal to their
-// values; being fixed, their distance term is a constant and only their coupling through E
-// matters.
-FixedLagSmoother::Window FixedLagSmoother::BuildWindow() const {
-  const size_t b = boundary_.size();
-  const size_t n = b + frames_.size();
-  Window w;
-  w.time.resize(n);
-  w.weight.resize(n);
-  if (layout().position) w.position.resize(3 * n);
-  if (layout().orientation) w.orientation.resize(4 * n);
-  for (size_t i = 0, k = b; i < instants_.size(); ++i) {
-    for (int f = 0; f < instants_[i].frames; ++f) w.time[k++] = instants_[i].time;
+void FixedLagSmoother::Rebuild() {
+  recursions_ = std::make_unique<Recursions>();
+  Recursions& r = *recursions_;
+  r.base = history_.empty() ? (instants_.empty() ? instant_count_ : instants_.front().index)
+                            : history_.front().instant;
+  // A zero weight has no recursion: each instant is its own data (the initial guess).
+  if (layout().position && *alpha_ > 0) r.position.emplace(*alpha_);
+  if (layout().orientation && *beta_ > 0) {
+    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_));
   }
-  for (size_t k = 0; k < n; ++k) {
-    const bool held = k < b;
-    if (held) w.time[k] = boundary_[k].time;
-    w.weight[k] = held ? 1.0 : frames_[k - b].weight;
-    if (layout().position) {
-      std::copy_n(held ? boundary_[k].p.data() : frames_[k - b].position.data(), 3,
-                  &w.position[3 * k]);
-    }
-    if (layout().orientation) {
-      std::copy_n(held ? boundary_[k].q.data() : frames_[k - b].orientation.data(), 4,
-                  &w.orientation[4 * k]);
+  for (const Kept& k : history_) Feed(k);
+  size_t f = 0;
+  for (const Instant& i : instants_) {
+    for (int c = 0; c < i.frames; ++c, ++f) {
+      StreamFrame at = frames_[f];
+      at.time = i.time;
+      Feed(Kept{i.index, at});
     }
   }
-  return w;
 }
 
 namespace {
 
-// Per-instant start values: the initial guess where something was observed, else the frames
-// as they came (nothing observed anywhere: they come out as they went in).
+// The batch's initial guess (initial_guess.h) of the kept and pending frames: what a batch
+// solve returns when the objective has no optimum yet (or a zero weight). `frames` are at their
+// instants' times; values for the last `count` instants go to out.
 template <typename Problem, typename Guess>
-std::vector<double> StartValues(const Problem& problem, int dim, bool seen,
-                                absl::Span<const double> data, Guess guess) {
-  const Timeline& tl = *problem.timeline;
+void GuessLast(const std::vector<double>& time, const std::vector<double>& weight,
+               const std::vector<double>& data, double w, int dim, Guess guess, size_t count,
+               double* out) {
+  const Timeline tl(time);
+  const Problem problem{&tl, data, weight, w};
   std::vector<double> x(dim * tl.size());
-  if (seen) {
-    guess(problem, absl::MakeSpan(x));
-  } else {
-    for (int64_t j = 0; j < tl.size(); ++j) {
-      std::copy_n(&data[dim * tl.FrameBegin(j)], dim, &x[dim * j]);
-    }
-  }
-  return x;
+  guess(problem, absl::MakeSpan(x));
+  std::copy(x.end() - dim * count, x.end(), out);
 }
 
 }  // namespace
 
-absl::Status FixedLagSmoother::Solve() {
+void FixedLagSmoother::Estimate(std::vector<double>& p, std::vector<double>& q) {
   const auto start = std::chrono::steady_clock::now();
-  int iterations = 0;
-  const size_t b = boundary_.size();
-  const Window w = BuildWindow();
-  const Timeline tl(w.time);
-  const int64_t m = tl.size();
-  std::vector<uint8_t> fixed(m, 0);
-  std::fill_n(fixed.begin(), b, 1);
-  const std::vector<uint8_t> observed = ObservedInstants(tl, w.weight);
-  const int64_t seen = std::count(observed.begin(), observed.end(), 1);
-  if (m >= 3 && !alpha_) RETURN_IF_ERROR(ResolveWeights(tl.MedianStep()));
-  // As in batch: with missing instants two observed (or fixed) ones are needed to fill them.
-  const bool solvable = alpha_.has_value() && m >= 3 && (seen >= 2 || (seen == 1 && seen == m));
-  SolverControl control;
-  control.tolerance =
-      options_.smoothing.tolerance > 0 ? options_.smoothing.tolerance : kDefaultTolerance;
-  control.max_iterations = options_.smoothing.max_iterations > 0 ? options_.smoothing.max_iterations
-                                                                 : kDefaultExactIterations;
-  control.cancelled = options_.smoothing.cancelled;
-
-  if (layout().position) {
-    const PositionProblem problem{&tl, w.position, w.weight, alpha_.value_or(0)};
-    std::vector<double> x = StartValues(problem, 3, seen > 0, w.position, InitialPositions);
-    if (solvable) {
-      RETURN_IF_ERROR(
-          FairPositionInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x))
-              .status());
-    }
-    for (size_t i = 0; i < instants_.size(); ++i) {
-      std::copy_n(&x[3 * (b + i)], 3, instants_[i].p.data());
+  const int64_t from = instants_.front().index;
+  const size_t m = instants_.size();
+  p.assign(3 * m, 0);
+  q.assign(4 * m, 0);
+  bool p_done = !layout().position, q_done = !layout().orientation;
+  int passes = 0;
+  if (recursions_) {
+    Recursions& r = *recursions_;
+    if (r.position) p_done = r.position->Solve(from - r.base, absl::MakeSpan(p));
+    if (r.orientation) {
+      q_done = r.orientation->Solve(from - r.base, absl::MakeSpan(q));
+      passes = r.orientation->last_passes();
     }
   }
-  if (layout().orientation) {
-    const OrientationProblem problem{&tl, w.orientation, w.weight, beta_.value_or(0)};
-    std::vector<double> x = StartValues(problem, 4, seen > 0, w.orientation, InitialOrientations);
-    // Warm start: the instants solved before start where the last solve left them. Its
-    // gradient is then already near zero on clean data, where the solver's rounding floor
-    // (solver_report.h) is what stops it.
-    for (size_t i = 0; i < warm_instants_ && i < instants_.size(); ++i) {
-      std::copy_n(instants_[i].q.data(), 4, &x[4 * (b + i)]);
+  if (!p_done || !q_done) {
+    std::vector<double> time, weight, pos, ori;
+    auto add = [&](const StreamFrame& f, double t) {
+      time.push_back(t);
+      weight.push_back(f.weight);
+      pos.insert(pos.end(), f.position.begin(), f.position.end());
+      ori.insert(ori.end(), f.orientation.begin(), f.orientation.end());
+    };
+    for (const Kept& k : history_) add(k.frame, k.frame.time);
+    size_t f = 0;
+    for (const Instant& i : instants_) {
+      for (int c = 0; c < i.frames; ++c) add(frames_[f++], i.time);
     }
-    if (solvable) {
-      ASSIGN_OR_RETURN(
-          const SolverReport r,
-          FairOrientationInstants(problem, fixed, Method::kExact, control, absl::MakeSpan(x)));
-      iterations = r.iterations;
+    if (!p_done) {
+      GuessLast<PositionProblem>(time, weight, pos, 0, 3, InitialPositions, m, p.data());
     }
-    for (size_t i = 0; i < instants_.size(); ++i) {
-      std::copy_n(&x[4 * (b + i)], 4, instants_[i].q.data());
+    if (!q_done) {
+      GuessLast<OrientationProblem>(time, weight, ori, 0, 4, InitialOrientations, m, q.data());
     }
   }
-  warm_instants_ = solvable ? instants_.size() : 0;
-  solved_ = true;
   RecordSolve(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
-              iterations);
-  return absl::OkStatus();
+              passes);
+}
+
+void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
+  if (instants_.empty() || !(all || EmissionDue())) return;
+  std::vector<double> p, q;
+  Estimate(p, q);
+  size_t done = 0, frame = 0;
+  while (!instants_.empty() && (all || EmissionDue())) {
+    const Instant i = instants_.front();
+    std::array<double, 3> pi{};
+    std::array<double, 4> qi{1, 0, 0, 0};
+    std::copy_n(&p[3 * done], 3, pi.data());
+    std::copy_n(&q[4 * done], 4, qi.data());
+    for (int c = 0; c < i.frames; ++c, ++frame) {
+      EmitAs(frames_[frame], pi, qi, out);
+      StreamFrame at = frames_[frame];
+      at.time = i.time;
+      history_.push_back(Kept{i.index, at});
+    }
+    last_out_ = LastOut{i.time, pi, qi};
+    instants_.pop_front();
+    frames_.erase(frames_.begin(), frames_.begin() + i.frames);
+    frame = 0;
+    ++done;
+  }
+  while (!history_.empty() && history_.back().instant - history_.front().instant >= kRebuildInstants) {
+    history_.pop_front();
+  }
+  if (recursions_) {
+    const int64_t from = (instants_.empty() ? instant_count_ - 1 : instants_.front().index) -
+                         recursions_->base;
+    if (recursions_->position) recursions_->position->Retain(from);
+    if (recursions_->orientation) recursions_->orientation->Retain(from);
+  }
 }
 
 void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>& p,
@@ -310,28 +334,6 @@ void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>
     last_out_q_ = q;
   }
   out.push_back(f);
-}
-
-void FixedLagSmoother::EmitFront(std::vector<StreamFrame>& out) {
-  const Instant& first = instants_[emitted_instants_];
-  for (int k = 0; k < first.frames; ++k) {
-    EmitAs(frames_[emitted_frames_ + k], first.p, first.q, out);
-  }
-  last_out_ = Held{first.time, first.p, first.q};
-  emitted_frames_ += first.frames;
-  ++emitted_instants_;
-  // The oldest emitted instant beyond the free past becomes a fixed boundary instant, with its
-  // latest solution.
-  while (emitted_instants_ > past_instants_) {
-    const Instant oldest = instants_.front();
-    boundary_.push_back(Held{oldest.time, oldest.p, oldest.q});
-    if (boundary_.size() > kBoundaryInstants) boundary_.erase(boundary_.begin());
-    frames_.erase(frames_.begin(), frames_.begin() + oldest.frames);
-    instants_.erase(instants_.begin());
-    emitted_frames_ -= oldest.frames;
-    --emitted_instants_;
-    if (warm_instants_ > 0) --warm_instants_;
-  }
 }
 
 }  // namespace posefair

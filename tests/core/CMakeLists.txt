@@ -17,6 +17,8 @@ set(POSEFAIR_CORE_TESTS
   batch/validation_test
   live/fixed_lag_smoother_test
   live/live_strength_test
+  live/orientation_recursion_test
+  live/position_recursion_test
   live/one_euro_filter_test
 )
 foreach(path ${POSEFAIR_CORE_TESTS})

@@ -12,10 +12,14 @@
 namespace posefair {
 namespace {
 
-// One step of the recurrence, with the row's matrix entries in `r` and the two previous factor
-// rows. Uses A(j,j-2) = L(j,j-2) D_{j-2}, so L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2).
-// Returns D_j (not inverted) so callers can test the pivot.
-double FactorRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
+bool Settled(double a, double b) {
+  return std::abs(a - b) <= 4 * std::numeric_limits<double>::epsilon() * std::abs(a);
+}
+
+}  // namespace
+
+// Uses A(j,j-2) = L(j,j-2) D_{j-2}, so L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2).
+double FactorBandRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
   const double f = r.sub2;
   double g = r.sub1;
   double d = r.diag;
@@ -36,18 +40,12 @@ double FactorRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
   return d;
 }
 
-bool Settled(double a, double b) {
-  return std::abs(a - b) <= 4 * std::numeric_limits<double>::epsilon() * std::abs(a);
-}
-
-}  // namespace
-
 absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<BandRow> rows) {
   PentadiagonalFactor f;
   f.size_ = static_cast<int64_t>(rows.size());
   for (int64_t j = 0; j < f.size_; ++j) {
     const double d =
-        FactorRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr);
+        FactorBandRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr);
     if (!(d > 0) || !std::isfinite(d)) {
       return absl::FailedPreconditionError(
           absl::StrCat("band system is not positive definite at row ", j, " (pivot ", d, ")"));
@@ -85,7 +83,7 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
     }
     BandRow r = matrix_row(j);
     const int64_t n = static_cast<int64_t>(f.head_.size());
-    FactorRow(r, n >= 1 ? &f.head_[n - 1] : nullptr, n >= 2 ? &f.head_[n - 2] : nullptr);
+    FactorBandRow(r, n >= 1 ? &f.head_[n - 1] : nullptr, n >= 2 ? &f.head_[n - 2] : nullptr);
     f.head_.push_back(r);
   }
   if (j < m) {
@@ -95,7 +93,7 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
       BandRow r = matrix_row(t);
       const BandRow* p1 = t - 1 >= interior_end ? &f.tail_.back() : &f.steady_;
       const BandRow* p2 = t - 2 >= interior_end ? &f.tail_[f.tail_.size() - 2] : &f.steady_;
-      FactorRow(r, p1, p2);
+      FactorBandRow(r, p1, p2);
       f.tail_.push_back(r);
     }
   }
@@ -108,7 +106,7 @@ void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
   // Both passes are bound by the latency of the row just computed, so the previous two rows are
   // carried in registers (re-reading them right after the store would add a store-forwarding
   // delay to the chain) and only one multiply and one subtract depend on them. Row 0 has zero
-  // sub1/sub2 and row 1 zero sub2 (FactorRow), so the same formula serves every row.
+  // sub1/sub2 and row 1 zero sub2 (FactorBandRow), so the same formula serves every row.
   double p1[K] = {}, p2[K] = {};
   for (int64_t j = 0; j < m; ++j) {
     const BandRow& r = Row(j);
@@ -160,7 +158,7 @@ void PentadiagonalFactor::InverseDiagonal(absl::Span<double> out) const {
 }
 
 bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandRow* prev2) {
-  // Same recurrence as FactorRow, with 3x3 blocks: A(j,j-2) = L(j,j-2) D_{j-2} gives
+  // Same recurrence as FactorBandRow, with 3x3 blocks: A(j,j-2) = L(j,j-2) D_{j-2} gives
   // L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2)^T and
   // D_j = A(j,j) - L(j,j-1) (L(j,j-1) D_{j-1})^T - L(j,j-2) A(j,j-2)^T.
   const Mat3 f = r.sub2;

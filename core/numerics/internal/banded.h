@@ -21,6 +21,11 @@ struct BandRow {
   double sub2 = 0;
 };
 
+// Factors row j in place (into 1/D_j, L(j,j-1), L(j,j-2)) given the already factored rows j-1
+// and j-2 (null where they do not exist) and returns the pivot D_j, not inverted, so a caller
+// can test it. Row-at-a-time so that a live track can factor rows as its instants arrive.
+double FactorBandRow(BandRow& row, const BandRow* prev1, const BandRow* prev2);
+
 // A = L D L^T for a pentadiagonal SPD matrix, stored as a head of explicit rows, an optional
 // steady row repeated through the middle, and a tail. The steady row is what makes the
 // uniform case cheap: for a Toeplitz interior the factor rows converge geometrically to a fixed

@@ -8,13 +8,7 @@ namespace posefair {
 
 void AddEnergyBand(const Timeline& tl, double alpha, absl::Span<BandRow> rows) {
   for (int64_t i = 1; i + 1 < tl.size(); ++i) {
-    const SecondDifference s = tl.Difference(i);
-    rows[i - 1].diag += alpha * s.a * s.a;
-    rows[i].diag += alpha * s.b * s.b;
-    rows[i + 1].diag += alpha * s.c * s.c;
-    rows[i].sub1 += alpha * s.a * s.b;
-    rows[i + 1].sub1 += alpha * s.b * s.c;
-    rows[i + 1].sub2 += alpha * s.a * s.c;
+    AddEnergyTerm(tl.Difference(i), alpha, rows[i - 1], rows[i], rows[i + 1]);
   }
 }
 

@@ -10,6 +10,17 @@
 
 namespace posefair {
 
+// Adds alpha times energy term s (instants i-1, i, i+1) to their rows.
+inline void AddEnergyTerm(const SecondDifference& s, double alpha, BandRow& before, BandRow& at,
+                          BandRow& after) {
+  before.diag += alpha * s.a * s.a;
+  at.diag += alpha * s.b * s.b;
+  after.diag += alpha * s.c * s.c;
+  at.sub1 += alpha * s.a * s.b;
+  after.sub1 += alpha * s.b * s.c;
+  after.sub2 += alpha * s.a * s.c;
+}
+
 // Adds alpha * D2^T D2 to rows (one per instant).
 void AddEnergyBand(const Timeline& timeline, double alpha, absl::Span<BandRow> rows);
 

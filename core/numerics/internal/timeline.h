@@ -19,6 +19,15 @@ struct SecondDifference {
   double c;
 };
 
+// The energy term between steps h0 = t_i - t_{i-1} and h1 = t_{i+1} - t_i (both > 0).
+inline SecondDifference DividedDifference(double h0, double h1) {
+  // a = 2 / ((h0 + h1) h0), c = 2 / ((h0 + h1) h1), with one division: it runs per row.
+  const double r = 2.0 / (h0 * h1 * (h0 + h1));
+  const double a = r * h1;
+  const double c = r * h0;
+  return {a, -(a + c), c};
+}
+
 // Frames with equal times are several measurements of one instant: each keeps its distance
 // term, but the energy sees the instant once and every frame of it gets the same output.
 // Times must already be validated (finite, non-decreasing). Views `time`; owns storage only
@@ -49,15 +58,7 @@ class Timeline {
   double MedianStep() const;
 
   // Energy term at instant i, 1 <= i <= m - 2.
-  SecondDifference Difference(int64_t i) const {
-    const double h0 = Step(i - 1);
-    const double h1 = Step(i);
-    // a = 2 / ((h0 + h1) h0), c = 2 / ((h0 + h1) h1), with one division: it runs per row.
-    const double r = 2.0 / (h0 * h1 * (h0 + h1));
-    const double a = r * h1;
-    const double c = r * h0;
-    return {a, -(a + c), c};
-  }
+  SecondDifference Difference(int64_t i) const { return DividedDifference(Step(i - 1), Step(i)); }
 
  private:
   int64_t frame_count_;

@@ -11,6 +11,7 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/core/live/recursion_cases.h"
 #include "tests/support/reference_objective.h"
 #include "tests/support/test_support.h"
 
@@ -102,81 +103,38 @@ TEST(FixedLagSmootherTest, LagInFramesAndZeroLag) {
   }
 }
 
-// Each window's solution minimises eq. (22) and (23) over its free frames with the two frames
-// emitted last held fixed: the reference objective's gradient vanishes there.
-// The window: the fixed boundary instants (weight 0 in the reference: their distance is a
-// constant) and the free frames, i.e. the last frames pushed, with their data.
-struct Window {
-  Curve data;
-  std::vector<double> xp, xq;  // the smoother's solution, boundary included
-  size_t fixed = 0;
-};
-
-Window WindowOf(const FixedLagSmoother& s, const Curve& c, size_t pushed) {
-  Window w;
-  for (const FixedLagSmoother::Held& b : s.boundary_instants()) {
-    w.data.time.push_back(b.time);
-    w.data.weight.push_back(0);
-    w.data.position.insert(w.data.position.end(), b.p.begin(), b.p.end());
-    w.data.orientation.insert(w.data.orientation.end(), b.q.begin(), b.q.end());
-    ++w.fixed;
-  }
-  w.xp = w.data.position;
-  w.xq = w.data.orientation;
-  size_t free_frames = 0;
-  for (const FixedLagSmoother::Instant& i : s.free_instants()) free_frames += i.frames;
-  size_t f = pushed - free_frames;
-  for (const FixedLagSmoother::Instant& i : s.free_instants()) {
-    for (int k = 0; k < i.frames; ++k, ++f) {
-      w.data.time.push_back(c.time[f]);
-      w.data.weight.push_back(1);
-      w.data.position.insert(w.data.position.end(), &c.position[3 * f], &c.position[3 * f + 3]);
-      w.data.orientation.insert(w.data.orientation.end(), &c.orientation[4 * f],
-                                &c.orientation[4 * f + 4]);
-      w.xp.insert(w.xp.end(), i.p.begin(), i.p.end());
-      w.xq.insert(w.xq.end(), i.q.begin(), i.q.end());
-    }
-  }
-  return w;
-}
-
-// Each arrival's solution has zero gradient over the free frames with the boundary fixed
-// (against the naive reference objective), for a lag long enough to need no free past and
-// for one so short that emitted frames stay free.
-TEST(FixedLagSmootherTest, EveryWindowIsOptimalWithTheFixedInstantsAsBoundary) {
-  Curve c = SyntheticCurve(90, kStep);
-  AddNoise(c, 2, 0.003, 0.02);
-  std::mt19937 rng(8);
-  std::uniform_real_distribution<double> jitter(-0.3 * kStep, 0.3 * kStep);  // uneven steps
-  for (size_t k = 1; k < c.frames(); ++k) c.time[k] += jitter(rng);
-  const double alpha = 2e-6, beta = 3e-6;  // about 4 Hz: 0.3 of a period is 10 steps
-  for (const double lag : {18 * kStep, 2 * kStep}) {
-    auto s = Make(WithWeights(alpha, beta, lag));
-    std::vector<StreamFrame> out;
-    int checked = 0;
-    for (size_t k = 0; k < c.frames(); ++k) {
-      ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
-      if (out.size() < 2) continue;
-      const Window w = WindowOf(*s, c, k + 1);
-      const std::vector<double> gp = FiniteDifferencePositionGradient(w.data, w.xp, alpha);
-      const std::vector<double> gq = FiniteDifferenceOrientationGradient(w.data, w.xq, beta);
-      const std::vector<double> gp0 =
-          FiniteDifferencePositionGradient(w.data, w.data.position, alpha);
-      const std::vector<double> gq0 =
-          FiniteDifferenceOrientationGradient(w.data, w.data.orientation, beta);
-      auto free = [&w](const std::vector<double>& g) {
-        return std::vector<double>(g.begin() + 3 * w.fixed, g.end());
-      };
-      EXPECT_LT(NormOf(free(gp)), 1e-6 * NormOf(free(gp0))) << "lag " << lag << ", frame " << k;
-      EXPECT_LT(NormOf(free(gq)), 1e-6 * NormOf(free(gq0))) << "lag " << lag << ", frame " << k;
-      ++checked;
-    }
-    EXPECT_GT(checked, 40);
-    if (lag < 3 * kStep) {
-      EXPECT_GT(s->past_instants(), 0u);  // the short lag keeps emitted frames free
-      EXPECT_GT(s->free_instants().size(), s->pending_instants().size());
-    } else {
-      EXPECT_EQ(s->past_instants(), 0u);
+// The exact fixed-lag estimate: each frame comes out as the batch optimum of every frame
+// pushed before it came out (the naive reference, one batch solve per emission), for lags from
+// 0 to 0.5 s, on uniform and jittered steps with gaps, repeated instants and sign flips.
+TEST(FixedLagSmootherTest, EveryFrameOutIsTheBatchOptimumOfTheFramesSoFar) {
+  for (const Steps steps : {Steps::kUniform, Steps::kJittered}) {
+    const RecursionCase c = MakeRecursionCase(4, steps, 160);
+    const double alpha = 2e-6, beta = 3e-6;  // about 4 Hz
+    for (const double lag : {0.0, 3 * kStep, 0.1, 0.5}) {
+      auto s = Make(WithWeights(alpha, beta, lag));
+      std::vector<StreamFrame> out;
+      double worst_p = 0, worst_q = 0;
+      for (size_t k = 0; k < c.curve.frames(); ++k) {
+        const size_t before = out.size();
+        ASSERT_TRUE(s->Push(FrameOf(c.curve, k), out).ok());
+        if (out.size() == before) continue;
+        const Curve ref = BatchOfFramesSoFar(c.curve, k + 1, alpha, beta);
+        for (size_t f = before; f < out.size(); ++f) {
+          if (f == before && f > 0 && c.curve.time[f] == c.curve.time[f - 1]) {
+            // Another measurement of an instant already out gets the value it went out with.
+            EXPECT_EQ(out[f].position, out[f - 1].position);
+            continue;
+          }
+          for (int d = 0; d < 3; ++d) {
+            worst_p = std::max(worst_p, std::abs(out[f].position[d] - ref.position[3 * f + d]));
+          }
+          worst_q = std::max(worst_q, AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f)));
+        }
+      }
+      ASSERT_TRUE(s->Flush(out).ok());
+      EXPECT_EQ(out.size(), c.curve.frames());
+      EXPECT_LE(worst_p, 1e-9) << c.name << ", lag " << lag;
+      EXPECT_LE(worst_q, 1e-6) << c.name << ", lag " << lag;
     }
   }
 }
@@ -375,10 +333,9 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
   }
 }
 
-// Clean data (an animation curve): the warm window starts at the gradient's rounding floor,
-// where no relative tolerance can be met; it stops there after a step or two instead of
-// running every solve to max_iterations (100: 10x the work), and the output is the same.
-TEST(FixedLagSmootherTest, CleanDataStopsAtTheRoundingFloor) {
+// Clean data (an animation curve): the estimate needs no relinearisation beyond the first
+// solves, so each solve is one or two passes.
+TEST(FixedLagSmootherTest, CleanDataNeedsFewPasses) {
   Curve clean;  // a turn at a constant rate while swaying: nothing for the energy to remove
   for (int k = 0; k < 300; ++k) {
     const double t = 0.01 * k;
@@ -393,25 +350,24 @@ TEST(FixedLagSmootherTest, CleanDataStopsAtTheRoundingFloor) {
     const Curve out = RunStream(*s, clean);
     const StreamCounters& c = s->counters();
     EXPECT_LE(c.iterations, 3 * c.solves) << cutoff << " Hz";
-    // Against the same stream solved with ten times the iterations allowed and a tolerance
-    // only reachable from a cold start: it can differ by rounding only.
-    o.smoothing.max_iterations = 1000;
-    auto reference = Make(o);
-    const Curve tight = RunStream(*reference, clean);
-    EXPECT_LT(AngleRms(out, tight), 1e-9) << cutoff << " Hz";
-    EXPECT_LT(PositionRmse(out, tight), 1e-12) << cutoff << " Hz";
+    EXPECT_LT(AngleRms(out, clean), 1e-6) << cutoff << " Hz";
   }
 }
 
-// A very stiff weight wants seconds of free past: it keeps the bounded past and every frame
-// (the stream fuzzer found one whose cutoff was 0 and the past infinite: a replayed input).
-TEST(FixedLagSmootherTest, AVeryStiffWeightKeepsTheBoundedPast) {
+// A very stiff weight (a cutoff of ~0.05 Hz: seconds of memory) still streams every frame, and
+// the estimate stays the batch one.
+TEST(FixedLagSmootherTest, AVeryStiffWeightStreamsEveryFrame) {
   Curve c = SyntheticCurve(600, kStep, true, false);  // positions: the test stays fast
-  auto s = Make(WithWeights(100, 100, 0.01), true, false);  // ~0.05 Hz: 6 s of past wanted
+  AddNoise(c, 5, 0.002, 0);
+  auto s = Make(WithWeights(100, 100, 0.01), true, false);
   const Curve out = RunStream(*s, c);
-  EXPECT_EQ(out.frames(), c.frames());
-  EXPECT_EQ(s->past_instants(), kMaxPastInstants);
-  EXPECT_LE(s->free_instants().size(), kMaxPastInstants + 3);
+  ASSERT_EQ(out.frames(), c.frames());
+  SmoothingOptions batch;
+  batch.alpha = 100;
+  const Curve ref = Smooth(c, batch);
+  // The last frame out saw every frame: it is the batch solve's last frame.
+  const size_t last = c.frames() - 1;
+  for (int d = 0; d < 3; ++d) EXPECT_NEAR(out.position[3 * last + d], ref.position[3 * last + d], 1e-9);
 }
 
 // Automatic strength live: the 6 Hz default until 2 s have arrived, then exactly the weights a

@@ -1,0 +1,201 @@
+// Rows come from the batch objective's sweep (orientation_objective.h) over the instants that
+// changed, factored on the spot as the batch solver does; solves relinearise until no checked
+// delta exceeds the threshold.
+#include "core/live/internal/orientation_recursion.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/functional/function_ref.h"
+#include "core/batch/internal/orientation_objective.h"
+#include "core/numerics/internal/timeline.h"
+
+namespace posefair {
+namespace {
+
+// The Gauss-Newton matrix omits part of the curvature (orientation_objective.h), so relinearising
+// converges linearly, at a rate that grows with the strength: an instant left with a delta d
+// is off by up to ~0.04 d. At 1e-5 rad the worst seen (1 Hz cutoff at 128 Hz, 1 rad/s turns,
+// a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6.
+constexpr double kRelinearizeRadians = 1e-5;
+// Relinearisations per solve at most: a few are the rule once the stream runs; the first solves
+// start far from the optimum and take more.
+constexpr int kMaxPasses = 50;
+// Rows kept before the oldest that may be refactored: its factor needs two, its rows' sweep
+// two more.
+constexpr int64_t kKeptRows = 4;
+
+// Factors the rows the sweep hands over, from instant `from` on (global indices; the sweep
+// starts two instants earlier so that those rows see all their energy terms).
+class RowFactorer : public OrientationRowSink {
+ public:
+  RowFactorer(int64_t sweep_begin, int64_t from, int64_t first,
+              absl::FunctionRef<BlockBandRow*(int64_t)> factor,
+              absl::FunctionRef<Vec3*(int64_t)> y)
+      : sweep_begin_(sweep_begin), from_(from), first_(first), factor_(factor), y_(y) {}
+
+  void Row(int64_t jj, const Vec3& grad, BlockBandRow& row) override {
+    const int64_t j = sweep_begin_ + jj;
+    if (j < from_ || failed_) return;
+    BlockBandRow* f = factor_(j);
+    BlockBandRow* p1 = j - 1 >= first_ ? factor_(j - 1) : nullptr;
+    BlockBandRow* p2 = j - 2 >= first_ ? factor_(j - 2) : nullptr;
+    *f = row;
+    if (!FactorBlockRow(*f, p1, p2)) {
+      failed_ = true;
+      failed_at_ = j;
+      return;
+    }
+    Vec3& y = *y_(j);
+    y = -grad;
+    ForwardSubstituteBlockRow(*f, y.data(), p1 ? y_(j - 1)->data() : nullptr,
+                              p2 ? y_(j - 2)->data() : nullptr);
+  }
+  bool failed() const { return failed_; }
+  int64_t failed_at() const { return failed_at_; }
+
+ private:
+  int64_t sweep_begin_, from_, first_;
+  absl::FunctionRef<BlockBandRow*(int64_t)> factor_;
+  absl::FunctionRef<Vec3*(int64_t)> y_;
+  bool failed_ = false;
+  int64_t failed_at_ = 0;
+};
+
+}  // namespace
+
+void OrientationRecursion::AddInstant(double time) {
+  Instant in;
+  in.time = time;
+  in.frame_begin = frame_first_ + static_cast<int64_t>(frame_time_.size());
+  // Until a frame says otherwise, the instant starts where the curve is heading: the newest
+  // estimate turned on by the last relative rotation, scaled to the step (eq. 18 with zero
+  // angular acceleration).
+  Quat start = Quat::Identity();
+  const int64_t n = size();
+  if (n >= 2) {
+    const Quat a = Estimate(n - 2), b = Estimate(n - 1);
+    const double ratio = (time - At(n - 1).time) / (At(n - 1).time - At(n - 2).time);
+    start = b * Exp(ratio * Log(a.conjugate() * b));
+  } else if (n == 1) {
+    start = Estimate(0);
+  }
+  instants_.push_back(in);
+  lin_.resize(lin_.size() + 4);
+  StoreQuat(start.normalized(), Lin(n));
+  dirty_ = std::min(dirty_, std::max(first_, n - 2));
+}
+
+void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& q) {
+  const int64_t n = size() - 1;
+  const bool seen = weight > 0;
+  frame_time_.push_back(At(n).time);
+  frame_weight_.push_back(seen ? weight : 0.0);
+  frame_q_.insert(frame_q_.end(), q.begin(), q.end());
+  if (!seen) {
+    std::fill_n(frame_q_.end() - 4, 4, 0.0);
+    frame_q_[frame_q_.size() - 4] = 1;
+    return;
+  }
+  if (!At(n).observed) {
+    At(n).observed = true;
+    ++observed_;
+    // The first measurement of an instant is a better start than any prediction far from it.
+    Quat data = LoadQuat(q.data()).normalized();
+    if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
+    StoreQuat(data, Lin(n));
+  }
+  dirty_ = std::min(dirty_, std::max(first_, n - 2));
+}
+
+bool OrientationRecursion::Refactor() {
+  const int64_t n = size();
+  // Rows of the first two kept instants lack their predecessors unless the track starts there.
+  const int64_t from = std::max(dirty_, first_ == 0 ? int64_t{0} : first_ + 2);
+  if (from >= n) return true;
+  const int64_t sweep_begin = std::max(first_, from - 2);
+  const size_t frame_off = static_cast<size_t>(At(sweep_begin).frame_begin - frame_first_);
+  const size_t frames = frame_time_.size() - frame_off;
+  const Timeline tl(absl::MakeConstSpan(frame_time_).subspan(frame_off, frames));
+  const OrientationProblem problem{&tl,
+                                   absl::MakeConstSpan(frame_q_).subspan(4 * frame_off, 4 * frames),
+                                   absl::MakeConstSpan(frame_weight_).subspan(frame_off, frames),
+                                   beta_};
+  const auto factor = [this](int64_t j) { return &At(j).factor; };
+  const auto y = [this](int64_t j) { return &At(j).y; };
+  RowFactorer sink(sweep_begin, from, first_, factor, y);
+  SweepOrientation(problem,
+                   absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
+                   &sink);
+  refactored_rows_ += n - from;
+  if (sink.failed()) {
+    dirty_ = std::min(from, sink.failed_at());
+    return false;
+  }
+  dirty_ = n;
+  return true;
+}
+
+void OrientationRecursion::BackSubstitute(int64_t low) {
+  const int64_t n = size() - 1;
+  for (int64_t j = n; j >= low; --j) {
+    Instant& in = At(j);
+    Vec3 d = in.factor.diag * in.y;
+    if (j + 1 <= n) d.noalias() -= At(j + 1).factor.sub1.transpose() * At(j + 1).delta;
+    if (j + 2 <= n) d.noalias() -= At(j + 2).factor.sub2.transpose() * At(j + 2).delta;
+    in.delta = d;
+  }
+}
+
+void OrientationRecursion::Relinearize(int64_t j) {
+  for (int64_t k = j; k < size(); ++k) {
+    StoreQuat(Estimate(k).normalized(), Lin(k));
+    At(k).delta.setZero();
+  }
+  dirty_ = std::min(dirty_, std::max(first_, j - 2));
+}
+
+bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
+  const int64_t n = size() - 1;
+  if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
+  // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
+  const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
+  const int64_t check_from = std::min(n, std::max(floor, n + 1 - settle_instants_));
+  const int64_t low = std::min(from, check_from);
+  last_passes_ = 0;
+  for (int pass = 0; pass < kMaxPasses; ++pass, ++last_passes_) {
+    if (!Refactor()) return false;
+    BackSubstitute(low);
+    int64_t moved = -1;
+    for (int64_t j = low; j <= n; ++j) {
+      if (At(j).delta.squaredNorm() > kRelinearizeRadians * kRelinearizeRadians) {
+        moved = j;
+        break;
+      }
+    }
+    if (moved < 0) break;
+    Relinearize(moved);
+  }
+  for (int64_t j = from; j <= n; ++j) StoreQuat(Estimate(j).normalized(), &out[4 * (j - from)]);
+  return true;
+}
+
+void OrientationRecursion::Retain(int64_t from) {
+  // Kept: the instants asked for, those still checked and the rows a refactor reads.
+  const int64_t n = size();
+  const int64_t keep = std::max<int64_t>(
+      0, std::min({from, n - settle_instants_ - kKeptRows, std::min(dirty_, n) - kKeptRows}));
+  if (keep <= first_ || 2 * (keep - first_) < static_cast<int64_t>(instants_.size())) return;
+  const size_t drop = static_cast<size_t>(keep - first_);
+  const int64_t frame_keep = At(keep).frame_begin;
+  const size_t frame_drop = static_cast<size_t>(frame_keep - frame_first_);
+  instants_.erase(instants_.begin(), instants_.begin() + drop);
+  lin_.erase(lin_.begin(), lin_.begin() + 4 * drop);
+  frame_time_.erase(frame_time_.begin(), frame_time_.begin() + frame_drop);
+  frame_weight_.erase(frame_weight_.begin(), frame_weight_.begin() + frame_drop);
+  frame_q_.erase(frame_q_.begin(), frame_q_.begin() + 4 * frame_drop);
+  first_ = keep;
+  frame_first_ = frame_keep;
+}
+
+}  // namespace posefair

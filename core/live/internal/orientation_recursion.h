@@ -1,0 +1,97 @@
+// Eq. (23) over the frames of a live track received so far, in error-state form: the batch
+// Gauss-Newton optimum of every frame so far at any recent instant, in O(depth) a solve.
+#ifndef POSEFAIR_CORE_LIVE_INTERNAL_ORIENTATION_RECURSION_H_
+#define POSEFAIR_CORE_LIVE_INTERNAL_ORIENTATION_RECURSION_H_
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "absl/types/span.h"
+#include "core/numerics/internal/banded.h"
+#include "core/numerics/quaternion.h"
+
+namespace posefair {
+
+// Each instant j has a linearisation point lin_j; the estimate is lin_j exp(delta_j), and delta
+// solves the Gauss-Newton system H delta = -g of eq. (23) linearised at every lin
+// (orientation_objective.h), block pentadiagonal. As in position_recursion.h its LDL^T is kept
+// row by row in time order, each row final once the instants two after it have arrived, and the
+// back substitution from the newest instant gives delta at every instant asked for.
+//
+// The system is exact only at its linearisation point: a delta of size d leaves an error of
+// order d^2. So an instant whose delta exceeds kRelinearizeRadians after a solve is moved to
+// its estimate (lin_j <- lin_j exp(delta_j), delta_j <- 0), with every newer instant, and the
+// rows from two before it are refactored ("fluid" relinearisation, as iSAM2 does on a tree). New
+// instants move most, so this is mostly the last few rows; instants settle as they age, and
+// those older than `settle_instants` are no longer checked unless asked for.
+//
+// Class invariant: instants_[j - first_] holds instant j for first_ <= j < size(); rows before
+// dirty_ are factored at their final matrix rows and the lin they hold; the frame columns hold
+// the frames of every kept instant, oldest first.
+class OrientationRecursion {
+ public:
+  // beta > 0. settle_instants >= 1: how far back from the newest instant deltas are checked.
+  OrientationRecursion(double beta, int64_t settle_instants)
+      : beta_(beta), settle_instants_(settle_instants) {}
+
+  // Instant size() at `time`, strictly after the previous one.
+  void AddInstant(double time);
+  // A measurement of the newest instant (w, x, y, z, any non-zero norm); weight 0 is a missing
+  // frame (its values are not read).
+  void AddFrame(double weight, const std::array<double, 4>& q);
+
+  int64_t size() const { return first_ + static_cast<int64_t>(instants_.size()); }
+  int64_t first() const { return first_; }
+
+  // The optimum at instants from..size()-1 (unit quaternions, 4 doubles each) into `out`. False
+  // when there is none yet: fewer than two observed instants (one if it is the only instant), or
+  // a Gauss-Newton matrix that is not positive definite.
+  bool Solve(int64_t from, absl::Span<double> out);
+
+  // Instants before `from` are no longer solved for and may be dropped.
+  void Retain(int64_t from);
+
+  // Refactored rows so far (the work the relinearisation costs), and the relinearisation passes
+  // of the latest solve.
+  int64_t refactored_rows() const { return refactored_rows_; }
+  int last_passes() const { return last_passes_; }
+
+ private:
+  struct Instant {
+    double time = 0;
+    int64_t frame_begin = 0;  // global frame index of its first frame
+    bool observed = false;
+    BlockBandRow factor = BlockBandRow::Zero();  // D_j^-1, L(j,j-1), L(j,j-2)
+    Vec3 y = Vec3::Zero();                        // L^-1 (-g)
+    Vec3 delta = Vec3::Zero();                    // from the latest back substitution
+  };
+  Instant& At(int64_t j) { return instants_[static_cast<size_t>(j - first_)]; }
+  double* Lin(int64_t j) { return &lin_[4 * static_cast<size_t>(j - first_)]; }
+  Quat Estimate(int64_t j) { return LoadQuat(Lin(j)) * Exp(At(j).delta); }
+
+  // Linearises rows dirty_..size()-1 at lin and factors them; false if a pivot is not SPD.
+  bool Refactor();
+  // delta for instants low..size()-1.
+  void BackSubstitute(int64_t low);
+  // lin <- estimate and delta <- 0 for instants j..size()-1.
+  void Relinearize(int64_t j);
+
+  double beta_;
+  int64_t settle_instants_;
+  int64_t first_ = 0;
+  int64_t dirty_ = 0;
+  int64_t observed_ = 0;
+  int64_t frame_first_ = 0;  // global index of frames_[0]
+  std::vector<Instant> instants_;
+  std::vector<double> lin_;  // 4 per kept instant, the layout the objective sweeps
+  // The kept frames, by column (the layout the objective sweeps): their instant's time, weight
+  // and value.
+  std::vector<double> frame_time_, frame_weight_, frame_q_;
+  int64_t refactored_rows_ = 0;
+  int last_passes_ = 0;
+};
+
+}  // namespace posefair
+
+#endif  // POSEFAIR_CORE_LIVE_INTERNAL_ORIENTATION_RECURSION_H_

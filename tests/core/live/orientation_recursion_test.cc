@@ -1,0 +1,71 @@
+// The recursive orientation estimate against the naive reference: at every arrival, every
+// instant within half a second of the newest is within 1e-6 rad of a batch Gauss-Newton solve
+// of all frames so far.
+#include "core/live/internal/orientation_recursion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "core/numerics/cutoff.h"
+#include "gtest/gtest.h"
+#include "tests/core/live/recursion_cases.h"
+
+namespace posefair::testing {
+namespace {
+
+constexpr double kStep = 1.0 / 128;
+constexpr int64_t kDepth = 64;  // 0.5 s at 128 Hz
+
+void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_out) {
+  const double beta = WeightFromCutoff(cutoff_hz, kStep);
+  const int64_t settle = static_cast<int64_t>(std::ceil(1.5 / cutoff_hz / kStep));
+  OrientationRecursion r(beta, settle);
+  std::vector<size_t> instant_frame;
+  const Curve& f = c.curve;
+  double worst = 0;
+  int solved = 0;
+  for (size_t k = 0; k < f.frames(); ++k) {
+    if (k == 0 || f.time[k] > f.time[k - 1]) {
+      r.AddInstant(f.time[k]);
+      instant_frame.push_back(k);
+    }
+    r.AddFrame(f.weight[k], {f.orientation[4 * k], f.orientation[4 * k + 1],
+                             f.orientation[4 * k + 2], f.orientation[4 * k + 3]});
+    if (k + 1 < f.frames() && f.time[k + 1] == f.time[k]) continue;
+    const int64_t n = r.size() - 1;
+    const int64_t from = std::max(r.first(), n - kDepth);
+    std::vector<double> x(4 * (n + 1 - from));
+    if (!r.Solve(from, absl::MakeSpan(x))) continue;
+    ++solved;
+    const Curve batch = BatchOfFramesSoFar(f, k + 1, 0, beta);
+    for (int64_t j = from; j <= n; ++j) {
+      const double e = AngleBetween(LoadQuat(&x[4 * (j - from)]), batch.q(instant_frame[j]));
+      worst = std::max(worst, e);
+      ASSERT_LE(e, 1e-6) << c.name << ", " << cutoff_hz << " Hz: instant " << j << " of " << n
+                         << " (lag " << (n - j) << ")";
+    }
+    r.Retain(n - kDepth);
+  }
+  EXPECT_GT(solved, static_cast<int>(f.frames()) / 2) << c.name;
+  if (f.frames() > 2 * static_cast<size_t>(settle + kDepth)) {
+    EXPECT_GT(r.first(), 0) << "rows were never dropped";
+  }
+  *worst_out = std::max(*worst_out, worst);
+}
+
+TEST(OrientationRecursionTest, EqualsTheBatchSolveOfEveryFrameSoFar) {
+  double worst = 0;
+  for (unsigned seed : {1u, 2u, 3u}) {
+    for (Steps steps : {Steps::kUniform, Steps::kJittered}) {
+      for (double cutoff : {1.0, 4.0, 12.0}) {
+        CheckAgainstBatch(MakeRecursionCase(seed, steps), cutoff, &worst);
+      }
+    }
+  }
+  std::printf("worst angle from the batch optimum: %.3g rad\n", worst);
+}
+
+}  // namespace
+}  // namespace posefair::testing

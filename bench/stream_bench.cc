@@ -114,20 +114,51 @@ std::unique_ptr<StreamSmoother> OneEuro(const OneEuroOptions& o) {
   return *OneEuroFilter::Create({true, true}, o);
 }
 
+std::unique_ptr<StreamSmoother> FixedLagOf(StreamLayout layout, double lag, double cutoff_hz) {
+  FixedLagOptions o;
+  o.lag_seconds = lag;
+  o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = cutoff_hz;
+  return *FixedLagSmoother::Create(layout, o);
+}
+
+// Microseconds per frame of pushing every frame of m through s, one at a time.
+double MicrosecondsPerFrame(StreamSmoother& s, const Motion& m, double* longest) {
+  const double t = Now();
+  RunAll(s, m, longest);
+  return (Now() - t) / m.frames() * 1e6;
+}
+
+// The exact fixed-lag estimate's cost by lag: it must stay flat as the lag grows.
+void WorkByLag(const Motion& m) {
+  std::printf("exact fixed-lag estimate, us per frame by lag (1 kHz, %zu frames, one thread)\n",
+              m.frames());
+  std::printf("%-8s %-8s %12s %12s %12s %16s\n", "lag ms", "cutoff", "both", "positions",
+              "orientations", "longest push ms");
+  for (double cutoff : {6.0, 2.0}) {
+    for (double lag : {0.01, 0.03, 0.05, 0.1, 0.2, 0.5}) {
+      double longest = 0;
+      const double both = MicrosecondsPerFrame(*FixedLagOf({true, true}, lag, cutoff), m, &longest);
+      const double p = MicrosecondsPerFrame(*FixedLagOf({true, false}, lag, cutoff), m, nullptr);
+      const double q = MicrosecondsPerFrame(*FixedLagOf({false, true}, lag, cutoff), m, nullptr);
+      std::printf("%-8.0f %-5.0f Hz %12.2f %12.2f %12.2f %16.3f\n", lag * 1e3, cutoff, both, p, q,
+                  longest * 1e3);
+    }
+  }
+}
+
 void PerFrameWork() {
-  std::printf("per-frame work, 1 kHz head-like motion with noise (one thread)\n");
+  WorkByLag(Synthetic(20000, 1000, 1));
+  std::printf("\nper-frame work, 1 kHz head-like motion with noise (one thread)\n");
   std::printf("%-30s %10s %14s %14s\n", "method", "frames", "us per frame", "longest push ms");
   auto row = [](const char* name, StreamSmoother& s, const Motion& m) {
     double longest = 0;
-    const double t = Now();
-    RunAll(s, m, &longest);
-    std::printf("%-30s %10zu %14.2f %14.3f\n", name, m.frames(), (Now() - t) / m.frames() * 1e6,
-                longest * 1e3);
+    const double us = MicrosecondsPerFrame(s, m, &longest);
+    std::printf("%-30s %10zu %14.2f %14.3f\n", name, m.frames(), us, longest * 1e3);
     return longest;
   };
   for (size_t n : {10000, 100000}) {
     const Motion m = Synthetic(n, 1000, 1);
-    for (double lag : {0.01, 0.03, 0.1}) {
+    for (double lag : {0.01, 0.1}) {
       char name[64];
       std::snprintf(name, sizeof name, "fixed-lag %.0f ms", lag * 1e3);
       row(name, *FixedLag(lag), m);

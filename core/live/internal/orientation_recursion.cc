@@ -18,9 +18,13 @@ namespace {
 // is off by up to ~0.04 d. At 1e-5 rad the worst seen (1 Hz cutoff at 128 Hz, 1 rad/s turns,
 // a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6.
 constexpr double kRelinearizeRadians = 1e-5;
-// Relinearisations per solve at most: a few are the rule once the stream runs; the first solves
-// start far from the optimum and take more.
+// Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
+// pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
+// stream runs; the first solves start far from the optimum and take more.
 constexpr int kMaxPasses = 50;
+constexpr int64_t kMaxRefactoredRows = 4096;
+// The first instants of a track, whose rows are never damped (see RowFactorer).
+constexpr int64_t kUndampedInstants = 32;
 // Rows kept before the oldest that may be refactored: its factor needs two, its rows' sweep
 // two more.
 constexpr int64_t kKeptRows = 4;
@@ -41,10 +45,20 @@ class RowFactorer : public OrientationRowSink {
     BlockBandRow* p1 = j - 1 >= first_ ? factor_(j - 1) : nullptr;
     BlockBandRow* p2 = j - 2 >= first_ ? factor_(j - 2) : nullptr;
     *f = row;
-    if (!FactorBlockRow(*f, p1, p2)) {
-      failed_ = true;
-      failed_at_ = j;
-      return;
+    // Far from the optimum the matrix's beyond-Gauss-Newton part can leave a pivot that is not
+    // SPD: that row is damped (Levenberg) until it is. Damping changes the step, not the fixed
+    // point, and the relinearisation passes go on until the deltas are small.
+    // Rows of a track's first instants are not damped: there a failed pivot means too little
+    // data yet, and the solve reports no optimum instead.
+    const double scale = std::max(row.diag.trace() / 3, 1e-300);
+    for (double mu = 1e-9; !FactorBlockRow(*f, p1, p2); mu *= 100) {
+      if (mu > 1e3 || j < kUndampedInstants) {
+        failed_ = true;
+        failed_at_ = j;
+        return;
+      }
+      *f = row;
+      f->diag.diagonal().array() += mu * scale;
     }
     Vec3& y = *y_(j);
     y = -grad;
@@ -147,6 +161,22 @@ void OrientationRecursion::BackSubstitute(int64_t low) {
   }
 }
 
+void OrientationRecursion::RestartFromData(int64_t j) {
+  const int64_t frames_end = frame_first_ + static_cast<int64_t>(frame_time_.size());
+  for (int64_t k = std::max(first_, j - 2); k < size(); ++k) {
+    const int64_t end = k + 1 < size() ? At(k + 1).frame_begin : frames_end;
+    for (int64_t f = At(k).frame_begin; f < end; ++f) {
+      const size_t i = static_cast<size_t>(f - frame_first_);
+      if (frame_weight_[i] > 0) {
+        StoreQuat(LoadQuat(&frame_q_[4 * i]).normalized(), Lin(k));
+        break;
+      }
+    }
+    At(k).delta.setZero();
+  }
+  dirty_ = std::min(dirty_, std::max(first_, j - 4));
+}
+
 void OrientationRecursion::Relinearize(int64_t j) {
   for (int64_t k = j; k < size(); ++k) {
     StoreQuat(Estimate(k).normalized(), Lin(k));
@@ -163,8 +193,14 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
   const int64_t check_from = std::min(n, std::max(floor, n + 1 - settle_instants_));
   const int64_t low = std::min(from, check_from);
   last_passes_ = 0;
-  for (int pass = 0; pass < kMaxPasses; ++pass, ++last_passes_) {
-    if (!Refactor()) return false;
+  const int64_t work_start = refactored_rows_;
+  for (int pass = 0; pass < kMaxPasses && refactored_rows_ - work_start < kMaxRefactoredRows;
+       ++pass, ++last_passes_) {
+    if (!Refactor()) {
+      // No optimum from here: the next solve starts again from the data (the batch's start).
+      RestartFromData(dirty_);
+      return false;
+    }
     BackSubstitute(low);
     int64_t moved = -1;
     for (int64_t j = low; j <= n; ++j) {

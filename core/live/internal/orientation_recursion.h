@@ -76,6 +76,8 @@ class OrientationRecursion {
   void BackSubstitute(int64_t low);
   // lin <- estimate and delta <- 0 for instants j..size()-1.
   void Relinearize(int64_t j);
+  // lin <- the instant's first observed frame (as the batch starts) from j - 2 on.
+  void RestartFromData(int64_t j);
 
   double beta_;
   int64_t settle_instants_;

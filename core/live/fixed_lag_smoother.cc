@@ -149,18 +149,27 @@ absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
   return absl::OkStatus();
 }
 
-bool FixedLagSmoother::EmissionDue() const {
-  if (instants_.empty()) return false;
-  const Instant& first = instants_.front();
+bool FixedLagSmoother::Due(size_t k, size_t frames_before) const {
+  const Instant& first = instants_[k];
   const double span = instants_.back().time - first.time;
-  const int64_t after = static_cast<int64_t>(frames_.size()) - first.frames;
+  const size_t unsent = frames_.size() - frames_before;
+  const int64_t after = static_cast<int64_t>(unsent) - first.frames;
   const bool forced =
       (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
-      frames_.size() > static_cast<size_t>(options_.max_pending_frames);
+      unsent > static_cast<size_t>(options_.max_pending_frames);
   const bool lagged =
       span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
   return forced || (lagged && observed_);
+}
+
+size_t FixedLagSmoother::DueCount() const {
+  size_t count = 0, frames_before = 0;
+  while (count < instants_.size() && Due(count, frames_before)) {
+    frames_before += instants_[count].frames;
+    ++count;
+  }
+  return count;
 }
 
 absl::Status FixedLagSmoother::ResolveWeights(double median_step) {
@@ -233,28 +242,28 @@ void FixedLagSmoother::Rebuild() {
 
 namespace {
 
-// The batch's initial guess (initial_guess.h) of the kept and pending frames: what a batch
-// solve returns when the objective has no optimum yet (or a zero weight). `frames` are at their
-// instants' times; values for the last `count` instants go to out.
+// The batch's initial guess (initial_guess.h) of the kept and pending frames (at their
+// instants' times): what a batch solve returns where the objective has no optimum yet (or a
+// zero weight). Values of the first `count` of the last `pending` instants go to out.
 template <typename Problem, typename Guess>
-void GuessLast(const std::vector<double>& time, const std::vector<double>& weight,
-               const std::vector<double>& data, double w, int dim, Guess guess, size_t count,
-               double* out) {
+void GuessFirstPending(const std::vector<double>& time, const std::vector<double>& weight,
+                       const std::vector<double>& data, int dim, Guess guess, size_t pending,
+                       size_t count, double* out) {
   const Timeline tl(time);
-  const Problem problem{&tl, data, weight, w};
+  const Problem problem{&tl, data, weight, 0.0};
   std::vector<double> x(dim * tl.size());
   guess(problem, absl::MakeSpan(x));
-  std::copy(x.end() - dim * count, x.end(), out);
+  const auto first = x.end() - dim * pending;
+  std::copy(first, first + dim * count, out);
 }
 
 }  // namespace
 
-void FixedLagSmoother::Estimate(std::vector<double>& p, std::vector<double>& q) {
+void FixedLagSmoother::Estimate(size_t count, std::vector<double>& p, std::vector<double>& q) {
   const auto start = std::chrono::steady_clock::now();
   const int64_t from = instants_.front().index;
-  const size_t m = instants_.size();
-  p.assign(3 * m, 0);
-  q.assign(4 * m, 0);
+  p.assign(3 * count, 0);
+  q.assign(4 * count, 0);
   bool p_done = !layout().position, q_done = !layout().orientation;
   int passes = 0;
   if (recursions_) {
@@ -279,10 +288,12 @@ void FixedLagSmoother::Estimate(std::vector<double>& p, std::vector<double>& q) 
       for (int c = 0; c < i.frames; ++c) add(frames_[f++], i.time);
     }
     if (!p_done) {
-      GuessLast<PositionProblem>(time, weight, pos, 0, 3, InitialPositions, m, p.data());
+      GuessFirstPending<PositionProblem>(time, weight, pos, 3, InitialPositions, instants_.size(),
+                                         count, p.data());
     }
     if (!q_done) {
-      GuessLast<OrientationProblem>(time, weight, ori, 0, 4, InitialOrientations, m, q.data());
+      GuessFirstPending<OrientationProblem>(time, weight, ori, 4, InitialOrientations,
+                                            instants_.size(), count, q.data());
     }
   }
   RecordSolve(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
@@ -290,27 +301,25 @@ void FixedLagSmoother::Estimate(std::vector<double>& p, std::vector<double>& q) 
 }
 
 void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
-  if (instants_.empty() || !(all || EmissionDue())) return;
+  const size_t count = all ? instants_.size() : DueCount();
+  if (count == 0) return;
   std::vector<double> p, q;
-  Estimate(p, q);
-  size_t done = 0, frame = 0;
-  while (!instants_.empty() && (all || EmissionDue())) {
+  Estimate(count, p, q);
+  for (size_t done = 0; done < count; ++done) {
     const Instant i = instants_.front();
     std::array<double, 3> pi{};
     std::array<double, 4> qi{1, 0, 0, 0};
     std::copy_n(&p[3 * done], 3, pi.data());
     std::copy_n(&q[4 * done], 4, qi.data());
-    for (int c = 0; c < i.frames; ++c, ++frame) {
-      EmitAs(frames_[frame], pi, qi, out);
-      StreamFrame at = frames_[frame];
+    for (int c = 0; c < i.frames; ++c) {
+      EmitAs(frames_[c], pi, qi, out);
+      StreamFrame at = frames_[c];
       at.time = i.time;
       history_.push_back(Kept{i.index, at});
     }
     last_out_ = LastOut{i.time, pi, qi};
     instants_.pop_front();
     frames_.erase(frames_.begin(), frames_.begin() + i.frames);
-    frame = 0;
-    ++done;
   }
   while (!history_.empty() && history_.back().instant - history_.front().instant >= kRebuildInstants) {
     history_.pop_front();

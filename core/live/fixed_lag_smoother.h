@@ -96,7 +96,10 @@ class FixedLagSmoother final : public StreamSmoother {
     StreamFrame frame;
   };
 
-  bool EmissionDue() const;
+  // Whether pending instant k would be due once the k before it are out (`frames_before`
+  // their frames), and how many from the front are due now.
+  bool Due(size_t k, size_t frames_before) const;
+  size_t DueCount() const;
   // Turns the named weights or cutoffs (or the default cutoff) into alpha_ and beta_.
   absl::Status ResolveWeights(double median_step);
   // Automatic strength: the weights a choice found, from now on.
@@ -104,8 +107,8 @@ class FixedLagSmoother final : public StreamSmoother {
   // (Re)builds the recursions from the kept and pending frames.
   void Rebuild();
   void Feed(const Kept& k);
-  // The values of every pending instant (3 and 4 doubles each), recording the solve.
-  void Estimate(std::vector<double>& p, std::vector<double>& q);
+  // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
+  void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   void EmitDue(std::vector<StreamFrame>& out, bool all);
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
               std::vector<StreamFrame>& out);

@@ -16,7 +16,9 @@ namespace {
 // The Gauss-Newton matrix omits part of the curvature (orientation_objective.h), so relinearising
 // converges linearly, at a rate that grows with the strength: an instant left with a delta d
 // is off by up to ~0.04 d. At 1e-5 rad the worst seen (1 Hz cutoff at 128 Hz, 1 rad/s turns,
-// a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6.
+// a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6. On a head-like 1 kHz motion
+// with 0.5 degree noise: 1e-10 rad at 6 and 2 Hz; at 1e-4, 4e-9 and 2e-7; at 1e-3, 1e-5 and
+// 1e-3 (and ~4x cheaper than 1e-5).
 constexpr double kRelinearizeRadians = 1e-5;
 // Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
 // pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
@@ -212,7 +214,10 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     if (moved < 0) break;
     Relinearize(moved);
   }
-  for (int64_t j = from; j <= n; ++j) StoreQuat(Estimate(j).normalized(), &out[4 * (j - from)]);
+  const int64_t count = static_cast<int64_t>(out.size() / 4);
+  for (int64_t j = from; j < from + count; ++j) {
+    StoreQuat(Estimate(j).normalized(), &out[4 * (j - from)]);
+  }
   return true;
 }
 

@@ -68,14 +68,15 @@ bool PositionRecursion::Solve(int64_t from, absl::Span<double> out) {
   double x1[3] = {0, 0, 0}, x2[3] = {0, 0, 0};
   double l1 = 0, l2 = 0;  // L(j+1,j), L(j+2,j)
   double next_sub2 = 0;   // L(j+1,j-1): l2 one row down
+  const int64_t end = from + static_cast<int64_t>(out.size() / 3);
   for (int64_t j = size() - 1; j >= from; --j) {
     const Row& r = At(j);
-    double* x = &out[3 * (j - from)];
     for (int k = 0; k < 3; ++k) {
-      x[k] = (r.z[k] * r.factor.diag - l2 * x2[k]) - l1 * x1[k];
+      const double x = (r.z[k] * r.factor.diag - l2 * x2[k]) - l1 * x1[k];
       x2[k] = x1[k];
-      x1[k] = x[k];
+      x1[k] = x;
     }
+    if (j < end) std::copy_n(x1, 3, &out[3 * (j - from)]);
     l2 = next_sub2;
     next_sub2 = r.factor.sub2;
     l1 = r.factor.sub1;

@@ -28,7 +28,7 @@ namespace posefair {
 //   PositionRecursion r(alpha);
 //   r.AddInstant(t0); r.AddFrame(1.0, p0);  ...
 //   std::vector<double> x(3 * (r.size() - k));
-//   if (r.Solve(k, absl::MakeSpan(x))) { /* x: instants k .. size()-1 */ }
+//   if (r.Solve(k, absl::MakeSpan(x))) { /* x: instants k, k + 1, ... */ }
 class PositionRecursion {
  public:
   // alpha > 0 (a zero weight has no recursion: each instant is its own data).
@@ -45,9 +45,10 @@ class PositionRecursion {
   // Instants with data so far.
   int64_t observed() const { return observed_; }
 
-  // The batch optimum of eq. (22) over every frame so far at instants from..size()-1, 3 doubles
-  // each, into `out`. False when it has no unique optimum: fewer than two observed instants
-  // (one, if it is the only instant). first() <= from < size().
+  // The batch optimum of eq. (22) over every frame so far at instants from, from + 1, ..., as
+  // many as `out` holds (3 doubles each, at most size() - from). O(size() - from): the back
+  // substitution starts at the newest instant. False when there is no unique optimum: fewer
+  // than two observed instants (one, if it is the only instant). first() <= from < size().
   bool Solve(int64_t from, absl::Span<double> out);
 
   // Instants before `from` are no longer solved for and may be dropped (from <= size() - 3:

@@ -27,6 +27,7 @@ void FillStats(const std::string& name, const StreamSmoother& s, v1::TrackStream
   t->set_solve_seconds_per_frame(c.frames_in > 0 ? c.solve_seconds / c.frames_in : 0);
   t->set_last_solve_seconds(c.last_solve_seconds);
   t->set_iterations_per_solve(c.solves > 0 ? static_cast<double>(c.iterations) / c.solves : 0);
+  t->set_rejected_frames(c.rejected_frames);
   if (const auto* f = dynamic_cast<const FixedLagSmoother*>(&s)) {
     t->set_alpha(f->alpha().value_or(0));
     t->set_beta(f->beta().value_or(0));

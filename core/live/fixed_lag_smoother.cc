@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/batch/internal/initial_guess.h"
+#include "core/batch/internal/robust_loss.h"
 #include "core/batch/internal/sign.h"
 #include "core/batch/internal/smoothing_weight.h"
 #include "core/batch/internal/validation.h"
@@ -52,9 +53,6 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
     return OptionError("method", "fixed-lag streams use the exact method");
   }
   // The robust scale and the gap split judge the whole track; a window is too little of it.
-  if (o.smoothing.robust_loss && *o.smoothing.robust_loss != RobustLoss::kNone) {
-    return OptionError("robust_loss", "batch only; live streams use least squares");
-  }
   if (o.smoothing.max_gap_seconds) {
     return OptionError("max_gap_seconds", "batch only");
   }
@@ -87,8 +85,10 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
 
 FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options)
     : StreamSmoother(layout, options.invalid_as_missing), options_(options) {
-  if (options.smoothing.automatic)
-    live_ = std::make_unique<LiveStrength>(layout, options.smoothing);
+  const SmoothingOptions& o = options.smoothing;
+  if (o.automatic) live_ = std::make_unique<LiveStrength>(layout, o);
+  const bool named = o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz;
+  robust_ = o.robust_loss.value_or(o.automatic || !named ? RobustLoss::kHuber : RobustLoss::kNone);
 }
 
 FixedLagSmoother::~FixedLagSmoother() = default;
@@ -97,15 +97,13 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
   if (live_) live_->Observe(frame, instant);
-  StreamFrame at = frame;
-  at.time = instant;
+  const Kept kept = Weigh(frame, instant);
   if (instants_.empty() && last_out_ && instant == last_out_->time) {
     // Another measurement of an instant already out: it gets that value (never revised), and
     // its data counts for the instants still to come.
     EmitAs(frame, last_out_->p, last_out_->q, out);
-    const Kept k{instant_count_ - 1, at};
-    history_.push_back(k);
-    if (recursions_) Feed(k);
+    history_.push_back(kept);
+    if (recursions_) Feed(kept);
     return absl::OkStatus();
   }
   const bool new_instant = instant_count_ == 0 ||
@@ -116,8 +114,50 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
     ++instants_.back().frames;
   }
   frames_.push_back(frame);
-  if (recursions_) Feed(Kept{instant_count_ - 1, at});
+  pending_kept_.push_back(kept);
+  pending_kept_.back().instant = instant_count_ - 1;
+  if (recursions_) Feed(pending_kept_.back());
   return absl::OkStatus();
+}
+
+FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double instant) {
+  Kept k{instant_count_ - 1, frame, frame.weight, frame.weight};
+  k.frame.time = instant;
+  if (robust_ == RobustLoss::kNone || !(frame.weight > 0) || !recursions_) return k;
+  const Recursions& r = *recursions_;
+  bool outlier = false;
+  std::array<double, 3> p;
+  if (r.position && r.position->Predict(instant, p)) {
+    const double residual = std::hypot(frame.position[0] - p[0], frame.position[1] - p[1],
+                                       frame.position[2] - p[2]);
+    const double factor = RobustFactor(robust_position_, residual);
+    k.position_weight *= factor;
+    outlier = outlier || factor < 0.5;
+  }
+  Quat q;
+  if (r.orientation && r.orientation->Predict(instant, q)) {
+    const double residual = AngleBetween(q, LoadQuat(frame.orientation.data()).normalized());
+    const double factor = RobustFactor(robust_orientation_, residual);
+    k.orientation_weight *= factor;
+    outlier = outlier || factor < 0.5;
+  }
+  if (outlier) RecordRejected();
+  if (++frames_weighed_ % kRobustRescaleEvery == 0) {
+    for (RobustCurve* c : {&robust_position_, &robust_orientation_}) {
+      if (c->residuals.size() < kRobustMinResiduals) continue;
+      const std::vector<double> recent(c->residuals.begin(), c->residuals.end());
+      c->sigma = RobustScale(recent, {}, 0);
+    }
+  }
+  return k;
+}
+
+double FixedLagSmoother::RobustFactor(RobustCurve& curve, double residual) {
+  curve.residuals.push_back(residual);
+  if (curve.residuals.size() > kRobustHistory) curve.residuals.pop_front();
+  if (!(curve.sigma > 0)) return 1;
+  const double base = 1;
+  return ReweightFrames(robust_, {&residual, 1}, {&base, 1}, curve.sigma).weight[0];
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
@@ -211,11 +251,11 @@ void FixedLagSmoother::Feed(const Kept& k) {
   const int64_t local = k.instant - r.base;
   if (r.position) {
     if (local == r.position->size()) r.position->AddInstant(k.frame.time);
-    r.position->AddFrame(k.frame.weight, k.frame.position);
+    r.position->AddFrame(k.position_weight, k.frame.position);
   }
   if (r.orientation) {
     if (local == r.orientation->size()) r.orientation->AddInstant(k.frame.time);
-    r.orientation->AddFrame(k.frame.weight, k.frame.orientation);
+    r.orientation->AddFrame(k.orientation_weight, k.frame.orientation);
   }
 }
 
@@ -230,14 +270,7 @@ void FixedLagSmoother::Rebuild() {
     r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_));
   }
   for (const Kept& k : history_) Feed(k);
-  size_t f = 0;
-  for (const Instant& i : instants_) {
-    for (int c = 0; c < i.frames; ++c, ++f) {
-      StreamFrame at = frames_[f];
-      at.time = i.time;
-      Feed(Kept{i.index, at});
-    }
-  }
+  for (const Kept& k : pending_kept_) Feed(k);
 }
 
 namespace {
@@ -313,13 +346,12 @@ void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
     std::copy_n(&q[4 * done], 4, qi.data());
     for (int c = 0; c < i.frames; ++c) {
       EmitAs(frames_[c], pi, qi, out);
-      StreamFrame at = frames_[c];
-      at.time = i.time;
-      history_.push_back(Kept{i.index, at});
+      history_.push_back(pending_kept_[c]);
     }
     last_out_ = LastOut{i.time, pi, qi};
     instants_.pop_front();
     frames_.erase(frames_.begin(), frames_.begin() + i.frames);
+    pending_kept_.erase(pending_kept_.begin(), pending_kept_.begin() + i.frames);
   }
   while (!history_.empty() && history_.back().instant - history_.front().instant >= kRebuildInstants) {
     history_.pop_front();

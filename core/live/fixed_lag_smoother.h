@@ -32,15 +32,22 @@ inline constexpr int64_t kRebuildInstants = 2048;
 // kMinSettleInstants instants.
 inline constexpr double kSettlePeriods = 1.5;
 inline constexpr int64_t kMinSettleInstants = 8;
+// The robust loss on streams: the noise scale is taken from this many recent prediction
+// residuals, once at least kRobustMinResiduals are in, and renewed every kRobustRescaleEvery
+// frames.
+inline constexpr size_t kRobustHistory = 256;
+inline constexpr size_t kRobustMinResiduals = 32;
+inline constexpr int64_t kRobustRescaleEvery = 16;
 
 struct FixedLagOptions {
   // alpha/beta or the cutoffs and output_sign, as in batch; tolerance and max_iterations serve
   // the automatic strength's batch solves. Cutoffs (and the default cutoff) are turned into
   // alpha/beta once, with the median step of the first frames, and kept for the stream;
   // `automatic` re-chooses them (live_strength.h). method must be kExact (the paper's descent
-  // is a batch reference, far too slow per frame); the robust loss, max_gap_seconds and the
-  // resolutions are batch only (they judge a whole track). `cancelled` is only called from the
-  // thread that pushes frames.
+  // is a batch reference, far too slow per frame). robust_loss, as in batch (Huber when no
+  // weight or cutoff is named), gates each arriving frame by its distance from where the curve
+  // was heading (kRobustHistory recent distances give the scale). max_gap_seconds and the
+  // resolutions are batch only. `cancelled` is only called from the thread that pushes frames.
   SmoothingOptions smoothing;
   // A frame comes out once a frame at least lag_seconds later in stream time has arrived (and
   // lag_frames frames after it). >= 0; 0 with lag_frames = 0 emits each frame as it arrives
@@ -90,10 +97,18 @@ class FixedLagSmoother final : public StreamSmoother {
     int64_t index;
     int frames;
   };
-  // A frame kept for a rebuild, at its instant's time.
+  // A frame as the recursions take it: at its instant's time, with the weight each curve gives
+  // it (its own, times the robust factor).
   struct Kept {
     int64_t instant;
     StreamFrame frame;
+    double position_weight;
+    double orientation_weight;
+  };
+  // The robust loss's state for one curve: recent prediction residuals and their scale.
+  struct RobustCurve {
+    std::deque<double> residuals;
+    double sigma = 0;
   };
 
   // Whether pending instant k would be due once the k before it are out (`frames_before`
@@ -107,6 +122,11 @@ class FixedLagSmoother final : public StreamSmoother {
   // (Re)builds the recursions from the kept and pending frames.
   void Rebuild();
   void Feed(const Kept& k);
+  // The frame at `instant` as the recursions take it: with the robust loss, each curve's weight
+  // is cut by the IRLS factor of its distance from where the curve was heading (an innovation
+  // gate). Counts a frame that either curve treats as an outlier.
+  Kept Weigh(const StreamFrame& frame, double instant);
+  double RobustFactor(RobustCurve& curve, double residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   void EmitDue(std::vector<StreamFrame>& out, bool all);
@@ -117,6 +137,7 @@ class FixedLagSmoother final : public StreamSmoother {
   std::optional<double> alpha_, beta_;
   double median_step_ = 0;
   std::deque<StreamFrame> frames_;  // pending frames, as pushed (own time, own signs)
+  std::deque<Kept> pending_kept_;   // the same frames as the recursions take them
   std::deque<Instant> instants_;    // pending instants, oldest first
   std::deque<Kept> history_;         // frames of emitted instants kept for a rebuild
   int64_t instant_count_ = 0;        // instants so far
@@ -131,6 +152,9 @@ class FixedLagSmoother final : public StreamSmoother {
   bool observed_ = false;            // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
   std::unique_ptr<LiveStrength> live_;  // automatic strength, if asked for
+  RobustLoss robust_ = RobustLoss::kNone;
+  RobustCurve robust_position_, robust_orientation_;
+  int64_t frames_weighed_ = 0;
   int64_t tunings_ = 0;
 };
 

@@ -44,6 +44,7 @@ struct StreamCounters {
   double solve_seconds = 0;       // summed over all solves
   double last_solve_seconds = 0;  // of the latest solve
   int64_t iterations = 0;         // solver iterations over all solves (orientations)
+  int64_t rejected_frames = 0;    // frames the robust loss treated as outliers (factor < 1/2)
 };
 
 // Base of the live smoothers. Push takes frames in arrival order and appends to `out` those
@@ -84,6 +85,7 @@ class StreamSmoother {
   virtual absl::Status Drain(std::vector<StreamFrame>& out) = 0;
   // Subclasses record each solve's duration (and solver iterations) here.
   void RecordSolve(double seconds, int iterations = 0);
+  void RecordRejected() { ++counters_.rejected_frames; }
 
  private:
   void NoteOut(const std::vector<StreamFrame>& out, size_t before);

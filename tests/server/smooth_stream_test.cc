@@ -200,6 +200,26 @@ TEST_F(StreamTest, InvalidFramesAsMissingAreCountedAndStillComeBack) {
   for (double v : got.tracks["head"].position()) EXPECT_TRUE(std::isfinite(v));
 }
 
+// A stream naming no weight gets the robust loss: glitches are counted in its stats, and a
+// config naming robust_loss NONE has none.
+TEST_F(StreamTest, GlitchesAreRejectedAndCounted) {
+  Curve head = SyntheticCurve(600, 0.01);
+  AddNoise(head, 21, 0.002, 0.01);
+  for (size_t k : {100, 250, 400, 550}) head.position[3 * k] += 0.05;
+  v1::StreamConfig defaults = FixedLag(0.05);
+  defaults.mutable_options()->clear_alpha();
+  defaults.mutable_options()->clear_beta();
+  Received got;
+  ASSERT_TRUE(Stream(defaults, {{"head", &head}}, got).ok());
+  EXPECT_EQ(got.tracks["head"].time_size(), 600);
+  EXPECT_EQ(got.stats["head"].rejected_frames(), 4);
+  v1::StreamConfig plain = defaults;
+  plain.mutable_options()->set_robust_loss(v1::ROBUST_LOSS_NONE);
+  Received least_squares;
+  ASSERT_TRUE(Stream(plain, {{"head", &head}}, least_squares).ok());
+  EXPECT_EQ(least_squares.stats["head"].rejected_frames(), 0);
+}
+
 TEST_F(StreamTest, ConfigAndFramingErrors) {
   Curve head = SyntheticCurve(20, 0.01);
   Received got;

@@ -214,10 +214,24 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     if (moved < 0) break;
     Relinearize(moved);
   }
+  newest_known_ = n >= 1 && from <= n - 1;
+  if (newest_known_) {
+    for (int k = 0; k < 2; ++k) {
+      newest_time_[k] = At(n - 1 + k).time;
+      newest_q_[k] = Estimate(n - 1 + k).normalized();
+    }
+  }
   const int64_t count = static_cast<int64_t>(out.size() / 4);
   for (int64_t j = from; j < from + count; ++j) {
     StoreQuat(Estimate(j).normalized(), &out[4 * (j - from)]);
   }
+  return true;
+}
+
+bool OrientationRecursion::Predict(double time, Quat& out) const {
+  if (!newest_known_ || !(newest_time_[1] > newest_time_[0])) return false;
+  const double ratio = (time - newest_time_[1]) / (newest_time_[1] - newest_time_[0]);
+  out = newest_q_[1] * Exp(ratio * Log(newest_q_[0].conjugate() * newest_q_[1]));
   return true;
 }
 

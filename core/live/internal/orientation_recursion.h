@@ -53,6 +53,10 @@ class OrientationRecursion {
   // Instants before `from` are no longer solved for and may be dropped.
   void Retain(int64_t from);
 
+  // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
+  // their geodesic. False before a solve that reached two instants.
+  bool Predict(double time, Quat& out) const;
+
   // Refactored rows so far (the work the relinearisation costs), and the relinearisation passes
   // of the latest solve.
   int64_t refactored_rows() const { return refactored_rows_; }
@@ -82,6 +86,10 @@ class OrientationRecursion {
 
   double beta_;
   int64_t settle_instants_;
+  // The last solve's two newest instants: times and estimates, older first.
+  bool newest_known_ = false;
+  double newest_time_[2] = {0, 0};
+  Quat newest_q_[2];
   int64_t first_ = 0;
   int64_t dirty_ = 0;
   int64_t observed_ = 0;

@@ -64,6 +64,7 @@ bool PositionRecursion::Refactor() {
 
 bool PositionRecursion::Solve(int64_t from, absl::Span<double> out) {
   if (!(observed_ >= 2 || (observed_ == 1 && size() == 1)) || !Refactor()) return false;
+  newest_count_ = static_cast<int>(std::min<int64_t>(2, size() - from));
   // x_j = z_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}, from the newest instant down.
   double x1[3] = {0, 0, 0}, x2[3] = {0, 0, 0};
   double l1 = 0, l2 = 0;  // L(j+1,j), L(j+2,j)
@@ -77,9 +78,23 @@ bool PositionRecursion::Solve(int64_t from, absl::Span<double> out) {
       x1[k] = x;
     }
     if (j < end) std::copy_n(x1, 3, &out[3 * (j - from)]);
+    if (j + 2 >= size()) {  // the two newest: kept for Predict
+      const int slot = static_cast<int>(j + 2 - size());
+      newest_time_[slot] = r.time;
+      std::copy_n(x1, 3, newest_x_[slot]);
+    }
     l2 = next_sub2;
     next_sub2 = r.factor.sub2;
     l1 = r.factor.sub1;
+  }
+  return true;
+}
+
+bool PositionRecursion::Predict(double time, std::array<double, 3>& out) const {
+  if (newest_count_ < 2 || !(newest_time_[1] > newest_time_[0])) return false;
+  const double ratio = (time - newest_time_[1]) / (newest_time_[1] - newest_time_[0]);
+  for (int d = 0; d < 3; ++d) {
+    out[d] = newest_x_[1][d] + ratio * (newest_x_[1][d] - newest_x_[0][d]);
   }
   return true;
 }

@@ -55,6 +55,10 @@ class PositionRecursion {
   // the tail is always kept).
   void Retain(int64_t from);
 
+  // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
+  // their line. False before a solve that reached two instants.
+  bool Predict(double time, std::array<double, 3>& out) const;
+
  private:
   struct Row {
     double time = 0;
@@ -69,6 +73,10 @@ class PositionRecursion {
   bool Refactor();
 
   double alpha_;
+  // The last solve's two newest instants: times and estimates, older first.
+  int newest_count_ = 0;
+  double newest_time_[2] = {0, 0};
+  double newest_x_[2][3] = {};
   int64_t first_ = 0;
   int64_t observed_ = 0;
   int64_t dirty_ = 0;

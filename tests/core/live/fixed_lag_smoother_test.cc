@@ -253,13 +253,12 @@ TEST(FixedLagSmootherTest, RefusesBadOptions) {
   EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
   o.smoothing.beta = 1e-6;  // automatic and a named weight
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(), HasSubstr("automatic"));
-  // The batch-only choices judge the whole track.
+  // Every robust loss serves streams; the gap split and the resolutions judge a whole track.
   o = FixedLagOptions();
-  o.smoothing.robust_loss = RobustLoss::kHuber;
-  EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
-              HasSubstr("robust_loss"));
-  o.smoothing.robust_loss = RobustLoss::kNone;  // least squares is what streams do anyway
-  EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
+  for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy, RobustLoss::kNone}) {
+    o.smoothing.robust_loss = loss;
+    EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
+  }
   o.smoothing.max_gap_seconds = 1;
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
               HasSubstr("max_gap_seconds"));
@@ -331,6 +330,52 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
       EXPECT_LT(p, 2 * p_in);
     }
   }
+}
+
+// Glitches (a marker swap, a reflection: 1% of frames off by 5 cm / 20 degrees) on a 100 Hz
+// motion with 2 mm / 0.5 degree noise: the robust stream (Huber, the default when no weight is
+// named) keeps them from coming out at full size, and counts them.
+TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
+  const Curve clean = SyntheticCurve(3000, 0.01);
+  Curve noisy = clean;
+  AddNoise(noisy, 11, 0.002, 0.5 / kDeg);
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<size_t> pick(50, noisy.frames() - 1);
+  std::uniform_real_distribution<double> sign(-1, 1);
+  const size_t glitches = noisy.frames() / 100;
+  for (size_t g = 0; g < glitches; ++g) {
+    const size_t k = pick(rng);
+    Vec3 dir(sign(rng), sign(rng), sign(rng));
+    dir.normalize();
+    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += 0.05 * dir[d];
+    StoreQuat(noisy.q(k) * Exp((20 / kDeg) * dir), &noisy.orientation[4 * k]);
+  }
+  for (const double lag : {0.03, 0.1}) {
+    FixedLagOptions o;
+    o.lag_seconds = lag;
+    o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = 4;
+    o.smoothing.robust_loss = RobustLoss::kNone;
+    auto plain = Make(o);
+    const Curve plain_out = RunStream(*plain, noisy);
+    o.smoothing.robust_loss = RobustLoss::kHuber;
+    auto robust = Make(o);
+    const Curve robust_out = RunStream(*robust, noisy);
+    const double p_ratio = PositionRmse(robust_out, clean) / PositionRmse(plain_out, clean);
+    const double q_ratio = AngleRms(robust_out, clean) / AngleRms(plain_out, clean);
+    std::printf("lag %.2f s: plain %.3f mm %.3f deg, robust %.3f mm %.3f deg, %lld rejected of %zu\n",
+                lag, PositionRmse(plain_out, clean) * 1e3, AngleRms(plain_out, clean) * kDeg,
+                PositionRmse(robust_out, clean) * 1e3, AngleRms(robust_out, clean) * kDeg,
+                static_cast<long long>(robust->counters().rejected_frames), glitches);
+    EXPECT_LE(p_ratio, 0.70) << "lag " << lag;
+    EXPECT_LE(q_ratio, 0.70) << "lag " << lag;
+    EXPECT_GE(robust->counters().rejected_frames, static_cast<int64_t>(glitches * 9 / 10));
+    EXPECT_EQ(plain->counters().rejected_frames, 0);
+  }
+  // No weight named: Huber.
+  FixedLagOptions defaults;
+  auto s = Make(defaults);
+  RunStream(*s, noisy);
+  EXPECT_GE(s->counters().rejected_frames, static_cast<int64_t>(glitches * 9 / 10));
 }
 
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first

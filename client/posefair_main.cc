@@ -85,8 +85,9 @@ constexpr char kUsage[] =
     "Huber loss against glitches and splits the track at losses over 1 s or 10 of its median\n"
     "steps, whichever is longer; naming a weight or\n"
     "cutoff gives the paper's least squares (add --robust-loss to have both). --plot draws\n"
-    "input and output with gnuplot (apt-get install gnuplot-nox). `stream` uses 6 Hz unless\n"
-    "named; --automatic chooses it by GCV over the last seconds (after the first 2 s).\n";
+    "input and output with gnuplot (apt-get install gnuplot-nox). `stream` gives the exact\n"
+    "fixed-lag estimate; without a weight or cutoff it chooses the strength for its lag from\n"
+    "the last seconds (6 Hz until the first choice, after 2 s) and gates glitches (Huber).\n";
 
 // The input file, with --format honoured; exit code in `code` on failure.
 std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input, int& code) {

@@ -49,6 +49,7 @@ add_library(posefair_live
   live/fixed_lag_smoother.cc
   live/one_euro_filter.cc
   live/stream_smoother.cc
+  live/internal/lag_aware_strength.cc
   live/internal/live_strength.cc
   live/internal/orientation_recursion.cc
   live/internal/position_recursion.cc

@@ -27,15 +27,6 @@ absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
 }
 
-// How far back orientation deltas are checked (kSettlePeriods of the cutoff beta gives).
-int64_t SettleInstants(double beta, double h) {
-  const double cutoff = CutoffFromWeight(beta, h);
-  if (!(cutoff > 0) || !(h > 0)) return kRebuildInstants;
-  const double instants = std::ceil(kSettlePeriods / cutoff / h);
-  if (!(instants < static_cast<double>(kRebuildInstants))) return kRebuildInstants;
-  return std::max(kMinSettleInstants, static_cast<int64_t>(instants));
-}
-
 }  // namespace
 
 // The recursions of the curves that have a positive weight, counting instants from `base` (the
@@ -86,8 +77,12 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
 FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options)
     : StreamSmoother(layout, options.invalid_as_missing), options_(options) {
   const SmoothingOptions& o = options.smoothing;
-  if (o.automatic) live_ = std::make_unique<LiveStrength>(layout, o);
   const bool named = o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz;
+  // No weight named: the lag-aware automatic strength (the default cutoff until its first
+  // choice), as `automatic` asks explicitly.
+  if (o.automatic || !named) {
+    live_ = std::make_unique<LiveStrength>(layout, o, std::max(options.lag_seconds, 1e-9));
+  }
   robust_ = o.robust_loss.value_or(o.automatic || !named ? RobustLoss::kHuber : RobustLoss::kNone);
 }
 
@@ -267,7 +262,7 @@ void FixedLagSmoother::Rebuild() {
   // A zero weight has no recursion: each instant is its own data (the initial guess).
   if (layout().position && *alpha_ > 0) r.position.emplace(*alpha_);
   if (layout().orientation && *beta_ > 0) {
-    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_));
+    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_, kRebuildInstants));
   }
   for (const Kept& k : history_) Feed(k);
   for (const Kept& k : pending_kept_) Feed(k);

@@ -27,11 +27,6 @@ inline constexpr int kDefaultMaxPendingFrames = 20'000;
 // estimate is rebuilt from them (the past before them is then forgotten; its influence on
 // the instants still to come out has decayed well below the noise by then).
 inline constexpr int64_t kRebuildInstants = 2048;
-// How far back from the newest instant orientation deltas are checked for relinearisation
-// (orientation_recursion.h): this many periods of the orientation cutoff, at least
-// kMinSettleInstants instants.
-inline constexpr double kSettlePeriods = 1.5;
-inline constexpr int64_t kMinSettleInstants = 8;
 // The robust loss on streams: the noise scale is taken from this many recent prediction
 // residuals, once at least kRobustMinResiduals are in, and renewed every kRobustRescaleEvery
 // frames.

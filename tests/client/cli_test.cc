@@ -203,13 +203,15 @@ TEST(CliTest, MalformedFilesNameTheLine) {
 TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   const std::string batch = Scratch("batch.txt");
-  // Streams use the 6 Hz default cutoff (no GCV on a window): the batch reference too.
+  // The fixed-lag stream names 6 Hz cutoffs (least squares): the batch reference too.
   ASSERT_EQ(Posefair("smooth " + in + " -o " + batch + " --position-cutoff 6 --orientation-cutoff 6")
                 .exit_code,
             0);
   for (const char* method : {"fixed-lag", "one-euro"}) {
     const std::string out = Scratch(std::string("stream_") + method + ".txt");
-    const CliRun r = Posefair("stream " + in + " -o " + out + " --method " + method);
+    const std::string cutoffs =
+        std::string(method) == "fixed-lag" ? " --position-cutoff 6 --orientation-cutoff 6" : "";
+    const CliRun r = Posefair("stream " + in + " -o " + out + " --method " + method + cutoffs);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_THAT(r.err, HasSubstr(std::string("3000 frames streamed (") + method));
     ExpectSameFramesAndTimestamps(in, out);
@@ -224,18 +226,24 @@ TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
   }
 }
 
-// `stream --automatic` chooses the weights from the stream (after 2 s): every frame back, and
-// not the 6 Hz result.
+// `stream --automatic` (and a stream naming no weight) chooses the weights from the stream
+// (after 2 s): every frame back, and not the 6 Hz result.
 TEST(CliTest, StreamsWithAutomaticStrength) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   const std::string fixed = Scratch("stream_6hz.txt"), chosen = Scratch("stream_auto.txt");
-  ASSERT_EQ(Posefair("stream " + in + " -o " + fixed).exit_code, 0);
+  const std::string defaults = Scratch("stream_default.txt");
+  ASSERT_EQ(
+      Posefair("stream " + in + " -o " + fixed + " --position-cutoff 6 --orientation-cutoff 6")
+          .exit_code,
+      0);
+  ASSERT_EQ(Posefair("stream " + in + " -o " + defaults).exit_code, 0);
   const CliRun r = Posefair("stream " + in + " -o " + chosen + " --automatic");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   ExpectSameFramesAndTimestamps(in, chosen);
   const Curve a = LoadTum(fixed), b = LoadTum(chosen), original = LoadTum(in);
   EXPECT_GT(PositionRmse(a, b), 1e-6);  // other weights after the first 2 s
   EXPECT_LT(PositionRmse(b, original), 0.005);
+  EXPECT_EQ(PositionRmse(b, LoadTum(defaults)), 0);  // no weight named: the same choice
   EXPECT_EQ(Posefair("stream " + in + " -o " + chosen + " --automatic --method one-euro").exit_code,
             1);
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/batch/smoother.h"
+#include "core/live/internal/lag_aware_strength.h"
 #include "core/numerics/internal/timeline.h"
 
 namespace posefair {
@@ -19,7 +20,7 @@ namespace {
 // chooses on `frames`; nullopt when there are too few to judge.
 absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
                                                  const std::vector<StreamFrame>& frames,
-                                                 const SmoothingOptions& options) {
+                                                 const SmoothingOptions& options, double lag) {
   const size_t n = frames.size();
   std::vector<double> time(n), weight(n), position, orientation;
   if (layout.position) position.resize(3 * n);
@@ -47,10 +48,20 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
                   TrackOutput{absl::MakeSpan(position_out), absl::MakeSpan(orientation_out)});
   if (!s.ok()) return s.status();
   LiveChoice choice;
-  choice.median_step = tl.MedianStep();
+  const double h = tl.MedianStep();
+  choice.median_step = h;
   if (s->position.present && s->position.automatic) choice.alpha = s->position.smoothing_weight;
   if (s->orientation.present && s->orientation.automatic) {
     choice.beta = s->orientation.smoothing_weight;
+  }
+  if (lag > 0 && choice.alpha && *choice.alpha > 0) {
+    choice.alpha = LagAwarePositionWeight({time, weight, position, position_out}, *choice.alpha,
+                                          lag, h);
+  }
+  if (lag > 0 && choice.beta && *choice.beta > 0) {
+    if (options.cancelled && options.cancelled()) return absl::CancelledError("choice abandoned");
+    choice.beta = LagAwareOrientationWeight({time, weight, orientation, orientation_out},
+                                            *choice.beta, lag, h);
   }
   return choice;
 }
@@ -74,8 +85,9 @@ struct LiveStrength::Choice {
   }
 };
 
-LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing)
-    : layout_(layout), smoothing_(smoothing) {}
+LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing,
+                           double lag_seconds)
+    : layout_(layout), smoothing_(smoothing), lag_seconds_(lag_seconds) {}
 
 LiveStrength::~LiveStrength() = default;
 
@@ -112,7 +124,9 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     o.cancelled = [abandon = running_->abandon] { return abandon->load(); };
     auto frames =
         std::make_shared<const std::vector<StreamFrame>>(history_.begin(), history_.end());
-    const auto choose = [layout = layout_, frames, o] { return Choose(layout, *frames, o); };
+    const auto choose = [layout = layout_, frames, o, lag = lag_seconds_] {
+      return Choose(layout, *frames, o, lag);
+    };
     try {
       running_->result = std::async(std::launch::async, choose);
     } catch (const std::system_error&) {

@@ -1,5 +1,5 @@
 // Automatic strength on a live track: the recent frames, when a choice of alpha and beta is
-// due, and the choice (GCV, as a batch automatic request) made on a thread of its own.
+// due, and the choice (GCV, then the lag-aware weight) made on a thread of its own.
 #ifndef POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_
 #define POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_
 
@@ -13,9 +13,9 @@
 
 namespace posefair {
 
-// A window of a few frames is too little to judge, so the weights are chosen as a batch
-// request in automatic mode with least squares would choose them over the track's recent
-// frames: first once kLiveTuneFirstSeconds of stream time have arrived, then every
+// A window of a few frames is too little to judge, so the weights start from those a batch
+// request in automatic mode with least squares would choose over the track's recent frames,
+// and for a fixed lag end at the lag-aware weight (lag_aware_strength.h) on the same frames: first once kLiveTuneFirstSeconds of stream time have arrived, then every
 // kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
 // kLiveTuneHistoryFrames frames, which bounds the memory and the work of one choice). A choice
 // is a batch solve (~10 ms for 2000 frames), so it runs on a thread of its own and takes effect
@@ -37,8 +37,9 @@ struct LiveChoice {
 class LiveStrength {
  public:
   // `smoothing`: tolerance and max_iterations for the choice's solve; its `cancelled` is
-  // polled only in Poll (on the caller's thread), never from the choice's thread.
-  LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing);
+  // polled only in Poll (on the caller's thread), never from the choice's thread. lag_seconds
+  // > 0: the stream's lag, for the lag-aware weight; 0: the batch (GCV) weights themselves.
+  LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing, double lag_seconds = 0);
   // Abandons a choice under way and waits for its thread.
   ~LiveStrength();
   LiveStrength(const LiveStrength&) = delete;
@@ -57,6 +58,7 @@ class LiveStrength {
 
   StreamLayout layout_;
   SmoothingOptions smoothing_;
+  double lag_seconds_;
   std::deque<StreamFrame> history_;   // the recent frames as smoothed (time = their instant)
   std::optional<double> next_start_;  // stream time
   std::unique_ptr<Choice> running_;

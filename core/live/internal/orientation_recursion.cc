@@ -8,18 +8,19 @@
 
 #include "absl/functional/function_ref.h"
 #include "core/batch/internal/orientation_objective.h"
+#include "core/numerics/cutoff.h"
 #include "core/numerics/internal/timeline.h"
 
 namespace posefair {
 namespace {
 
-// The Gauss-Newton matrix omits part of the curvature (orientation_objective.h), so relinearising
-// converges linearly, at a rate that grows with the strength: an instant left with a delta d
+// On the relinearisation threshold (orientation_recursion.h): the Gauss-Newton matrix omits part
+// of the curvature (orientation_objective.h), so relinearising converges linearly, at a rate that grows with the strength: an instant left with a delta d
 // is off by up to ~0.04 d. At 1e-5 rad the worst seen (1 Hz cutoff at 128 Hz, 1 rad/s turns,
 // a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6. On a head-like 1 kHz motion
 // with 0.5 degree noise: 1e-10 rad at 6 and 2 Hz; at 1e-4, 4e-9 and 2e-7; at 1e-3, 1e-5 and
 // 1e-3 (and ~4x cheaper than 1e-5).
-constexpr double kRelinearizeRadians = 1e-5;
+
 // Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
 // pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
 // stream runs; the first solves start far from the optimum and take more.
@@ -79,6 +80,14 @@ class RowFactorer : public OrientationRowSink {
 };
 
 }  // namespace
+
+int64_t SettleInstants(double beta, double h, int64_t most) {
+  const double cutoff = CutoffFromWeight(beta, h);
+  if (!(cutoff > 0) || !(h > 0)) return most;
+  const double instants = std::ceil(kSettlePeriods / cutoff / h);
+  if (!(instants < static_cast<double>(most))) return most;
+  return std::max(kMinSettleInstants, static_cast<int64_t>(instants));
+}
 
 void OrientationRecursion::AddInstant(double time) {
   Instant in;
@@ -206,7 +215,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     BackSubstitute(low);
     int64_t moved = -1;
     for (int64_t j = low; j <= n; ++j) {
-      if (At(j).delta.squaredNorm() > kRelinearizeRadians * kRelinearizeRadians) {
+      if (At(j).delta.squaredNorm() > relinearize_ * relinearize_) {
         moved = j;
         break;
       }

@@ -11,6 +11,9 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "core/live/internal/lag_aware_strength.h"
+#include "core/numerics/cutoff.h"
+#include "core/numerics/internal/timeline.h"
 #include "tests/core/live/recursion_cases.h"
 #include "tests/support/reference_objective.h"
 #include "tests/support/test_support.h"
@@ -415,11 +418,43 @@ TEST(FixedLagSmootherTest, AVeryStiffWeightStreamsEveryFrame) {
   for (int d = 0; d < 3; ++d) EXPECT_NEAR(out.position[3 * last + d], ref.position[3 * last + d], 1e-9);
 }
 
-// Automatic strength live: the 6 Hz default until 2 s have arrived, then exactly the weights a
-// batch request in automatic mode (least squares) chooses on the frames so far, then again
-// every 5 s on the last 5 s, each taking effect 0.25 s of stream time after its last frame
-// (made in the background meanwhile); every frame still comes out once.
-TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
+// The lag-aware weight's claim, checked through the public smoother: on `frames`, of the trial
+// cutoffs (the GCV one and kLagAwareSteps - 1 steps of 2^(1/4) above it), `chosen` gives the
+// fixed-lag output closest to the batch (GCV) output. Returns whether chosen is a trial.
+bool IsTheClosestTrial(const Curve& frames, double gcv_weight, double chosen, double lag,
+                       bool position) {
+  SmoothingOptions at_gcv;
+  at_gcv.robust_loss = RobustLoss::kNone;
+  (position ? at_gcv.alpha : at_gcv.beta) = gcv_weight;
+  const Curve target = Smooth(frames, at_gcv);
+  const double h = Timeline(frames.time).MedianStep();
+  const size_t skip = static_cast<size_t>(kLagAwareSkip * frames.frames());
+  double best = 1e300, chosen_error = -1;
+  for (int i = 0; i < kLagAwareSteps; ++i) {
+    const double w = i == 0 ? gcv_weight
+                            : WeightFromCutoff(CutoffFromWeight(gcv_weight, h) * std::pow(2.0, i / 4.0), h);
+    FixedLagOptions o;
+    o.lag_seconds = lag;
+    o.smoothing.robust_loss = RobustLoss::kNone;
+    (position ? o.smoothing.alpha : o.smoothing.beta) = w;
+    auto s = Make(o, position, !position);
+    const Curve out = RunStream(*s, frames);
+    const Curve a = Frames(out, skip, frames.frames()), b = Frames(target, skip, frames.frames());
+    const double e = position ? PositionRmse(a, b) : AngleRms(a, b);
+    best = std::min(best, e);
+    if (std::abs(w - chosen) <= 1e-9 * chosen) chosen_error = e;
+  }
+  EXPECT_GE(chosen_error, 0) << "the chosen weight is not a trial";
+  EXPECT_LE(chosen_error, best * (1 + 1e-6)) << (position ? "positions" : "orientations");
+  return chosen_error >= 0;
+}
+
+// Automatic strength live: the 6 Hz default until 2 s have arrived, then the lag-aware weights
+// chosen on the frames so far (of cutoffs at and above the GCV ones, the closest fixed-lag
+// output to the batch output; checked through the public smoother at the first choice), then
+// again every 5 s on the last 5 s, each taking effect 0.25 s of stream time after its last
+// frame (made in the background meanwhile); every frame still comes out once.
+TEST(FixedLagSmootherTest, AutomaticStrengthIsTheLagAwareChoiceOnTheRecentFrames) {
   Curve c = FreiburgXyz();  // 100 Hz, 30 s
   AddNoise(c, 77, 0.002, 0.5 / kDeg);
   FixedLagOptions o;
@@ -456,9 +491,16 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheBatchChoiceOnTheRecentFrames) {
     size_t begin = 0;
     while (c.time[end] - c.time[begin] > kLiveTuneHistorySeconds) ++begin;
     TrackSummary summary;
-    Smooth(Frames(c, begin, end + 1), batch, &summary);
-    EXPECT_DOUBLE_EQ(*s->alpha(), summary.position.smoothing_weight) << "choice at frame " << k;
-    EXPECT_DOUBLE_EQ(*s->beta(), summary.orientation.smoothing_weight) << "choice at frame " << k;
+    const Curve seen = Frames(c, begin, end + 1);
+    Smooth(seen, batch, &summary);
+    // Softer than (or as) the batch choice: a short lag cannot use a stiff weight.
+    EXPECT_LE(*s->alpha(), summary.position.smoothing_weight * (1 + 1e-12)) << "frame " << k;
+    EXPECT_LE(*s->beta(), summary.orientation.smoothing_weight * (1 + 1e-12)) << "frame " << k;
+    if (tuned_at.size() == 1) {
+      IsTheClosestTrial(seen, summary.position.smoothing_weight, *s->alpha(), o.lag_seconds, true);
+      IsTheClosestTrial(seen, summary.orientation.smoothing_weight, *s->beta(), o.lag_seconds,
+                        false);
+    }
   }
   ASSERT_TRUE(s->Flush(out).ok());
   EXPECT_EQ(out.size(), c.frames());
@@ -524,7 +566,9 @@ TEST(FixedLagSmootherTest, AutomaticStrengthBeatsTheDefaultWhereItIsWrong) {
     AddNoise(noisy, 2027, noise, noise * 250 / kDeg);  // 2 mm with 0.5 degrees
     FixedLagOptions automatic;
     automatic.smoothing.automatic = true;
-    auto a = Make(FixedLagOptions());  // 6 Hz
+    FixedLagOptions six;
+    six.smoothing.position_cutoff_hz = six.smoothing.orientation_cutoff_hz = 6;
+    auto a = Make(six);
     auto b = Make(automatic);
     const Curve six_hz = Frames(RunStream(*a, noisy), from, clean.frames());
     const Curve chosen = Frames(RunStream(*b, noisy), from, clean.frames());

@@ -1,0 +1,103 @@
+// Each trial replays the frames through a recursion, emitting every instant once the newest is
+// a lag later (the smoother's rule), and scores its emitted values against the batch output.
+#include "core/live/internal/lag_aware_strength.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <array>
+#include <vector>
+
+#include "core/live/internal/orientation_recursion.h"
+#include "core/live/internal/position_recursion.h"
+#include "core/live/stream_smoother.h"
+#include "core/numerics/cutoff.h"
+
+namespace posefair {
+namespace {
+
+// Squared distance between an estimate and the batch output at a frame.
+double PositionError(const double* x, const double* target) {
+  double e = 0;
+  for (int d = 0; d < 3; ++d) e += (x[d] - target[d]) * (x[d] - target[d]);
+  return e;
+}
+double OrientationError(const double* x, const double* target) {
+  const double a = AngleBetween(LoadQuat(x), LoadQuat(target));
+  return a * a;
+}
+
+// Mean squared error of the fixed-lag estimate of `recursion` against the batch output.
+template <int kDim, typename Recursion, typename Error>
+double FixedLagError(Recursion recursion, const LagAwareFrames& f, double lag, Error error) {
+  const size_t n = f.time.size();
+  std::vector<size_t> instant_frame;  // first frame of each instant
+  size_t emitted = 0;
+  const size_t skip = static_cast<size_t>(kLagAwareSkip * n);
+  double sum = 0;
+  size_t count = 0;
+  double x[kDim];
+  auto emit = [&](size_t j) {
+    const size_t frame = instant_frame[j];
+    if (frame < skip || !(f.weight[frame] > 0)) return;
+    if (!recursion.Solve(static_cast<int64_t>(j), absl::MakeSpan(x, kDim))) return;
+    sum += error(x, &f.batch_output[kDim * frame]);
+    ++count;
+  };
+  for (size_t k = 0; k < n; ++k) {
+    if (k == 0 || f.time[k] > f.time[k - 1]) {
+      recursion.AddInstant(f.time[k]);
+      instant_frame.push_back(k);
+    }
+    std::array<double, kDim> v;
+    std::copy_n(&f.data[kDim * k], kDim, v.data());
+    recursion.AddFrame(f.weight[k], v);
+    if (k + 1 < n && f.time[k + 1] == f.time[k]) continue;
+    while (emitted < instant_frame.size() &&
+           f.time[k] - f.time[instant_frame[emitted]] >= lag - kStreamTimeSlack) {
+      emit(emitted++);
+    }
+    recursion.Retain(static_cast<int64_t>(emitted));
+  }
+  while (emitted < instant_frame.size()) emit(emitted++);
+  return count > 0 ? sum / count : std::numeric_limits<double>::infinity();
+}
+
+// The trial cutoffs' weights, the batch weight first.
+template <typename Trial>
+double Choose(double batch_weight, double h, Trial trial) {
+  const double cutoff = CutoffFromWeight(batch_weight, h);
+  double best = batch_weight;
+  double best_error = trial(batch_weight);
+  for (int i = 1; i < kLagAwareSteps && cutoff > 0; ++i) {
+    const double f = cutoff * std::pow(2.0, i / 4.0);
+    if (!(f * h < 0.5)) break;  // below the Nyquist frequency only
+    const double w = WeightFromCutoff(f, h);
+    const double e = trial(w);
+    if (e < best_error) {
+      best_error = e;
+      best = w;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
+                              double median_step) {
+  return Choose(batch_alpha, median_step, [&](double alpha) {
+    return FixedLagError<3>(PositionRecursion(alpha), frames, lag, PositionError);
+  });
+}
+
+double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta, double lag,
+                                 double median_step) {
+  return Choose(batch_beta, median_step, [&](double beta) {
+    return FixedLagError<4>(
+        OrientationRecursion(beta, SettleInstants(beta, median_step), kCheapRelinearizeRadians),
+        frames, lag, OrientationError);
+  });
+}
+
+}  // namespace posefair

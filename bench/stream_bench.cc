@@ -47,10 +47,10 @@ struct Motion {
   }
 };
 
-// A head-like motion at `rate` Hz with 2 mm / 0.5 degree noise.
-Motion Synthetic(size_t n, double rate, unsigned seed) {
+// A head-like motion at `rate` Hz with 2 mm / 0.5 degree noise (times `noise`).
+Motion Synthetic(size_t n, double rate, unsigned seed, double noise = 1) {
   std::mt19937 rng(seed);
-  std::normal_distribution<double> pos(0, 0.002), ang(0, 0.5 / kDeg);
+  std::normal_distribution<double> pos(0, 0.002 * noise), ang(0, 0.5 * noise / kDeg);
   Motion m;
   for (size_t k = 0; k < n; ++k) {
     const double s = k / rate;
@@ -194,14 +194,16 @@ struct Errors {
   double position, angle;
 };
 
-Errors ErrorTo(const std::vector<StreamFrame>& out, const Motion& clean) {
+// RMSE over frames [from, end).
+Errors ErrorTo(const std::vector<StreamFrame>& out, const Motion& clean, size_t from = 0) {
   double p = 0, a = 0;
-  for (size_t k = 0; k < out.size(); ++k) {
+  for (size_t k = from; k < out.size(); ++k) {
     p += (Vec3(out[k].position.data()) - Vec3(&clean.position[3 * k])).squaredNorm();
     const double d = AngleBetween(LoadQuat(out[k].orientation.data()), LoadQuat(&clean.orientation[4 * k]));
     a += d * d;
   }
-  return {std::sqrt(p / out.size()), std::sqrt(a / out.size())};
+  const double n = static_cast<double>(out.size() - from);
+  return {std::sqrt(p / n), std::sqrt(a / n)};
 }
 
 // `m` with seeded Gaussian noise: sigma_m per position axis, sigma_deg per rotation axis.
@@ -216,6 +218,114 @@ Motion WithNoise(const Motion& m, double sigma_m, double sigma_deg) {
     StoreQuat(q, &noisy.orientation[4 * k]);
   }
   return noisy;
+}
+
+std::unique_ptr<StreamSmoother> StreamWith(double lag, const SmoothingOptions& smoothing) {
+  FixedLagOptions o;
+  o.lag_seconds = lag;
+  o.smoothing = smoothing;
+  return *FixedLagSmoother::Create({true, true}, o);
+}
+
+// The GCV weights a batch request in automatic mode (least squares) chooses on the whole motion.
+std::pair<double, double> BatchGcvWeights(const Motion& m) {
+  SmoothingOptions o;
+  o.automatic = true;
+  o.robust_loss = RobustLoss::kNone;
+  std::vector<double> p(m.position.size()), q(m.orientation.size());
+  absl::StatusOr<TrackSummary> s = SmoothTrack(TrackView{m.time, m.position, m.orientation, {}, {}},
+                                               o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)});
+  if (!s.ok()) std::abort();
+  return {s->position.smoothing_weight, s->orientation.smoothing_weight};
+}
+
+// Frames [begin, end) of m.
+Motion Slice(const Motion& m, size_t begin, size_t end) {
+  Motion s;
+  s.time.assign(m.time.begin() + begin, m.time.begin() + end);
+  s.position.assign(m.position.begin() + 3 * begin, m.position.begin() + 3 * end);
+  s.orientation.assign(m.orientation.begin() + 4 * begin, m.orientation.begin() + 4 * end);
+  return s;
+}
+
+// The live issue's quality table for one motion (+ 2 mm / 0.5 deg noise): by lag, RMSE mm / deg
+// of the exact fixed-lag estimate at the lag-aware strength (least squares, to compare
+// strengths alone), at the best fixed cutoff for that lag (an oracle: a grid of 2^(1/4) steps
+// from 0.5 to 16 Hz, best per curve), at the batch GCV weights, and of the 1-euro filter.
+void LagTable(const std::string& name, const Motion& clean) {
+  const Motion noisy = WithNoise(clean, 0.002, 0.5);
+  const auto [alpha, beta] = BatchGcvWeights(noisy);
+  // Scored once the first choice is in effect (2.25 s): before it every stream has 6 Hz.
+  size_t from = 0;
+  while (from < clean.frames() &&
+         clean.time[from] - clean.time[0] < kLiveTuneFirstSeconds + kLiveTuneApplySeconds) {
+    ++from;
+  }
+  std::printf("\nlag-aware strength: %s (%zu frames, scored from frame %zu), RMSE mm / deg to "
+              "the clean motion\n",
+              name.c_str(), clean.frames(), from);
+  std::printf("%-7s %16s %16s %18s %16s %16s %13s\n", "lag ms", "lag-aware", "oracle cutoff",
+              "oracle Hz (p / q)", "batch GCV wt", "1-euro", "aware/oracle");
+  const Errors euro = ErrorTo(RunAll(*OneEuro(OneEuroOptions()), noisy), clean, from);
+  for (double lag : {0.03, 0.05, 0.1, 0.2}) {
+    SmoothingOptions aware;
+    aware.robust_loss = RobustLoss::kNone;
+    const Errors a = ErrorTo(RunAll(*StreamWith(lag, aware), noisy), clean, from);
+    Errors oracle{1e9, 1e9};
+    double best_p = 0, best_q = 0;
+    for (int i = 0; i <= 20; ++i) {
+      SmoothingOptions o;
+      o.position_cutoff_hz = o.orientation_cutoff_hz = 0.5 * std::pow(2.0, i / 4.0);
+      if (*o.position_cutoff_hz * 2 * (clean.time[1] - clean.time[0]) >= 0.9) break;
+      const Errors e = ErrorTo(RunAll(*StreamWith(lag, o), noisy), clean, from);
+      if (e.position < oracle.position) oracle.position = e.position, best_p = *o.position_cutoff_hz;
+      if (e.angle < oracle.angle) oracle.angle = e.angle, best_q = *o.orientation_cutoff_hz;
+    }
+    SmoothingOptions gcv;
+    gcv.alpha = alpha;
+    gcv.beta = beta;
+    const Errors g = ErrorTo(RunAll(*StreamWith(lag, gcv), noisy), clean, from);
+    std::printf("%-7.0f %7.3f / %6.3f %7.3f / %6.3f %8.2f / %7.2f %7.3f / %6.3f %7.3f / %6.3f %6.3f / %5.3f\n",
+                lag * 1e3, a.position * 1e3, a.angle * kDeg, oracle.position * 1e3,
+                oracle.angle * kDeg, best_p, best_q, g.position * 1e3, g.angle * kDeg,
+                euro.position * 1e3, euro.angle * kDeg, a.position / oracle.position,
+                a.angle / oracle.angle);
+  }
+  // 1% glitch frames (5 cm / 20 deg) at 0.1 s: the robust stream against the plain one.
+  Motion glitched = noisy;
+  std::mt19937 rng(31);
+  std::uniform_int_distribution<size_t> pick(clean.frames() / 10, clean.frames() - 1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (size_t g = 0; g < clean.frames() / 100; ++g) {
+    const size_t k = pick(rng);
+    const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
+    for (int d = 0; d < 3; ++d) glitched.position[3 * k + d] += 0.05 * dir[d];
+    StoreQuat(LoadQuat(&glitched.orientation[4 * k]) * Exp((20 / kDeg) * dir),
+              &glitched.orientation[4 * k]);
+  }
+  SmoothingOptions plain, robust;
+  plain.robust_loss = RobustLoss::kNone;
+  const Errors e_plain = ErrorTo(RunAll(*StreamWith(0.1, plain), glitched), clean);
+  const Errors e_robust = ErrorTo(RunAll(*StreamWith(0.1, robust), glitched), clean);
+  std::printf("  1%% glitches (5 cm / 20 deg), 0.1 s lag: plain %.3f / %.3f, robust (default) "
+              "%.3f / %.3f: %.2fx / %.2fx\n",
+              e_plain.position * 1e3, e_plain.angle * kDeg, e_robust.position * 1e3,
+              e_robust.angle * kDeg, e_robust.position / e_plain.position,
+              e_robust.angle / e_plain.angle);
+}
+
+void LagTables(const std::string& bundled) {
+  absl::StatusOr<TrajectoryFile> f = ReadTrajectoryFile(bundled);
+  if (f.ok()) LagTable(bundled, Motion{f->time, f->position, f->orientation});
+  const std::string desk = POSEFAIR_SOURCE_DIR "/../shared/data/fr2_desk_groundtruth.txt";
+  absl::StatusOr<TrajectoryFile> d = ReadTrajectoryFile(desk);
+  if (d.ok()) {
+    const Motion all{d->time, d->position, d->orientation};
+    LagTable(desk + " (first 6000 frames)", Slice(all, 0, std::min<size_t>(6000, all.frames())));
+  } else {
+    std::printf("\n%s not readable, skipped\n", desk.c_str());
+  }
+  LagTable("synthetic head-like motion, 100 Hz", Synthetic(3000, 100, 7, 0));
 }
 
 void Quality(const std::string& path) {
@@ -401,6 +511,7 @@ int main(int argc, char** argv) {
   const std::string data = argc > 1 ? argv[1] : POSEFAIR_SOURCE_DIR "/data/freiburg1_xyz-groundtruth.txt";
   if (!std::getenv("BENCH_SKIP_WORK")) PerFrameWork();
   if (!std::getenv("BENCH_SKIP_QUALITY")) Quality(data);
+  if (!std::getenv("BENCH_SKIP_LAG_TABLES")) LagTables(data);
   const double seconds = std::getenv("BENCH_STREAM_SECONDS") ? std::atof(std::getenv("BENCH_STREAM_SECONDS")) : 5;
   std::printf("\nlatency: 16 streams x 1000 frames/s over loopback, clients and server on this machine, %.0f s\n",
               seconds);

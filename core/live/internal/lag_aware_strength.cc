@@ -63,13 +63,14 @@ double FixedLagError(Recursion recursion, const LagAwareFrames& f, double lag, E
   return count > 0 ? sum / count : std::numeric_limits<double>::infinity();
 }
 
-// The trial cutoffs' weights, the batch weight first.
+// The trial cutoffs' weights, the batch weight first, then the steps below and above it.
 template <typename Trial>
 double Choose(double batch_weight, double h, Trial trial) {
   const double cutoff = CutoffFromWeight(batch_weight, h);
   double best = batch_weight;
   double best_error = trial(batch_weight);
-  for (int i = 1; i < kLagAwareSteps && cutoff > 0; ++i) {
+  for (int i = -kLagAwareStiffer; i < kLagAwareSteps && cutoff > 0; ++i) {
+    if (i == 0) continue;
     const double f = cutoff * std::pow(2.0, i / 4.0);
     if (!(f * h < 0.5)) break;  // below the Nyquist frequency only
     const double w = WeightFromCutoff(f, h);

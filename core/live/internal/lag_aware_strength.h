@@ -9,9 +9,11 @@ namespace posefair {
 
 // A short lag cannot use a stiff weight: the estimate at the end of the data trails curved
 // motion. So the weight is chosen by running the fixed-lag estimate itself over the recent
-// frames for the cutoffs kLagAwareSteps steps of 2^(1/4) at and above the batch weight's
-// cutoff, the batch output standing in for the truth (the frames after the first
-// kLagAwareSkip of them are compared: the first lack a past).
+// frames for cutoffs in steps of 2^(1/4) from kLagAwareStiffer steps below the batch weight's
+// cutoff (a few seconds' GCV can be too soft itself) to kLagAwareSteps - 1 above it, the
+// batch output standing in for the truth (the frames after the first kLagAwareSkip of them
+// are compared: the first lack a past).
+inline constexpr int kLagAwareStiffer = 2;
 inline constexpr int kLagAwareSteps = 9;
 inline constexpr double kLagAwareSkip = 0.2;
 

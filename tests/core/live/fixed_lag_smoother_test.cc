@@ -419,8 +419,9 @@ TEST(FixedLagSmootherTest, AVeryStiffWeightStreamsEveryFrame) {
 }
 
 // The lag-aware weight's claim, checked through the public smoother: on `frames`, of the trial
-// cutoffs (the GCV one and kLagAwareSteps - 1 steps of 2^(1/4) above it), `chosen` gives the
-// fixed-lag output closest to the batch (GCV) output. Returns whether chosen is a trial.
+// cutoffs (the GCV one and steps of 2^(1/4) around it, as lag_aware_strength.h), `chosen` gives the
+// fixed-lag output closest to the batch (GCV) output (kLagAwareStiffer steps below it tried too).
+// Returns whether chosen is a trial.
 bool IsTheClosestTrial(const Curve& frames, double gcv_weight, double chosen, double lag,
                        bool position) {
   SmoothingOptions at_gcv;
@@ -430,7 +431,7 @@ bool IsTheClosestTrial(const Curve& frames, double gcv_weight, double chosen, do
   const double h = Timeline(frames.time).MedianStep();
   const size_t skip = static_cast<size_t>(kLagAwareSkip * frames.frames());
   double best = 1e300, chosen_error = -1;
-  for (int i = 0; i < kLagAwareSteps; ++i) {
+  for (int i = -kLagAwareStiffer; i < kLagAwareSteps; ++i) {
     const double w = i == 0 ? gcv_weight
                             : WeightFromCutoff(CutoffFromWeight(gcv_weight, h) * std::pow(2.0, i / 4.0), h);
     FixedLagOptions o;
@@ -493,9 +494,6 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheLagAwareChoiceOnTheRecentFrames
     TrackSummary summary;
     const Curve seen = Frames(c, begin, end + 1);
     Smooth(seen, batch, &summary);
-    // Softer than (or as) the batch choice: a short lag cannot use a stiff weight.
-    EXPECT_LE(*s->alpha(), summary.position.smoothing_weight * (1 + 1e-12)) << "frame " << k;
-    EXPECT_LE(*s->beta(), summary.orientation.smoothing_weight * (1 + 1e-12)) << "frame " << k;
     if (tuned_at.size() == 1) {
       IsTheClosestTrial(seen, summary.position.smoothing_weight, *s->alpha(), o.lag_seconds, true);
       IsTheClosestTrial(seen, summary.orientation.smoothing_weight, *s->beta(), o.lag_seconds,

@@ -8,10 +8,10 @@
 #include <array>
 #include <vector>
 
-#include "core/live/internal/orientation_recursion.h"
 #include "core/live/internal/position_recursion.h"
 #include "core/live/stream_smoother.h"
 #include "core/numerics/cutoff.h"
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 namespace {
@@ -21,10 +21,6 @@ double PositionError(const double* x, const double* target) {
   double e = 0;
   for (int d = 0; d < 3; ++d) e += (x[d] - target[d]) * (x[d] - target[d]);
   return e;
-}
-double OrientationError(const double* x, const double* target) {
-  const double a = AngleBetween(LoadQuat(x), LoadQuat(target));
-  return a * a;
 }
 
 // Mean squared error of the fixed-lag estimate of `recursion` against the batch output.
@@ -92,13 +88,33 @@ double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, 
   });
 }
 
+// Orientations are judged on their tangent space about the batch output b: with
+// x_k = b_k exp(e_k) and d_k = log(b_k^-1 q_k), eq. (23) linearised at e = 0 (the Jacobians
+// taken as identity: they differ from it by the residual and the per-step turn, both small) is
+// eq. (22) for the pseudo-positions R_k + d_k, where R_k sums the batch output's relative
+// rotations u_i = log(b_i^-1 b_{i+1}) so that its divided second differences are b's own
+// angular accelerations (c u_i - a u_{i-1}, eq. 18-19). The trials then cost what position
+// trials do, and |e_k| = |x_k - R_k| is the distance to the batch output.
 double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta, double lag,
                                  double median_step) {
-  return Choose(batch_beta, median_step, [&](double beta) {
-    return FixedLagError<4>(
-        OrientationRecursion(beta, SettleInstants(beta, median_step), kCheapRelinearizeRadians),
-        frames, lag, OrientationError);
-  });
+  const size_t n = frames.time.size();
+  std::vector<double> pseudo(3 * n), reference(3 * n);
+  Vec3 r = Vec3::Zero();
+  for (size_t k = 0; k < n; ++k) {
+    const Quat b = LoadQuat(&frames.batch_output[4 * k]).normalized();
+    if (k > 0 && frames.time[k] > frames.time[k - 1]) {
+      r += Log(LoadQuat(&frames.batch_output[4 * (k - 1)]).normalized().conjugate() * b);
+    }
+    const Vec3 d = frames.weight[k] > 0
+                       ? Log(b.conjugate() * LoadQuat(&frames.data[4 * k]).normalized())
+                       : Vec3::Zero();
+    for (int i = 0; i < 3; ++i) {
+      reference[3 * k + i] = r[i];
+      pseudo[3 * k + i] = r[i] + d[i];
+    }
+  }
+  const LagAwareFrames linearised{frames.time, frames.weight, pseudo, reference};
+  return LagAwarePositionWeight(linearised, batch_beta, lag, median_step);
 }
 
 }  // namespace posefair

@@ -215,7 +215,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     BackSubstitute(low);
     int64_t moved = -1;
     for (int64_t j = low; j <= n; ++j) {
-      if (At(j).delta.squaredNorm() > relinearize_ * relinearize_) {
+      if (At(j).delta.squaredNorm() > kRelinearizeRadians * kRelinearizeRadians) {
         moved = j;
         break;
       }

@@ -26,11 +26,10 @@ namespace posefair {
 // instants move most, so this is mostly the last few rows; instants settle as they age, and
 // those older than `settle_instants` are no longer checked unless asked for.
 //
-// The relinearisation threshold of the exact estimate (1e-6 rad of the batch optimum on the
-// tests' hardest case), and a cheaper one for estimates that only need to be good to a small
-// fraction of the noise (the lag-aware strength's trial runs).
-inline constexpr double kExactRelinearizeRadians = 1e-5;
-inline constexpr double kCheapRelinearizeRadians = 1e-3;
+// The delta beyond which an instant is relinearised: the error it leaves is a few percent of it
+// (orientation_recursion.cc has the measurements); 1e-5 rad keeps the estimate within 4e-7 rad
+// of the batch optimum on the tests' hardest case.
+inline constexpr double kRelinearizeRadians = 1e-5;
 
 // How far back from the newest instant deltas are checked (settle_instants): kSettlePeriods
 // periods of the cutoff beta has at step h, at least kMinSettleInstants and at most `most`.
@@ -44,11 +43,8 @@ int64_t SettleInstants(double beta, double h, int64_t most = 4096);
 class OrientationRecursion {
  public:
   // beta > 0. settle_instants >= 1: how far back from the newest instant deltas are checked.
-  // relinearize_radians: the delta beyond which an instant is relinearised (the error it leaves
-  // is a few percent of it; orientation_recursion.cc has the measurements).
-  OrientationRecursion(double beta, int64_t settle_instants,
-                       double relinearize_radians = kExactRelinearizeRadians)
-      : beta_(beta), settle_instants_(settle_instants), relinearize_(relinearize_radians) {}
+  OrientationRecursion(double beta, int64_t settle_instants)
+      : beta_(beta), settle_instants_(settle_instants) {}
 
   // Instant size() at `time`, strictly after the previous one.
   void AddInstant(double time);
@@ -101,7 +97,6 @@ class OrientationRecursion {
 
   double beta_;
   int64_t settle_instants_;
-  double relinearize_;
   // The last solve's two newest instants: times and estimates, older first.
   bool newest_known_ = false;
   double newest_time_[2] = {0, 0};

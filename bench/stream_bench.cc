@@ -529,6 +529,10 @@ int main(int argc, char** argv) {
     }
     fixed.set_lag_seconds(0.1);
     Latency("fixed-lag 100 ms, 4/message", fixed, 0.1, 4, seconds);
+    v1::StreamConfig named = fixed;  // least squares at a named cutoff: no choices, no gate
+    named.mutable_options()->set_position_cutoff_hz(6);
+    named.mutable_options()->set_orientation_cutoff_hz(6);
+    Latency("fixed-lag 100 ms, 6 Hz named", named, 0.1, 1, seconds);
   }
   v1::StreamConfig euro;
   euro.set_method(v1::STREAM_METHOD_ONE_EURO);

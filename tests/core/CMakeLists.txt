@@ -16,6 +16,7 @@ set(POSEFAIR_CORE_TESTS
   batch/termination_test
   batch/validation_test
   live/fixed_lag_smoother_test
+  live/lag_aware_strength_test
   live/live_strength_test
   live/orientation_recursion_test
   live/position_recursion_test

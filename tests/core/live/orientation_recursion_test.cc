@@ -20,7 +20,7 @@ constexpr int64_t kDepth = 64;  // 0.5 s at 128 Hz
 
 void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_out) {
   const double beta = WeightFromCutoff(cutoff_hz, kStep);
-  const int64_t settle = static_cast<int64_t>(std::ceil(1.5 / cutoff_hz / kStep));
+  const int64_t settle = SettleInstants(beta, kStep);
   OrientationRecursion r(beta, settle);
   std::vector<size_t> instant_frame;
   const Curve& f = c.curve;

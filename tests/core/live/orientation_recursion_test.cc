@@ -57,13 +57,9 @@ void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_o
 
 TEST(OrientationRecursionTest, EqualsTheBatchSolveOfEveryFrameSoFar) {
   double worst = 0;
-  for (unsigned seed : {1u, 2u, 3u}) {
-    for (Steps steps : {Steps::kUniform, Steps::kJittered}) {
-      for (double cutoff : {1.0, 4.0, 12.0}) {
-        CheckAgainstBatch(MakeRecursionCase(seed, steps), cutoff, &worst);
-      }
-    }
-  }
+  ForEachRecursionCase([&worst](const RecursionCase& c, double cutoff) {
+    CheckAgainstBatch(c, cutoff, &worst);
+  });
   std::printf("worst angle from the batch optimum: %.3g rad\n", worst);
 }
 

@@ -50,6 +50,17 @@ inline RecursionCase MakeRecursionCase(unsigned seed, Steps steps, int n = 240) 
   return c;
 }
 
+// Calls check(case, cutoff_hz) for each seeded case the recursions are held to: three seeds,
+// uniform and jittered steps, cutoffs of 1, 4 and 12 Hz at 128 Hz.
+template <typename Check>
+void ForEachRecursionCase(Check check) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    for (Steps steps : {Steps::kUniform, Steps::kJittered}) {
+      for (double cutoff : {1.0, 4.0, 12.0}) check(MakeRecursionCase(seed, steps), cutoff);
+    }
+  }
+}
+
 // The batch optimum of frames [0, frames) of c with the named weights (least squares, no gap
 // split): what the exact fixed-lag estimate must equal at every instant.
 inline Curve BatchOfFramesSoFar(const Curve& c, size_t frames, double alpha, double beta) {

@@ -81,7 +81,7 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
   // No weight named: the lag-aware automatic strength (the default cutoff until its first
   // choice), as `automatic` asks explicitly.
   if (o.automatic || !named) {
-    live_ = std::make_unique<LiveStrength>(layout, o, std::max(options.lag_seconds, 1e-9));
+    live_ = std::make_unique<LiveStrength>(layout, o, options.lag_seconds);
   }
   robust_ = o.robust_loss.value_or(o.automatic || !named ? RobustLoss::kHuber : RobustLoss::kNone);
 }

@@ -20,7 +20,8 @@ namespace {
 // chooses on `frames`; nullopt when there are too few to judge.
 absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
                                                  const std::vector<StreamFrame>& frames,
-                                                 const SmoothingOptions& options, double lag) {
+                                                 const SmoothingOptions& options,
+                                                 std::optional<double> lag) {
   const size_t n = frames.size();
   std::vector<double> time(n), weight(n), position, orientation;
   if (layout.position) position.resize(3 * n);
@@ -54,14 +55,13 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
   if (s->orientation.present && s->orientation.automatic) {
     choice.beta = s->orientation.smoothing_weight;
   }
-  if (lag > 0 && choice.alpha && *choice.alpha > 0) {
+  if (lag && choice.alpha && *choice.alpha > 0) {
     choice.alpha = LagAwarePositionWeight({time, weight, position, position_out}, *choice.alpha,
-                                          lag, h);
+                                          *lag, h);
   }
-  if (lag > 0 && choice.beta && *choice.beta > 0) {
-    if (options.cancelled && options.cancelled()) return absl::CancelledError("choice abandoned");
+  if (lag && choice.beta && *choice.beta > 0) {
     choice.beta = LagAwareOrientationWeight({time, weight, orientation, orientation_out},
-                                            *choice.beta, lag, h);
+                                            *choice.beta, *lag, h);
   }
   return choice;
 }
@@ -86,7 +86,7 @@ struct LiveStrength::Choice {
 };
 
 LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing,
-                           double lag_seconds)
+                           std::optional<double> lag_seconds)
     : layout_(layout), smoothing_(smoothing), lag_seconds_(lag_seconds) {}
 
 LiveStrength::~LiveStrength() = default;

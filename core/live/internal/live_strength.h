@@ -37,9 +37,10 @@ struct LiveChoice {
 class LiveStrength {
  public:
   // `smoothing`: tolerance and max_iterations for the choice's solve; its `cancelled` is
-  // polled only in Poll (on the caller's thread), never from the choice's thread. lag_seconds
-  // > 0: the stream's lag, for the lag-aware weight; 0: the batch (GCV) weights themselves.
-  LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing, double lag_seconds = 0);
+  // polled only in Poll (on the caller's thread), never from the choice's thread. lag_seconds:
+  // the stream's lag, for the lag-aware weight; none: the batch (GCV) weights themselves.
+  LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing,
+               std::optional<double> lag_seconds = std::nullopt);
   // Abandons a choice under way and waits for its thread.
   ~LiveStrength();
   LiveStrength(const LiveStrength&) = delete;
@@ -58,7 +59,7 @@ class LiveStrength {
 
   StreamLayout layout_;
   SmoothingOptions smoothing_;
-  double lag_seconds_;
+  std::optional<double> lag_seconds_;
   std::deque<StreamFrame> history_;   // the recent frames as smoothed (time = their instant)
   std::optional<double> next_start_;  // stream time
   std::unique_ptr<Choice> running_;

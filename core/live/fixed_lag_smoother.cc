@@ -108,10 +108,9 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
   } else {
     ++instants_.back().frames;
   }
-  frames_.push_back(frame);
-  pending_kept_.push_back(kept);
-  pending_kept_.back().instant = instant_count_ - 1;
-  if (recursions_) Feed(pending_kept_.back());
+  pending_.push_back(Pending{frame, kept});
+  pending_.back().kept.instant = instant_count_ - 1;
+  if (recursions_) Feed(pending_.back().kept);
   return absl::OkStatus();
 }
 
@@ -125,14 +124,14 @@ FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double 
   if (r.position && r.position->Predict(instant, p)) {
     const double residual = std::hypot(frame.position[0] - p[0], frame.position[1] - p[1],
                                        frame.position[2] - p[2]);
-    const double factor = RobustFactor(robust_position_, residual);
+    const double factor = CurveFactor(robust_position_, residual);
     k.position_weight *= factor;
     outlier = outlier || factor < 0.5;
   }
   Quat q;
   if (r.orientation && r.orientation->Predict(instant, q)) {
     const double residual = AngleBetween(q, LoadQuat(frame.orientation.data()).normalized());
-    const double factor = RobustFactor(robust_orientation_, residual);
+    const double factor = CurveFactor(robust_orientation_, residual);
     k.orientation_weight *= factor;
     outlier = outlier || factor < 0.5;
   }
@@ -147,12 +146,10 @@ FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double 
   return k;
 }
 
-double FixedLagSmoother::RobustFactor(RobustCurve& curve, double residual) {
+double FixedLagSmoother::CurveFactor(RobustCurve& curve, double residual) {
   curve.residuals.push_back(residual);
   if (curve.residuals.size() > kRobustHistory) curve.residuals.pop_front();
-  if (!(curve.sigma > 0)) return 1;
-  const double base = 1;
-  return ReweightFrames(robust_, {&residual, 1}, {&base, 1}, curve.sigma).weight[0];
+  return RobustFactor(robust_, residual, curve.sigma);
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
@@ -187,7 +184,7 @@ absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
 bool FixedLagSmoother::Due(size_t k, size_t frames_before) const {
   const Instant& first = instants_[k];
   const double span = instants_.back().time - first.time;
-  const size_t unsent = frames_.size() - frames_before;
+  const size_t unsent = pending_.size() - frames_before;
   const int64_t after = static_cast<int64_t>(unsent) - first.frames;
   const bool forced =
       (options_.window_seconds > 0 && span > options_.window_seconds + kStreamTimeSlack) ||
@@ -262,10 +259,10 @@ void FixedLagSmoother::Rebuild() {
   // A zero weight has no recursion: each instant is its own data (the initial guess).
   if (layout().position && *alpha_ > 0) r.position.emplace(*alpha_);
   if (layout().orientation && *beta_ > 0) {
-    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_, kRebuildInstants));
+    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_));
   }
   for (const Kept& k : history_) Feed(k);
-  for (const Kept& k : pending_kept_) Feed(k);
+  for (const Pending& f : pending_) Feed(f.kept);
 }
 
 namespace {
@@ -304,17 +301,15 @@ void FixedLagSmoother::Estimate(size_t count, std::vector<double>& p, std::vecto
   }
   if (!p_done || !q_done) {
     std::vector<double> time, weight, pos, ori;
-    auto add = [&](const StreamFrame& f, double t) {
-      time.push_back(t);
+    auto add = [&](const Kept& k) {
+      const StreamFrame& f = k.frame;
+      time.push_back(f.time);
       weight.push_back(f.weight);
       pos.insert(pos.end(), f.position.begin(), f.position.end());
       ori.insert(ori.end(), f.orientation.begin(), f.orientation.end());
     };
-    for (const Kept& k : history_) add(k.frame, k.frame.time);
-    size_t f = 0;
-    for (const Instant& i : instants_) {
-      for (int c = 0; c < i.frames; ++c) add(frames_[f++], i.time);
-    }
+    for (const Kept& k : history_) add(k);
+    for (const Pending& f : pending_) add(f.kept);
     if (!p_done) {
       GuessFirstPending<PositionProblem>(time, weight, pos, 3, InitialPositions, instants_.size(),
                                          count, p.data());
@@ -340,13 +335,12 @@ void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
     std::copy_n(&p[3 * done], 3, pi.data());
     std::copy_n(&q[4 * done], 4, qi.data());
     for (int c = 0; c < i.frames; ++c) {
-      EmitAs(frames_[c], pi, qi, out);
-      history_.push_back(pending_kept_[c]);
+      EmitAs(pending_[c].pushed, pi, qi, out);
+      history_.push_back(pending_[c].kept);
     }
     last_out_ = LastOut{i.time, pi, qi};
     instants_.pop_front();
-    frames_.erase(frames_.begin(), frames_.begin() + i.frames);
-    pending_kept_.erase(pending_kept_.begin(), pending_kept_.begin() + i.frames);
+    pending_.erase(pending_.begin(), pending_.begin() + i.frames);
   }
   while (!history_.empty() && history_.back().instant - history_.front().instant >= kRebuildInstants) {
     history_.pop_front();

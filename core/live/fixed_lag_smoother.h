@@ -61,7 +61,7 @@ struct FixedLagOptions {
   bool invalid_as_missing = false;
 };
 
-// Class invariant: instants_ holds the instants not yet out, oldest first, with frames_ their
+// Class invariant: instants_ holds the instants not yet out, oldest first, with pending_ their
 // frames in arrival order; once the weights are resolved, the recursions have been given every
 // frame pushed since they were (re)built, and history_ keeps the frames of up to
 // kRebuildInstants instants before the pending ones.
@@ -121,7 +121,8 @@ class FixedLagSmoother final : public StreamSmoother {
   // is cut by the IRLS factor of its distance from where the curve was heading (an innovation
   // gate). Counts a frame that either curve treats as an outlier.
   Kept Weigh(const StreamFrame& frame, double instant);
-  double RobustFactor(RobustCurve& curve, double residual);
+  // The curve's IRLS factor for a residual, which joins its recent residuals.
+  double CurveFactor(RobustCurve& curve, double residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   void EmitDue(std::vector<StreamFrame>& out, bool all);
@@ -131,8 +132,13 @@ class FixedLagSmoother final : public StreamSmoother {
   FixedLagOptions options_;
   std::optional<double> alpha_, beta_;
   double median_step_ = 0;
-  std::deque<StreamFrame> frames_;  // pending frames, as pushed (own time, own signs)
-  std::deque<Kept> pending_kept_;   // the same frames as the recursions take them
+  // A frame not yet out: as pushed (own time, own signs: what goes out) and as the recursions
+  // take it.
+  struct Pending {
+    StreamFrame pushed;
+    Kept kept;
+  };
+  std::deque<Pending> pending_;  // in arrival order
   std::deque<Instant> instants_;    // pending instants, oldest first
   std::deque<Kept> history_;         // frames of emitted instants kept for a rebuild
   int64_t instant_count_ = 0;        // instants so far

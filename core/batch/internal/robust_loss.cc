@@ -32,22 +32,24 @@ double OutlierThreshold(RobustLoss loss, double sigma) {
   return 0;
 }
 
+double RobustFactor(RobustLoss loss, double r, double sigma) {
+  const double c = sigma * (loss == RobustLoss::kHuber ? kHuberThreshold : kCauchyThreshold);
+  if (!(c > 0)) return 1;
+  if (loss == RobustLoss::kHuber) return r > c ? c / r : 1.0;
+  const double s = r / c;
+  return 1 / (1 + s * s);
+}
+
 RobustWeights ReweightFrames(RobustLoss loss, absl::Span<const double> r,
                              absl::Span<const double> base, double sigma) {
   RobustWeights out;
   out.weight.resize(r.size());
-  const double c = sigma * (loss == RobustLoss::kHuber ? kHuberThreshold : kCauchyThreshold);
   const double outlier = OutlierThreshold(loss, sigma);
   for (size_t k = 0; k < r.size(); ++k) {
     const double b = base.empty() ? 1.0 : base[k];
     double factor = 1;
-    if (b > 0 && c > 0) {
-      if (loss == RobustLoss::kHuber) {
-        factor = r[k] > c ? c / r[k] : 1.0;
-      } else {
-        const double s = r[k] / c;
-        factor = 1 / (1 + s * s);
-      }
+    if (b > 0 && sigma > 0) {
+      factor = RobustFactor(loss, r[k], sigma);
       if (r[k] > outlier) out.outliers.push_back(static_cast<int64_t>(k));
     }
     out.weight[k] = b * factor;

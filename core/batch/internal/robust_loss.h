@@ -37,6 +37,10 @@ struct RobustWeights {
 // c = threshold x sigma. 0 for kNone or sigma = 0 (no frame is an outlier then).
 double OutlierThreshold(RobustLoss loss, double sigma);
 
+// The IRLS factor psi(r) / r of one residual length at noise scale sigma; 1 for sigma = 0.
+// `loss` must not be kNone.
+double RobustFactor(RobustLoss loss, double residual_length, double sigma);
+
 // IRLS weights for one round; `loss` must not be kNone. A scale of 0 (a noise-free fit)
 // leaves every factor 1.
 RobustWeights ReweightFrames(RobustLoss loss, absl::Span<const double> residual_length,

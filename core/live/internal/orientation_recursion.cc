@@ -81,11 +81,11 @@ class RowFactorer : public OrientationRowSink {
 
 }  // namespace
 
-int64_t SettleInstants(double beta, double h, int64_t most) {
+int64_t SettleInstants(double beta, double h) {
   const double cutoff = CutoffFromWeight(beta, h);
-  if (!(cutoff > 0) || !(h > 0)) return most;
+  if (!(cutoff > 0) || !(h > 0)) return kMaxSettleInstants;
   const double instants = std::ceil(kSettlePeriods / cutoff / h);
-  if (!(instants < static_cast<double>(most))) return most;
+  if (!(instants < static_cast<double>(kMaxSettleInstants))) return kMaxSettleInstants;
   return std::max(kMinSettleInstants, static_cast<int64_t>(instants));
 }
 

@@ -32,10 +32,11 @@ namespace posefair {
 inline constexpr double kRelinearizeRadians = 1e-5;
 
 // How far back from the newest instant deltas are checked (settle_instants): kSettlePeriods
-// periods of the cutoff beta has at step h, at least kMinSettleInstants and at most `most`.
+// periods of the cutoff beta has at step h, from kMinSettleInstants to kMaxSettleInstants.
 inline constexpr double kSettlePeriods = 1.5;
 inline constexpr int64_t kMinSettleInstants = 8;
-int64_t SettleInstants(double beta, double h, int64_t most = 4096);
+inline constexpr int64_t kMaxSettleInstants = 2048;
+int64_t SettleInstants(double beta, double h);
 
 // Class invariant: instants_[j - first_] holds instant j for first_ <= j < size(); rows before
 // dirty_ are factored at their final matrix rows and the lin they hold; the frame columns hold

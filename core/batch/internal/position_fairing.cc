@@ -30,25 +30,36 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
     return absl::OkStatus();
   }
 
-  // General path. With alpha = 0 the observed instants are fixed at their means and the
-  // missing ones minimise the energy alone (unit weight: any positive weight gives the same).
-  std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
-  double alpha = p.alpha;
-  // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
-  std::vector<double> fixed_values;
-  if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
-  std::vector<BandRow> rows(m);
-  for (int64_t j = 0; j < m; ++j) {
-    double total = 0, sum[3] = {0, 0, 0};
+  // The right-hand side W P, one row per instant.
+  auto weighted_sums = [&](int64_t j, double* sum) {
+    double total = 0;
+    sum[0] = sum[1] = sum[2] = 0;
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       const double w = p.weight.empty() ? 1.0 : p.weight[k];
       if (w == 0) continue;
       total += w;
       for (int d = 0; d < 3; ++d) sum[d] += w * p.data[3 * k + d];
     }
-    rows[j].diag = total;
-    for (int d = 0; d < 3; ++d) x[3 * j + d] = sum[d];
+    return total;
+  };
+
+  // General steps or weights, nothing fixed: the band is assembled and factored in one pass.
+  if (fixed_in.empty() && p.alpha > 0) {
+    for (int64_t j = 0; j < m; ++j) weighted_sums(j, &x[3 * j]);
+    absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, p.alpha);
+    if (!factor.ok()) return factor.status();
+    factor->Solve<3>(x.data(), 3);
+    return absl::OkStatus();
   }
+
+  // Fixed instants, or alpha = 0.
+  std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
+  double alpha = p.alpha;
+  // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
+  std::vector<double> fixed_values;
+  if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
+  std::vector<BandRow> rows(m);
+  for (int64_t j = 0; j < m; ++j) rows[j].diag = weighted_sums(j, &x[3 * j]);
   if (alpha == 0) {
     // The alpha -> 0 limit: observed instants at their weighted means, missing ones filling
     // the gaps by minimum energy (unit energy weight; any positive weight gives the same).

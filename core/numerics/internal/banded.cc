@@ -18,41 +18,25 @@ bool Settled(double a, double b) {
 
 }  // namespace
 
-// Uses A(j,j-2) = L(j,j-2) D_{j-2}, so L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2).
-double FactorBandRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
-  const double f = r.sub2;
-  double g = r.sub1;
-  double d = r.diag;
-  if (prev2 != nullptr) {
-    r.sub2 = f * prev2->diag;
-    g -= f * prev1->sub1;
-    d -= r.sub2 * f;
-  } else {
-    r.sub2 = 0;
-  }
-  if (prev1 != nullptr) {
-    r.sub1 = g * prev1->diag;
-    d -= r.sub1 * g;
-  } else {
-    r.sub1 = 0;
-  }
-  r.diag = 1.0 / d;
-  return d;
-}
-
 absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<BandRow> rows) {
-  PentadiagonalFactor f;
-  f.size_ = static_cast<int64_t>(rows.size());
-  for (int64_t j = 0; j < f.size_; ++j) {
+  for (int64_t j = 0; j < static_cast<int64_t>(rows.size()); ++j) {
     const double d =
         FactorBandRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr);
-    if (!(d > 0) || !std::isfinite(d)) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("band system is not positive definite at row ", j, " (pivot ", d, ")"));
-    }
+    if (!(d > 0) || !std::isfinite(d)) return NotPositiveDefinite(j, d);
   }
+  return FromFactoredRows(std::move(rows));
+}
+
+PentadiagonalFactor PentadiagonalFactor::FromFactoredRows(std::vector<BandRow> rows) {
+  PentadiagonalFactor f;
+  f.size_ = static_cast<int64_t>(rows.size());
   f.head_ = std::move(rows);
   return f;
+}
+
+absl::Status PentadiagonalFactor::NotPositiveDefinite(int64_t row, double pivot) {
+  return absl::FailedPreconditionError(absl::StrCat(
+      "band system is not positive definite at row ", row, " (pivot ", pivot, ")"));
 }
 
 PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight, double kappa) {

@@ -24,7 +24,27 @@ struct BandRow {
 // Factors row j in place (into 1/D_j, L(j,j-1), L(j,j-2)) given the already factored rows j-1
 // and j-2 (null where they do not exist) and returns the pivot D_j, not inverted, so a caller
 // can test it. Row-at-a-time so that a live track can factor rows as its instants arrive.
-double FactorBandRow(BandRow& row, const BandRow* prev1, const BandRow* prev2);
+inline double FactorBandRow(BandRow& r, const BandRow* prev1, const BandRow* prev2) {
+  // A(j,j-2) = L(j,j-2) D_{j-2}, so L(j,j-1) D_{j-1} = A(j,j-1) - A(j,j-2) L(j-1,j-2).
+  const double f = r.sub2;
+  double g = r.sub1;
+  double d = r.diag;
+  if (prev2 != nullptr) {
+    r.sub2 = f * prev2->diag;
+    g -= f * prev1->sub1;
+    d -= r.sub2 * f;
+  } else {
+    r.sub2 = 0;
+  }
+  if (prev1 != nullptr) {
+    r.sub1 = g * prev1->diag;
+    d -= r.sub1 * g;
+  } else {
+    r.sub1 = 0;
+  }
+  r.diag = 1.0 / d;
+  return d;
+}
 
 // A = L D L^T for a pentadiagonal SPD matrix, stored as a head of explicit rows, an optional
 // steady row repeated through the middle, and a tail. The steady row is what makes the
@@ -35,6 +55,11 @@ class PentadiagonalFactor {
   // Factors rows in place (general case: every row stored). Fails with FailedPrecondition
   // naming the row if a pivot is not positive, i.e. A is not SPD.
   static absl::StatusOr<PentadiagonalFactor> Factor(std::vector<BandRow> rows);
+
+  // Wraps rows already factored by FactorBandRow in order (a caller that assembles and factors in
+  // one pass), and the error Factor gives for a pivot d at row j that is not positive.
+  static PentadiagonalFactor FromFactoredRows(std::vector<BandRow> rows);
+  static absl::Status NotPositiveDefinite(int64_t row, double pivot);
 
   // Factors weight * I + kappa * D2^T D2 of size m, D2 the (m-2) x m second-difference matrix
   // with stencil (1, -2, 1): the uniform-step, uniform-weight position system of eq. (22) with

@@ -1,6 +1,7 @@
 // Assembly of W + alpha D2^T D2 from the timeline's energy rows, with the uniform shortcut.
 #include "core/numerics/internal/energy_band.h"
 
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -29,14 +30,39 @@ absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& tl,
     const double h = tl.UniformStep();
     return PentadiagonalFactor::FactorUniform(tl.size(), w, alpha / (h * h * h * h));
   }
-  std::vector<BandRow> rows(tl.size());
-  for (int64_t j = 0; j < tl.size(); ++j) {
+  // One pass: row j is assembled from energy terms j-1, j and j+1 (the same sums, in the same
+  // order, as AddEnergyBand) and factored at once, so the band is written once and never re-read.
+  const int64_t m = tl.size();
+  std::vector<BandRow> rows;
+  rows.reserve(m);
+  auto term = [&tl, m](int64_t i) {
+    return i >= 1 && i + 1 < m ? tl.Difference(i) : SecondDifference{0, 0, 0};
+  };
+  BandRow prev1, prev2;  // factored rows j-1 and j-2
+  SecondDifference prev = term(-1), here = term(0), next = term(1);  // terms j-1, j, j+1
+  for (int64_t j = 0; j < m; ++j) {
+    BandRow r;
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
-      rows[j].diag += weight.empty() ? 1.0 : weight[k];
+      r.diag += weight.empty() ? 1.0 : weight[k];
     }
+    r.diag += alpha * prev.c * prev.c;
+    r.sub1 += alpha * prev.b * prev.c;
+    r.sub2 += alpha * prev.a * prev.c;
+    r.diag += alpha * here.b * here.b;
+    r.sub1 += alpha * here.a * here.b;
+    r.diag += alpha * next.a * next.a;
+    // The two previous rows ride in registers: re-reading them from `rows` right after the
+    // store would put a store-forwarding delay on the factor's dependency chain.
+    const double d = FactorBandRow(r, j >= 1 ? &prev1 : nullptr, j >= 2 ? &prev2 : nullptr);
+    if (!(d > 0) || !std::isfinite(d)) return PentadiagonalFactor::NotPositiveDefinite(j, d);
+    rows.push_back(r);
+    prev2 = prev1;
+    prev1 = r;
+    prev = here;
+    here = next;
+    next = term(j + 2);
   }
-  AddEnergyBand(tl, alpha, absl::MakeSpan(rows));
-  return PentadiagonalFactor::Factor(std::move(rows));
+  return PentadiagonalFactor::FromFactoredRows(std::move(rows));
 }
 
 }  // namespace posefair

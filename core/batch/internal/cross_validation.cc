@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "core/numerics/internal/energy_band.h"
@@ -35,35 +36,45 @@ GcvSums SumsOf(const LinearSmoothing& p) {
   return sums;
 }
 
-// One trial weight with the shared sums; `fit` (3 per instant) is scratch.
+// Memory one search's trials share: the fit (3 per instant) and the factor's rows.
+struct GcvScratch {
+  std::vector<double> fit;
+  BandRows rows;
+};
+
+// One trial weight with the shared sums. The fit and the
+// hat matrix's trace come from one factorisation and its two passes (PentadiagonalFactor::
+// SolveRows): the right-hand side is formed in the forward pass, the weighted residuals and
+// diag((W + lambda K)^-1) are summed in the backward one.
 absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& sums, double lambda,
-                                     std::vector<double>& fit) {
+                                     GcvScratch& scratch) {
   const Timeline& tl = *p.timeline;
-  const int64_t m = tl.size();
-  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, lambda);
+  absl::StatusOr<PentadiagonalFactor> factor =
+      FactorEnergyBand(tl, p.weight, lambda, std::move(scratch.rows));
   if (!factor.ok()) return factor.status();
-  fit = sums.weighted_y;
-  if (!p.offset.empty()) {
-    for (int64_t i = 0; i < 3 * m; ++i) fit[i] -= lambda * p.offset[i];
-  }
+  scratch.fit.resize(3 * tl.size());
   GcvPoint point;
   point.lambda = lambda;
   point.observations = sums.observations;
-  factor->Solve<3>(fit.data(), 3);
-  for (int64_t j = 0; j < m; ++j) {
+  auto rhs = [&](int64_t j, double* b) {
+    for (int d = 0; d < 3; ++d) {
+      b[d] = sums.weighted_y[3 * j + d];
+      if (!p.offset.empty()) b[d] -= lambda * p.offset[3 * j + d];
+    }
+  };
+  auto on_row = [&](int64_t j, const double* x, double inverse_diagonal) {
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       const double w = p.weight.empty() ? 1.0 : p.weight[k];
       if (w == 0) continue;
       for (int d = 0; d < 3; ++d) {
-        const double r = p.y[3 * k + d] - fit[3 * j + d];
+        const double r = p.y[3 * k + d] - x[d];
         point.rss += w * r * r;
       }
     }
-  }
-  // Reuse `fit` for the inverse's diagonal.
-  fit.resize(m);
-  factor->InverseDiagonal(absl::MakeSpan(fit));
-  for (int64_t j = 0; j < m; ++j) point.trace += 3 * sums.total[j] * fit[j];
+    point.trace += 3 * sums.total[j] * inverse_diagonal;
+  };
+  factor->SolveRows<3>(scratch.fit.data(), 3, rhs, on_row);
+  scratch.rows = std::move(*factor).ReleaseStorage();
   const double dof = point.observations - point.trace;
   point.score = dof > 0 ? point.observations * point.rss / (dof * dof)
                         : std::numeric_limits<double>::infinity();
@@ -73,8 +84,8 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& su
 }  // namespace
 
 absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
-  std::vector<double> fit;
-  return EvaluateGcv(p, SumsOf(p), lambda, fit);
+  GcvScratch scratch;
+  return EvaluateGcv(p, SumsOf(p), lambda, scratch);
 }
 
 absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& s) {
@@ -87,10 +98,10 @@ absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& 
   best.score = std::numeric_limits<double>::infinity();
   int best_index = 0;
   const GcvSums sums = SumsOf(p);
-  std::vector<double> fit;
+  GcvScratch scratch;
   auto trial = [&](double log_lambda) -> absl::StatusOr<GcvPoint> {
     if (s.cancelled && s.cancelled()) return absl::CancelledError("smoothing cancelled");
-    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, sums, std::exp(log_lambda), fit);
+    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, sums, std::exp(log_lambda), scratch);
     if (!v.ok()) {
       // At the stiffest weights of a long track W + lambda K is SPD only in exact arithmetic
       // (rounding gave a negative pivot at 1e6 frames, 0.02 Hz): such a weight is no choice.

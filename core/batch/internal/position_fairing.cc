@@ -58,7 +58,7 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
   // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
   std::vector<double> fixed_values;
   if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
-  std::vector<BandRow> rows(m);
+  BandRows rows(m);
   for (int64_t j = 0; j < m; ++j) rows[j].diag = weighted_sums(j, &x[3 * j]);
   if (alpha == 0) {
     // The alpha -> 0 limit: observed instants at their weighted means, missing ones filling

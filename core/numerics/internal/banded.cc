@@ -18,7 +18,7 @@ bool Settled(double a, double b) {
 
 }  // namespace
 
-absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<BandRow> rows) {
+absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(BandRows rows) {
   for (int64_t j = 0; j < static_cast<int64_t>(rows.size()); ++j) {
     const double d =
         FactorBandRow(rows[j], j >= 1 ? &rows[j - 1] : nullptr, j >= 2 ? &rows[j - 2] : nullptr);
@@ -27,7 +27,7 @@ absl::StatusOr<PentadiagonalFactor> PentadiagonalFactor::Factor(std::vector<Band
   return FromFactoredRows(std::move(rows));
 }
 
-PentadiagonalFactor PentadiagonalFactor::FromFactoredRows(std::vector<BandRow> rows) {
+PentadiagonalFactor PentadiagonalFactor::FromFactoredRows(BandRows rows) {
   PentadiagonalFactor f;
   f.size_ = static_cast<int64_t>(rows.size());
   f.head_ = std::move(rows);
@@ -39,7 +39,8 @@ absl::Status PentadiagonalFactor::NotPositiveDefinite(int64_t row, double pivot)
       "band system is not positive definite at row ", row, " (pivot ", pivot, ")"));
 }
 
-PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight, double kappa) {
+PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight, double kappa,
+                                                       BandRows storage) {
   // Matrix row j of weight*I + kappa*D2^T D2, where energy rows run over 1..m-2 and have the
   // stencil (1, -2, 1) on columns (i-1, i, i+1).
   auto matrix_row = [m, weight, kappa](int64_t j) {
@@ -52,6 +53,8 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
   };
   PentadiagonalFactor f;
   f.size_ = m;
+  f.head_ = std::move(storage);
+  f.head_.clear();
   // Rows 2..m-3 are identical in A; the last two differ, so they are factored explicitly.
   const int64_t interior_end = m - 2;
   int64_t j = 0;
@@ -82,63 +85,6 @@ PentadiagonalFactor PentadiagonalFactor::FactorUniform(int64_t m, double weight,
     }
   }
   return f;
-}
-
-template <int K>
-void PentadiagonalFactor::Solve(double* b, int64_t stride) const {
-  const int64_t m = size_;
-  // Both passes are bound by the latency of the row just computed, so the previous two rows are
-  // carried in registers (re-reading them right after the store would add a store-forwarding
-  // delay to the chain) and only one multiply and one subtract depend on them. Row 0 has zero
-  // sub1/sub2 and row 1 zero sub2 (FactorBandRow), so the same formula serves every row.
-  double p1[K] = {}, p2[K] = {};
-  for (int64_t j = 0; j < m; ++j) {
-    const BandRow& r = Row(j);
-    double* y = b + j * stride;
-    for (int k = 0; k < K; ++k) {
-      const double v = (y[k] - r.sub2 * p2[k]) - r.sub1 * p1[k];
-      y[k] = v;
-      p2[k] = p1[k];
-      p1[k] = v;
-    }
-  }
-  // L^T x = D^-1 y, last row first: x_j = y_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}.
-  double n1[K] = {}, n2[K] = {};
-  double l1 = 0, l2 = 0;  // L(j+1,j) and L(j+2,j)
-  double next_sub2 = 0;   // L(j+1,j-1), which becomes l2 one row up
-  for (int64_t j = m - 1; j >= 0; --j) {
-    const BandRow& r = Row(j);
-    double* x = b + j * stride;
-    for (int k = 0; k < K; ++k) {
-      const double v = (x[k] * r.diag - l2 * n2[k]) - l1 * n1[k];
-      x[k] = v;
-      n2[k] = n1[k];
-      n1[k] = v;
-    }
-    l2 = next_sub2;
-    next_sub2 = r.sub2;
-    l1 = r.sub1;
-  }
-}
-
-template void PentadiagonalFactor::Solve<1>(double*, int64_t) const;
-template void PentadiagonalFactor::Solve<3>(double*, int64_t) const;
-
-void PentadiagonalFactor::InverseDiagonal(absl::Span<double> out) const {
-  // From the last row up, Z(j,k) = [j == k] / D_j - L(j+1,j) Z(j+1,k) - L(j+2,j) Z(j+2,k) for
-  // k >= j; rows j+1 and j+2 of Z inside the band are the whole state.
-  double z11 = 0, z12 = 0, z22 = 0;  // Z(j+1,j+1), Z(j+1,j+2), Z(j+2,j+2)
-  for (int64_t j = size_ - 1; j >= 0; --j) {
-    const double l1 = j + 1 < size_ ? Row(j + 1).sub1 : 0;
-    const double l2 = j + 2 < size_ ? Row(j + 2).sub2 : 0;
-    const double z01 = -(l1 * z11 + l2 * z12);
-    const double z02 = -(l1 * z12 + l2 * z22);
-    const double z00 = Row(j).diag - (l1 * z01 + l2 * z02);
-    out[j] = z00;
-    z22 = z11;
-    z12 = z01;
-    z11 = z00;
-  }
 }
 
 bool FactorBlockRow(BlockBandRow& r, const BlockBandRow* prev1, const BlockBandRow* prev2) {

@@ -4,11 +4,13 @@
 #define POSEFAIR_CORE_NUMERICS_INTERNAL_BANDED_H_
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/numerics/internal/large_buffer.h"
 #include "core/numerics/quaternion.h"
 
 namespace posefair {
@@ -20,6 +22,9 @@ struct BandRow {
   double sub1 = 0;
   double sub2 = 0;
 };
+
+// Rows of a band, one per instant, in huge pages when long (large_buffer.h).
+using BandRows = std::vector<BandRow, HugePageAllocator<BandRow>>;
 
 // Factors row j in place (into 1/D_j, L(j,j-1), L(j,j-2)) given the already factored rows j-1
 // and j-2 (null where they do not exist) and returns the pivot D_j, not inverted, so a caller
@@ -54,17 +59,26 @@ class PentadiagonalFactor {
  public:
   // Factors rows in place (general case: every row stored). Fails with FailedPrecondition
   // naming the row if a pivot is not positive, i.e. A is not SPD.
-  static absl::StatusOr<PentadiagonalFactor> Factor(std::vector<BandRow> rows);
+  static absl::StatusOr<PentadiagonalFactor> Factor(BandRows rows);
 
   // Wraps rows already factored by FactorBandRow in order (a caller that assembles and factors in
   // one pass), and the error Factor gives for a pivot d at row j that is not positive.
-  static PentadiagonalFactor FromFactoredRows(std::vector<BandRow> rows);
+  static PentadiagonalFactor FromFactoredRows(BandRows rows);
   static absl::Status NotPositiveDefinite(int64_t row, double pivot);
 
   // Factors weight * I + kappa * D2^T D2 of size m, D2 the (m-2) x m second-difference matrix
   // with stencil (1, -2, 1): the uniform-step, uniform-weight position system of eq. (22) with
   // kappa = alpha / h^4. O(rows until convergence) work and memory, not O(m).
-  static PentadiagonalFactor FactorUniform(int64_t m, double weight, double kappa);
+  // `storage` lends its capacity to the stored rows (see ReleaseStorage).
+  static PentadiagonalFactor FactorUniform(int64_t m, double weight, double kappa,
+                                           BandRows storage = {});
+
+  // The stored rows' memory, emptied, for the next factor of the same size to reuse: a search
+  // that factors dozens of trial weights of a long track then faults its pages in once.
+  BandRows ReleaseStorage() && {
+    head_.clear();
+    return std::move(head_);
+  }
 
   int64_t size() const { return size_; }
   // Rows that are stored explicitly (the rest repeat the steady row).
@@ -73,12 +87,24 @@ class PentadiagonalFactor {
   // Solves A X = B in place for K right-hand sides stored row-major with row stride `stride`
   // (e.g. x, y, z of one frame side by side).
   template <int K>
-  void Solve(double* b, int64_t stride) const;
+  void Solve(double* b, int64_t stride) const {
+    SolveRows<K>(b, stride, [](int64_t, double*) {}, [](int64_t, const double*, double) {});
+  }
 
   // The diagonal of A^-1 (size() entries) in O(m) without forming the inverse: Takahashi's
   // selected inversion, Z = D^-1 L^-1 + (I - L^T) Z, which for a band of width 2 needs only
   // Z's entries inside the band. The trace of the smoother's hat matrix is built from it.
-  void InverseDiagonal(absl::Span<double> out) const;
+  void InverseDiagonal(absl::Span<double> out) const {
+    SolveRows<0>(nullptr, 0, [](int64_t, double*) {},
+                 [out](int64_t j, const double*, double z) { out[j] = z; });
+  }
+
+  // Solve<K> and InverseDiagonal in the same two passes, for a caller that needs both and would
+  // otherwise stream the band and the right-hand side four times: the forward pass first calls
+  // rhs(j, b_j) to write row j of B (K values at b + j * stride), the backward pass calls
+  // on_row(j, x_j, Z(j,j)) once row j of X = A^-1 B is final, last row first.
+  template <int K, typename Rhs, typename OnRow>
+  void SolveRows(double* b, int64_t stride, Rhs rhs, OnRow on_row) const;
 
  private:
   const BandRow& Row(int64_t j) const {
@@ -89,9 +115,9 @@ class PentadiagonalFactor {
   }
 
   int64_t size_ = 0;
-  std::vector<BandRow> head_;
+  BandRows head_;
   BandRow steady_;
-  std::vector<BandRow> tail_;
+  BandRows tail_;
 };
 
 // Row j of a symmetric block-pentadiagonal matrix with 3x3 blocks; after factorisation the
@@ -133,6 +159,54 @@ void BackSubstituteBlock(absl::Span<const BlockBandRow> factor, absl::Span<doubl
     if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(y.data() + 3 * (j + 2));
     x = z;
     on_row(j);
+  }
+}
+
+template <int K, typename Rhs, typename OnRow>
+void PentadiagonalFactor::SolveRows(double* b, int64_t stride, Rhs rhs, OnRow on_row) const {
+  const int64_t m = size_;
+  // Both passes are bound by the latency of the row just computed, so the previous two rows are
+  // carried in registers (re-reading them right after the store would add a store-forwarding
+  // delay to the chain) and only one multiply and one subtract depend on them. Row 0 has zero
+  // sub1/sub2 and row 1 zero sub2 (FactorBandRow), so the same formula serves every row.
+  double p1[K > 0 ? K : 1] = {}, p2[K > 0 ? K : 1] = {};
+  for (int64_t j = 0; j < m && K > 0; ++j) {
+    const BandRow& r = Row(j);
+    double* y = b + j * stride;
+    rhs(j, y);
+    for (int k = 0; k < K; ++k) {
+      const double v = (y[k] - r.sub2 * p2[k]) - r.sub1 * p1[k];
+      y[k] = v;
+      p2[k] = p1[k];
+      p1[k] = v;
+    }
+  }
+  // L^T x = D^-1 y, last row first: x_j = y_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}.
+  // Z = A^-1 inside the band obeys the same recurrence with the unit vector for y (Takahashi):
+  // Z(j,k) = [j == k] / D_j - L(j+1,j) Z(j+1,k) - L(j+2,j) Z(j+2,k) for k >= j.
+  double n1[K > 0 ? K : 1] = {}, n2[K > 0 ? K : 1] = {};
+  double l1 = 0, l2 = 0;             // L(j+1,j) and L(j+2,j)
+  double next_sub2 = 0;              // L(j+1,j-1), which becomes l2 one row up
+  double z11 = 0, z12 = 0, z22 = 0;  // Z(j+1,j+1), Z(j+1,j+2), Z(j+2,j+2)
+  for (int64_t j = m - 1; j >= 0; --j) {
+    const BandRow& r = Row(j);
+    double* x = K > 0 ? b + j * stride : nullptr;
+    for (int k = 0; k < K; ++k) {
+      const double v = (x[k] * r.diag - l2 * n2[k]) - l1 * n1[k];
+      x[k] = v;
+      n2[k] = n1[k];
+      n1[k] = v;
+    }
+    const double z01 = -(l1 * z11 + l2 * z12);
+    const double z02 = -(l1 * z12 + l2 * z22);
+    const double z00 = r.diag - (l1 * z01 + l2 * z02);
+    on_row(j, x, z00);
+    z22 = z11;
+    z12 = z01;
+    z11 = z00;
+    l2 = next_sub2;
+    next_sub2 = r.sub2;
+    l1 = r.sub1;
   }
 }
 

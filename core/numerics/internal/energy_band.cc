@@ -24,16 +24,19 @@ double CommonWeight(const Timeline& tl, absl::Span<const double> weight) {
 
 absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& tl,
                                                      absl::Span<const double> weight,
-                                                     double alpha) {
+                                                     double alpha,
+                                                     BandRows storage) {
   const double w = CommonWeight(tl, weight);
   if (tl.uniform() && w > 0) {
     const double h = tl.UniformStep();
-    return PentadiagonalFactor::FactorUniform(tl.size(), w, alpha / (h * h * h * h));
+    return PentadiagonalFactor::FactorUniform(tl.size(), w, alpha / (h * h * h * h),
+                                              std::move(storage));
   }
   // One pass: row j is assembled from energy terms j-1, j and j+1 (the same sums, in the same
   // order, as AddEnergyBand) and factored at once, so the band is written once and never re-read.
   const int64_t m = tl.size();
-  std::vector<BandRow> rows;
+  BandRows rows = std::move(storage);
+  rows.clear();
   rows.reserve(m);
   auto term = [&tl, m](int64_t i) {
     return i >= 1 && i + 1 < m ? tl.Difference(i) : SecondDifference{0, 0, 0};

@@ -3,6 +3,8 @@
 #ifndef POSEFAIR_CORE_NUMERICS_INTERNAL_ENERGY_BAND_H_
 #define POSEFAIR_CORE_NUMERICS_INTERNAL_ENERGY_BAND_H_
 
+#include <vector>
+
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "core/numerics/internal/banded.h"
@@ -30,8 +32,10 @@ double CommonWeight(const Timeline& timeline, absl::Span<const double> weight);
 
 // LDL^T of W + alpha D2^T D2 with W_j the total weight of instant j's frames; O(1) memory when
 // the timeline is uniform and the weight common, O(m) otherwise.
+// `storage` lends its capacity to the factor (PentadiagonalFactor::ReleaseStorage).
 absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& timeline,
-                                                     absl::Span<const double> weight, double alpha);
+                                                     absl::Span<const double> weight, double alpha,
+                                                     BandRows storage = {});
 
 }  // namespace posefair
 

@@ -57,8 +57,8 @@ Eigen::MatrixXd RandomPentadiagonal(int m, std::mt19937& rng) {
 }
 
 // The band rows of a dense symmetric pentadiagonal matrix.
-std::vector<BandRow> Rows(const Eigen::MatrixXd& a) {
-  std::vector<BandRow> rows(a.rows());
+BandRows Rows(const Eigen::MatrixXd& a) {
+  BandRows rows(a.rows());
   for (int j = 0; j < a.rows(); ++j) {
     rows[j].diag = a(j, j);
     if (j >= 1) rows[j].sub1 = a(j, j - 1);
@@ -125,7 +125,7 @@ TEST(BandedTest, InverseDiagonalMatchesTheDenseInverse) {
 TEST(BandedTest, UniformFactorAgreesWithGeneralAndStoresFewRows) {
   for (double kappa : {1.0, 1e3, 1e6}) {
     const int m = 20000;
-    std::vector<BandRow> rows(m);
+    BandRows rows(m);
     for (int i = 1; i + 1 < m; ++i) {
       const double s[3] = {1, -2, 1};
       rows[i - 1].diag += kappa * s[0] * s[0];
@@ -182,7 +182,7 @@ TEST(BandedTest, UniformFactorOfShortSystems) {
 }
 
 TEST(BandedTest, RefusesIndefiniteMatrices) {
-  std::vector<BandRow> rows = {{1, 0, 0}, {1, 2, 0}, {1, 0, 0}};
+  BandRows rows = {{1, 0, 0}, {1, 2, 0}, {1, 0, 0}};
   absl::StatusOr<PentadiagonalFactor> f = PentadiagonalFactor::Factor(rows);
   EXPECT_EQ(f.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_NE(f.status().message().find("row 1"), std::string::npos);

@@ -23,6 +23,22 @@ Mat3 JacobianGram(const Vec3& v, double k, const Mat3& h2) {
   return m;
 }
 
+// The Hessian of |log(q^-1 x exp(w))|^2 / 2 at w = 0, r = log(q^-1 x): I + k [r]x^2, positive
+// definite for |r| < pi. Beyond kMaxExactCurvatureAngle its across-r eigenvalue (t/2) cot(t/2)
+// falls towards 0 and the pivots with it, so a residual that large (a glitch) keeps the
+// Gauss-Newton block, which stays >= I.
+constexpr double kMaxExactCurvatureAngle = 1.0;
+
+Mat3 DataCurvature(const Vec3& r) {
+  const double t2 = r.squaredNorm();
+  const double k = JacobianInverseCoefficient(t2);
+  const Mat3 h2 = HatSquared(r);
+  if (t2 > kMaxExactCurvatureAngle * kMaxExactCurvatureAngle) return JacobianGram(r, k, h2);
+  Mat3 m = k * h2;
+  m.diagonal().array() += 1;
+  return m;
+}
+
 // A relative rotation u = log(x_i^-1 x_{i+1}) and the coefficient k of
 // Jr^-1(u) = I + [u]x/2 + k [u]x^2. Its Jacobians are Jr^-1(u) in the perturbation of x_{i+1}
 // and -Jl^-1(u) in that of x_i, Jl^-1(u) = I - [u]x/2 + k [u]x^2; the gradient only applies
@@ -126,8 +142,12 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
         // dr/dw_i = Jr^-1(r), and Jr^-1(r)^T r = r (both [r]x terms vanish on r).
         here.grad.noalias() += (2 * w) * r;
         if (normal) {
-          here.row.diag.noalias() +=
-              (2 * w) * JacobianGram(r, JacobianInverseCoefficient(r.squaredNorm()), HatSquared(r));
+          // The exact Hessian of |r|^2, not Gauss-Newton's 2 Jr^-1^T Jr^-1: x exp(t w) is a
+          // geodesic, so it is 2 Hess(d^2/2) = 2 (P_r + (t/2) cot(t/2) (I - P_r)), t = |r|,
+          // which is 2 (I + k [r]x^2) with k = JacobianInverseCoefficient(t^2). Gauss-Newton
+          // overstates the curvature across r by t^2/6, and its steps converge only linearly
+          // at about that rate (1e-5 at 0.5 degree noise).
+          here.row.diag.noalias() += (2 * w) * DataCurvature(r);
         }
       }
     }

@@ -408,8 +408,10 @@ int main(int argc, char** argv) {
   RestartWithHugePageHeap(argv);
   // A capture's columns are tens to hundreds of megabytes, allocated and freed a few times
   // between parse, solve and write: freed memory stays mapped for the next phase instead of
-  // being faulted in again (on a 72 000-frame BVH 7.1 s -> 5.8 s).
-  RetainFreedHeap(size_t{1} << 30);
+  // being faulted in again (on a 72 000-frame BVH 7.1 s -> 5.8 s). Arrays of 4 MiB and more (a
+  // long file's columns, the solvers' scratch) are mapped apart and returned when freed, so
+  // one phase's scratch does not stay in the next one's peak (24 B/frame on a 1e6-frame file).
+  RetainFreedHeap(size_t{1} << 30, size_t{4} << 20);
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

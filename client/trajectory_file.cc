@@ -378,7 +378,7 @@ void ReadPart(absl::string_view text, TrajectoryFile& f, Part& part) {
   size_t line = part.first_line, frame = part.first_frame;
   ForEachLine(text, part.begin, part.end, [&](size_t b, size_t size) {
     TrajectoryFile::Line& l = f.lines[line];
-    l = TrajectoryFile::Line{b, static_cast<uint32_t>(size), false};
+    l = TrajectoryFile::Line{b, false};
     const int number = static_cast<int>(++line);
     if (!DataLine(text.substr(b, size))) return true;
     SplitFields(text.substr(b, size), f.format, fields);
@@ -477,7 +477,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
   absl::Status status;
   ForEachLine(all, 0, all.size(), [&](size_t begin, size_t size) {
     const int line_number = static_cast<int>(f.lines.size()) + 1;
-    f.lines.push_back(TrajectoryFile::Line{begin, static_cast<uint32_t>(size), false});
+    f.lines.push_back(TrajectoryFile::Line{begin, false});
     const absl::string_view line_text = all.substr(begin, size);
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
     if (!header_seen && !stripped.empty()) {
@@ -616,8 +616,7 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       lock.unlock();
       std::string out;
       const size_t begin = k * kBlockLines, end = std::min(n, begin + kBlockLines);
-      out.reserve(f.lines[end - 1].begin + f.lines[end - 1].size - f.lines[begin].begin +
-                  (end - begin) * 8);
+      out.reserve(f.LineEnd(end - 1) - f.lines[begin].begin + (end - begin) * 8);
       FormatLines(f, position, orientation, begin, end, first_frame[k], out);
       lock.lock();
       text[k] = std::move(out);

@@ -41,16 +41,23 @@ struct TrajectoryFile {
   FileFormat format = FileFormat::kTum;
   // The file as read, and every line of it as a span of `text` (without its '\n'); data lines
   // are split into fields again when written, so unchanged fields go back as they were
-  // (timestamps byte for byte). Class invariant: every Line lies within `text`.
+  // (timestamps byte for byte). Class invariant: the lines tile `text` in order, each but the
+  // last ending where the next begins, less its '\n' (a line is stored as its start alone:
+  // 8 bytes a frame of the peak memory, not 16).
   FileBytes text;
   struct Line {
-    size_t begin = 0;
-    uint32_t size = 0;
-    bool data = false;
+    uint64_t begin : 63;
+    uint64_t data : 1;
   };
   std::vector<Line> lines;
+  // Where line i ends (its '\n', or the end of the text).
+  size_t LineEnd(size_t i) const {
+    if (i + 1 < lines.size()) return lines[i + 1].begin - 1;
+    const absl::string_view all = text.view();
+    return !all.empty() && all.back() == '\n' ? all.size() - 1 : all.size();
+  }
   absl::string_view LineText(size_t i) const {
-    return text.view().substr(lines[i].begin, lines[i].size);
+    return text.view().substr(lines[i].begin, LineEnd(i) - lines[i].begin);
   }
   // The fields of line i as the reader split it (TUM and KITTI: by spaces and tabs, the line
   // trimmed; CSV and EuRoC: by commas).

@@ -221,8 +221,12 @@ TEST(TrajectoryFileTest, LongFilesParseInPartsAsInOnePass) {
     ASSERT_EQ(f->position.size(), 3u * kFrames);
     for (int i = 0; i < kFrames; i += 997) {
       EXPECT_EQ(f->position[3 * i], std::stod(absl::StrCat(i * 1e-3))) << i;
-      if (f->format == FileFormat::kEuroc) EXPECT_NEAR(f->time[i], i * 5e-3, 1e-9) << i;
-      if (f->format == FileFormat::kTum) EXPECT_EQ(f->time[i], std::stod(absl::StrCat(100 + i * 0.01)));
+      if (f->format == FileFormat::kEuroc) {
+        EXPECT_NEAR(f->time[i], i * 5e-3, 1e-9) << i;
+      }
+      if (f->format == FileFormat::kTum) {
+        EXPECT_EQ(f->time[i], std::stod(absl::StrCat(100 + i * 0.01)));
+      }
     }
     size_t data = 0;
     for (size_t i = 0; i < f->lines.size(); ++i) data += f->lines[i].data;

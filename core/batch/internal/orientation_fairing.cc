@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_format.h"
@@ -57,7 +58,7 @@ class Canceller {
 class FactoringSink : public OrientationRowSink {
  public:
   FactoringSink(absl::Span<const uint8_t> fixed, double lambda, bool refactor,
-                absl::Span<BlockBandRow> factor, absl::Span<double> y, Canceller& canceller)
+                absl::Span<PackedBlockRow> factor, absl::Span<double> y, Canceller& canceller)
       : fixed_(fixed),
         lambda_(lambda),
         refactor_(refactor),
@@ -83,21 +84,26 @@ class FactoringSink : public OrientationRowSink {
     }
     grad_squared_ += g.squaredNorm();
     if (failed_) return;
-    BlockBandRow& f = factor_[j];
-    if (refactor_) {
-      if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
-      f = row;
-      if (!FactorBlockRow(f, j >= 1 ? &factor_[j - 1] : nullptr,
-                          j >= 2 ? &factor_[j - 2] : nullptr)) {
-        failed_ = true;
-        return;
-      }
-    }
     double* y = &y_[3 * j];
     y[0] = -g[0];
     y[1] = -g[1];
     y[2] = -g[2];
-    ForwardSubstituteBlockRow(f, y, j >= 1 ? y - 3 : nullptr, j >= 2 ? y - 6 : nullptr);
+    if (refactor_) {
+      // The two rows before j, unpacked, are what factoring row j reads.
+      if (lambda_ > 0) row.diag.diagonal() *= 1 + lambda_;
+      BlockBandRow& f = last_[j % 2];  // row j-2's slot
+      BlockBandRow& prev1 = last_[(j + 1) % 2];
+      const BlockBandRow prev2 = f;
+      f = row;
+      if (!FactorBlockRow(f, j >= 1 ? &prev1 : nullptr, j >= 2 ? &prev2 : nullptr)) {
+        failed_ = true;
+        return;
+      }
+      factor_[j] = PackedBlockRow::Pack(f);
+      ForwardSubstituteBlockRow(f, y, j >= 1 ? y - 3 : nullptr, j >= 2 ? y - 6 : nullptr);
+    } else {
+      ForwardSubstituteBlockRow(factor_[j], y, j >= 1 ? y - 3 : nullptr, j >= 2 ? y - 6 : nullptr);
+    }
   }
 
   double gradient_norm() const { return std::sqrt(grad_squared_); }
@@ -107,7 +113,8 @@ class FactoringSink : public OrientationRowSink {
   absl::Span<const uint8_t> fixed_;
   double lambda_;
   bool refactor_;
-  absl::Span<BlockBandRow> factor_;
+  absl::Span<PackedBlockRow> factor_;
+  BlockBandRow last_[2];  // factored rows j-1 and j-2, by j % 2
   absl::Span<double> y_;
   Canceller& canceller_;
   double grad_squared_ = 0;
@@ -148,10 +155,8 @@ class OrientationMinimizer {
         m_(problem.timeline->size()),
         // Uninitialised on purpose (every entry is written before it is read): zero-filling
         // these costs as much as an iteration on long tracks.
-        factor_storage_(m_),
         y_storage_(3 * m_),
         backup_storage_(4 * m_),
-        factor_(factor_storage_.span()),
         y_(y_storage_.span()),
         backup_(backup_storage_.span()),
         canceller_(control.cancelled) {}
@@ -199,10 +204,15 @@ class OrientationMinimizer {
     bool factored = false;
   };
 
+  absl::Span<PackedBlockRow> Factor() {
+    if (!factor_storage_) factor_storage_.emplace(m_);
+    return factor_storage_->span();
+  }
+
   // Assembles, factors and forward-substitutes at damping lambda (or only the latter with the
   // kept factor when refactor is false).
   SweepResult Sweep(double lambda, bool refactor = true) {
-    FactoringSink sink(fixed_, lambda, refactor, factor_, y_, canceller_);
+    FactoringSink sink(fixed_, lambda, refactor, Factor(), y_, canceller_);
     const ObjectiveTerms t = SweepOrientation(problem_, x_, &sink);
     return SweepResult{t, sink.gradient_norm(), !sink.failed()};
   }
@@ -240,7 +250,8 @@ class OrientationMinimizer {
 
   // The Gauss-Newton (or damped) step from the factor in hand, applied to x.
   void ComputeStep() {
-    BackSubstituteBlock(factor_, y_, [&](int64_t j) { Move(j, 1.0); });
+    BackSubstituteBlock(absl::Span<const PackedBlockRow>(Factor()), y_,
+                        [&](int64_t j) { Move(j, 1.0); });
   }
 
   void AcceptStep(const SweepResult& candidate, double next_lambda) {
@@ -299,21 +310,25 @@ class OrientationMinimizer {
     report_.start = report_.end = start.terms;
     if (canceller_.fired()) return CancelledAfter(report_);
     report_.gradient_norm = report_.initial_gradient_norm = start.gradient_norm;
-    absl::StatusOr<PentadiagonalFactor> model =
-        FactorEnergyBand(*problem_.timeline, problem_.weight, problem_.beta);
+    // Made when a step first needs it (a warm start may already stop), and dropped before the
+    // block factor is made.
+    std::optional<absl::StatusOr<PentadiagonalFactor>> model;
     bool factored_here = false;
-    for (int s = 0; s < kModelSteps && model.ok(); ++s) {
+    for (int s = 0; s < kModelSteps; ++s) {
       const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
       if (!stop.ok()) return stop.status();
       if (*stop) {
         stopped_early_ = true;
         return absl::OkStatus();
       }
-      model->Solve<3>(y_.data(), 3);
+      if (!model) model = FactorEnergyBand(*problem_.timeline, problem_.weight, problem_.beta);
+      if (!model->ok()) break;
+      (*model)->Solve<3>(y_.data(), 3);
       if (LargestModelTurn() > kMaxModelTurn) break;
       ++report_.iterations;
       for (int64_t j = 0; j < m_; ++j) Move(j, 0.5);  // H = 2 (W + beta D2^T D2)
       const bool last = s + 1 == kModelSteps;
+      if (last) model.reset();
       const SweepResult candidate = last ? Sweep(lambda_) : GradientSweep();
       if (canceller_.fired()) return CancelledAfter(report_);
       if (!IsStepSuccessful(candidate) ||
@@ -329,6 +344,7 @@ class OrientationMinimizer {
         chord_ok_ = true;
       }
     }
+    model.reset();
     if (!factored_here) current_ = Sweep(lambda_);
     return absl::OkStatus();
   }
@@ -349,10 +365,11 @@ class OrientationMinimizer {
   const SolverControl control_;
   const absl::Span<double> x_;
   const int64_t m_;
-  LargeBuffer<BlockBandRow> factor_storage_;
+  // The block factor (192 bytes an instant), made at the first factoring sweep: the model
+  // steps' scalar factor is gone by then, so the two never add up in the peak.
+  std::optional<LargeBuffer<PackedBlockRow>> factor_storage_;
   LargeBuffer<double> y_storage_;
   LargeBuffer<double> backup_storage_;
-  const absl::Span<BlockBandRow> factor_;
   const absl::Span<double> y_;
   const absl::Span<double> backup_;
   Canceller canceller_;

@@ -137,24 +137,46 @@ struct BlockBandRow {
 // while it assembles (orientation_fairing streams rows straight from the objective).
 bool FactorBlockRow(BlockBandRow& row, const BlockBandRow* prev1, const BlockBandRow* prev2);
 
+// A factored BlockBandRow as a long solve stores it: D_j^-1 is symmetric (FactorBlockRow makes
+// it so exactly), so its six distinct entries are kept, 192 bytes an instant instead of 216.
+struct PackedBlockRow {
+  double inverse_pivot[6];  // D_j^-1 (0,0), (1,1), (2,2), (0,1), (0,2), (1,2)
+  Mat3 sub1;
+  Mat3 sub2;
+
+  static PackedBlockRow Pack(const BlockBandRow& r) {
+    const Mat3& d = r.diag;
+    return {{d(0, 0), d(1, 1), d(2, 2), d(0, 1), d(0, 2), d(1, 2)}, r.sub1, r.sub2};
+  }
+  Mat3 InversePivot() const {
+    const double* p = inverse_pivot;
+    Mat3 d;
+    d << p[0], p[3], p[4], p[3], p[1], p[5], p[4], p[5], p[2];
+    return d;
+  }
+};
+
+inline const Mat3& InversePivotOf(const BlockBandRow& row) { return row.diag; }
+inline Mat3 InversePivotOf(const PackedBlockRow& row) { return row.InversePivot(); }
+
 // Forward substitution for one row: y_j -= L(j,j-1) y_{j-1} + L(j,j-2) y_{j-2}.
-inline void ForwardSubstituteBlockRow(const BlockBandRow& row, double* y_j, const double* y_1,
-                                      const double* y_2) {
+template <typename Row>
+void ForwardSubstituteBlockRow(const Row& row, double* y_j, const double* y_1, const double* y_2) {
   Eigen::Map<Vec3> y(y_j);
   if (y_1 != nullptr) y.noalias() -= row.sub1 * Eigen::Map<const Vec3>(y_1);
   if (y_2 != nullptr) y.noalias() -= row.sub2 * Eigen::Map<const Vec3>(y_2);
 }
 
 // The rest of the solve after forward substitution: x = L^-T D^-1 y, in place, last row first.
-// Calls on_row(j) once x_j is final, so a caller can use it in the same pass.
-template <typename OnRow>
-void BackSubstituteBlock(absl::Span<const BlockBandRow> factor, absl::Span<double> y,
-                         OnRow on_row) {
+// Calls on_row(j) once x_j is final, so a caller can use it in the same pass. Row is
+// BlockBandRow or PackedBlockRow.
+template <typename Row, typename OnRow>
+void BackSubstituteBlock(absl::Span<const Row> factor, absl::Span<double> y, OnRow on_row) {
   const int64_t m = static_cast<int64_t>(factor.size());
   using Map3 = Eigen::Map<Vec3>;
   for (int64_t j = m - 1; j >= 0; --j) {
     Map3 x(y.data() + 3 * j);
-    Vec3 z = factor[j].diag * x;
+    Vec3 z = InversePivotOf(factor[j]) * x;
     if (j + 1 < m) z.noalias() -= factor[j + 1].sub1.transpose() * Map3(y.data() + 3 * (j + 1));
     if (j + 2 < m) z.noalias() -= factor[j + 2].sub2.transpose() * Map3(y.data() + 3 * (j + 2));
     x = z;

@@ -9,6 +9,7 @@ set(POSEFAIR_CORE_TESTS
   batch/extreme_values_test
   batch/gaps_test
   batch/orientation_fairing_test
+  batch/orientation_objective_test
   batch/pinned_frames_test
   batch/position_fairing_test
   batch/robust_loss_test

@@ -67,6 +67,16 @@ RelativeRotation Relative(const double* a, const double* b, bool jacobians, bool
   return r;
 }
 
+// The second-order part of lambda . log(exp(-w_a) exp(u) exp(w_b)) that is linear in u, as
+// 1/2 w^T M w over (w_a, w_b): M = [N 2N; 2N N] with N = (sym(lambda u^T) - (lambda . u) I) / 6,
+// from the BCH terms [A,[A,u]]/12, [C,[C,u]]/12, [[A,u],C]/4, [A,[u,C]]/12 and [u,[A,C]]/12
+// (A = -w_a, C = w_b). Check: w_a = w_b = w gives Ad_exp(-w) u's w x (w x u) / 2.
+Mat3 BchCurvature(const Vec3& lambda, const Vec3& u) {
+  Mat3 n = 0.5 * (lambda * u.transpose() + u * lambda.transpose());
+  n.diagonal().array() -= lambda.dot(u);
+  return n / 6;
+}
+
 // Jr^-1(u)^T e (sign = +1) or Jl^-1(u)^T e (sign = -1): e - sign u x e / 2 + k (u (u.e) - |u|^2 e).
 Vec3 ApplyTransposedJacobian(const RelativeRotation& r, double sign, const Vec3& e) {
   return e - (0.5 * sign) * r.u.cross(e) + r.k * (r.u * r.u.dot(e) - r.u.squaredNorm() * e);
@@ -115,6 +125,7 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
   const int64_t m = tl.size();
   const bool jacobians = sink != nullptr;
   const bool normal = jacobians && sink->wants_normal();
+  const bool exact_hessian = normal && sink->wants_exact_hessian();
   const double g2 = 2 * p.beta;
   ObjectiveTerms terms;
   // Energy term i touches instants i-1, i, i+1, so instant j is final once term j+1 is in:
@@ -195,6 +206,17 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
           after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;  // H(i+1,i) = H(i,i+1)^T
           here.row.diag.noalias() +=
               g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
+          if (exact_hessian) {
+            // The rest of e . d2e to first order in u: what the smooth (low-frequency)
+            // directions see, where D2 w is small and these terms are not.
+            const Mat3 n_prev = BchCurvature(-s.a * e, prev.u);
+            const Mat3 n_cur = BchCurvature(s.c * e, cur.u);
+            before.row.diag.noalias() += g2 * n_prev;
+            here.row.diag.noalias() += g2 * (n_prev + n_cur);
+            after.row.diag.noalias() += g2 * n_cur;
+            here.row.sub1.noalias() += (2 * g2) * n_prev;
+            after.row.sub1.noalias() += (2 * g2) * n_cur;
+          }
         }
       }
     }

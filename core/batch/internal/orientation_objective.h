@@ -34,6 +34,12 @@ class OrientationRowSink {
   // row is left zero when wants_normal() is false (the gradient alone is cheaper to sweep).
   virtual void Row(int64_t j, const Vec3& grad, BlockBandRow& row) = 0;
   virtual bool wants_normal() const { return true; }
+  // Whether the rows hold the exact Hessian (every second-order term of e . d2e to first order
+  // in u, see BchCurvature in the .cc) or Gauss-Newton with the [e]x cross term only. The exact
+  // one makes Newton steps converge quadratically near the optimum; where e is large (the raw
+  // data: e ~ noise / h^2) its u-linear terms outweigh the data term in smooth directions and
+  // can make the rows indefinite, so solvers that start from the data keep the default.
+  virtual bool wants_exact_hessian() const { return false; }
   // Polled every 4096 instants; true abandons the sweep (its results are then meaningless).
   // A million-frame sweep takes ~0.2 s, too long to wait for a cancelled call.
   virtual bool Abandon() { return false; }

@@ -14,12 +14,12 @@
 namespace posefair {
 namespace {
 
-// On the relinearisation threshold (orientation_recursion.h): the Gauss-Newton matrix omits part
-// of the curvature (orientation_objective.h), so relinearising converges linearly, at a rate that grows with the strength: an instant left with a delta d
-// is off by up to ~0.04 d. At 1e-5 rad the worst seen (1 Hz cutoff at 128 Hz, 1 rad/s turns,
-// a gap) was 3.7e-7 rad from the batch optimum; at 1e-4, 1.0e-6. On a head-like 1 kHz motion
-// with 0.5 degree noise: 1e-10 rad at 6 and 2 Hz; at 1e-4, 4e-9 and 2e-7; at 1e-3, 1e-5 and
-// 1e-3 (and ~4x cheaper than 1e-5).
+// On the relinearisation thresholds (orientation_recursion.h). Exact rows converge
+// quadratically: an instant left with a delta d is off by about 7 d^2. On the tests' hardest
+// case (1 Hz cutoff at 128 Hz, 1 rad/s turns, a gap) the worst seen was 8e-8 rad from the batch
+// optimum at 1e-4, 2.8e-7 at 2e-4 and 8.4e-7 at 3e-4. Gauss-Newton rows converge linearly, off
+// by ~0.04 d: 2.9e-7 at 1e-5 when every row was one. On a head-like 1 kHz motion with 0.5
+// degree noise and a 0.1 s lag that cost 76 us a frame at 6 Hz and 219 at 2 Hz; now 23 and 54.
 
 // Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
 // pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
@@ -36,10 +36,15 @@ constexpr int64_t kKeptRows = 4;
 // starts two instants earlier so that those rows see all their energy terms).
 class RowFactorer : public OrientationRowSink {
  public:
-  RowFactorer(int64_t sweep_begin, int64_t from, int64_t first,
+  RowFactorer(int64_t sweep_begin, int64_t from, int64_t first, bool exact_hessian,
               absl::FunctionRef<BlockBandRow*(int64_t)> factor,
               absl::FunctionRef<Vec3*(int64_t)> y)
-      : sweep_begin_(sweep_begin), from_(from), first_(first), factor_(factor), y_(y) {}
+      : sweep_begin_(sweep_begin),
+        from_(from),
+        first_(first),
+        exact_hessian_(exact_hessian),
+        factor_(factor),
+        y_(y) {}
 
   void Row(int64_t jj, const Vec3& grad, BlockBandRow& row) override {
     const int64_t j = sweep_begin_ + jj;
@@ -68,11 +73,13 @@ class RowFactorer : public OrientationRowSink {
     ForwardSubstituteBlockRow(*f, y.data(), p1 ? y_(j - 1)->data() : nullptr,
                               p2 ? y_(j - 2)->data() : nullptr);
   }
+  bool wants_exact_hessian() const override { return exact_hessian_; }
   bool failed() const { return failed_; }
   int64_t failed_at() const { return failed_at_; }
 
  private:
   int64_t sweep_begin_, from_, first_;
+  bool exact_hessian_;
   absl::FunctionRef<BlockBandRow*(int64_t)> factor_;
   absl::FunctionRef<Vec3*(int64_t)> y_;
   bool failed_ = false;
@@ -93,9 +100,9 @@ void OrientationRecursion::AddInstant(double time) {
   Instant in;
   in.time = time;
   in.frame_begin = frame_first_ + static_cast<int64_t>(frame_time_.size());
-  // Until a frame says otherwise, the instant starts where the curve is heading: the newest
-  // estimate turned on by the last relative rotation, scaled to the step (eq. 18 with zero
-  // angular acceleration).
+  // The instant is linearised where the curve is heading (until two instants are seen, only
+  // until its first frame: AddFrame): the newest estimate turned on by the last relative
+  // rotation, scaled to the step (eq. 18 with zero angular acceleration).
   Quat start = Quat::Identity();
   const int64_t n = size();
   if (n >= 2) {
@@ -125,10 +132,19 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
   if (!At(n).observed) {
     At(n).observed = true;
     ++observed_;
-    // The first measurement of an instant is a better start than any prediction far from it.
+    // The instant stays linearised at the prediction (AddInstant) when that came from solved
+    // estimates and the data is near it: a smooth point, where the exact Hessian is positive
+    // definite. The data is rough (its angular accelerations are noise / h^2): linearised
+    // there, exact rows were indefinite, damped and relinearised over and over (15x the cost).
+    // Otherwise (a track's first instants, a lag no solve has reached yet, a turn or a gap the
+    // prediction missed) the data is the start, as in batch, and its sweeps are Gauss-Newton.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
-    StoreQuat(data, Lin(n));
+    if (solved_through_ < n - 1 ||
+        AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians) {
+      StoreQuat(data, Lin(n));
+      At(n).rough_lin = true;
+    }
   }
   dirty_ = std::min(dirty_, std::max(first_, n - 2));
 }
@@ -148,7 +164,11 @@ bool OrientationRecursion::Refactor() {
                                    beta_};
   const auto factor = [this](int64_t j) { return &At(j).factor; };
   const auto y = [this](int64_t j) { return &At(j).y; };
-  RowFactorer sink(sweep_begin, from, first_, factor, y);
+  // The exact Hessian unless an instant of the sweep is linearised at its data.
+  bool exact = true;
+  for (int64_t j = sweep_begin; j < n && exact; ++j) exact = !At(j).rough_lin;
+  for (int64_t j = from; j < n; ++j) At(j).exact_row = exact;
+  RowFactorer sink(sweep_begin, from, first_, exact, factor, y);
   SweepOrientation(problem,
                    absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
                    &sink);
@@ -180,6 +200,7 @@ void OrientationRecursion::RestartFromData(int64_t j) {
       const size_t i = static_cast<size_t>(f - frame_first_);
       if (frame_weight_[i] > 0) {
         StoreQuat(LoadQuat(&frame_q_[4 * i]).normalized(), Lin(k));
+        At(k).rough_lin = true;
         break;
       }
     }
@@ -192,6 +213,7 @@ void OrientationRecursion::Relinearize(int64_t j) {
   for (int64_t k = j; k < size(); ++k) {
     StoreQuat(Estimate(k).normalized(), Lin(k));
     At(k).delta.setZero();
+    At(k).rough_lin = false;
   }
   dirty_ = std::min(dirty_, std::max(first_, j - 2));
 }
@@ -215,7 +237,9 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     BackSubstitute(low);
     int64_t moved = -1;
     for (int64_t j = low; j <= n; ++j) {
-      if (At(j).delta.squaredNorm() > kRelinearizeRadians * kRelinearizeRadians) {
+      const double threshold =
+          At(j).exact_row ? kRelinearizeRadians : kGaussNewtonRelinearizeRadians;
+      if (At(j).delta.squaredNorm() > threshold * threshold) {
         moved = j;
         break;
       }
@@ -223,6 +247,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     if (moved < 0) break;
     Relinearize(moved);
   }
+  solved_through_ = n;
   newest_known_ = n >= 1 && from <= n - 1;
   if (newest_known_) {
     for (int k = 0; k < 2; ++k) {

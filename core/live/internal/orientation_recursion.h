@@ -26,10 +26,19 @@ namespace posefair {
 // instants move most, so this is mostly the last few rows; instants settle as they age, and
 // those older than `settle_instants` are no longer checked unless asked for.
 //
-// The delta beyond which an instant is relinearised: the error it leaves is a few percent of it
-// (orientation_recursion.cc has the measurements); 1e-5 rad keeps the estimate within 4e-7 rad
-// of the batch optimum on the tests' hardest case.
-inline constexpr double kRelinearizeRadians = 1e-5;
+// The delta beyond which an instant is relinearised. Its row is the exact Hessian
+// (OrientationRowSink::wants_exact_hessian) when its sweep met no instant linearised at its
+// data, so the error a delta d leaves is of order d^2 (orientation_recursion.cc has the
+// measurements): 2e-4 rad keeps the estimate within 3e-7 rad of the batch optimum on the tests'
+// hardest case.
+inline constexpr double kRelinearizeRadians = 2e-4;
+// The same for an instant whose row is Gauss-Newton's (its sweep covered an instant linearised at
+// its data, where the exact Hessian can be indefinite): the error is then ~0.04 d.
+inline constexpr double kGaussNewtonRelinearizeRadians = 1e-5;
+
+// A new instant is linearised at its data instead of the prediction when the two are farther
+// apart than this (radians): a turn or a gap the prediction missed.
+inline constexpr double kMaxPredictedStartRadians = 0.1;
 
 // How far back from the newest instant deltas are checked (settle_instants): kSettlePeriods
 // periods of the cutoff beta has at step h, from kMinSettleInstants to kMaxSettleInstants.
@@ -79,6 +88,11 @@ class OrientationRecursion {
     double time = 0;
     int64_t frame_begin = 0;  // global frame index of its first frame
     bool observed = false;
+    // lin is the instant's data (rough), not an estimate or a prediction from solved ones; and
+    // whether its row was factored as the exact Hessian (sweeps over no rough lin) or as
+    // Gauss-Newton, which sets its relinearisation threshold.
+    bool rough_lin = false;
+    bool exact_row = false;
     BlockBandRow factor = BlockBandRow::Zero();  // D_j^-1, L(j,j-1), L(j,j-2)
     Vec3 y = Vec3::Zero();                        // L^-1 (-g)
     Vec3 delta = Vec3::Zero();                    // from the latest back substitution
@@ -113,6 +127,7 @@ class OrientationRecursion {
   std::vector<double> frame_time_, frame_weight_, frame_q_;
   int64_t refactored_rows_ = 0;
   int last_passes_ = 0;
+  int64_t solved_through_ = -1;  // the newest instant the last successful solve reached
 };
 
 }  // namespace posefair

@@ -38,22 +38,20 @@ absl::StatusOr<PentadiagonalFactor> FactorEnergyBand(const Timeline& tl,
   BandRows rows = std::move(storage);
   rows.clear();
   rows.reserve(m);
-  auto term = [&tl, m](int64_t i) {
-    return i >= 1 && i + 1 < m ? tl.Difference(i) : SecondDifference{0, 0, 0};
+  auto term = [&tl, m, alpha](int64_t i) {
+    return i >= 1 && i + 1 < m ? ProductsOf(tl.Difference(i), alpha) : EnergyProducts{};
   };
   BandRow prev1, prev2;  // factored rows j-1 and j-2
-  SecondDifference prev = term(-1), here = term(0), next = term(1);  // terms j-1, j, j+1
+  EnergyProducts prev = term(-1), here = term(0), next = term(1);  // terms j-1, j, j+1
   for (int64_t j = 0; j < m; ++j) {
     BandRow r;
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       r.diag += weight.empty() ? 1.0 : weight[k];
     }
-    r.diag += alpha * prev.c * prev.c;
-    r.sub1 += alpha * prev.b * prev.c;
-    r.sub2 += alpha * prev.a * prev.c;
-    r.diag += alpha * here.b * here.b;
-    r.sub1 += alpha * here.a * here.b;
-    r.diag += alpha * next.a * next.a;
+    // Row j's share of terms j-1, j and j+1, summed in the order AddEnergyTerm adds them.
+    r.diag = r.diag + prev.cc + here.bb + next.aa;
+    r.sub1 = prev.bc + here.ab;
+    r.sub2 = prev.ac;
     // The two previous rows ride in registers: re-reading them from `rows` right after the
     // store would put a store-forwarding delay on the factor's dependency chain.
     const double d = FactorBandRow(r, j >= 1 ? &prev1 : nullptr, j >= 2 ? &prev2 : nullptr);

@@ -12,15 +12,27 @@
 
 namespace posefair {
 
+// The six entries alpha times energy term s adds to the band: aa to H(i-1,i-1), bb to H(i,i),
+// cc to H(i+1,i+1), ab to H(i,i-1), bc to H(i+1,i) and ac to H(i+1,i-1).
+struct EnergyProducts {
+  double aa = 0, bb = 0, cc = 0, ab = 0, bc = 0, ac = 0;
+};
+
+inline EnergyProducts ProductsOf(const SecondDifference& s, double alpha) {
+  return {alpha * s.a * s.a, alpha * s.b * s.b, alpha * s.c * s.c,
+          alpha * s.a * s.b, alpha * s.b * s.c, alpha * s.a * s.c};
+}
+
 // Adds alpha times energy term s (instants i-1, i, i+1) to their rows.
 inline void AddEnergyTerm(const SecondDifference& s, double alpha, BandRow& before, BandRow& at,
                           BandRow& after) {
-  before.diag += alpha * s.a * s.a;
-  at.diag += alpha * s.b * s.b;
-  after.diag += alpha * s.c * s.c;
-  at.sub1 += alpha * s.a * s.b;
-  after.sub1 += alpha * s.b * s.c;
-  after.sub2 += alpha * s.a * s.c;
+  const EnergyProducts p = ProductsOf(s, alpha);
+  before.diag += p.aa;
+  at.diag += p.bb;
+  after.diag += p.cc;
+  at.sub1 += p.ab;
+  after.sub1 += p.bc;
+  after.sub2 += p.ac;
 }
 
 // Adds alpha * D2^T D2 to rows (one per instant).

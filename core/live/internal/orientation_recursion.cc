@@ -224,7 +224,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, n + 1 - settle_instants_));
-  const int64_t low = std::min(from, check_from);
+  int64_t check_low = std::min(from, check_from);
   last_passes_ = 0;
   const int64_t work_start = refactored_rows_;
   for (int pass = 0; pass < kMaxPasses && refactored_rows_ - work_start < kMaxRefactoredRows;
@@ -234,9 +234,9 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
       RestartFromData(dirty_);
       return false;
     }
-    BackSubstitute(low);
+    BackSubstitute(check_low);
     int64_t moved = -1;
-    for (int64_t j = low; j <= n; ++j) {
+    for (int64_t j = check_low; j <= n; ++j) {
       const double threshold =
           At(j).exact_row ? kRelinearizeRadians : kGaussNewtonRelinearizeRadians;
       if (At(j).delta.squaredNorm() > threshold * threshold) {
@@ -246,6 +246,10 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     }
     if (moved < 0) break;
     Relinearize(moved);
+    // Instants older than the one moved were checked in this pass, and moving newer ones
+    // changes their deltas only to second order: later passes check from it (or from the
+    // oldest one asked for), which halves the back substitution at long settle depths.
+    check_low = std::min(from, moved);
   }
   solved_through_ = n;
   newest_known_ = n >= 1 && from <= n - 1;

@@ -19,7 +19,7 @@ namespace {
 // case (1 Hz cutoff at 128 Hz, 1 rad/s turns, a gap) the worst seen was 8e-8 rad from the batch
 // optimum at 1e-4, 2.8e-7 at 2e-4 and 8.4e-7 at 3e-4. Gauss-Newton rows converge linearly, off
 // by ~0.04 d: 2.9e-7 at 1e-5 when every row was one. On a head-like 1 kHz motion with 0.5
-// degree noise and a 0.1 s lag that cost 76 us a frame at 6 Hz and 219 at 2 Hz; now 23 and 54.
+// degree noise and a 0.1 s lag that cost 76 us a frame at 6 Hz and 219 at 2 Hz; now 21 and 49.
 
 // Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
 // pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
@@ -100,9 +100,9 @@ void OrientationRecursion::AddInstant(double time) {
   Instant in;
   in.time = time;
   in.frame_begin = frame_first_ + static_cast<int64_t>(frame_time_.size());
-  // The instant is linearised where the curve is heading (until two instants are seen, only
-  // until its first frame: AddFrame): the newest estimate turned on by the last relative
-  // rotation, scaled to the step (eq. 18 with zero angular acceleration).
+  // The instant is linearised where the curve is heading (kept unless its first frame says
+  // otherwise: AddFrame): the newest estimate turned on by the last relative rotation, scaled
+  // to the step (eq. 18 with zero angular acceleration).
   Quat start = Quat::Identity();
   const int64_t n = size();
   if (n >= 2) {

@@ -1,5 +1,5 @@
-// Assembles the band of eq. (22) from the energy rows of the timeline and solves it; a Toeplitz
-// fast path reuses the converged factor row through the interior.
+// Assembles the band of eq. (22) from the energy rows of the timeline and solves it: a Toeplitz
+// fast path for uniform steps, one fused pass otherwise, and fixed instants moved across.
 #include "core/batch/internal/position_fairing.h"
 
 #include <utility>
@@ -10,74 +10,85 @@
 #include "core/numerics/internal/energy_band.h"
 
 namespace posefair {
+namespace {
 
-// Long: assembly, factorisation and both substitutions run fused over the band, with the
-// uniform-step fast path reusing the converged factor row; split into passes it would store
-// and re-read the band, which is what the direct solve's time is.
-absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
-                                 absl::Span<double> x) {
+// Row j of the right-hand side W P into sum (3 values); returns W_j, the instant's total weight.
+double WeightedSum(const PositionProblem& p, int64_t j, double* sum) {
+  const Timeline& tl = *p.timeline;
+  double total = 0;
+  sum[0] = sum[1] = sum[2] = 0;
+  for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+    const double w = p.weight.empty() ? 1.0 : p.weight[k];
+    if (w == 0) continue;
+    total += w;
+    for (int d = 0; d < 3; ++d) sum[d] += w * p.data[3 * k + d];
+  }
+  return total;
+}
+
+// The alpha -> 0 limit: observed instants are fixed at their weighted means (written into
+// fixed_values, fixed marked); true when none is missing, so nothing is left to solve. rows
+// hold W_j and x W P on entry.
+bool FixObservedMeans(const BandRows& rows, absl::Span<const double> x,
+                      std::vector<uint8_t>& fixed, std::vector<double>& fixed_values) {
+  const int64_t m = static_cast<int64_t>(rows.size());
+  if (fixed.empty()) {
+    fixed.assign(m, 0);
+    fixed_values.assign(3 * m, 0.0);
+  }
+  bool any_missing = false;
+  for (int64_t j = 0; j < m; ++j) {
+    if (fixed[j]) continue;
+    if (rows[j].diag > 0) {
+      for (int d = 0; d < 3; ++d) fixed_values[3 * j + d] = x[3 * j + d] / rows[j].diag;
+      fixed[j] = 1;
+    } else {
+      any_missing = true;
+    }
+  }
+  return !any_missing;
+}
+
+// Moves the fixed instants' columns to the right-hand side x, then makes their rows
+// identities with their values as the right-hand side.
+void ImposeFixed(absl::Span<const uint8_t> fixed, absl::Span<const double> fixed_values,
+                 BandRows& rows, absl::Span<double> x) {
+  const int64_t m = static_cast<int64_t>(rows.size());
+  for (int64_t j = 0; j < m; ++j) {
+    if (!fixed[j]) continue;
+    const std::pair<int64_t, double> couplings[4] = {{j - 2, j >= 2 ? rows[j].sub2 : 0},
+                                                     {j - 1, j >= 1 ? rows[j].sub1 : 0},
+                                                     {j + 1, j + 1 < m ? rows[j + 1].sub1 : 0},
+                                                     {j + 2, j + 2 < m ? rows[j + 2].sub2 : 0}};
+    for (const auto& [r, a] : couplings) {
+      if (a == 0 || fixed[r]) continue;
+      for (int d = 0; d < 3; ++d) x[3 * r + d] -= a * fixed_values[3 * j + d];
+    }
+  }
+  for (int64_t j = 0; j < m; ++j) {
+    if (!fixed[j]) continue;
+    rows[j] = BandRow{1, 0, 0};
+    if (j + 1 < m) rows[j + 1].sub1 = 0;
+    if (j + 2 < m) rows[j + 2].sub2 = 0;
+    for (int d = 0; d < 3; ++d) x[3 * j + d] = fixed_values[3 * j + d];
+  }
+}
+
+// Fixed instants, or alpha = 0 (the observed instants then fixed at their means, the missing
+// ones minimising the energy alone: unit energy weight, as any positive weight gives the same).
+absl::Status SolveWithFixedInstants(const PositionProblem& p, absl::Span<const uint8_t> fixed_in,
+                                    absl::Span<double> x) {
   const Timeline& tl = *p.timeline;
   const int64_t m = tl.size();
-
-  // The common case of a regular tracker: uniform steps, one weight for all, nothing fixed.
-  if (const double w = CommonWeight(tl, p.weight);
-      w > 0 && fixed_in.empty() && tl.uniform() && p.alpha > 0) {
-    // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
-    const double h = tl.UniformStep();
-    const double kappa = p.alpha / (w * h * h * h * h);
-    std::copy(p.data.begin(), p.data.end(), x.begin());
-    PentadiagonalFactor::FactorUniform(m, 1.0, kappa).Solve<3>(x.data(), 3);
-    return absl::OkStatus();
-  }
-
-  // The right-hand side W P, one row per instant.
-  auto weighted_sums = [&](int64_t j, double* sum) {
-    double total = 0;
-    sum[0] = sum[1] = sum[2] = 0;
-    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
-      const double w = p.weight.empty() ? 1.0 : p.weight[k];
-      if (w == 0) continue;
-      total += w;
-      for (int d = 0; d < 3; ++d) sum[d] += w * p.data[3 * k + d];
-    }
-    return total;
-  };
-
-  // General steps or weights, nothing fixed: the band is assembled and factored in one pass.
-  if (fixed_in.empty() && p.alpha > 0) {
-    for (int64_t j = 0; j < m; ++j) weighted_sums(j, &x[3 * j]);
-    absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, p.alpha);
-    if (!factor.ok()) return factor.status();
-    factor->Solve<3>(x.data(), 3);
-    return absl::OkStatus();
-  }
-
-  // Fixed instants, or alpha = 0.
   std::vector<uint8_t> fixed(fixed_in.begin(), fixed_in.end());
-  double alpha = p.alpha;
   // The right-hand side W P builds up in x, except at fixed instants, whose values x holds.
   std::vector<double> fixed_values;
   if (!fixed.empty()) fixed_values.assign(x.begin(), x.end());
   BandRows rows(m);
-  for (int64_t j = 0; j < m; ++j) rows[j].diag = weighted_sums(j, &x[3 * j]);
+  for (int64_t j = 0; j < m; ++j) rows[j].diag = WeightedSum(p, j, &x[3 * j]);
+  double alpha = p.alpha;
   if (alpha == 0) {
-    // The alpha -> 0 limit: observed instants at their weighted means, missing ones filling
-    // the gaps by minimum energy (unit energy weight; any positive weight gives the same).
-    if (fixed.empty()) {
-      fixed.assign(m, 0);
-      fixed_values.assign(3 * m, 0.0);
-    }
-    bool any_missing = false;
-    for (int64_t j = 0; j < m; ++j) {
-      if (fixed[j]) continue;
-      if (rows[j].diag > 0) {
-        for (int d = 0; d < 3; ++d) fixed_values[3 * j + d] = x[3 * j + d] / rows[j].diag;
-        fixed[j] = 1;
-      } else {
-        any_missing = true;
-      }
-    }
-    if (!any_missing) {
+    if (FixObservedMeans(rows, x, fixed, fixed_values)) {
       std::copy(fixed_values.begin(), fixed_values.end(), x.begin());
       return absl::OkStatus();
     }
@@ -86,28 +97,34 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
     std::fill(x.begin(), x.end(), 0.0);
   }
   AddEnergyBand(tl, alpha, absl::MakeSpan(rows));
-  if (!fixed.empty()) {
-    // Move the fixed columns to the right-hand side, then make their rows identities.
-    for (int64_t j = 0; j < m; ++j) {
-      if (!fixed[j]) continue;
-      const std::pair<int64_t, double> couplings[4] = {{j - 2, j >= 2 ? rows[j].sub2 : 0},
-                                                       {j - 1, j >= 1 ? rows[j].sub1 : 0},
-                                                       {j + 1, j + 1 < m ? rows[j + 1].sub1 : 0},
-                                                       {j + 2, j + 2 < m ? rows[j + 2].sub2 : 0}};
-      for (const auto& [r, a] : couplings) {
-        if (a == 0 || fixed[r]) continue;
-        for (int d = 0; d < 3; ++d) x[3 * r + d] -= a * fixed_values[3 * j + d];
-      }
-    }
-    for (int64_t j = 0; j < m; ++j) {
-      if (!fixed[j]) continue;
-      rows[j] = BandRow{1, 0, 0};
-      if (j + 1 < m) rows[j + 1].sub1 = 0;
-      if (j + 2 < m) rows[j + 2].sub2 = 0;
-      for (int d = 0; d < 3; ++d) x[3 * j + d] = fixed_values[3 * j + d];
-    }
-  }
+  if (!fixed.empty()) ImposeFixed(fixed, fixed_values, rows, x);
   absl::StatusOr<PentadiagonalFactor> factor = PentadiagonalFactor::Factor(std::move(rows));
+  if (!factor.ok()) return factor.status();
+  factor->Solve<3>(x.data(), 3);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed,
+                                 absl::Span<double> x) {
+  const Timeline& tl = *p.timeline;
+  const int64_t m = tl.size();
+  if (!fixed.empty() || !(p.alpha > 0)) return SolveWithFixedInstants(p, fixed, x);
+
+  // The common case of a regular tracker: uniform steps, one weight for all.
+  if (const double w = CommonWeight(tl, p.weight); w > 0 && tl.uniform()) {
+    // (w I + alpha K) x = w p  <=>  (I + alpha/(w h^4) D2^T D2) x = p.
+    const double h = tl.UniformStep();
+    const double kappa = p.alpha / (w * h * h * h * h);
+    std::copy(p.data.begin(), p.data.end(), x.begin());
+    PentadiagonalFactor::FactorUniform(m, 1.0, kappa).Solve<3>(x.data(), 3);
+    return absl::OkStatus();
+  }
+
+  // General steps or weights: the band is assembled and factored in one pass.
+  for (int64_t j = 0; j < m; ++j) WeightedSum(p, j, &x[3 * j]);
+  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, p.alpha);
   if (!factor.ok()) return factor.status();
   factor->Solve<3>(x.data(), 3);
   return absl::OkStatus();

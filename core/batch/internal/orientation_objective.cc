@@ -97,6 +97,76 @@ struct PartialRow {
   BlockBandRow row = BlockBandRow::Zero();
 };
 
+// Instant i's distance terms, eq. (21): r = log(q_k^-1 x_i), dr/dw_i = Jr^-1(r), into the terms
+// and, with jacobians, the instant's gradient (and normal block).
+void AddDistanceTerms(const OrientationProblem& p, absl::Span<const double> x, int64_t i,
+                      bool jacobians, bool normal, ObjectiveTerms& terms, PartialRow& here) {
+  const Timeline& tl = *p.timeline;
+  const Quat xi = LoadQuat(&x[4 * i]);
+  for (int64_t k = tl.FrameBegin(i); k < tl.FrameBegin(i + 1); ++k) {
+    const double w = p.weight.empty() ? 1.0 : p.weight[k];
+    if (w == 0) continue;
+    const Vec3 r = Log(LoadQuat(&p.data[4 * k]).conjugate() * xi);
+    const double r2 = r.squaredNorm();
+    terms.distance += w * r2;
+    terms.AddResidual(r2);
+    if (!jacobians) continue;
+    // dr/dw_i = Jr^-1(r), and Jr^-1(r)^T r = r (both [r]x terms vanish on r).
+    here.grad.noalias() += (2 * w) * r;
+    if (normal) {
+      // The exact Hessian of |r|^2, not Gauss-Newton's 2 Jr^-1^T Jr^-1: x exp(t w) is a
+      // geodesic, so it is 2 Hess(d^2/2) = 2 (P_r + (t/2) cot(t/2) (I - P_r)), t = |r|,
+      // which is 2 (I + k [r]x^2) with k = JacobianInverseCoefficient(t^2). Gauss-Newton
+      // overstates the curvature across r by t^2/6, and its steps converge only linearly
+      // at about that rate (1e-5 at 0.5 degree noise).
+      here.row.diag.noalias() += (2 * w) * DataCurvature(r);
+    }
+  }
+}
+
+// Energy term i's share of the normal matrix (times g2 = 2 beta) on the rows of instants i-1,
+// i and i+1, with s its divided difference, e its angular acceleration and prev, cur the
+// relative rotations u_{i-1}, u_i; A = a Jl^-1(u_{i-1}) and C = c Jr^-1(u_i) as in the gradient.
+void AddEnergyNormal(const SecondDifference& s, const Vec3& e, const RelativeRotation& prev,
+                     const RelativeRotation& cur, double g2, bool exact_hessian,
+                     PartialRow& before, PartialRow& here, PartialRow& after) {
+  const Mat3 ja = s.a * prev.jl_inv;
+  const Mat3 jc = s.c * cur.jr_inv;
+  const Mat3 ata = (s.a * s.a) * prev.gram;  // A^T A
+  const Mat3 ctc = (s.c * s.c) * cur.gram;   // C^T C
+  const Mat3 p_ca = jc.transpose().lazyProduct(ja);
+  const Mat3 ea = CrossColumns(e, ja);  // [e]x A
+  const Mat3 ec = CrossColumns(e, jc);  // [e]x C
+  const Mat3 m = ea + ec;
+  Mat3 ee = -e * e.transpose();  // -[e]x^2 = |e|^2 I - e e^T
+  ee.diagonal().array() += e.squaredNorm();
+  before.row.diag.noalias() += g2 * ata;
+  after.row.diag.noalias() += g2 * ctc;
+  after.row.sub2.noalias() += g2 * p_ca;                           // C^T A
+  here.row.sub1.noalias() -= g2 * (ea + ata + p_ca);               // ([e]x - A - C)^T A
+  after.row.sub1.noalias() -= g2 * (ec.transpose() + p_ca + ctc);  // C^T ([e]x - A - C)
+  // Beyond Gauss-Newton: the residual's curvature that does not shrink with u. By BCH,
+  // log(exp(-d_i) exp(u) exp(d_j)) holds -d_i x d_j / 2, so 2 beta e . d2e adds
+  // beta c [e]x to H(i,i+1) and -beta a [e]x to H(i-1,i). Gauss-Newton alone converges
+  // only linearly at a rate ~|e| h^2 (1e-3 on noisy mocap); with it, at ~|u| times that.
+  const Mat3 eh = Hat(e);
+  here.row.sub1.noalias() += (0.5 * g2 * s.a) * eh;   // H(i,i-1) = H(i-1,i)^T
+  after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;  // H(i+1,i) = H(i,i+1)^T
+  here.row.diag.noalias() +=
+      g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
+  if (exact_hessian) {
+    // The rest of e . d2e to first order in u: what the smooth (low-frequency)
+    // directions see, where D2 w is small and these terms are not.
+    const Mat3 n_prev = BchCurvature(-s.a * e, prev.u);
+    const Mat3 n_cur = BchCurvature(s.c * e, cur.u);
+    before.row.diag.noalias() += g2 * n_prev;
+    here.row.diag.noalias() += g2 * (n_prev + n_cur);
+    after.row.diag.noalias() += g2 * n_cur;
+    here.row.sub1.noalias() += (2 * g2) * n_prev;
+    after.row.sub1.noalias() += (2 * g2) * n_cur;
+  }
+}
+
 class StoringSink : public OrientationRowSink {
  public:
   StoringSink(absl::Span<double> grad, absl::Span<BlockBandRow> normal,
@@ -116,9 +186,9 @@ class StoringSink : public OrientationRowSink {
 
 }  // namespace
 
-// Long: one fused streaming pass (residuals, Jacobians, gradient, normal rows, handed to the
-// sink row by row) is the point of this function. Split into passes it would read the
-// iterate and write the rows more than once, and memory traffic is what an iteration costs.
+// One fused streaming pass (residuals, Jacobians, gradient, normal rows, handed to the sink row
+// by row): split into passes it would read the iterate and write the rows more than once, and
+// memory traffic is what an iteration costs. The per-term work is in the helpers above.
 ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const double> x,
                                 OrientationRowSink* sink) {
   const Timeline& tl = *p.timeline;
@@ -139,29 +209,8 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
     if (i == 0) slot(0) = PartialRow();
     PartialRow& here = slot(i);
 
-    // Distance terms of instant i, eq. (21): r = log(q_k^-1 x_i), dr/dw_i = Jr^-1(r).
-    if (!p.data.empty()) {
-      const Quat xi = LoadQuat(&x[4 * i]);
-      for (int64_t k = tl.FrameBegin(i); k < tl.FrameBegin(i + 1); ++k) {
-        const double w = p.weight.empty() ? 1.0 : p.weight[k];
-        if (w == 0) continue;
-        const Vec3 r = Log(LoadQuat(&p.data[4 * k]).conjugate() * xi);
-        const double r2 = r.squaredNorm();
-        terms.distance += w * r2;
-        terms.AddResidual(r2);
-        if (!jacobians) continue;
-        // dr/dw_i = Jr^-1(r), and Jr^-1(r)^T r = r (both [r]x terms vanish on r).
-        here.grad.noalias() += (2 * w) * r;
-        if (normal) {
-          // The exact Hessian of |r|^2, not Gauss-Newton's 2 Jr^-1^T Jr^-1: x exp(t w) is a
-          // geodesic, so it is 2 Hess(d^2/2) = 2 (P_r + (t/2) cot(t/2) (I - P_r)), t = |r|,
-          // which is 2 (I + k [r]x^2) with k = JacobianInverseCoefficient(t^2). Gauss-Newton
-          // overstates the curvature across r by t^2/6, and its steps converge only linearly
-          // at about that rate (1e-5 at 0.5 degree noise).
-          here.row.diag.noalias() += (2 * w) * DataCurvature(r);
-        }
-      }
-    }
+    // Distance terms of instant i, eq. (21).
+    if (!p.data.empty()) AddDistanceTerms(p, x, i, jacobians, normal, terms, here);
 
     // Energy term i, eq. (18-19): omega'_i = c u_i - a u_{i-1}, touching w_{i-1}, w_i, w_{i+1}.
     const RelativeRotation cur =
@@ -181,43 +230,7 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
         before.grad.noalias() += g2 * ga;
         here.grad.noalias() -= g2 * (ga + gc);  // ([e]x)^T e = 0
         after.grad.noalias() += g2 * gc;
-        if (normal) {
-          const Mat3 ja = s.a * prev.jl_inv;
-          const Mat3 jc = s.c * cur.jr_inv;
-          const Mat3 ata = (s.a * s.a) * prev.gram;  // A^T A
-          const Mat3 ctc = (s.c * s.c) * cur.gram;   // C^T C
-          const Mat3 p_ca = jc.transpose().lazyProduct(ja);
-          const Mat3 ea = CrossColumns(e, ja);  // [e]x A
-          const Mat3 ec = CrossColumns(e, jc);  // [e]x C
-          const Mat3 m = ea + ec;
-          Mat3 ee = -e * e.transpose();  // -[e]x^2 = |e|^2 I - e e^T
-          ee.diagonal().array() += e.squaredNorm();
-          before.row.diag.noalias() += g2 * ata;
-          after.row.diag.noalias() += g2 * ctc;
-          after.row.sub2.noalias() += g2 * p_ca;                           // C^T A
-          here.row.sub1.noalias() -= g2 * (ea + ata + p_ca);               // ([e]x - A - C)^T A
-          after.row.sub1.noalias() -= g2 * (ec.transpose() + p_ca + ctc);  // C^T ([e]x - A - C)
-          // Beyond Gauss-Newton: the residual's curvature that does not shrink with u. By BCH,
-          // log(exp(-d_i) exp(u) exp(d_j)) holds -d_i x d_j / 2, so 2 beta e . d2e adds
-          // beta c [e]x to H(i,i+1) and -beta a [e]x to H(i-1,i). Gauss-Newton alone converges
-          // only linearly at a rate ~|e| h^2 (1e-3 on noisy mocap); with it, at ~|u| times that.
-          const Mat3 eh = Hat(e);
-          here.row.sub1.noalias() += (0.5 * g2 * s.a) * eh;   // H(i,i-1) = H(i-1,i)^T
-          after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;  // H(i+1,i) = H(i,i+1)^T
-          here.row.diag.noalias() +=
-              g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
-          if (exact_hessian) {
-            // The rest of e . d2e to first order in u: what the smooth (low-frequency)
-            // directions see, where D2 w is small and these terms are not.
-            const Mat3 n_prev = BchCurvature(-s.a * e, prev.u);
-            const Mat3 n_cur = BchCurvature(s.c * e, cur.u);
-            before.row.diag.noalias() += g2 * n_prev;
-            here.row.diag.noalias() += g2 * (n_prev + n_cur);
-            after.row.diag.noalias() += g2 * n_cur;
-            here.row.sub1.noalias() += (2 * g2) * n_prev;
-            after.row.sub1.noalias() += (2 * g2) * n_cur;
-          }
-        }
+        if (normal) AddEnergyNormal(s, e, prev, cur, g2, exact_hessian, before, here, after);
       }
     }
     prev = cur;

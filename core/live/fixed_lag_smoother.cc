@@ -79,11 +79,10 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
   const SmoothingOptions& o = options.smoothing;
   const bool named = o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz;
   // No weight named: the lag-aware automatic strength (the default cutoff until its first
-  // choice), as `automatic` asks explicitly.
-  if (o.automatic || !named) {
-    live_ = std::make_unique<LiveStrength>(layout, o, options.lag_seconds);
-  }
-  robust_ = o.robust_loss.value_or(o.automatic || !named ? RobustLoss::kHuber : RobustLoss::kNone);
+  // choice), as `automatic` asks explicitly, and Huber as in batch.
+  const bool chosen = o.automatic || !named;
+  if (chosen) live_ = std::make_unique<LiveStrength>(layout, o, options.lag_seconds);
+  robust_ = o.robust_loss.value_or(chosen ? RobustLoss::kHuber : RobustLoss::kNone);
 }
 
 FixedLagSmoother::~FixedLagSmoother() = default;
@@ -92,25 +91,27 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   if (frame.weight > 0) observed_ = true;
   if (live_) live_->Observe(frame, instant);
-  const Kept kept = Weigh(frame, instant);
-  if (instants_.empty() && last_out_ && instant == last_out_->time) {
+  const bool already_out = instants_.empty() && last_out_ && instant == last_out_->time;
+  if (!already_out) {
+    const bool new_instant =
+        instant_count_ == 0 ||
+        instant > (instants_.empty() ? last_out_->time : instants_.back().time);
+    if (new_instant) {
+      instants_.push_back(Instant{instant, instant_count_++, 1});
+    } else {
+      ++instants_.back().frames;
+    }
+  }
+  const Kept kept = Weigh(frame, instant);  // of the newest instant, instant_count_ - 1
+  if (already_out) {
     // Another measurement of an instant already out: it gets that value (never revised), and
     // its data counts for the instants still to come.
     EmitAs(frame, last_out_->p, last_out_->q, out);
     history_.push_back(kept);
-    if (recursions_) Feed(kept);
-    return absl::OkStatus();
-  }
-  const bool new_instant = instant_count_ == 0 ||
-                           instant > (instants_.empty() ? last_out_->time : instants_.back().time);
-  if (new_instant) {
-    instants_.push_back(Instant{instant, instant_count_++, 1});
   } else {
-    ++instants_.back().frames;
+    pending_.push_back(Pending{frame, kept});
   }
-  pending_.push_back(Pending{frame, kept});
-  pending_.back().kept.instant = instant_count_ - 1;
-  if (recursions_) Feed(pending_.back().kept);
+  if (recursions_) Feed(kept);
   return absl::OkStatus();
 }
 

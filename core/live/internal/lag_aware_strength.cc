@@ -3,9 +3,9 @@
 #include "core/live/internal/lag_aware_strength.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
-#include <array>
 #include <vector>
 
 #include "core/live/internal/position_recursion.h"
@@ -23,21 +23,21 @@ double PositionError(const double* x, const double* target) {
   return e;
 }
 
-// Mean squared error of the fixed-lag estimate of `recursion` against the batch output.
-template <int kDim, typename Recursion, typename Error>
-double FixedLagError(Recursion recursion, const LagAwareFrames& f, double lag, Error error) {
+// Mean squared error against the batch output of the fixed-lag estimate at weight alpha.
+double FixedLagError(double alpha, const LagAwareFrames& f, double lag) {
+  PositionRecursion recursion(alpha);
   const size_t n = f.time.size();
   std::vector<size_t> instant_frame;  // first frame of each instant
   size_t emitted = 0;
   const size_t skip = static_cast<size_t>(kLagAwareSkip * n);
   double sum = 0;
   size_t count = 0;
-  double x[kDim];
+  double x[3];
   auto emit = [&](size_t j) {
     const size_t frame = instant_frame[j];
     if (frame < skip || !(f.weight[frame] > 0)) return;
-    if (!recursion.Solve(static_cast<int64_t>(j), absl::MakeSpan(x, kDim))) return;
-    sum += error(x, &f.batch_output[kDim * frame]);
+    if (!recursion.Solve(static_cast<int64_t>(j), absl::MakeSpan(x, 3))) return;
+    sum += PositionError(x, &f.batch_output[3 * frame]);
     ++count;
   };
   for (size_t k = 0; k < n; ++k) {
@@ -45,8 +45,8 @@ double FixedLagError(Recursion recursion, const LagAwareFrames& f, double lag, E
       recursion.AddInstant(f.time[k]);
       instant_frame.push_back(k);
     }
-    std::array<double, kDim> v;
-    std::copy_n(&f.data[kDim * k], kDim, v.data());
+    std::array<double, 3> v;
+    std::copy_n(&f.data[3 * k], 3, v.data());
     recursion.AddFrame(f.weight[k], v);
     if (k + 1 < n && f.time[k + 1] == f.time[k]) continue;
     while (emitted < instant_frame.size() &&
@@ -83,9 +83,8 @@ double Choose(double batch_weight, double h, Trial trial) {
 
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
                               double median_step) {
-  return Choose(batch_alpha, median_step, [&](double alpha) {
-    return FixedLagError<3>(PositionRecursion(alpha), frames, lag, PositionError);
-  });
+  return Choose(batch_alpha, median_step,
+                [&](double alpha) { return FixedLagError(alpha, frames, lag); });
 }
 
 // Orientations are judged on their tangent space about the batch output b: with

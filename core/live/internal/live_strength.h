@@ -15,7 +15,8 @@ namespace posefair {
 
 // A window of a few frames is too little to judge, so the weights start from those a batch
 // request in automatic mode with least squares would choose over the track's recent frames,
-// and for a fixed lag end at the lag-aware weight (lag_aware_strength.h) on the same frames: first once kLiveTuneFirstSeconds of stream time have arrived, then every
+// and for a fixed lag end at the lag-aware weight (lag_aware_strength.h) on the same frames.
+// Choices come first once kLiveTuneFirstSeconds of stream time have arrived, then every
 // kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
 // kLiveTuneHistoryFrames frames, which bounds the memory and the work of one choice). A choice
 // is a batch solve (~10 ms for 2000 frames), so it runs on a thread of its own and takes effect

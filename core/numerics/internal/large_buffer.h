@@ -20,6 +20,25 @@ namespace posefair {
 inline constexpr size_t kHugePageBytes = size_t{2} << 20;
 inline constexpr size_t kHugePageThreshold = size_t{4} << 20;
 
+// `bytes` of storage, aligned to and advised into huge pages from kHugePageThreshold on; freed
+// by FreeScratch with the same size.
+inline void* AllocateScratch(size_t bytes) {
+  if (bytes < kHugePageThreshold) return ::operator new(bytes > 0 ? bytes : 1);
+  void* p = ::operator new(bytes, std::align_val_t(kHugePageBytes));
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  madvise(p, bytes / kHugePageBytes * kHugePageBytes, MADV_HUGEPAGE);
+#endif
+  return p;
+}
+
+inline void FreeScratch(void* p, size_t bytes) {
+  if (bytes < kHugePageThreshold) {
+    ::operator delete(p);
+  } else {
+    ::operator delete(p, std::align_val_t(kHugePageBytes));
+  }
+}
+
 // An allocator that asks for huge pages for large arrays (see LargeBuffer), for per-instant
 // std::vectors that grow by push_back.
 template <typename T>
@@ -29,22 +48,8 @@ struct HugePageAllocator {
   template <typename U>
   HugePageAllocator(const HugePageAllocator<U>&) {}  // NOLINT: allocators convert implicitly
 
-  T* allocate(size_t n) {
-    const size_t bytes = n * sizeof(T);
-    if (bytes < kHugePageThreshold) return static_cast<T*>(::operator new(bytes));
-    void* p = ::operator new(bytes, std::align_val_t(kHugePageBytes));
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    madvise(p, bytes / kHugePageBytes * kHugePageBytes, MADV_HUGEPAGE);
-#endif
-    return static_cast<T*>(p);
-  }
-  void deallocate(T* p, size_t n) {
-    if (n * sizeof(T) < kHugePageThreshold) {
-      ::operator delete(p);
-    } else {
-      ::operator delete(p, std::align_val_t(kHugePageBytes));
-    }
-  }
+  T* allocate(size_t n) { return static_cast<T*>(AllocateScratch(n * sizeof(T))); }
+  void deallocate(T* p, size_t n) { FreeScratch(p, n * sizeof(T)); }
   template <typename U>
   bool operator==(const HugePageAllocator<U>&) const { return true; }
   template <typename U>
@@ -55,19 +60,11 @@ struct HugePageAllocator {
 template <typename T>
 class LargeBuffer {
  public:
-  explicit LargeBuffer(size_t size) : size_(size) {
-    const size_t bytes = size * sizeof(T);
-    // Aligned to a huge page when large, so the kernel can back it with them.
-    alignment_ = bytes >= kHugePageThreshold ? kHugePageBytes : alignof(std::max_align_t);
-    data_ = static_cast<T*>(::operator new(bytes > 0 ? bytes : 1, std::align_val_t(alignment_)));
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-    if (alignment_ == kHugePageBytes) {
-      madvise(data_, bytes / kHugePageBytes * kHugePageBytes, MADV_HUGEPAGE);
-    }
-#endif
+  explicit LargeBuffer(size_t size)
+      : data_(static_cast<T*>(AllocateScratch(size * sizeof(T)))), size_(size) {
     for (size_t i = 0; i < size; ++i) new (data_ + i) T;  // no-op for the types used here
   }
-  ~LargeBuffer() { ::operator delete(data_, std::align_val_t(alignment_)); }
+  ~LargeBuffer() { FreeScratch(data_, size_ * sizeof(T)); }
   LargeBuffer(const LargeBuffer&) = delete;
   LargeBuffer& operator=(const LargeBuffer&) = delete;
 
@@ -75,9 +72,9 @@ class LargeBuffer {
 
  private:
   static_assert(std::is_trivially_destructible_v<T>, "no destructors are run");
+  static_assert(alignof(T) <= alignof(std::max_align_t), "small buffers use plain new");
   T* data_ = nullptr;
   size_t size_;
-  size_t alignment_;
 };
 
 }  // namespace posefair

@@ -1,6 +1,7 @@
 # The core's tests, one folder per library as in core/.
 set(POSEFAIR_CORE_TESTS
   numerics/banded_test
+  numerics/energy_band_test
   numerics/cutoff_test
   numerics/quaternion_test
   batch/adaptive_fairing_test

@@ -42,16 +42,13 @@ struct GcvScratch {
   BandRows rows;
 };
 
-// One trial weight with the shared sums. The fit and the
-// hat matrix's trace come from one factorisation and its two passes (PentadiagonalFactor::
-// SolveRows): the right-hand side is formed in the forward pass, the weighted residuals and
-// diag((W + lambda K)^-1) are summed in the backward one.
+// One trial weight with the shared sums. The fit and the hat matrix's trace come from two
+// passes: one factors the band and forms and forward-substitutes the right-hand side
+// (FactorEnergyBandForward), the backward one sums the weighted residuals and
+// diag((W + lambda K)^-1) (Takahashi's recurrence, PentadiagonalFactor::BackSubstitute).
 absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& sums, double lambda,
                                      GcvScratch& scratch) {
   const Timeline& tl = *p.timeline;
-  absl::StatusOr<PentadiagonalFactor> factor =
-      FactorEnergyBand(tl, p.weight, lambda, std::move(scratch.rows));
-  if (!factor.ok()) return factor.status();
   scratch.fit.resize(3 * tl.size());
   GcvPoint point;
   point.lambda = lambda;
@@ -73,7 +70,10 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& su
     }
     point.trace += 3 * sums.total[j] * inverse_diagonal;
   };
-  factor->SolveRows<3>(scratch.fit.data(), 3, rhs, on_row);
+  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBandForward<3>(
+      tl, p.weight, lambda, scratch.fit.data(), 3, rhs, std::move(scratch.rows));
+  if (!factor.ok()) return factor.status();
+  factor->BackSubstitute<3>(scratch.fit.data(), 3, on_row);
   scratch.rows = std::move(*factor).ReleaseStorage();
   const double dof = point.observations - point.trace;
   point.score = dof > 0 ? point.observations * point.rss / (dof * dof)

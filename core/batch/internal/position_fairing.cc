@@ -122,12 +122,32 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
     return absl::OkStatus();
   }
 
-  // General steps or weights: the band is assembled and factored in one pass.
-  for (int64_t j = 0; j < m; ++j) WeightedSum(p, j, &x[3 * j]);
-  absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBand(tl, p.weight, p.alpha);
-  if (!factor.ok()) return factor.status();
-  factor->Solve<3>(x.data(), 3);
-  return absl::OkStatus();
+  // General steps or weights: one pass assembles and factors the band and runs the forward
+  // substitution on W P as it is summed; the second substitutes back.
+  auto solve = [&](auto weighted_row) {
+    absl::StatusOr<PentadiagonalFactor> factor =
+        FactorEnergyBandForward<3>(tl, p.weight, p.alpha, x.data(), 3, weighted_row);
+    if (!factor.ok()) return factor.status();
+    factor->BackSubstitute<3>(x.data(), 3, [](int64_t, const double*, double) {});
+    return absl::OkStatus();
+  };
+  if (tl.has_repeated_times()) {
+    return solve([&p](int64_t j, double* b) { WeightedSum(p, j, b); });
+  }
+  // One frame an instant: row j of W P is w_j p_j, WeightedSum's values without its loop over
+  // frames, which cost half as much again as the rest of the solve.
+  const double* data = p.data.data();
+  if (p.weight.empty()) {
+    return solve([data](int64_t j, double* b) {
+      // Element by element: with std::copy_n, GCC 12 made this loop 13.9 ns a row, not 9.3.
+      for (int d = 0; d < 3; ++d) b[d] = data[3 * j + d];
+    });
+  }
+  const double* weight = p.weight.data();
+  return solve([data, weight](int64_t j, double* b) {
+    const double w = weight[j];
+    for (int d = 0; d < 3; ++d) b[d] = w == 0 ? 0.0 : w * data[3 * j + d];
+  });
 }
 
 }  // namespace posefair

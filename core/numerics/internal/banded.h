@@ -51,6 +51,28 @@ inline double FactorBandRow(BandRow& r, const BandRow* prev1, const BandRow* pre
   return d;
 }
 
+// Forward substitution L Y = B for K right-hand sides, one factored row at a time, in order:
+// y_j = b_j - L(j,j-1) y_{j-1} - L(j,j-2) y_{j-2}. The pass is bound by the latency of the row
+// just computed, so the previous two rows are carried here (in registers, once inlined) rather
+// than re-read right after their store (a store-forwarding delay on the chain), and only one
+// multiply and one subtract depend on them. Row 0 has zero sub1/sub2 and row 1 zero sub2
+// (FactorBandRow), so the same formula serves every row.
+template <int K>
+struct ForwardSubstitution {
+  double p1[K] = {};  // y_{j-1}
+  double p2[K] = {};  // y_{j-2}
+
+  // b_j -> y_j in place, given factored row j.
+  void Row(const BandRow& r, double* y) {
+    for (int k = 0; k < K; ++k) {
+      const double v = (y[k] - r.sub2 * p2[k]) - r.sub1 * p1[k];
+      y[k] = v;
+      p2[k] = p1[k];
+      p1[k] = v;
+    }
+  }
+};
+
 // A = L D L^T for a pentadiagonal SPD matrix, stored as a head of explicit rows, an optional
 // steady row repeated through the middle, and a tail. The steady row is what makes the
 // uniform case cheap: for a Toeplitz interior the factor rows converge geometrically to a fixed
@@ -105,6 +127,14 @@ class PentadiagonalFactor {
   // on_row(j, x_j, Z(j,j)) once row j of X = A^-1 B is final, last row first.
   template <int K, typename Rhs, typename OnRow>
   void SolveRows(double* b, int64_t stride, Rhs rhs, OnRow on_row) const;
+
+  // SolveRows' two passes apart: the forward one (L Y = B in place, rhs(j, b_j) writing row j of
+  // B first), and the backward one (X = L^-T D^-1 Y in place, on_row(j, x_j, Z(j,j)) last row
+  // first). FactorEnergyBandForward runs the forward pass while it factors.
+  template <int K, typename Rhs>
+  void ForwardSubstitute(double* b, int64_t stride, Rhs rhs) const;
+  template <int K, typename OnRow>
+  void BackSubstitute(double* b, int64_t stride, OnRow on_row) const;
 
  private:
   const BandRow& Row(int64_t j) const {
@@ -186,23 +216,26 @@ void BackSubstituteBlock(absl::Span<const Row> factor, absl::Span<double> y, OnR
 
 template <int K, typename Rhs, typename OnRow>
 void PentadiagonalFactor::SolveRows(double* b, int64_t stride, Rhs rhs, OnRow on_row) const {
-  const int64_t m = size_;
-  // Both passes are bound by the latency of the row just computed, so the previous two rows are
-  // carried in registers (re-reading them right after the store would add a store-forwarding
-  // delay to the chain) and only one multiply and one subtract depend on them. Row 0 has zero
-  // sub1/sub2 and row 1 zero sub2 (FactorBandRow), so the same formula serves every row.
-  double p1[K > 0 ? K : 1] = {}, p2[K > 0 ? K : 1] = {};
-  for (int64_t j = 0; j < m && K > 0; ++j) {
-    const BandRow& r = Row(j);
-    double* y = b + j * stride;
-    rhs(j, y);
-    for (int k = 0; k < K; ++k) {
-      const double v = (y[k] - r.sub2 * p2[k]) - r.sub1 * p1[k];
-      y[k] = v;
-      p2[k] = p1[k];
-      p1[k] = v;
+  ForwardSubstitute<K>(b, stride, rhs);
+  BackSubstitute<K>(b, stride, on_row);
+}
+
+template <int K, typename Rhs>
+void PentadiagonalFactor::ForwardSubstitute(double* b, int64_t stride, Rhs rhs) const {
+  if constexpr (K > 0) {
+    ForwardSubstitution<K> forward;
+    for (int64_t j = 0; j < size_; ++j) {
+      double* y = b + j * stride;
+      rhs(j, y);
+      forward.Row(Row(j), y);
     }
   }
+}
+
+template <int K, typename OnRow>
+void PentadiagonalFactor::BackSubstitute(double* b, int64_t stride, OnRow on_row) const {
+  const int64_t m = size_;
+  // Carries the rows just computed in registers, as ForwardSubstitution does.
   // L^T x = D^-1 y, last row first: x_j = y_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}.
   // Z = A^-1 inside the band obeys the same recurrence with the unit vector for y (Takahashi):
   // Z(j,k) = [j == k] / D_j - L(j+1,j) Z(j+1,k) - L(j+2,j) Z(j+2,k) for k >= j.

@@ -298,7 +298,10 @@ int SmoothFiles(const Args& a, const FileSmoother& smooth) {
     const size_t n = batch.inputs().size();
     for (int w = 0; w < std::min<int>(jobs, static_cast<int>(n)); ++w) {
       workers.emplace_back([&] {
-        for (size_t i; (i = next.fetch_add(1)) < n;) SmoothOne(a, smooth, *out, reports, batch, i);
+        for (size_t i; (i = next.fetch_add(1)) < n;) {
+          SmoothOne(a, smooth, *out, reports, batch, i);
+          status.Redraw();
+        }
       });
     }
     for (std::thread& t : workers) t.join();

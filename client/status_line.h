@@ -19,8 +19,8 @@ bool StderrIsTerminal();
 // Prints `text` (whole lines) to stderr, above the status line when one is shown.
 void PrintAboveStatus(const std::string& text);
 
-// While alive, shows render() as the status line, redrawn every `period`; cleared when
-// destroyed. On a stderr that is not a terminal it shows nothing.
+// While alive, shows render() as the status line, redrawn every `period` and on Redraw();
+// cleared when destroyed. On a stderr that is not a terminal it shows nothing.
 //
 // Example:
 //   StatusLine status([&] { return absl::StrCat("reading ", name); });
@@ -32,8 +32,11 @@ class StatusLine {
   StatusLine(const StatusLine&) = delete;
   StatusLine& operator=(const StatusLine&) = delete;
 
- private:
+  // Redraws render() now (from any thread), e.g. when a file is done: a batch of short files
+  // can finish between two periods.
   void Redraw();
+
+ private:
   void Run();
 
   std::function<std::string()> render_;

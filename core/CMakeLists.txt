@@ -29,6 +29,7 @@ add_library(posefair_batch
   batch/internal/curve_fairing.cc
   batch/internal/gaps.cc
   batch/internal/gradient_descent.cc
+  batch/internal/chordal_start.cc
   batch/internal/initial_guess.cc
   batch/internal/orientation_fairing.cc
   batch/internal/orientation_objective.cc

@@ -5,6 +5,7 @@ set(POSEFAIR_CORE_TESTS
   numerics/cutoff_test
   numerics/quaternion_test
   batch/adaptive_fairing_test
+  batch/chordal_start_test
   batch/cross_validation_test
   batch/default_mode_test
   batch/extreme_values_test

@@ -1,7 +1,7 @@
 // Levenberg-Marquardt on SO(3)^m: the step solves (H + lambda diag H) w = -grad with H the
 // Gauss-Newton band from orientation_objective, then x_j <- x_j exp(w_j). Each iteration is two
 // streaming passes: assemble + factor + forward-substitute, then back-substitute + update;
-// cheap model steps come first and chord steps reuse the factor once it has done its job.
+// a chordal start comes first and chord steps reuse the factor once it has done its job.
 #include "core/batch/internal/orientation_fairing.h"
 
 #include <algorithm>
@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "absl/strings/str_format.h"
+#include "core/batch/internal/chordal_start.h"
 #include "core/numerics/internal/banded.h"
-#include "core/numerics/internal/energy_band.h"
 #include "core/numerics/internal/large_buffer.h"
 #include "core/numerics/quaternion.h"
 #include "core/numerics/status_macros.h"
@@ -29,13 +29,6 @@ constexpr double kMaxDamping = 1e12;
 // A step that cut the gradient by this much or more earns the next one a kept factor: the
 // iterates then move so little that the old normal matrix is as good as a new one.
 constexpr double kChordRatio = 1e-3;
-// Model steps before the first factorisation (see SolveOrientationsExact).
-constexpr int kModelSteps = 2;
-// ... each of which must cut the gradient at least this much to be kept, and turn no instant
-// by more than this (radians).
-constexpr double kModelRatio = 0.1;
-constexpr double kMaxModelTurn = 0.5;
-
 // Polls SolverControl::cancelled for the sinks below, remembering once it fired.
 class Canceller {
  public:
@@ -140,7 +133,7 @@ class GradientSink : public OrientationRowSink {
 };
 
 // One Levenberg-Marquardt solve as named steps (the shape of Ceres' trust-region minimizer):
-// IterationZero, then ModelSteps, then per iteration ComputeStep, IsStepSuccessful, and
+// IterationZero, then ChordalStep, then per iteration ComputeStep, IsStepSuccessful, and
 // AcceptStep or RejectStep with IncreaseDamping. Class invariant: between steps, x is the
 // current point, report_.end and report_.gradient_norm are its G and |grad|, and current_
 // holds the factor and -grad of the next step at damping lambda_.
@@ -162,8 +155,8 @@ class OrientationMinimizer {
         canceller_(control.cancelled) {}
 
   absl::StatusOr<SolverReport> Run() {
-    if (UsesModelSteps()) {
-      RETURN_IF_ERROR(ModelSteps());
+    if (UsesChordalStart()) {
+      RETURN_IF_ERROR(ChordalStep());
       if (stopped_early_) return report_;
     } else {
       current_ = Sweep(lambda_);
@@ -285,67 +278,39 @@ class OrientationMinimizer {
     return true;
   }
 
-  // Cheap first steps for an unconstrained smoothing solve.
-  bool UsesModelSteps() const { return fixed_.empty() && problem_.beta > 0 && m_ >= 3; }
+  // The chordal start serves an unconstrained smoothing solve.
+  bool UsesChordalStart() const { return fixed_.empty() && problem_.beta > 0 && m_ >= 3; }
 
-  // The largest turn (radians) a model step would give an instant.
-  double LargestModelTurn() const {
-    double largest_squared = 0;
-    for (int64_t j = 0; j < m_; ++j) {
-      const double t = Eigen::Map<const Vec3>(&y_[3 * j]).squaredNorm();
-      largest_squared = std::max(largest_squared, 0.25 * t);
-    }
-    return std::sqrt(largest_squared);
-  }
-
-  // The exact gradient with the per-axis model H ~ 2 (W + beta D2^T D2) of the normal matrix
-  // (right as u -> 0, and O(1) to factor on uniform steps). Each step cuts the gradient
-  // ~200-fold for the price of a gradient sweep; after kModelSteps the iterate is close enough
-  // that one real factorisation serves every later step as a chord. The model is right for
-  // small relative rotations only: a step turning an instant by more than kMaxModelTurn (a
-  // glitch, a tracker flip) or cutting the gradient less than kModelRatio is not taken, and
-  // Gauss-Newton proper takes over. Leaves current_ factored at lambda_.
-  absl::Status ModelSteps() {
+  // Evaluates the start, then moves to the chordal start (chordal_start.h) when it lowers G
+  // (IsStepSuccessful): one scalar factorisation with four right-hand sides that cuts the
+  // gradient 1e5-1e9-fold on tracked data at every strength, after which one block
+  // factorisation serves the remaining steps as chords. Leaves current_ factored at lambda_.
+  absl::Status ChordalStep() {
     const SweepResult start = GradientSweep();
     report_.start = report_.end = start.terms;
     if (canceller_.fired()) return CancelledAfter(report_);
     report_.gradient_norm = report_.initial_gradient_norm = start.gradient_norm;
-    // Made when a step first needs it (a warm start may already stop), and dropped before the
-    // block factor is made.
-    std::optional<absl::StatusOr<PentadiagonalFactor>> model;
-    bool factored_here = false;
-    for (int s = 0; s < kModelSteps; ++s) {
-      const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
-      if (!stop.ok()) return stop.status();
-      if (*stop) {
-        stopped_early_ = true;
+    const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
+    if (!stop.ok()) return stop.status();
+    if (*stop) {
+      stopped_early_ = true;
+      return absl::OkStatus();
+    }
+    std::copy(x_.begin(), x_.end(), backup_.begin());
+    if (ChordalStart(problem_, backup_, x_).ok()) {
+      const SweepResult candidate = Sweep(lambda_);
+      if (canceller_.fired()) return CancelledAfter(report_);
+      if (IsStepSuccessful(candidate)) {
+        ++report_.iterations;
+        report_.end = candidate.terms;
+        report_.gradient_norm = candidate.gradient_norm;
+        current_ = candidate;
+        chord_ok_ = true;
         return absl::OkStatus();
       }
-      if (!model) model = FactorEnergyBand(*problem_.timeline, problem_.weight, problem_.beta);
-      if (!model->ok()) break;
-      (*model)->Solve<3>(y_.data(), 3);
-      if (LargestModelTurn() > kMaxModelTurn) break;
-      ++report_.iterations;
-      for (int64_t j = 0; j < m_; ++j) Move(j, 0.5);  // H = 2 (W + beta D2^T D2)
-      const bool last = s + 1 == kModelSteps;
-      if (last) model.reset();
-      const SweepResult candidate = last ? Sweep(lambda_) : GradientSweep();
-      if (canceller_.fired()) return CancelledAfter(report_);
-      if (!IsStepSuccessful(candidate) ||
-          candidate.gradient_norm > kModelRatio * report_.gradient_norm) {
-        std::copy(backup_.begin(), backup_.end(), x_.begin());
-        break;
-      }
-      report_.end = candidate.terms;
-      report_.gradient_norm = candidate.gradient_norm;
-      if (last) {
-        current_ = candidate;
-        factored_here = true;
-        chord_ok_ = true;
-      }
     }
-    model.reset();
-    if (!factored_here) current_ = Sweep(lambda_);
+    std::copy(backup_.begin(), backup_.end(), x_.begin());
+    current_ = Sweep(lambda_);
     return absl::OkStatus();
   }
 
@@ -365,8 +330,8 @@ class OrientationMinimizer {
   const SolverControl control_;
   const absl::Span<double> x_;
   const int64_t m_;
-  // The block factor (192 bytes an instant), made at the first factoring sweep: the model
-  // steps' scalar factor is gone by then, so the two never add up in the peak.
+  // The block factor (192 bytes an instant), made at the first factoring sweep: the chordal
+  // start's scalar factor is gone by then, so the two never add up in the peak.
   std::optional<LargeBuffer<PackedBlockRow>> factor_storage_;
   LargeBuffer<double> y_storage_;
   LargeBuffer<double> backup_storage_;
@@ -377,7 +342,7 @@ class OrientationMinimizer {
   SweepResult current_;
   double lambda_ = 0;
   bool chord_ok_ = false;
-  bool stopped_early_ = false;  // the stopping rule held during the model steps
+  bool stopped_early_ = false;  // the stopping rule held at the start
 };
 
 }  // namespace

@@ -17,7 +17,7 @@ namespace posefair {
 // fixed[j] != 0 (fixed may be empty) do not move. Every accepted step lowers G (or, within G's
 // rounding noise, the gradient); converged is true only when the gradient rule was met.
 // CANCELLED when control.cancelled says so. Extra memory: 272 bytes per instant (296 while the
-// model steps' band is held on non-uniform steps).
+// chordal start's band is held on non-uniform steps).
 absl::StatusOr<SolverReport> SolveOrientationsExact(const OrientationProblem& problem,
                                                     absl::Span<const uint8_t> fixed,
                                                     const SolverControl& control,

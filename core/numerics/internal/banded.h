@@ -130,7 +130,8 @@ class PentadiagonalFactor {
 
   // SolveRows' two passes apart: the forward one (L Y = B in place, rhs(j, b_j) writing row j of
   // B first), and the backward one (X = L^-T D^-1 Y in place, on_row(j, x_j, Z(j,j)) last row
-  // first). FactorEnergyBandForward runs the forward pass while it factors.
+  // first; on_row may overwrite x_j, as the pass carries the rows it still needs itself).
+  // FactorEnergyBandForward runs the forward pass while it factors.
   template <int K, typename Rhs>
   void ForwardSubstitute(double* b, int64_t stride, Rhs rhs) const;
   template <int K, typename OnRow>

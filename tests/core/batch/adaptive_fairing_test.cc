@@ -101,9 +101,11 @@ TEST(AdaptiveFairingTest, NamedWeightsGetThePapersLeastSquares) {
     EXPECT_EQ(c->outliers, 0);
   }
   EXPECT_DOUBLE_EQ(s.orientation.smoothing_weight, 1e-6);
-  // Stationary for D + alpha E with the plain weights: the exact solve of eq. (22) / (23).
+  // Stationary for D + alpha E with the plain weights: the exact solve of eq. (22) / (23). The
+  // orientation solver stops at 1e-10 of |grad| at the input (~550 here): 5.5e-8 at most.
   EXPECT_LT(s.position.gradient_norm, 1e-9);
-  EXPECT_LT(s.orientation.gradient_norm, 1e-9);
+  EXPECT_TRUE(s.orientation.converged) << s.orientation.termination_message;
+  EXPECT_LT(s.orientation.gradient_norm, 1e-8);
   // Asking for a loss with named weights: robust at those weights.
   o.robust_loss = RobustLoss::kCauchy;
   Smooth(noisy, o, &s);

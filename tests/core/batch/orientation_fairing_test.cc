@@ -57,7 +57,7 @@ void ExpectOptimal(const Curve& in, const Curve& out, double beta) {
 
 TEST(OrientationFairingTest, OptimalWithUniformSteps) {
   const Curve in = NoisyRotations(60, false, 1);
-  for (double kappa : {1.0, 1e3}) {
+  for (double kappa : {1.0, 1e3, 1e5, 1e7}) {
     const double beta = kappa * std::pow(0.01, 4);
     TrackSummary s;
     const Curve out = Smooth(in, Beta(beta), &s);

@@ -42,6 +42,40 @@ struct GcvScratch {
   BandRows rows;
 };
 
+// The backward pass's sums for one trial, row j as it becomes final (last row first): the RSS
+// sum_k w_k |y_k - f_j(k)|^2 and the trace T = 3 sum_j W_j Z(j,j). Kept in the functor's own
+// members (see PentadiagonalFactor::BackSubstitute); kOneFrame: every instant is one frame.
+template <bool kOneFrame>
+struct ResidualSums {
+  const LinearSmoothing* p;
+  const GcvSums* sums;
+  double rss = 0;
+  double trace = 0;
+
+  void operator()(int64_t j, const double* x, double inverse_diagonal) {
+    const Timeline& tl = *p->timeline;
+    const int64_t end = kOneFrame ? j + 1 : tl.FrameBegin(j + 1);
+    for (int64_t k = kOneFrame ? j : tl.FrameBegin(j); k < end; ++k) {
+      const double w = p->weight.empty() ? 1.0 : p->weight[k];
+      if (w == 0) continue;
+      for (int d = 0; d < 3; ++d) {
+        const double r = p->y[3 * k + d] - x[d];
+        rss += w * r * r;
+      }
+    }
+    trace += 3 * sums->total[j] * inverse_diagonal;
+  }
+};
+
+template <bool kOneFrame>
+void SumResiduals(const PentadiagonalFactor& factor, const LinearSmoothing& p,
+                  const GcvSums& sums, double* fit, GcvPoint& point) {
+  const ResidualSums<kOneFrame> r =
+      factor.BackSubstitute<3>(fit, 3, ResidualSums<kOneFrame>{&p, &sums});
+  point.rss = r.rss;
+  point.trace = r.trace;
+}
+
 // One trial weight with the shared sums. The fit and the hat matrix's trace come from two
 // passes: one factors the band and forms and forward-substitutes the right-hand side
 // (FactorEnergyBandForward), the backward one sums the weighted residuals and
@@ -59,21 +93,14 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& su
       if (!p.offset.empty()) b[d] -= lambda * p.offset[3 * j + d];
     }
   };
-  auto on_row = [&](int64_t j, const double* x, double inverse_diagonal) {
-    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
-      const double w = p.weight.empty() ? 1.0 : p.weight[k];
-      if (w == 0) continue;
-      for (int d = 0; d < 3; ++d) {
-        const double r = p.y[3 * k + d] - x[d];
-        point.rss += w * r * r;
-      }
-    }
-    point.trace += 3 * sums.total[j] * inverse_diagonal;
-  };
   absl::StatusOr<PentadiagonalFactor> factor = FactorEnergyBandForward<3>(
       tl, p.weight, lambda, scratch.fit.data(), 3, rhs, std::move(scratch.rows));
   if (!factor.ok()) return factor.status();
-  factor->BackSubstitute<3>(scratch.fit.data(), 3, on_row);
+  if (tl.has_repeated_times()) {
+    SumResiduals<false>(*factor, p, sums, scratch.fit.data(), point);
+  } else {
+    SumResiduals<true>(*factor, p, sums, scratch.fit.data(), point);
+  }
   scratch.rows = std::move(*factor).ReleaseStorage();
   const double dof = point.observations - point.trace;
   point.score = dof > 0 ? point.observations * point.rss / (dof * dof)

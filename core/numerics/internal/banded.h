@@ -131,11 +131,14 @@ class PentadiagonalFactor {
   // SolveRows' two passes apart: the forward one (L Y = B in place, rhs(j, b_j) writing row j of
   // B first), and the backward one (X = L^-T D^-1 Y in place, on_row(j, x_j, Z(j,j)) last row
   // first; on_row may overwrite x_j, as the pass carries the rows it still needs itself).
-  // FactorEnergyBandForward runs the forward pass while it factors.
+  // FactorEnergyBandForward runs the forward pass while it factors. BackSubstitute returns
+  // on_row as the pass left it (as std::for_each does), so that sums a functor keeps in its own
+  // members can stay in registers: a lambda adding into the caller's variables through
+  // references must store them at every row, since x's stores might alias them.
   template <int K, typename Rhs>
   void ForwardSubstitute(double* b, int64_t stride, Rhs rhs) const;
   template <int K, typename OnRow>
-  void BackSubstitute(double* b, int64_t stride, OnRow on_row) const;
+  OnRow BackSubstitute(double* b, int64_t stride, OnRow on_row) const;
 
  private:
   const BandRow& Row(int64_t j) const {
@@ -234,7 +237,7 @@ void PentadiagonalFactor::ForwardSubstitute(double* b, int64_t stride, Rhs rhs) 
 }
 
 template <int K, typename OnRow>
-void PentadiagonalFactor::BackSubstitute(double* b, int64_t stride, OnRow on_row) const {
+OnRow PentadiagonalFactor::BackSubstitute(double* b, int64_t stride, OnRow on_row) const {
   const int64_t m = size_;
   // Carries the rows just computed in registers, as ForwardSubstitution does.
   // L^T x = D^-1 y, last row first: x_j = y_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}.
@@ -264,6 +267,7 @@ void PentadiagonalFactor::BackSubstitute(double* b, int64_t stride, OnRow on_row
     next_sub2 = r.sub2;
     l1 = r.sub1;
   }
+  return on_row;
 }
 
 }  // namespace posefair

@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "absl/functional/function_ref.h"
+#include "core/batch/internal/chordal_start.h"
 #include "core/batch/internal/orientation_objective.h"
 #include "core/numerics/cutoff.h"
 #include "core/numerics/internal/timeline.h"
@@ -207,6 +210,20 @@ void OrientationRecursion::RestartFromData(int64_t j) {
     At(k).delta.setZero();
   }
   dirty_ = std::min(dirty_, std::max(first_, j - 4));
+}
+
+void OrientationRecursion::StartAtChordal() {
+  if (observed_ < 2 || instants_.size() < 3) return;
+  const Timeline tl(frame_time_);
+  const OrientationProblem problem{&tl, frame_q_, frame_weight_, beta_};
+  std::vector<double> start(lin_.size());
+  if (!ChordalStart(problem, lin_, absl::MakeSpan(start)).ok()) return;
+  lin_ = std::move(start);
+  for (Instant& in : instants_) {
+    in.rough_lin = false;
+    in.delta.setZero();
+  }
+  dirty_ = first_;
 }
 
 void OrientationRecursion::Relinearize(int64_t j) {

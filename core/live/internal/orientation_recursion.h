@@ -74,6 +74,12 @@ class OrientationRecursion {
   // Instants before `from` are no longer solved for and may be dropped.
   void Retain(int64_t from);
 
+  // Linearises every kept instant at the chordal start of the kept frames (chordal_start.h, the
+  // batch solver's start) and marks all rows for refactoring: a recursion fed a long history at
+  // once (a rebuild at a new beta) then solves in one pass instead of relinearising the whole
+  // history from its data over many solves. Does nothing with fewer than two observed instants.
+  void StartAtChordal();
+
   // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
   // their geodesic. False before a solve that reached two instants.
   bool Predict(double time, Quat& out) const;

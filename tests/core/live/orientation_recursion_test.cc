@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/numerics/cutoff.h"
 #include "gtest/gtest.h"
 #include "tests/core/live/recursion_cases.h"
@@ -61,6 +62,49 @@ TEST(OrientationRecursionTest, EqualsTheBatchSolveOfEveryFrameSoFar) {
     CheckAgainstBatch(c, cutoff, &worst);
   });
   std::printf("worst angle from the batch optimum: %.3g rad\n", worst);
+}
+
+// A rebuild: the whole history fed at once, no solve in between, then solves as frames go on
+// arriving. Started at the chordal start, the first solve takes fewer relinearisation passes
+// than from the data, and every solve is within 1e-6 rad of the batch optimum. (From the data
+// the instants older than the settle depth keep their rough linearisation for good: up to
+// 1.7e-3 rad off at 4 Hz, 3e-5 at 12 Hz.)
+TEST(OrientationRecursionTest, AHistoryStartedAtTheChordalStartSolvesInFewerPasses) {
+  ForEachRecursionCase([](const RecursionCase& c, double cutoff_hz) {
+    const double beta = WeightFromCutoff(cutoff_hz, kStep);
+    const Curve& f = c.curve;
+    const size_t fed = f.frames() / 2;
+    int passes[2] = {0, 0};
+    double worst[2] = {0, 0};
+    for (bool chordal : {false, true}) {
+      OrientationRecursion r(beta, SettleInstants(beta, kStep));
+      std::vector<size_t> instant_frame;
+      for (size_t k = 0; k < f.frames(); ++k) {
+        if (k == 0 || f.time[k] > f.time[k - 1]) {
+          r.AddInstant(f.time[k]);
+          instant_frame.push_back(k);
+        }
+        r.AddFrame(f.weight[k], {f.orientation[4 * k], f.orientation[4 * k + 1],
+                                 f.orientation[4 * k + 2], f.orientation[4 * k + 3]});
+        if (k + 1 < fed || (k + 1 < f.frames() && f.time[k + 1] == f.time[k])) continue;
+        if (k + 1 == fed && chordal) r.StartAtChordal();
+        const int64_t n = r.size() - 1, from = std::max(r.first(), n - kDepth);
+        std::vector<double> x(4 * (n + 1 - from));
+        if (!r.Solve(from, absl::MakeSpan(x))) continue;
+        if (k + 1 == fed) passes[chordal] = r.last_passes();
+        if (k % 16 != 0 && k + 1 != fed) continue;  // the batch reference is the slow part
+        const Curve batch = BatchOfFramesSoFar(f, k + 1, 0, beta);
+        for (int64_t j = from; j <= n; ++j) {
+          worst[chordal] = std::max(
+              worst[chordal],
+              AngleBetween(LoadQuat(&x[4 * (j - from)]), batch.q(instant_frame[j])));
+        }
+      }
+    }
+    const std::string name = absl::StrCat(c.name, ", ", cutoff_hz, " Hz");
+    EXPECT_LT(passes[1], passes[0]) << name;
+    EXPECT_LE(worst[1], 1e-6) << name << " (from the data: " << worst[0] << ")";
+  });
 }
 
 }  // namespace

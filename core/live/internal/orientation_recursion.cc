@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -56,14 +57,16 @@ class RowFactorer : public OrientationRowSink {
     BlockBandRow* p1 = j - 1 >= first_ ? factor_(j - 1) : nullptr;
     BlockBandRow* p2 = j - 2 >= first_ ? factor_(j - 2) : nullptr;
     *f = row;
-    // Far from the optimum the matrix's beyond-Gauss-Newton part can leave a pivot that is not
-    // SPD: that row is damped (Levenberg) until it is. Damping changes the step, not the fixed
-    // point, and the relinearisation passes go on until the deltas are small.
-    // Rows of a track's first instants are not damped: there a failed pivot means too little
-    // data yet, and the solve reports no optimum instead.
+    // A Gauss-Newton row whose pivot is not SPD (rounding, far from the optimum) is damped
+    // (Levenberg) until it is: damping changes the step, not the fixed point, and the
+    // relinearisation passes go on until the deltas are small. An exact row is not: its
+    // beyond-Gauss-Newton part is what made it indefinite, damped Newton steps from there
+    // wandered off, and Refactor gives the instant Gauss-Newton rows instead. Rows of a track's
+    // first instants are not damped either: there a failed pivot means too little data yet,
+    // and the solve reports no optimum instead.
     const double scale = std::max(row.diag.trace() / 3, 1e-300);
     for (double mu = 1e-9; !FactorBlockRow(*f, p1, p2); mu *= 100) {
-      if (mu > 1e3 || j < kUndampedInstants) {
+      if (mu > 1e3 || j < kUndampedInstants || exact_hessian_) {
         failed_ = true;
         failed_at_ = j;
         return;
@@ -135,15 +138,18 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
   if (!At(n).observed) {
     At(n).observed = true;
     ++observed_;
-    // The instant stays linearised at the prediction (AddInstant) when that came from solved
-    // estimates and the data is near it: a smooth point, where the exact Hessian is positive
-    // definite. The data is rough (its angular accelerations are noise / h^2): linearised
-    // there, exact rows were indefinite, damped and relinearised over and over (15x the cost).
-    // Otherwise (a track's first instants, a lag no solve has reached yet, a turn or a gap the
-    // prediction missed) the data is the start, as in batch, and its sweeps are Gauss-Newton.
+    // The instant stays linearised at the prediction (AddInstant) once any solve has been made
+    // and the data is near it: a smooth point, where the exact Hessian is positive definite.
+    // That holds for instants arriving while no solve runs too (the lag after a gap, when
+    // nothing is due): the prediction then extends the last solved estimates along the curve.
+    // The data is rough (its angular accelerations are noise / h^2): linearised there, exact
+    // rows were indefinite, damped and relinearised over and over (15x the cost), and a dozen
+    // such instants at once after a gap in fr2_desk made the passes diverge. Otherwise (a
+    // track's first instants, a turn or a gap the prediction missed) the data is the start, as
+    // in batch, and its sweeps are Gauss-Newton.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
-    if (solved_through_ < n - 1 ||
+    if (solved_through_ < 0 ||
         AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians) {
       StoreQuat(data, Lin(n));
       At(n).rough_lin = true;
@@ -167,17 +173,30 @@ bool OrientationRecursion::Refactor() {
                                    beta_};
   const auto factor = [this](int64_t j) { return &At(j).factor; };
   const auto y = [this](int64_t j) { return &At(j).y; };
-  // The exact Hessian unless an instant of the sweep is linearised at its data.
+  const auto sweep = [&](bool exact_rows) {
+    for (int64_t j = from; j < n; ++j) At(j).exact_row = exact_rows;
+    RowFactorer sink(sweep_begin, from, first_, exact_rows, factor, y);
+    SweepOrientation(
+        problem, absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
+        &sink);
+    refactored_rows_ += n - from;
+    return sink.failed() ? std::optional<int64_t>(sink.failed_at()) : std::nullopt;
+  };
+  // The exact Hessian unless an instant of the sweep is linearised at its data, or an exact
+  // sweep over it met a pivot that is not SPD (next to a glitch the curve's kink can leave the
+  // exact rows indefinite, and damped Newton steps then wandered off by radians): that instant
+  // keeps Gauss-Newton's rows, which converge more slowly but to the same optimum.
   bool exact = true;
-  for (int64_t j = sweep_begin; j < n && exact; ++j) exact = !At(j).rough_lin;
-  for (int64_t j = from; j < n; ++j) At(j).exact_row = exact;
-  RowFactorer sink(sweep_begin, from, first_, exact, factor, y);
-  SweepOrientation(problem,
-                   absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
-                   &sink);
-  refactored_rows_ += n - from;
-  if (sink.failed()) {
-    dirty_ = std::min(from, sink.failed_at());
+  for (int64_t j = sweep_begin; j < n && exact; ++j) {
+    exact = !At(j).rough_lin && !At(j).gauss_newton;
+  }
+  std::optional<int64_t> failed_at = sweep(exact);
+  if (failed_at && exact) {
+    At(*failed_at).gauss_newton = true;
+    failed_at = sweep(false);
+  }
+  if (failed_at) {
+    dirty_ = std::min(from, *failed_at);
     return false;
   }
   dirty_ = n;

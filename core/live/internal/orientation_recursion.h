@@ -99,6 +99,8 @@ class OrientationRecursion {
     // Gauss-Newton, which sets its relinearisation threshold.
     bool rough_lin = false;
     bool exact_row = false;
+    // An exact sweep over this instant failed to factor: sweeps over it use Gauss-Newton's rows.
+    bool gauss_newton = false;
     BlockBandRow factor = BlockBandRow::Zero();  // D_j^-1, L(j,j-1), L(j,j-2)
     Vec3 y = Vec3::Zero();                        // L^-1 (-g)
     Vec3 delta = Vec3::Zero();                    // from the latest back substitution
@@ -133,7 +135,7 @@ class OrientationRecursion {
   std::vector<double> frame_time_, frame_weight_, frame_q_;
   int64_t refactored_rows_ = 0;
   int last_passes_ = 0;
-  int64_t solved_through_ = -1;  // the newest instant the last successful solve reached
+  int64_t solved_through_ = -1;  // the newest instant the last successful solve reached (-1: none)
 };
 
 }  // namespace posefair

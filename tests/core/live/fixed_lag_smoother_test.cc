@@ -381,6 +381,46 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
   EXPECT_GE(s->counters().rejected_frames, static_cast<int64_t>(glitches * 9 / 10));
 }
 
+// A real capture with gaps (fr2_desk's ground truth drops frames) and 1% glitches of 5 cm / 20
+// degrees, the default stream (lag-aware strength, Huber): no glitch comes out at anything like
+// its size. After a gap nothing is due for a lag, so no solve runs; the instants arriving then
+// were linearised at their data, a dozen at once, the passes diverged and a failed solve
+// emitted the initial guess: a glitch at 19.6 degrees.
+TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
+  const std::string path = SharedDataPath("fr2_desk_groundtruth.txt");
+  if (path.empty()) GTEST_SKIP() << "../shared/data/fr2_desk_groundtruth.txt not here";
+  const Curve clean = Frames(LoadTum(path), 0, 6000);
+  Curve noisy = clean;  // 2 mm / 0.5 degrees per axis, drawn frame by frame
+  std::mt19937 noise(2026);
+  std::normal_distribution<double> mm(0, 0.002), deg(0, 0.5 / kDeg);
+  for (size_t k = 0; k < noisy.frames(); ++k) {
+    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += mm(noise);
+    StoreQuat(noisy.q(k).normalized() * Exp(Vec3(deg(noise), deg(noise), deg(noise))),
+              &noisy.orientation[4 * k]);
+  }
+  std::mt19937 rng(31);
+  std::uniform_int_distribution<size_t> pick(clean.frames() / 10, clean.frames() - 1);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (size_t g = 0; g < clean.frames() / 100; ++g) {
+    const size_t k = pick(rng);
+    const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
+    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += 0.05 * dir[d];
+    StoreQuat(noisy.q(k) * Exp((20 / kDeg) * dir), &noisy.orientation[4 * k]);
+  }
+  FixedLagOptions o;
+  o.lag_seconds = 0.1;
+  auto s = Make(o);
+  const Curve out = RunStream(*s, noisy);
+  double worst = 0;
+  size_t at = 0;
+  for (size_t k = 0; k < out.frames(); ++k) {
+    const double e = AngleBetween(out.q(k), clean.q(k));
+    if (e > worst) worst = e, at = k;
+  }
+  EXPECT_LT(worst, 5 / kDeg) << "frame " << at << " is " << worst * kDeg << " degrees off";
+  EXPECT_LT(AngleRms(out, clean), AngleRms(noisy, clean));
+}
+
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first
 // solves, so each solve is one or two passes.
 TEST(FixedLagSmootherTest, CleanDataNeedsFewPasses) {

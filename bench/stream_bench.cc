@@ -24,6 +24,7 @@
 #include "grpcpp/grpcpp.h"
 #include "server/heap_retention.h"
 #include "server/motion_smoother_service.h"
+#include "tests/support/seeded_corruption.h"
 
 namespace posefair {
 namespace {
@@ -209,14 +210,7 @@ Errors ErrorTo(const std::vector<StreamFrame>& out, const Motion& clean, size_t 
 // `m` with seeded Gaussian noise: sigma_m per position axis, sigma_deg per rotation axis.
 Motion WithNoise(const Motion& m, double sigma_m, double sigma_deg) {
   Motion noisy = m;
-  std::mt19937 rng(2026);
-  std::normal_distribution<double> pos(0, sigma_m), ang(0, sigma_deg / kDeg);
-  for (size_t k = 0; k < noisy.frames(); ++k) {
-    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += pos(rng);
-    const Quat q = (LoadQuat(&noisy.orientation[4 * k]).normalized() *
-                    Exp(Vec3(ang(rng), ang(rng), ang(rng))));
-    StoreQuat(q, &noisy.orientation[4 * k]);
-  }
+  testing::AddFrameNoise(noisy.position, noisy.orientation, sigma_m, sigma_deg / kDeg);
   return noisy;
 }
 
@@ -293,16 +287,7 @@ void LagTable(const std::string& name, const Motion& clean) {
   }
   // 1% glitch frames (5 cm / 20 deg) at 0.1 s: the robust stream against the plain one.
   Motion glitched = noisy;
-  std::mt19937 rng(31);
-  std::uniform_int_distribution<size_t> pick(clean.frames() / 10, clean.frames() - 1);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (size_t g = 0; g < clean.frames() / 100; ++g) {
-    const size_t k = pick(rng);
-    const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
-    for (int d = 0; d < 3; ++d) glitched.position[3 * k + d] += 0.05 * dir[d];
-    StoreQuat(LoadQuat(&glitched.orientation[4 * k]) * Exp((20 / kDeg) * dir),
-              &glitched.orientation[4 * k]);
-  }
+  testing::AddGlitches(glitched.position, glitched.orientation);
   SmoothingOptions plain, robust;
   plain.robust_loss = RobustLoss::kNone;
   const Errors e_plain = ErrorTo(RunAll(*StreamWith(0.1, plain), glitched), clean);

@@ -16,6 +16,7 @@
 #include "core/numerics/internal/timeline.h"
 #include "tests/core/live/recursion_cases.h"
 #include "tests/support/reference_objective.h"
+#include "tests/support/seeded_corruption.h"
 #include "tests/support/test_support.h"
 
 namespace posefair::testing {
@@ -390,23 +391,9 @@ TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
   const std::string path = SharedDataPath("fr2_desk_groundtruth.txt");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fr2_desk_groundtruth.txt not here";
   const Curve clean = Frames(LoadTum(path), 0, 6000);
-  Curve noisy = clean;  // 2 mm / 0.5 degrees per axis, drawn frame by frame
-  std::mt19937 noise(2026);
-  std::normal_distribution<double> mm(0, 0.002), deg(0, 0.5 / kDeg);
-  for (size_t k = 0; k < noisy.frames(); ++k) {
-    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += mm(noise);
-    StoreQuat(noisy.q(k).normalized() * Exp(Vec3(deg(noise), deg(noise), deg(noise))),
-              &noisy.orientation[4 * k]);
-  }
-  std::mt19937 rng(31);
-  std::uniform_int_distribution<size_t> pick(clean.frames() / 10, clean.frames() - 1);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (size_t g = 0; g < clean.frames() / 100; ++g) {
-    const size_t k = pick(rng);
-    const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
-    for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += 0.05 * dir[d];
-    StoreQuat(noisy.q(k) * Exp((20 / kDeg) * dir), &noisy.orientation[4 * k]);
-  }
+  Curve noisy = clean;  // posefair_stream_bench's case: 2 mm / 0.5 degrees, 1% glitches
+  AddFrameNoise(noisy.position, noisy.orientation, 0.002, 0.5 / kDeg);
+  AddGlitches(noisy.position, noisy.orientation);
   FixedLagOptions o;
   o.lag_seconds = 0.1;
   auto s = Make(o);

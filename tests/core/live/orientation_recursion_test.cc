@@ -19,6 +19,16 @@ namespace {
 constexpr double kStep = 1.0 / 128;
 constexpr int64_t kDepth = 64;  // 0.5 s at 128 Hz
 
+// Hands frame k of f to r, opening its instant if it is the first at its time.
+void Feed(const Curve& f, size_t k, OrientationRecursion& r, std::vector<size_t>& instant_frame) {
+  if (k == 0 || f.time[k] > f.time[k - 1]) {
+    r.AddInstant(f.time[k]);
+    instant_frame.push_back(k);
+  }
+  r.AddFrame(f.weight[k], {f.orientation[4 * k], f.orientation[4 * k + 1],
+                           f.orientation[4 * k + 2], f.orientation[4 * k + 3]});
+}
+
 void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_out) {
   const double beta = WeightFromCutoff(cutoff_hz, kStep);
   const int64_t settle = SettleInstants(beta, kStep);
@@ -28,12 +38,7 @@ void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_o
   double worst = 0;
   int solved = 0;
   for (size_t k = 0; k < f.frames(); ++k) {
-    if (k == 0 || f.time[k] > f.time[k - 1]) {
-      r.AddInstant(f.time[k]);
-      instant_frame.push_back(k);
-    }
-    r.AddFrame(f.weight[k], {f.orientation[4 * k], f.orientation[4 * k + 1],
-                             f.orientation[4 * k + 2], f.orientation[4 * k + 3]});
+    Feed(f, k, r, instant_frame);
     if (k + 1 < f.frames() && f.time[k + 1] == f.time[k]) continue;
     const int64_t n = r.size() - 1;
     const int64_t from = std::max(r.first(), n - kDepth);
@@ -80,12 +85,7 @@ TEST(OrientationRecursionTest, AHistoryStartedAtTheChordalStartSolvesInFewerPass
       OrientationRecursion r(beta, SettleInstants(beta, kStep));
       std::vector<size_t> instant_frame;
       for (size_t k = 0; k < f.frames(); ++k) {
-        if (k == 0 || f.time[k] > f.time[k - 1]) {
-          r.AddInstant(f.time[k]);
-          instant_frame.push_back(k);
-        }
-        r.AddFrame(f.weight[k], {f.orientation[4 * k], f.orientation[4 * k + 1],
-                                 f.orientation[4 * k + 2], f.orientation[4 * k + 3]});
+        Feed(f, k, r, instant_frame);
         if (k + 1 < fed || (k + 1 < f.frames() && f.time[k + 1] == f.time[k])) continue;
         if (k + 1 == fed && chordal) r.StartAtChordal();
         const int64_t n = r.size() - 1, from = std::max(r.first(), n - kDepth);

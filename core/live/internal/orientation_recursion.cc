@@ -143,10 +143,10 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
     // That holds for instants arriving while no solve runs too (the lag after a gap, when
     // nothing is due): the prediction then extends the last solved estimates along the curve.
     // The data is rough (its angular accelerations are noise / h^2): linearised there, exact
-    // rows were indefinite, damped and relinearised over and over (15x the cost), and a dozen
-    // such instants at once after a gap in fr2_desk made the passes diverge. Otherwise (a
-    // track's first instants, a turn or a gap the prediction missed) the data is the start, as
-    // in batch, and its sweeps are Gauss-Newton.
+    // rows are indefinite and relinearised over and over (15x the cost), and a dozen such
+    // instants at once can make the passes diverge. Otherwise (a track's first instants, a
+    // turn or a gap the prediction missed) the data is the start, as in batch, and its sweeps
+    // are Gauss-Newton.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
     if (solved_through_ < 0 ||

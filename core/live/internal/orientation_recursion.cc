@@ -149,7 +149,7 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
     // are Gauss-Newton.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
-    if (solved_through_ < 0 ||
+    if (!solved_ ||
         AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians) {
       StoreQuat(data, Lin(n));
       At(n).rough_lin = true;
@@ -287,7 +287,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     // oldest one asked for), which halves the back substitution at long settle depths.
     check_low = std::min(from, moved);
   }
-  solved_through_ = n;
+  solved_ = true;
   newest_known_ = n >= 1 && from <= n - 1;
   if (newest_known_) {
     for (int k = 0; k < 2; ++k) {

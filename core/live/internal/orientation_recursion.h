@@ -135,7 +135,7 @@ class OrientationRecursion {
   std::vector<double> frame_time_, frame_weight_, frame_q_;
   int64_t refactored_rows_ = 0;
   int last_passes_ = 0;
-  int64_t solved_through_ = -1;  // the newest instant the last successful solve reached (-1: none)
+  bool solved_ = false;  // a solve has succeeded (instants then start at the prediction)
 };
 
 }  // namespace posefair

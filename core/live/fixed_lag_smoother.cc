@@ -260,7 +260,7 @@ void FixedLagSmoother::Rebuild() {
   // A zero weight has no recursion: each instant is its own data (the initial guess).
   if (layout().position && *alpha_ > 0) r.position.emplace(*alpha_);
   if (layout().orientation && *beta_ > 0) {
-    r.orientation.emplace(*beta_, SettleInstants(*beta_, median_step_));
+    r.orientation.emplace(*beta_, RelinearizationRuleFor(*beta_, median_step_));
   }
   for (const Kept& k : history_) Feed(k);
   for (const Pending& f : pending_) Feed(f.kept);

@@ -18,12 +18,19 @@
 namespace posefair {
 namespace {
 
-// On the relinearisation thresholds (orientation_recursion.h). Exact rows converge
-// quadratically: an instant left with a delta d is off by about 7 d^2. On the tests' hardest
-// case (1 Hz cutoff at 128 Hz, 1 rad/s turns, a gap) the worst seen was 8e-8 rad from the batch
-// optimum at 1e-4, 2.8e-7 at 2e-4 and 8.4e-7 at 3e-4. Gauss-Newton rows converge linearly, off
-// by ~0.04 d: 2.9e-7 at 1e-5 when every row was one. On a head-like 1 kHz motion with 0.5
-// degree noise and a 0.1 s lag that cost 76 us a frame at 6 Hz and 219 at 2 Hz; now 21 and 49.
+// On the relinearisation rule (RelinearizationRule). Exact rows converge quadratically: an
+// instant left with a delta d is off by about 7 d^2 on its own. On the tests' hardest case (1 Hz
+// cutoff at 128 Hz, 1 rad/s turns, a gap) the worst seen was 8e-8 rad from the batch optimum at
+// a threshold of 1e-4, 2.8e-7 at 2e-4 and 8.4e-7 at 3e-4: hence kMaxRelinearizeRadians.
+// Gauss-Newton rows converge linearly, off by ~0.04 d: 2.9e-7 at 1e-5 when every row was one.
+// The errors add up over the instants the smoother averages. On a head-like 1 kHz motion (0.6
+// rad/s turns, 0.5 degree noise, 0.1 s lag), worst of 400 solves against the batch optimum, a
+// fixed 2e-4 rad left 1.1e-8 at 12 Hz, 3.8e-8 at 6 Hz, 3.4e-7 at 3 Hz, 9.4e-7 at 2 Hz and
+// 1.9e-5 at 1 Hz; the error grew as the threshold^3 and fell with the cutoff per step. The seam
+// cut it further at no cost (2 Hz: 6.4e-7 -> 3e-8 with a 2e-5 seam, and 133 -> 131 rows an
+// arrival: a run moved at once is not moved again piecemeal). With the rule: 1.6e-8 at 6 Hz,
+// 1.2e-7 at 3 Hz, 1.3e-7 at 2 Hz, 2.2e-7 at 1 Hz, at 22, 34, 50 and 131 us a frame (the fixed
+// threshold: 22, 33, 51 and 157).
 
 // Relinearisation passes per solve at most, and rows refactored per solve beyond which no new
 // pass starts (the work bound of one arrival: ~1 ms). A few passes are the rule once the
@@ -94,12 +101,21 @@ class RowFactorer : public OrientationRowSink {
 
 }  // namespace
 
-int64_t SettleInstants(double beta, double h) {
+RelinearizationRule RelinearizationRuleFor(double beta, double h) {
+  RelinearizationRule rule;
+  rule.settle_instants = kMaxSettleInstants;
+  rule.radians = kMaxRelinearizeRadians;
   const double cutoff = CutoffFromWeight(beta, h);
-  if (!(cutoff > 0) || !(h > 0)) return kMaxSettleInstants;
-  const double instants = std::ceil(kSettlePeriods / cutoff / h);
-  if (!(instants < static_cast<double>(kMaxSettleInstants))) return kMaxSettleInstants;
-  return std::max(kMinSettleInstants, static_cast<int64_t>(instants));
+  if (cutoff > 0 && h > 0) {
+    rule.radians = std::min(kMaxRelinearizeRadians, kRelinearizePerCutoffStep * cutoff * h);
+    const double instants = std::ceil(kSettlePeriods / cutoff / h);
+    if (instants < static_cast<double>(kMaxSettleInstants)) {
+      rule.settle_instants = std::max(kMinSettleInstants, static_cast<int64_t>(instants));
+    }
+  }
+  rule.gauss_newton_radians = std::min(kGaussNewtonRelinearizeRadians, rule.radians);
+  rule.seam_radians = kSeamFraction * rule.radians;
+  return rule;
 }
 
 void OrientationRecursion::AddInstant(double time) {
@@ -259,7 +275,7 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
   if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
-  const int64_t check_from = std::min(n, std::max(floor, n + 1 - settle_instants_));
+  const int64_t check_from = std::min(n, std::max(floor, n + 1 - rule_.settle_instants));
   int64_t check_low = std::min(from, check_from);
   last_passes_ = 0;
   const int64_t work_start = refactored_rows_;
@@ -273,14 +289,20 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     BackSubstitute(check_low);
     int64_t moved = -1;
     for (int64_t j = check_low; j <= n; ++j) {
-      const double threshold =
-          At(j).exact_row ? kRelinearizeRadians : kGaussNewtonRelinearizeRadians;
+      const double threshold = At(j).exact_row ? rule_.radians : rule_.gauss_newton_radians;
       if (At(j).delta.squaredNorm() > threshold * threshold) {
         moved = j;
         break;
       }
     }
     if (moved < 0) break;
+    // The run relinearised extends back to an instant that has hardly moved (seam_radians),
+    // within what this pass checked.
+    const int64_t seam_floor = std::max(check_low, floor);
+    const double seam2 = rule_.seam_radians * rule_.seam_radians;
+    while (moved > seam_floor && At(moved - 1).delta.squaredNorm() > seam2) {
+      --moved;
+    }
     Relinearize(moved);
     // Instants older than the one moved were checked in this pass, and moving newer ones
     // changes their deltas only to second order: later passes check from it (or from the
@@ -313,7 +335,7 @@ void OrientationRecursion::Retain(int64_t from) {
   // Kept: the instants asked for, those still checked and the rows a refactor reads.
   const int64_t n = size();
   const int64_t keep = std::max<int64_t>(
-      0, std::min({from, n - settle_instants_ - kKeptRows, std::min(dirty_, n) - kKeptRows}));
+      0, std::min({from, n - rule_.settle_instants - kKeptRows, std::min(dirty_, n) - kKeptRows}));
   if (keep <= first_ || 2 * (keep - first_) < static_cast<int64_t>(instants_.size())) return;
   const size_t drop = static_cast<size_t>(keep - first_);
   const int64_t frame_keep = At(keep).frame_begin;

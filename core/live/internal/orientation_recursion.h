@@ -20,41 +20,56 @@ namespace posefair {
 // back substitution from the newest instant gives delta at every instant asked for.
 //
 // The system is exact only at its linearisation point: a delta of size d leaves an error of
-// order d^2. So an instant whose delta exceeds kRelinearizeRadians after a solve is moved to
-// its estimate (lin_j <- lin_j exp(delta_j), delta_j <- 0), with every newer instant, and the
-// rows from two before it are refactored ("fluid" relinearisation, as iSAM2 does on a tree). New
-// instants move most, so this is mostly the last few rows; instants settle as they age, and
-// those older than `settle_instants` are no longer checked unless asked for.
-//
-// The delta beyond which an instant is relinearised. Its row is the exact Hessian
-// (OrientationRowSink::wants_exact_hessian) when its sweep met no instant linearised at its
-// data, so the error a delta d leaves is of order d^2 (orientation_recursion.cc has the
-// measurements): 2e-4 rad keeps the estimate within 3e-7 rad of the batch optimum on the tests'
-// hardest case.
-inline constexpr double kRelinearizeRadians = 2e-4;
-// The same for an instant whose row is Gauss-Newton's (its sweep covered an instant linearised at
-// its data, where the exact Hessian can be indefinite): the error is then ~0.04 d.
+// order d^2. So when an instant's delta exceeds the threshold after a solve, it is moved to its
+// estimate (lin_j <- lin_j exp(delta_j), delta_j <- 0) with every newer instant, and the rows
+// from two before it are refactored ("fluid" relinearisation, as iSAM2 does on a tree). New
+// instants move most, so this is mostly the last rows; instants settle as they age, and those
+// older than the settle depth are no longer checked unless asked for.
+
+// How a recursion at weight beta and step h relinearises (RelinearizationRuleFor).
+struct RelinearizationRule {
+  // The delta beyond which an instant whose row is the exact Hessian (its sweep met no instant
+  // linearised at its data) is relinearised. The error d^2 leaves at one instant adds up over
+  // the ~1 / (cutoff h) instants the smoother averages, with weights that grow with beta: at a
+  // fixed threshold the error grows as the cutoff per step falls (orientation_recursion.cc has
+  // the measurements). So it is kRelinearizePerCutoffStep x cutoff x h, at most
+  // kMaxRelinearizeRadians.
+  double radians = 0;
+  // The same for an instant whose row is Gauss-Newton's (its sweep covered an instant linearised
+  // at its data, where the exact Hessian can be indefinite): the error is then ~0.04 d.
+  double gauss_newton_radians = 0;
+  // Relinearising from instant j leaves the instants before it at their old lin: a step of
+  // |delta_{j-1}| between neighbours, which the energy term weighs as an angular acceleration
+  // of that size / h^2. So the run relinearised starts at an instant whose delta is at most
+  // kSeamFraction x radians (earlier than the first instant beyond `radians`).
+  double seam_radians = 0;
+  // How far back from the newest instant deltas are checked: kSettlePeriods periods of the
+  // cutoff, from kMinSettleInstants to kMaxSettleInstants.
+  int64_t settle_instants = 0;
+};
+
+inline constexpr double kRelinearizePerCutoffStep = 0.08;
+inline constexpr double kMaxRelinearizeRadians = 2e-4;
 inline constexpr double kGaussNewtonRelinearizeRadians = 1e-5;
+inline constexpr double kSeamFraction = 0.25;
+inline constexpr double kSettlePeriods = 1.5;
+inline constexpr int64_t kMinSettleInstants = 8;
+inline constexpr int64_t kMaxSettleInstants = 2048;
+
+// The rule for weight beta > 0 at a typical step h > 0 (the median step).
+RelinearizationRule RelinearizationRuleFor(double beta, double h);
 
 // A new instant is linearised at its data instead of the prediction when the two are farther
 // apart than this (radians): a turn or a gap the prediction missed.
 inline constexpr double kMaxPredictedStartRadians = 0.1;
-
-// How far back from the newest instant deltas are checked (settle_instants): kSettlePeriods
-// periods of the cutoff beta has at step h, from kMinSettleInstants to kMaxSettleInstants.
-inline constexpr double kSettlePeriods = 1.5;
-inline constexpr int64_t kMinSettleInstants = 8;
-inline constexpr int64_t kMaxSettleInstants = 2048;
-int64_t SettleInstants(double beta, double h);
 
 // Class invariant: instants_[j - first_] holds instant j for first_ <= j < size(); rows before
 // dirty_ are factored at their final matrix rows and the lin they hold; the frame columns hold
 // the frames of every kept instant, oldest first.
 class OrientationRecursion {
  public:
-  // beta > 0. settle_instants >= 1: how far back from the newest instant deltas are checked.
-  OrientationRecursion(double beta, int64_t settle_instants)
-      : beta_(beta), settle_instants_(settle_instants) {}
+  // beta > 0; rule.settle_instants >= 1.
+  OrientationRecursion(double beta, const RelinearizationRule& rule) : beta_(beta), rule_(rule) {}
 
   // Instant size() at `time`, strictly after the previous one.
   void AddInstant(double time);
@@ -119,7 +134,7 @@ class OrientationRecursion {
   void RestartFromData(int64_t j);
 
   double beta_;
-  int64_t settle_instants_;
+  RelinearizationRule rule_;
   // The last solve's two newest instants: times and estimates, older first.
   bool newest_known_ = false;
   double newest_time_[2] = {0, 0};

@@ -31,8 +31,9 @@ void Feed(const Curve& f, size_t k, OrientationRecursion& r, std::vector<size_t>
 
 void CheckAgainstBatch(const RecursionCase& c, double cutoff_hz, double* worst_out) {
   const double beta = WeightFromCutoff(cutoff_hz, kStep);
-  const int64_t settle = SettleInstants(beta, kStep);
-  OrientationRecursion r(beta, settle);
+  const RelinearizationRule rule = RelinearizationRuleFor(beta, kStep);
+  const int64_t settle = rule.settle_instants;
+  OrientationRecursion r(beta, rule);
   std::vector<size_t> instant_frame;
   const Curve& f = c.curve;
   double worst = 0;
@@ -69,6 +70,40 @@ TEST(OrientationRecursionTest, EqualsTheBatchSolveOfEveryFrameSoFar) {
   std::printf("worst angle from the batch optimum: %.3g rad\n", worst);
 }
 
+// A strong weight at a high rate: at 1 Hz and 1 kHz the smoother averages ~1000 instants, and
+// the d^2 error each unrelinearised delta leaves adds up over them (a fixed 2e-4 rad threshold
+// left 1.2e-6 rad at a 0.1 s lag and 3e-6 at the newest instant here). Checked at the emitted
+// instant and the newest one, every 25th arrival from 1.5 s on.
+TEST(OrientationRecursionTest, AStrongWeightAtAHighRateEqualsTheBatchSolve) {
+  constexpr double kHighRateStep = 1e-3;
+  constexpr int64_t kLag = 100;
+  Curve f = SyntheticCurve(4000, kHighRateStep, /*position=*/false);
+  AddNoise(f, 7, 0, 0.5 / 57.29577951308232);
+  f.weight.assign(f.frames(), 1.0);
+  const double beta = WeightFromCutoff(1.0, kHighRateStep);
+  OrientationRecursion r(beta, RelinearizationRuleFor(beta, kHighRateStep));
+  std::vector<size_t> instant_frame;
+  double worst = 0;
+  for (size_t k = 0; k < f.frames(); ++k) {
+    Feed(f, k, r, instant_frame);
+    const int64_t n = r.size() - 1, from = std::max(r.first(), n - kLag);
+    std::vector<double> x(4 * (n + 1 - from));
+    // At this weight the first instants' matrices are singular to rounding: no optimum yet.
+    const bool solved = r.Solve(from, absl::MakeSpan(x));
+    ASSERT_TRUE(solved || k < 64) << "arrival " << k;
+    if (!solved) continue;
+    r.Retain(from);
+    if (k < 1500 || k % 25 != 0) continue;
+    const Curve batch = BatchOfFramesSoFar(f, k + 1, 0, beta);
+    for (int64_t j : {from, n}) {
+      const double e = AngleBetween(LoadQuat(&x[4 * (j - from)]), batch.q(instant_frame[j]));
+      worst = std::max(worst, e);
+      ASSERT_LE(e, 1e-6) << "arrival " << k << ", lag " << (n - j);
+    }
+  }
+  std::printf("worst angle from the batch optimum: %.3g rad\n", worst);
+}
+
 // A rebuild: the whole history fed at once, no solve in between, then solves as frames go on
 // arriving. Started at the chordal start, the first solve takes fewer relinearisation passes
 // than from the data, and every solve is within 1e-6 rad of the batch optimum. (From the data
@@ -82,7 +117,7 @@ TEST(OrientationRecursionTest, AHistoryStartedAtTheChordalStartSolvesInFewerPass
     int passes[2] = {0, 0};
     double worst[2] = {0, 0};
     for (bool chordal : {false, true}) {
-      OrientationRecursion r(beta, SettleInstants(beta, kStep));
+      OrientationRecursion r(beta, RelinearizationRuleFor(beta, kStep));
       std::vector<size_t> instant_frame;
       for (size_t k = 0; k < f.frames(); ++k) {
         Feed(f, k, r, instant_frame);

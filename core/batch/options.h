@@ -93,7 +93,9 @@ struct SmoothingOptions {
   // Solver for both curves. Default: kExact.
   Method method = Method::kExact;
   // Iterative solvers stop when |grad G| <= tolerance * |grad G at the start| (the start is the
-  // input, gaps filled). Must be >= 0; 0 means the default, 1e-10.
+  // input, gaps filled); the exact orientation solver also when its next step would turn no
+  // instant by more than max(1e-8, 100 tolerance) rad (method.md, Termination). Must be >= 0;
+  // 0 means the default, 1e-10.
   double tolerance = 0;
   // Upper bound on iterations per curve, so a call always terminates. Must be >= 0; 0 means the
   // method's default: 100 for kExact, 20000 for kGradientDescent. Reaching it leaves

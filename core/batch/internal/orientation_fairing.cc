@@ -29,6 +29,11 @@ constexpr double kMaxDamping = 1e12;
 // A step that cut the gradient by this much or more earns the next one a kept factor: the
 // iterates then move so little that the old normal matrix is as good as a new one.
 constexpr double kChordRatio = 1e-3;
+// A solve the gradient rule ends (see StepStillLarge) is over only once the step the factor in
+// hand gives is at most kConvergedStepPerTolerance x tolerance radians, and never less than
+// kMinConvergedStepRadians (a rounding-level step). At the default tolerance: 1e-8 rad.
+constexpr double kConvergedStepPerTolerance = 100;
+constexpr double kMinConvergedStepRadians = 1e-8;
 // Polls SolverControl::cancelled for the sinks below, remembering once it fired.
 class Canceller {
  public:
@@ -166,7 +171,7 @@ class OrientationMinimizer {
     while (true) {
       const absl::StatusOr<bool> stop = ShouldStop(control_, report_);
       if (!stop.ok()) return stop.status();
-      if (*stop) break;
+      if (*stop && !StepStillLarge()) break;
       ++report_.iterations;
       bool accepted = false;
       if (current_.factored) {
@@ -241,10 +246,47 @@ class OrientationMinimizer {
     StoreQuat((LoadQuat(q) * Exp(step)).normalized(), q);
   }
 
-  // The Gauss-Newton (or damped) step from the factor in hand, applied to x.
+  // The Gauss-Newton (or damped) step from the factor in hand, applied to x (the one
+  // PeekStep left in y_, if any).
   void ComputeStep() {
+    if (step_in_y_) {
+      for (int64_t j = 0; j < m_; ++j) Move(j, 1.0);
+      step_in_y_ = false;
+      return;
+    }
     BackSubstituteBlock(absl::Span<const PackedBlockRow>(Factor()), y_,
                         [&](int64_t j) { Move(j, 1.0); });
+  }
+
+  // The step from the factor in hand into y_, x unchanged; its largest rotation, radians.
+  double PeekStep() {
+    double most = 0;
+    BackSubstituteBlock(absl::Span<const PackedBlockRow>(Factor()), y_, [&](int64_t j) {
+      const double* w = &y_[3 * j];
+      most = std::max(most, w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    });
+    step_in_y_ = true;
+    return std::sqrt(most);
+  }
+
+  // Whether a solve the gradient rule has just ended goes on. The rule reads |grad| against
+  // the start's, and at strong weights the start's is the data's roughness times beta: the
+  // rule held with a smooth error of ~1e-5 rad left (2 Hz at 1 kHz, 2.4 rad/s turns), which two
+  // more steps remove. So the step the factor in hand gives decides, unless the rounding
+  // floor, the target objective or the iteration limit ended the solve.
+  bool StepStillLarge() {
+    if (!report_.converged || !current_.factored || report_.iterations == 0 ||
+        report_.gradient_norm <= control_.gradient_floor ||
+        report_.end.objective <= control_.target_objective ||
+        report_.iterations >= control_.max_iterations) {
+      return false;
+    }
+    const double step = PeekStep();
+    const double bound =
+        std::max(kMinConvergedStepRadians, kConvergedStepPerTolerance * control_.tolerance);
+    if (step > bound) return true;
+    report_.message += absl::StrFormat(" (next step %.2g rad)", step);
+    return false;
   }
 
   void AcceptStep(const SweepResult& candidate, double next_lambda) {
@@ -343,6 +385,7 @@ class OrientationMinimizer {
   double lambda_ = 0;
   bool chord_ok_ = false;
   bool stopped_early_ = false;  // the stopping rule held at the start
+  bool step_in_y_ = false;      // y_ holds the next step (PeekStep), not L^-1 (-grad)
 };
 
 }  // namespace

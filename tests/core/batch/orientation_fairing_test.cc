@@ -297,6 +297,31 @@ TEST(OrientationFairingTest, MillionFramesStayFiniteAndConverge) {
   }
 }
 
+// A strong weight on fast turns (2 Hz at 1 kHz, 2 rad/s about one axis): the gradient rule,
+// measured against the data's gradient (the noise's roughness times beta), held after two
+// iterations with a smooth error of ~1e-5 rad left. The step the factor gives decides instead:
+// the result is the solve run to the gradient's rounding floor, to 1e-8 rad.
+TEST(OrientationFairingTest, AStrongWeightOnFastTurnsSolvesToTheOptimum) {
+  constexpr double kStep = 0.001;
+  Curve in = SyntheticCurve(8000, kStep, false, true);
+  for (size_t k = 0; k < in.frames(); ++k) {
+    StoreQuat(in.q(k) * Exp(Vec3(0, 0, 2 * in.time[k])), &in.orientation[4 * k]);
+  }
+  AddNoise(in, 16, 0, 0.5 * kPi / 180);
+  SmoothingOptions o;
+  o.orientation_cutoff_hz = 2;
+  TrackSummary s;
+  const Curve out = Smooth(in, o, &s);
+  EXPECT_TRUE(s.orientation.converged) << s.orientation.termination_message;
+  o.tolerance = 1e-16;
+  o.max_iterations = 30;
+  TrackSummary floor;
+  const Curve reference = Smooth(in, o, &floor);
+  EXPECT_NE(floor.orientation.termination_message.find("rounding floor"), std::string::npos)
+      << floor.orientation.termination_message;
+  EXPECT_LE(MaxAngle(out, reference), 1e-8) << s.orientation.termination_message;
+}
+
 TEST(OrientationFairingTest, MaxIterationsIsHonouredAndReported) {
   const Curve in = NoisyRotations(100, true, 15, 0.05);
   SmoothingOptions o = Beta(1e3 * std::pow(0.01, 4));

@@ -94,7 +94,7 @@ struct SmoothingOptions {
   Method method = Method::kExact;
   // Iterative solvers stop when |grad G| <= tolerance * |grad G at the start| (the start is the
   // input, gaps filled); the exact orientation solver also when its next step would turn no
-  // instant by more than max(1e-8, 100 tolerance) rad (method.md, Termination). Must be >= 0;
+  // instant by more than max(1e-8, 1000 tolerance) rad (method.md, Termination). Must be >= 0;
   // 0 means the default, 1e-10.
   double tolerance = 0;
   // Upper bound on iterations per curve, so a call always terminates. Must be >= 0; 0 means the

@@ -31,8 +31,8 @@ constexpr double kMaxDamping = 1e12;
 constexpr double kChordRatio = 1e-3;
 // A solve the gradient rule ends (see StepStillLarge) is over only once the step the factor in
 // hand gives is at most kConvergedStepPerTolerance x tolerance radians, and never less than
-// kMinConvergedStepRadians (a rounding-level step). At the default tolerance: 1e-8 rad.
-constexpr double kConvergedStepPerTolerance = 100;
+// kMinConvergedStepRadians. At the default tolerance: 1e-7 rad.
+constexpr double kConvergedStepPerTolerance = 1000;
 constexpr double kMinConvergedStepRadians = 1e-8;
 // Polls SolverControl::cancelled for the sinks below, remembering once it fired.
 class Canceller {

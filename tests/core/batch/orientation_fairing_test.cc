@@ -300,7 +300,7 @@ TEST(OrientationFairingTest, MillionFramesStayFiniteAndConverge) {
 // A strong weight on fast turns (2 Hz at 1 kHz, 2 rad/s about one axis): the gradient rule,
 // measured against the data's gradient (the noise's roughness times beta), held after two
 // iterations with a smooth error of ~1e-5 rad left. The step the factor gives decides instead:
-// the result is the solve run to the gradient's rounding floor, to 1e-8 rad.
+// the result is the solve run to the gradient's rounding floor, to 1e-7 rad (the step bound).
 TEST(OrientationFairingTest, AStrongWeightOnFastTurnsSolvesToTheOptimum) {
   constexpr double kStep = 0.001;
   Curve in = SyntheticCurve(8000, kStep, false, true);
@@ -319,7 +319,7 @@ TEST(OrientationFairingTest, AStrongWeightOnFastTurnsSolvesToTheOptimum) {
   const Curve reference = Smooth(in, o, &floor);
   EXPECT_NE(floor.orientation.termination_message.find("rounding floor"), std::string::npos)
       << floor.orientation.termination_message;
-  EXPECT_LE(MaxAngle(out, reference), 1e-8) << s.orientation.termination_message;
+  EXPECT_LE(MaxAngle(out, reference), 1e-7) << s.orientation.termination_message;
 }
 
 TEST(OrientationFairingTest, MaxIterationsIsHonouredAndReported) {

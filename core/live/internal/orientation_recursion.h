@@ -33,7 +33,7 @@ struct RelinearizationRule {
   // the ~1 / (cutoff h) instants the smoother averages, with weights that grow with beta: at a
   // fixed threshold the error grows as the cutoff per step falls (orientation_recursion.cc has
   // the measurements). So it is kRelinearizePerCutoffStep x cutoff x h, at most
-  // kMaxRelinearizeRadians.
+  // kMaxRelinearizeRadians (soft weights would otherwise get millirad thresholds).
   double radians = 0;
   // The same for an instant whose row is Gauss-Newton's (its sweep covered an instant linearised
   // at its data, where the exact Hessian can be indefinite): the error is then ~0.04 d.

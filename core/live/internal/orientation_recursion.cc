@@ -24,9 +24,9 @@ namespace {
 // batch optimum at a threshold of 1e-4, 2.8e-7 at 2e-4 and 8.4e-7 at 3e-4; with it the tests
 // stay at 2.6e-7 with a cap of up to 5e-4, and fail without one (4 and 12 Hz there would get
 // 2.5e-3 and 7.5e-3). The cap of 2e-4 is a margin: at 1 kHz and 6 Hz (0.08 cutoff h = 4.8e-4
-// uncapped) it costs ~25% more rows and keeps the error at 1.6e-8 to 4.7e-8 rad on 0.6 to 5
-// rad/s turns instead of 1.8e-7 to 3.9e-7. Gauss-Newton rows converge linearly, off by ~0.04 d:
-// 2.9e-7 at 1e-5 when every row was one.
+// uncapped) it costs ~50% more rows (27% more time) and keeps the error at 1.6e-8 to 4.7e-8
+// rad on 0.6 to 5 rad/s turns instead of 1.8e-7 to 3.9e-7. Gauss-Newton rows converge
+// linearly, off by ~0.04 d: 2.9e-7 at 1e-5 when every row was one.
 // The errors add up over the instants the smoother averages. On a head-like 1 kHz motion (0.6
 // rad/s turns, 0.5 degree noise, 0.1 s lag), worst of 400 solves against the batch optimum, a
 // fixed 2e-4 rad left 1.1e-8 at 12 Hz, 3.8e-8 at 6 Hz, 3.4e-7 at 3 Hz, 9.4e-7 at 2 Hz and

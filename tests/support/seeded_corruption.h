@@ -19,8 +19,8 @@ inline void AddFrameNoise(std::vector<double>& position, std::vector<double>& or
   std::normal_distribution<double> pos(0, sigma_m), ang(0, sigma_rad);
   for (size_t k = 0; 4 * k < orientation.size(); ++k) {
     for (int d = 0; d < 3; ++d) position[3 * k + d] += pos(rng);
-    const Quat q = LoadQuat(&orientation[4 * k]).normalized() * Exp(Vec3(ang(rng), ang(rng), ang(rng)));
-    StoreQuat(q, &orientation[4 * k]);
+    const Vec3 turn(ang(rng), ang(rng), ang(rng));
+    StoreQuat(LoadQuat(&orientation[4 * k]).normalized() * Exp(turn), &orientation[4 * k]);
   }
 }
 

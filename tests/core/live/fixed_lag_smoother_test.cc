@@ -384,9 +384,9 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
 
 // A real capture with gaps (fr2_desk's ground truth drops frames) and 1% glitches of 5 cm / 20
 // degrees, the default stream (lag-aware strength, Huber): no glitch comes out at anything like
-// its size. After a gap nothing is due for a lag, so no solve runs; the instants arriving then
-// were linearised at their data, a dozen at once, the passes diverged and a failed solve
-// emitted the initial guess: a glitch at 19.6 degrees.
+// its size. After a gap nothing is due for a lag and no solve runs, so the instants arriving
+// then must start at the prediction, not their data (OrientationRecursion::AddFrame): a dozen
+// at their data at once made the passes diverge and a glitch come out at 19.6 degrees.
 TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
   const std::string path = SharedDataPath("fr2_desk_groundtruth.txt");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fr2_desk_groundtruth.txt not here";

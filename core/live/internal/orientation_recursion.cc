@@ -52,12 +52,13 @@ constexpr int64_t kKeptRows = 4;
 class RowFactorer : public OrientationRowSink {
  public:
   RowFactorer(int64_t sweep_begin, int64_t from, int64_t first, bool exact_hessian,
-              absl::FunctionRef<BlockBandRow*(int64_t)> factor,
+              double damping, absl::FunctionRef<BlockBandRow*(int64_t)> factor,
               absl::FunctionRef<Vec3*(int64_t)> y)
       : sweep_begin_(sweep_begin),
         from_(from),
         first_(first),
         exact_hessian_(exact_hessian),
+        damping_(damping),
         factor_(factor),
         y_(y) {}
 
@@ -67,6 +68,8 @@ class RowFactorer : public OrientationRowSink {
     BlockBandRow* f = factor_(j);
     BlockBandRow* p1 = j - 1 >= first_ ? factor_(j - 1) : nullptr;
     BlockBandRow* p2 = j - 2 >= first_ ? factor_(j - 2) : nullptr;
+    // Marquardt's damping of the block diagonal (RunPasses), 0 but for a step out of bounds.
+    if (damping_ > 0) row.diag.diagonal() *= 1 + damping_;
     *f = row;
     // A Gauss-Newton row whose pivot is not SPD (rounding, far from the optimum) is damped
     // (Levenberg) until it is: damping changes the step, not the fixed point, and the
@@ -97,6 +100,7 @@ class RowFactorer : public OrientationRowSink {
  private:
   int64_t sweep_begin_, from_, first_;
   bool exact_hessian_;
+  double damping_;
   absl::FunctionRef<BlockBandRow*(int64_t)> factor_;
   absl::FunctionRef<Vec3*(int64_t)> y_;
   bool failed_ = false;
@@ -178,7 +182,7 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
   dirty_ = std::min(dirty_, std::max(first_, n - 2));
 }
 
-bool OrientationRecursion::Refactor() {
+bool OrientationRecursion::Refactor(double damping) {
   const int64_t n = size();
   // Rows of the first two kept instants lack their predecessors unless the track starts there.
   const int64_t from = std::max(dirty_, first_ == 0 ? int64_t{0} : first_ + 2);
@@ -195,7 +199,7 @@ bool OrientationRecursion::Refactor() {
   const auto y = [this](int64_t j) { return &At(j).y; };
   const auto sweep = [&](bool exact_rows) {
     for (int64_t j = from; j < n; ++j) At(j).exact_row = exact_rows;
-    RowFactorer sink(sweep_begin, from, first_, exact_rows, factor, y);
+    RowFactorer sink(sweep_begin, from, first_, exact_rows, damping, factor, y);
     SweepOrientation(
         problem, absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
         &sink);
@@ -232,6 +236,20 @@ void OrientationRecursion::BackSubstitute(int64_t low) {
     if (j + 2 <= n) d.noalias() -= At(j + 2).factor.sub2.transpose() * At(j + 2).delta;
     in.delta = d;
   }
+}
+
+int64_t OrientationRecursion::FirstBeyondRule(int64_t low) {
+  for (int64_t j = low; j < size(); ++j) {
+    const double threshold = At(j).exact_row ? rule_.radians : rule_.gauss_newton_radians;
+    if (At(j).delta.squaredNorm() > threshold * threshold) return j;
+  }
+  return -1;
+}
+
+double OrientationRecursion::LargestDelta(int64_t low) {
+  double largest = 0;
+  for (int64_t j = low; j < size(); ++j) largest = std::max(largest, At(j).delta.squaredNorm());
+  return std::sqrt(largest);
 }
 
 void OrientationRecursion::RestartFromData(int64_t j) {
@@ -274,32 +292,37 @@ void OrientationRecursion::Relinearize(int64_t j) {
   dirty_ = std::min(dirty_, std::max(first_, j - 2));
 }
 
-bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
+std::optional<int64_t> OrientationRecursion::DampStep(int64_t low) {
+  const int64_t damped_from = std::max(first_, low - 2);
+  for (double damping = kInitialDamping; damping <= kMaxDamping; damping *= kDampingGrowth) {
+    dirty_ = std::min(dirty_, damped_from);
+    if (!Refactor(damping)) return std::nullopt;
+    BackSubstitute(low);
+    if (LargestDelta(low) <= kMaxStepRadians) return damped_from;
+  }
+  return std::nullopt;
+}
+
+bool OrientationRecursion::RunPasses(int64_t from) {
   const int64_t n = size() - 1;
-  if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, n + 1 - rule_.settle_instants));
   int64_t check_low = std::min(from, check_from);
-  last_passes_ = 0;
   const int64_t work_start = refactored_rows_;
   for (int pass = 0; pass < kMaxPasses && refactored_rows_ - work_start < kMaxRefactoredRows;
        ++pass, ++last_passes_) {
-    if (!Refactor()) {
-      // No optimum from here: the next solve starts again from the data (the batch's start).
-      RestartFromData(dirty_);
-      return false;
-    }
+    if (!Refactor(0)) return false;
     BackSubstitute(check_low);
-    int64_t moved = -1;
-    for (int64_t j = check_low; j <= n; ++j) {
-      const double threshold = At(j).exact_row ? rule_.radians : rule_.gauss_newton_radians;
-      if (At(j).delta.squaredNorm() > threshold * threshold) {
-        moved = j;
-        break;
-      }
+    int64_t moved = FirstBeyondRule(check_low);
+    if (moved < 0) return true;
+    // The deltas before `moved` are within the rule, far inside the trust radius.
+    std::optional<int64_t> damped_from;
+    if (LargestDelta(moved) > kMaxStepRadians) {
+      damped_from = DampStep(check_low);
+      if (!damped_from) return false;
+      moved = std::max(check_low, FirstBeyondRule(check_low));  // the damped step is taken
     }
-    if (moved < 0) break;
     // The run relinearised extends back to an instant that has hardly moved (seam_radians),
     // within what this pass checked.
     const int64_t seam_floor = std::max(check_low, floor);
@@ -308,10 +331,28 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
       --moved;
     }
     Relinearize(moved);
+    if (damped_from) {
+      // Damped rows are not the system's: the next pass refactors them undamped, and checks
+      // every instant again (a damped step is large, and moves older deltas as much).
+      dirty_ = std::min(dirty_, *damped_from);
+      continue;
+    }
     // Instants older than the one moved were checked in this pass, and moving newer ones
     // changes their deltas only to second order: later passes check from it (or from the
     // oldest one asked for), which halves the back substitution at long settle depths.
     check_low = std::min(from, moved);
+  }
+  return true;
+}
+
+bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
+  const int64_t n = size() - 1;
+  if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
+  last_passes_ = 0;
+  if (!RunPasses(from)) {
+    // No optimum from here: the next solve starts again from the data (the batch's start).
+    RestartFromData(dirty_);
+    return false;
   }
   solved_ = true;
   newest_known_ = n >= 1 && from <= n - 1;

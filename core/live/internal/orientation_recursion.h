@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "absl/types/span.h"
@@ -25,6 +26,9 @@ namespace posefair {
 // from two before it are refactored ("fluid" relinearisation, as iSAM2 does on a tree). New
 // instants move most, so this is mostly the last rows; instants settle as they age, and those
 // older than the settle depth are no longer checked unless asked for.
+// A pass whose step turns an instant beyond the trust radius (kMaxStepRadians) is damped first
+// (Levenberg-Marquardt on the rows from the oldest instant checked), as the batch solver damps
+// the steps it refuses.
 
 // How a recursion at weight beta and step h relinearises (RelinearizationRuleFor).
 struct RelinearizationRule {
@@ -62,6 +66,17 @@ RelinearizationRule RelinearizationRuleFor(double beta, double h);
 // A new instant is linearised at its data instead of the prediction when the two are farther
 // apart than this (radians): a turn or a gap the prediction missed.
 inline constexpr double kMaxPredictedStartRadians = 0.1;
+
+// The trust radius of a relinearisation pass (radians): a Gauss-Newton step that turns a checked
+// instant further is damped (Marquardt: the rows' block diagonals times 1 + lambda, lambda from
+// kInitialDamping up by kDampingGrowth) until it does not. Steps are of the noise's size once a
+// stream runs, and a glitch started at its data is ~its own size off; the undamped step from a
+// glitch among instants linearised at their data after a gap could be tens of radians, and the
+// passes then diverged.
+inline constexpr double kMaxStepRadians = 0.5;
+inline constexpr double kInitialDamping = 1e-3;
+inline constexpr double kDampingGrowth = 10;
+inline constexpr double kMaxDamping = 1e8;
 
 // Class invariant: instants_[j - first_] holds instant j for first_ <= j < size(); rows before
 // dirty_ are factored at their final matrix rows and the lin they hold; the frame columns hold
@@ -124,10 +139,23 @@ class OrientationRecursion {
   double* Lin(int64_t j) { return &lin_[4 * static_cast<size_t>(j - first_)]; }
   Quat Estimate(int64_t j) { return LoadQuat(Lin(j)) * Exp(At(j).delta); }
 
-  // Linearises rows dirty_..size()-1 at lin and factors them; false if a pivot is not SPD.
-  bool Refactor();
+  // Refactors, back-substitutes and relinearises until no delta checked (the settle depth and
+  // every instant from `from` on) is beyond the rule, or the work bound of one solve is reached
+  // (the next solve goes on from there). False if a pivot is not SPD or no damping brings a
+  // step within kMaxStepRadians.
+  bool RunPasses(int64_t from);
+  // Refactors the rows from low - 2 with rising damping until the step is within
+  // kMaxStepRadians; the first damped row, or none if no damping does.
+  std::optional<int64_t> DampStep(int64_t low);
+  // Linearises rows dirty_..size()-1 at lin and factors them, their block diagonals times
+  // 1 + damping; false if a pivot is not SPD.
+  bool Refactor(double damping);
   // delta for instants low..size()-1.
   void BackSubstitute(int64_t low);
+  // The oldest instant from low on whose delta is beyond the rule's threshold, or -1.
+  int64_t FirstBeyondRule(int64_t low);
+  // max |delta| over instants low..size()-1.
+  double LargestDelta(int64_t low);
   // lin <- estimate and delta <- 0 for instants j..size()-1.
   void Relinearize(int64_t j);
   // lin <- the instant's first observed frame (as the batch starts) from j - 2 on.

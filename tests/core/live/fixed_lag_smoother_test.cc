@@ -408,6 +408,44 @@ TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
   EXPECT_LT(AngleRms(out, clean), AngleRms(noisy, clean));
 }
 
+// The same capture by least squares at stiff weights: the glitches after its gaps are
+// linearised at their data, and the undamped Gauss-Newton step from there turned instants by
+// tens of radians (frames came out 160 degrees off, and a failed solve put out a glitch at full
+// size). With the trust radius (kMaxStepRadians) the frames out there are the batch optimum of
+// the frames so far.
+TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimum) {
+  const std::string path = SharedDataPath("fr2_desk_groundtruth.txt");
+  if (path.empty()) GTEST_SKIP() << "../shared/data/fr2_desk_groundtruth.txt not here";
+  const Curve clean = Frames(LoadTum(path), 0, 6000);
+  Curve noisy = clean;  // the bench's case, as above
+  AddFrameNoise(noisy.position, noisy.orientation, 0.002, 0.5 / kDeg);
+  AddGlitches(noisy.position, noisy.orientation);
+  const double alpha = 1e-4;
+  const size_t kPushed = 5300;  // past the second gap
+  for (const double beta : {1e-3, 3e-3}) {
+    auto s = Make(WithWeights(alpha, beta, 0.1));
+    std::vector<StreamFrame> out;
+    double worst = 0;
+    size_t worst_at = 0;
+    for (size_t k = 0; k < kPushed; ++k) {
+      const size_t before = out.size();
+      ASSERT_TRUE(s->Push(FrameOf(noisy, k), out).ok());
+      // Around the two gaps whose glitches had diverged (frames 2950-2970 and 5225-5250).
+      const bool near_gap = (before >= 2950 && before < 2970) || (before >= 5225 && before < 5250);
+      if (out.size() == before || !near_gap) continue;
+      const Curve ref = BatchOfFramesSoFar(noisy, k + 1, alpha, beta);
+      for (size_t f = before; f < out.size(); ++f) {
+        const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
+        if (e > worst) worst = e, worst_at = f;
+      }
+    }
+    ASSERT_TRUE(s->Flush(out).ok());
+    EXPECT_EQ(out.size(), kPushed);
+    EXPECT_LE(worst, 1e-6) << "beta " << beta << ": frame " << worst_at << " is " << worst
+                           << " rad from the batch optimum of the frames so far";
+  }
+}
+
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first
 // solves, so each solve is one or two passes.
 TEST(FixedLagSmootherTest, CleanDataNeedsFewPasses) {

@@ -401,6 +401,36 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * v.size()))];
 }
 
+// The machine's own wakeup delays while a run goes on: a thread that sleeps 1 ms at a time
+// counts the wakeups more than 1 ms late, and the latest. A stall it sees holds up every stream
+// at once, whatever the server does.
+class WakeupWatch {
+ public:
+  WakeupWatch()
+      : thread_([this] {
+          while (!done_) {
+            const double before = Now();
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+            const double late = Now() - before - 1e-3;
+            if (late > 1e-3) ++late_;
+            worst_ = std::max(worst_, late);
+          }
+        }) {}
+  // Stops the watch; the counts are final after it.
+  void Stop() {
+    done_ = true;
+    thread_.join();
+  }
+  int late() const { return late_; }
+  double worst() const { return worst_; }
+
+ private:
+  std::atomic<bool> done_{false};
+  int late_ = 0;
+  double worst_ = 0;
+  std::thread thread_;
+};
+
 // 16 streams at 1000 frames/s each, `per_message` frames per message, over loopback to a server
 // in this process. Server-added time: receive to send (the stats' handling_seconds of the
 // response that carried the frame). Beyond-lag: a frame back minus the sending of the message
@@ -426,6 +456,7 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, int 
   std::vector<std::thread> clients;
   std::atomic<int> failures{0};
   const double start = Now() + 0.2;
+  WakeupWatch watch;
   for (int c = 0; c < kStreams; ++c) {
     clients.emplace_back([&, c] {
       // Devices are not synchronised: each stream's frames come at its own phase.
@@ -476,15 +507,16 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, int 
     });
   }
   for (std::thread& t : clients) t.join();
+  watch.Stop();
   server->Shutdown();
   std::vector<double> h, b;
   for (int c = 0; c < kStreams; ++c) {
     h.insert(h.end(), handling[c].begin(), handling[c].end());
     b.insert(b.end(), beyond[c].begin(), beyond[c].end());
   }
-  std::printf("%-26s %8zu %10.3f %10.3f %12.3f %12.3f %6d\n", label, h.size(),
+  std::printf("%-26s %8zu %10.3f %10.3f %12.3f %12.3f %6d %9d %9.2f\n", label, h.size(),
               Percentile(h, 0.5) * 1e3, Percentile(h, 0.99) * 1e3, Percentile(b, 0.5) * 1e3,
-              Percentile(b, 0.99) * 1e3, failures.load());
+              Percentile(b, 0.99) * 1e3, failures.load(), watch.late(), watch.worst() * 1e3);
 }
 
 }  // namespace
@@ -500,27 +532,39 @@ int main(int argc, char** argv) {
   const double seconds = std::getenv("BENCH_STREAM_SECONDS") ? std::atof(std::getenv("BENCH_STREAM_SECONDS")) : 5;
   std::printf("\nlatency: 16 streams x 1000 frames/s over loopback, clients and server on this machine, %.0f s\n",
               seconds);
-  std::printf("%-26s %8s %10s %10s %12s %12s %6s\n", "method", "frames", "server p50",
-              "server p99", "beyond-lag p50", "beyond-lag p99", "failed");
-  std::printf("%-26s %8s %10s %10s %12s %12s\n", "", "", "ms", "ms", "ms", "ms");
-  const char* only = std::getenv("BENCH_STREAM_ONLY");  // "fixed" or "euro"
+  {
+    // The control: the same watch on this machine with nothing else running.
+    WakeupWatch idle;
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    idle.Stop();
+    std::printf("idle machine, %.0f s: %d wakeups more than 1 ms late, the latest %.2f ms\n",
+                seconds, idle.late(), idle.worst() * 1e3);
+  }
+  std::printf("%-26s %8s %10s %10s %12s %12s %6s %9s %9s\n", "method", "frames", "server p50",
+              "server p99", "beyond-lag p50", "beyond-lag p99", "failed", "late wake", "latest");
+  std::printf("%-26s %8s %10s %10s %12s %12s %6s %9s %9s\n", "", "", "ms", "ms", "ms", "ms", "",
+              "> 1 ms", "ms");
+  // "fixed", "named" (its last line alone) or "euro".
+  const std::string only = std::getenv("BENCH_STREAM_ONLY") ? std::getenv("BENCH_STREAM_ONLY") : "";
   v1::StreamConfig fixed;
-  if (!only || std::string(only) == "fixed") {
+  if (only.empty() || only == "fixed") {
     for (double lag : {0.01, 0.03, 0.1}) {
       fixed.set_lag_seconds(lag);
       char label[48];
       std::snprintf(label, sizeof label, "fixed-lag %.0f ms", lag * 1e3);
       Latency(label, fixed, lag, 1, seconds);
     }
-    fixed.set_lag_seconds(0.1);
     Latency("fixed-lag 100 ms, 4/message", fixed, 0.1, 4, seconds);
-    v1::StreamConfig named = fixed;  // least squares at a named cutoff: no choices, no gate
+  }
+  if (only.empty() || only == "fixed" || only == "named") {
+    v1::StreamConfig named;  // least squares at a named cutoff: no choices, no gate
+    named.set_lag_seconds(0.1);
     named.mutable_options()->set_position_cutoff_hz(6);
     named.mutable_options()->set_orientation_cutoff_hz(6);
     Latency("fixed-lag 100 ms, 6 Hz named", named, 0.1, 1, seconds);
   }
   v1::StreamConfig euro;
   euro.set_method(v1::STREAM_METHOD_ONE_EURO);
-  if (!only || std::string(only) == "euro") Latency("one-euro", euro, 0, 1, seconds);
+  if (only.empty() || only == "euro") Latency("one-euro", euro, 0, 1, seconds);
   return 0;
 }

@@ -70,10 +70,12 @@ inline constexpr double kMaxPredictedStartRadians = 0.1;
 // The trust radius of a relinearisation pass (radians): a Gauss-Newton step that turns a checked
 // instant further is damped (Marquardt: the rows' block diagonals times 1 + lambda, lambda from
 // kInitialDamping up by kDampingGrowth) until it does not. Steps are of the noise's size once a
-// stream runs, and a glitch started at its data is ~its own size off; the undamped step from a
-// glitch among instants linearised at their data after a gap could be tens of radians, and the
-// passes then diverged.
-inline constexpr double kMaxStepRadians = 0.5;
+// stream runs, and a glitch started at its data is ~its own size off; the undamped steps from a
+// glitch among instants linearised at their data after a gap reached tens of radians, and the
+// passes then diverged. At 0.5 rad the damping also slowed a glitch's legitimate first steps
+// (0.7 rad) into the work bound at stiff weights; from 1 rad up the fr2_desk cases were all
+// within 6.5e-7 rad of the batch optimum (orientation_recursion.cc).
+inline constexpr double kMaxStepRadians = 1.5;
 inline constexpr double kInitialDamping = 1e-3;
 inline constexpr double kDampingGrowth = 10;
 inline constexpr double kMaxDamping = 1e8;

@@ -408,11 +408,11 @@ TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
   EXPECT_LT(AngleRms(out, clean), AngleRms(noisy, clean));
 }
 
-// The same capture by least squares at stiff weights: the glitches after its gaps are
-// linearised at their data, and the undamped Gauss-Newton step from there turned instants by
-// tens of radians (frames came out 160 degrees off, and a failed solve put out a glitch at full
-// size). With the trust radius (kMaxStepRadians) the frames out there are the batch optimum of
-// the frames so far.
+// The same capture by least squares at stiff weights (beta 1e-3 to 3e-2: ~0.9 to ~0.3 Hz at its
+// ~300 Hz): the glitches after its gaps are linearised at their data, and the undamped
+// Gauss-Newton step from there turned instants by tens of radians (frames came out 160 degrees
+// off, and a failed solve put out a glitch at full size). With the trust radius
+// (kMaxStepRadians) the frames out there are the batch optimum of the frames so far.
 TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimum) {
   const std::string path = SharedDataPath("fr2_desk_groundtruth.txt");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fr2_desk_groundtruth.txt not here";
@@ -422,7 +422,7 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
   AddGlitches(noisy.position, noisy.orientation);
   const double alpha = 1e-4;
   const size_t kPushed = 5300;  // past the second gap
-  for (const double beta : {1e-3, 3e-3}) {
+  for (const double beta : {1e-3, 3e-3, 1e-2, 3e-2}) {
     auto s = Make(WithWeights(alpha, beta, 0.1));
     std::vector<StreamFrame> out;
     double worst = 0;
@@ -430,8 +430,10 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
     for (size_t k = 0; k < kPushed; ++k) {
       const size_t before = out.size();
       ASSERT_TRUE(s->Push(FrameOf(noisy, k), out).ok());
-      // Around the two gaps whose glitches had diverged (frames 2950-2970 and 5225-5250).
-      const bool near_gap = (before >= 2950 && before < 2970) || (before >= 5225 && before < 5250);
+      // Around the glitches that had diverged: after the two gaps (frames 2950-2970 and
+      // 5225-5250), and one that a trust radius of 0.5 rad left unconverged at 3e-2 (2005-2025).
+      const bool near_gap = (before >= 2005 && before < 2025) || (before >= 2950 && before < 2970) ||
+                            (before >= 5225 && before < 5250);
       if (out.size() == before || !near_gap) continue;
       const Curve ref = BatchOfFramesSoFar(noisy, k + 1, alpha, beta);
       for (size_t f = before; f < out.size(); ++f) {

@@ -74,7 +74,8 @@ inline constexpr double kMaxPredictedStartRadians = 0.1;
 // glitch among instants linearised at their data after a gap reached tens of radians, and the
 // passes then diverged. At 0.5 rad the damping also slowed a glitch's legitimate first steps
 // (0.7 rad) into the work bound at stiff weights; from 1 rad up the fr2_desk cases were all
-// within 6.5e-7 rad of the batch optimum (orientation_recursion.cc).
+// within 6.5e-7 rad of the batch optimum (fixed_lag_smoother_test's
+// GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimum).
 inline constexpr double kMaxStepRadians = 1.5;
 inline constexpr double kInitialDamping = 1e-3;
 inline constexpr double kDampingGrowth = 10;

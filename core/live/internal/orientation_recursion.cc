@@ -162,19 +162,22 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
   if (!At(n).observed) {
     At(n).observed = true;
     ++observed_;
-    // The instant stays linearised at the prediction (AddInstant) once any solve has been made
-    // and the data is near it: a smooth point, where the exact Hessian is positive definite.
-    // That holds for instants arriving while no solve runs too (the lag after a gap, when
-    // nothing is due): the prediction then extends the last solved estimates along the curve.
-    // The data is rough (its angular accelerations are noise / h^2): linearised there, exact
-    // rows are indefinite and relinearised over and over (15x the cost), and a dozen such
-    // instants at once can make the passes diverge. Otherwise (a track's first instants, a
-    // turn or a gap the prediction missed) the data is the start, as in batch, and its sweeps
-    // are Gauss-Newton.
+    // The instant stays linearised at the prediction (AddInstant) once any solve has been made:
+    // a smooth point, where the exact Hessian is positive definite. That holds for instants
+    // arriving while no solve runs too (the lag after a gap, when nothing is due): the
+    // prediction then extends the last solved estimates along the curve. The data is rough
+    // (its angular accelerations are noise / h^2): linearised there, exact rows are indefinite
+    // and relinearised over and over (15x the cost), a dozen such instants at once can make
+    // the passes diverge, and a glitch's kink at a stiff weight gives Gauss-Newton steps that
+    // crawl into the work bound. So the data is the start (as in batch, its sweeps
+    // Gauss-Newton) only for a track's first instants and for a turn the prediction missed
+    // over a gap: far from it after a step kPredictedStepRatio times the one before.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
+    const bool after_gap = n >= 2 && At(n).time - At(n - 1).time >
+                                         kPredictedStepRatio * (At(n - 1).time - At(n - 2).time);
     if (!solved_ ||
-        AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians) {
+        (after_gap && AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians)) {
       StoreQuat(data, Lin(n));
       At(n).rough_lin = true;
     }

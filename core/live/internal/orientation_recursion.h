@@ -63,9 +63,13 @@ inline constexpr int64_t kMaxSettleInstants = 2048;
 // The rule for weight beta > 0 at a typical step h > 0 (the median step).
 RelinearizationRule RelinearizationRuleFor(double beta, double h);
 
-// A new instant is linearised at its data instead of the prediction when the two are farther
-// apart than this (radians): a turn or a gap the prediction missed.
+// A new instant after a gap (a step more than kPredictedStepRatio times the one before it) is
+// linearised at its data instead of the prediction when the two are farther apart than
+// kMaxPredictedStartRadians: a turn the prediction missed over the gap. Within the track's
+// rhythm the prediction is kept however far the data is (a glitch then starts at a smooth
+// point, not at its kink: OrientationRecursion::AddFrame).
 inline constexpr double kMaxPredictedStartRadians = 0.1;
+inline constexpr double kPredictedStepRatio = 3;
 
 // The trust radius of a relinearisation pass (radians): a Gauss-Newton step that turns a checked
 // instant further is damped (Marquardt: the rows' block diagonals times 1 + lambda, lambda from

@@ -448,6 +448,78 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
   }
 }
 
+// A 1 kHz head-like track (8 s) with jittered steps, a gap of 0.05-1.55 s every ~0.5 s, 1% of
+// frames turned 0.1-0.5 rad off and 5% sign flips; the seed also draws the orientation cutoff
+// (0.3-12 Hz), the turn rate and the noise.
+struct GlitchyTrack {
+  Curve curve;
+  double orientation_cutoff_hz = 0;
+};
+
+GlitchyTrack GlitchyHighRateTrack(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::normal_distribution<double> normal(0, 1);
+  const double h = 0.001;
+  GlitchyTrack g;
+  g.orientation_cutoff_hz = 0.3 * std::pow(40.0, uniform(rng));
+  const double speed = 0.3 + 2 * uniform(rng);
+  const double noise = (0.2 + uniform(rng)) / 57.3;
+  Curve& c = g.curve;
+  double t = 0;
+  for (int k = 0; k < 8000; ++k) {
+    t += h * (1 + 0.3 * (uniform(rng) - 0.5));
+    const double u1 = uniform(rng), u2 = uniform(rng);
+    if (u1 < 2 * h) t += 0.05 + 1.5 * u2;
+    c.time.push_back(t);
+    const double n1 = normal(rng), n2 = normal(rng), n3 = normal(rng);
+    Quat x = Exp(Vec3(0.8 * std::sin(0.9 * speed * t), 0.5 * std::cos(1.3 * speed * t),
+                      0.6 * speed * t)) *
+             Exp(noise * Vec3(n1, n2, n3));
+    if (uniform(rng) < 0.01) {
+      const double size = 0.1 + 0.4 * uniform(rng);
+      const double a = normal(rng), b = normal(rng), d = normal(rng);
+      x = x * Exp(Vec3(a, b, d).normalized() * size);
+    }
+    if (uniform(rng) < 0.05) x.coeffs() = -x.coeffs();
+    const double a = normal(rng), b = normal(rng), d = normal(rng);
+    for (double v : {std::sin(t) + 0.002 * a, 0.5 * t + 0.002 * b, 1.0 + 0.002 * d}) {
+      c.position.push_back(v);
+    }
+    for (double v : {x.w(), x.x(), x.y(), x.z()}) c.orientation.push_back(v);
+  }
+  return g;
+}
+
+// Seed 7 draws ~0.7 Hz, a stiff weight at 1 kHz, streamed by least squares at a 10 ms lag. A
+// glitch within the track's rhythm used to start at its data, and the Gauss-Newton steps from
+// its kink crawled into the work bound: a frame came out 0.7 rad off. It starts at the
+// prediction now (kPredictedStepRatio).
+TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOptimum) {
+  const GlitchyTrack g = GlitchyHighRateTrack(7);
+  const Curve& c = g.curve;
+  const double alpha = WeightFromCutoff(4, 0.001);
+  const double beta = WeightFromCutoff(g.orientation_cutoff_hz, 0.001);
+  auto s = Make(WithWeights(alpha, beta, 0.01));
+  std::vector<StreamFrame> out;
+  double worst = 0;
+  size_t worst_at = 0;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const size_t before = out.size();
+    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+    if (out.size() == before || k % 37 != 0) continue;
+    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
+    for (size_t f = before; f < out.size(); ++f) {
+      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
+      if (e > worst) worst = e, worst_at = f;
+    }
+  }
+  ASSERT_TRUE(s->Flush(out).ok());
+  EXPECT_EQ(out.size(), c.frames());
+  EXPECT_LE(worst, 1e-6) << g.orientation_cutoff_hz << " Hz: frame " << worst_at << " is "
+                         << worst << " rad from the batch optimum of the frames so far";
+}
+
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first
 // solves, so each solve is one or two passes.
 TEST(FixedLagSmootherTest, CleanDataNeedsFewPasses) {

@@ -41,8 +41,6 @@ namespace {
 // stream runs; the first solves start far from the optimum and take more.
 constexpr int kMaxPasses = 50;
 constexpr int64_t kMaxRefactoredRows = 4096;
-// The first instants of a track, whose rows are never damped (see RowFactorer).
-constexpr int64_t kUndampedInstants = 32;
 // Rows kept before the oldest that may be refactored: its factor needs two, its rows' sweep
 // two more.
 constexpr int64_t kKeptRows = 4;
@@ -75,12 +73,13 @@ class RowFactorer : public OrientationRowSink {
     // (Levenberg) until it is: damping changes the step, not the fixed point, and the
     // relinearisation passes go on until the deltas are small. An exact row is not: its
     // beyond-Gauss-Newton part is what made it indefinite, damped Newton steps from there
-    // wandered off, and Refactor gives the instant Gauss-Newton rows instead. Rows of a track's
-    // first instants are not damped either: there a failed pivot means too little data yet,
-    // and the solve reports no optimum instead.
+    // wandered off, and Refactor gives the instant Gauss-Newton rows instead. A track's first
+    // instants are damped alike: with two observed instants (Solve's condition) the matrix is
+    // positive definite, and a pivot that is not comes from rounding (steps of 2 ms beside gaps
+    // of a second at a stiff weight); refused there, every solve of the stream had failed.
     const double scale = std::max(row.diag.trace() / 3, 1e-300);
     for (double mu = 1e-9; !FactorBlockRow(*f, p1, p2); mu *= 100) {
-      if (mu > 1e3 || j < kUndampedInstants || exact_hessian_) {
+      if (mu > 1e3 || exact_hessian_) {
         failed_ = true;
         failed_at_ = j;
         return;

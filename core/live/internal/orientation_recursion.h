@@ -103,9 +103,9 @@ class OrientationRecursion {
   int64_t first() const { return first_; }
 
   // The optimum at instants from, from + 1, ..., as many as `out` holds (unit quaternions, 4
-  // doubles each, at most size() - from). False when there is none yet: fewer than two observed
-  // instants (one if it is the only instant), or a Gauss-Newton matrix that is not positive
-  // definite among a track's first instants.
+  // doubles each, at most size() - from). False when there is none yet (fewer than two observed
+  // instants, one if it is the only instant), or when no damping makes a pivot positive
+  // definite or brings a step within kMaxStepRadians.
   bool Solve(int64_t from, absl::Span<double> out);
 
   // Instants before `from` are no longer solved for and may be dropped.

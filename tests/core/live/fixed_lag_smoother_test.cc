@@ -520,6 +520,49 @@ TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOpti
                          << worst << " rad from the batch optimum of the frames so far";
 }
 
+// A track that starts with long gaps (5 frames, 0.9 s, 2 frames, 1 s, then 500 Hz) at a stiff
+// weight (0.9 Hz): among its first instants a pivot failed by rounding (2 ms steps beside
+// second-long gaps), those rows were not damped, the solve reported no optimum, and so did
+// every solve after it: the stream put out its data. Each frame out is now the batch optimum
+// of the frames so far.
+TEST(FixedLagSmootherTest, ATrackStartingWithLongGapsIsSmoothedFromItsFirstFrames) {
+  Curve c;
+  std::mt19937 rng(10);
+  std::normal_distribution<double> noise(0, 0.5 / kDeg);
+  double t = 0;
+  for (int k = 0; k < 1500; ++k) {
+    t += k == 5 ? 0.9 : k == 7 ? 1.0 : 0.002;
+    c.time.push_back(t);
+    const Quat x = Exp(Vec3(0.8 * std::sin(1.5 * t), 0.5 * std::cos(2 * t), t)) *
+                   Exp(Vec3(noise(rng), noise(rng), noise(rng)));
+    for (double v : {std::sin(t), 0.5 * t, 1.0}) c.position.push_back(v);
+    for (double v : {x.w(), x.x(), x.y(), x.z()}) c.orientation.push_back(v);
+  }
+  const double alpha = WeightFromCutoff(4, 0.002), beta = WeightFromCutoff(0.9, 0.002);
+  auto s = Make(WithWeights(alpha, beta, 0.05));
+  std::vector<StreamFrame> out;
+  double worst = 0, worst_p = 0;
+  size_t worst_at = 0;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const size_t before = out.size();
+    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+    if (out.size() == before || (k > 100 && k % 50 != 0)) continue;
+    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
+    for (size_t f = before; f < out.size(); ++f) {
+      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
+      if (e > worst) worst = e, worst_at = f;
+      for (int d = 0; d < 3; ++d) {
+        worst_p = std::max(worst_p, std::abs(out[f].position[d] - ref.position[3 * f + d]));
+      }
+    }
+  }
+  ASSERT_TRUE(s->Flush(out).ok());
+  EXPECT_EQ(out.size(), c.frames());
+  EXPECT_LE(worst_p, 1e-9);
+  EXPECT_LE(worst, 1e-6) << "frame " << worst_at << " is " << worst
+                         << " rad from the batch optimum of the frames so far";
+}
+
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first
 // solves, so each solve is one or two passes.
 TEST(FixedLagSmootherTest, CleanDataNeedsFewPasses) {

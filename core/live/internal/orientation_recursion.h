@@ -48,7 +48,10 @@ struct RelinearizationRule {
   // kSeamFraction x radians (earlier than the first instant beyond `radians`).
   double seam_radians = 0;
   // How far back from the newest instant deltas are checked: kSettlePeriods periods of the
-  // cutoff, from kMinSettleInstants to kMaxSettleInstants.
+  // cutoff, from kMinSettleInstants to kMaxSettleInstants. Instants older than it keep the
+  // delta they have, so the cap bounds the stiffest weight solved exactly: at 2048 a 0.5 Hz
+  // cutoff at 1 kHz (3000 instants) was 1.2e-6 rad off and 0.39 Hz up to 3 rad with glitches;
+  // at 8192 (0.18 Hz at 1 kHz) 3.4e-8 and 4e-6, for 7% more time at 0.5 Hz.
   int64_t settle_instants = 0;
 };
 
@@ -58,7 +61,7 @@ inline constexpr double kGaussNewtonRelinearizeRadians = 1e-5;
 inline constexpr double kSeamFraction = 0.25;
 inline constexpr double kSettlePeriods = 1.5;
 inline constexpr int64_t kMinSettleInstants = 8;
-inline constexpr int64_t kMaxSettleInstants = 2048;
+inline constexpr int64_t kMaxSettleInstants = 8192;
 
 // The rule for weight beta > 0 at a typical step h > 0 (the median step).
 RelinearizationRule RelinearizationRuleFor(double beta, double h);

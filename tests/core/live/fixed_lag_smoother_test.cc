@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -448,29 +449,33 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
   }
 }
 
-// A 1 kHz head-like track (8 s) with jittered steps, a gap of 0.05-1.55 s every ~0.5 s, 1% of
-// frames turned 0.1-0.5 rad off and 5% sign flips; the seed also draws the orientation cutoff
-// (0.3-12 Hz), the turn rate and the noise.
-struct GlitchyTrack {
+// A seeded stress stream: an 8 s head-like track at 100, 240, 500 or 1000 Hz (by seed) with
+// jittered steps, optionally a gap of 0.05-1.55 s every ~0.5 s, 1% of frames turned 0.1-0.5
+// rad off and 5% sign flips, streamed by least squares at a lag of 0-0.5 s (by seed); the
+// seed also draws the orientation cutoff (0.3-12 Hz), the turn rate and the noise.
+struct StressStream {
   Curve curve;
+  double step = 0;
   double orientation_cutoff_hz = 0;
+  double lag = 0;
 };
 
-GlitchyTrack GlitchyHighRateTrack(unsigned seed) {
+StressStream MakeStressStream(unsigned seed, bool gaps) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> uniform(0, 1);
   std::normal_distribution<double> normal(0, 1);
-  const double h = 0.001;
-  GlitchyTrack g;
+  StressStream g;
+  g.step = 1 / std::vector<double>{100, 240, 500, 1000}[seed % 4];
+  g.lag = std::vector<double>{0, 0.01, 0.05, 0.1, 0.3, 0.5}[(seed / 4) % 6];
   g.orientation_cutoff_hz = 0.3 * std::pow(40.0, uniform(rng));
   const double speed = 0.3 + 2 * uniform(rng);
   const double noise = (0.2 + uniform(rng)) / 57.3;
   Curve& c = g.curve;
   double t = 0;
-  for (int k = 0; k < 8000; ++k) {
-    t += h * (1 + 0.3 * (uniform(rng) - 0.5));
+  for (int k = 0; k < static_cast<int>(std::lround(8 / g.step)); ++k) {
+    t += g.step * (1 + 0.3 * (uniform(rng) - 0.5));
     const double u1 = uniform(rng), u2 = uniform(rng);
-    if (u1 < 2 * h) t += 0.05 + 1.5 * u2;
+    if (gaps && u1 < 2 * g.step) t += 0.05 + 1.5 * u2;
     c.time.push_back(t);
     const double n1 = normal(rng), n2 = normal(rng), n3 = normal(rng);
     Quat x = Exp(Vec3(0.8 * std::sin(0.9 * speed * t), 0.5 * std::cos(1.3 * speed * t),
@@ -491,34 +496,61 @@ GlitchyTrack GlitchyHighRateTrack(unsigned seed) {
   return g;
 }
 
-// Seed 7 draws ~0.7 Hz, a stiff weight at 1 kHz, streamed by least squares at a 10 ms lag. A
-// glitch within the track's rhythm used to start at its data, and the Gauss-Newton steps from
-// its kink crawled into the work bound: a frame came out 0.7 rad off. It starts at the
-// prediction now (kPredictedStepRatio).
-TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOptimum) {
-  const GlitchyTrack g = GlitchyHighRateTrack(7);
+// The largest angle between a frame out and the batch optimum of the frames so far, over the
+// frames out at every 37th push (the naive reference costs a batch solve each); `at` its frame.
+double WorstAgainstBatch(const StressStream& g, size_t& at) {
   const Curve& c = g.curve;
-  const double alpha = WeightFromCutoff(4, 0.001);
-  const double beta = WeightFromCutoff(g.orientation_cutoff_hz, 0.001);
-  auto s = Make(WithWeights(alpha, beta, 0.01));
+  const double alpha = WeightFromCutoff(4, g.step);
+  const double beta = WeightFromCutoff(g.orientation_cutoff_hz, g.step);
+  auto s = Make(WithWeights(alpha, beta, g.lag));
   std::vector<StreamFrame> out;
   double worst = 0;
-  size_t worst_at = 0;
   for (size_t k = 0; k < c.frames(); ++k) {
     const size_t before = out.size();
-    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
+    EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok());
     if (out.size() == before || k % 37 != 0) continue;
     const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
     for (size_t f = before; f < out.size(); ++f) {
       const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
-      if (e > worst) worst = e, worst_at = f;
+      if (e > worst) worst = e, at = f;
     }
   }
-  ASSERT_TRUE(s->Flush(out).ok());
+  EXPECT_TRUE(s->Flush(out).ok());
   EXPECT_EQ(out.size(), c.frames());
-  EXPECT_LE(worst, 1e-6) << g.orientation_cutoff_hz << " Hz: frame " << worst_at << " is "
-                         << worst << " rad from the batch optimum of the frames so far";
+  return worst;
 }
+
+// Seed 7 draws ~0.7 Hz, a stiff weight at 1 kHz, at a 10 ms lag. A glitch within the track's
+// rhythm used to start at its data, and the Gauss-Newton steps from its kink crawled into the
+// work bound: a frame came out 0.7 rad off. It starts at the prediction now
+// (kPredictedStepRatio).
+TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOptimum) {
+  const StressStream g = MakeStressStream(7, true);
+  size_t at = 0;
+  const double worst = WorstAgainstBatch(g, at);
+  EXPECT_LE(worst, 1e-6) << g.orientation_cutoff_hz << " Hz: frame " << at << " is " << worst
+                         << " rad from the batch optimum of the frames so far";
+}
+
+// Sixteen stress streams, with and without gaps: every frame checked is the batch optimum of
+// the frames so far, within 1e-6 rad while the cutoff is at least 2e-3 cycles a step; below
+// that the relinearisation rule's error grows (RelinearizationRule) and the glitches leave up
+// to 4e-6 (0.37-0.39 Hz at 240 Hz and 1 kHz), so the bound is 1e-5 there.
+class StressStreamTest : public ::testing::TestWithParam<std::tuple<unsigned, bool>> {};
+
+TEST_P(StressStreamTest, EveryFrameCheckedIsTheBatchOptimum) {
+  const auto [seed, gaps] = GetParam();
+  const StressStream g = MakeStressStream(seed, gaps);
+  size_t at = 0;
+  const double worst = WorstAgainstBatch(g, at);
+  const double bound = g.orientation_cutoff_hz * g.step >= 2e-3 ? 1e-6 : 1e-5;
+  EXPECT_LE(worst, bound) << "seed " << seed << (gaps ? " with" : " without") << " gaps, "
+                          << g.orientation_cutoff_hz << " Hz at " << 1 / g.step << " Hz, lag "
+                          << g.lag << " s: frame " << at << " is " << worst << " rad off";
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, StressStreamTest,
+                         ::testing::Combine(::testing::Range(1u, 17u), ::testing::Bool()));
 
 // A track that starts with long gaps (5 frames, 0.9 s, 2 frames, 1 s, then 500 Hz) at a stiff
 // weight (0.9 Hz): among its first instants a pivot failed by rounding (2 ms steps beside

@@ -41,6 +41,11 @@ namespace {
 // stream runs; the first solves start far from the optimum and take more.
 constexpr int kMaxPasses = 50;
 constexpr int64_t kMaxRefactoredRows = 4096;
+// Marquardt's lambda for a step beyond kMaxStepRadians (DampStep): from kStepDampingStart up by
+// kStepDampingGrowth, at most kStepDampingMax.
+constexpr double kStepDampingStart = 1e-3;
+constexpr double kStepDampingGrowth = 10;
+constexpr double kStepDampingMax = 1e8;
 // Rows kept before the oldest that may be refactored: its factor needs two, its rows' sweep
 // two more.
 constexpr int64_t kKeptRows = 4;
@@ -173,8 +178,9 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
     // over a gap: far from it after a step kPredictedStepRatio times the one before.
     Quat data = LoadQuat(q.data()).normalized();
     if (data.dot(LoadQuat(Lin(n))) < 0) data.coeffs() = -data.coeffs();
-    const bool after_gap = n >= 2 && At(n).time - At(n - 1).time >
-                                         kPredictedStepRatio * (At(n - 1).time - At(n - 2).time);
+    const bool after_gap =
+        n - 2 >= first_ &&
+        At(n).time - At(n - 1).time > kPredictedStepRatio * (At(n - 1).time - At(n - 2).time);
     if (!solved_ ||
         (after_gap && AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians)) {
       StoreQuat(data, Lin(n));
@@ -296,7 +302,8 @@ void OrientationRecursion::Relinearize(int64_t j) {
 
 std::optional<int64_t> OrientationRecursion::DampStep(int64_t low) {
   const int64_t damped_from = std::max(first_, low - 2);
-  for (double damping = kInitialDamping; damping <= kMaxDamping; damping *= kDampingGrowth) {
+  for (double damping = kStepDampingStart; damping <= kStepDampingMax;
+       damping *= kStepDampingGrowth) {
     dirty_ = std::min(dirty_, damped_from);
     if (!Refactor(damping)) return std::nullopt;
     BackSubstitute(low);

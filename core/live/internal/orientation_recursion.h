@@ -75,8 +75,8 @@ inline constexpr double kMaxPredictedStartRadians = 0.1;
 inline constexpr double kPredictedStepRatio = 3;
 
 // The trust radius of a relinearisation pass (radians): a Gauss-Newton step that turns a checked
-// instant further is damped (Marquardt: the rows' block diagonals times 1 + lambda, lambda from
-// kInitialDamping up by kDampingGrowth) until it does not. Steps are of the noise's size once a
+// instant further is damped (Marquardt: the rows' block diagonals times 1 + lambda, the schedule
+// in orientation_recursion.cc) until it does not. Steps are of the noise's size once a
 // stream runs, and a glitch started at its data is ~its own size off; the undamped steps from a
 // glitch among instants linearised at their data after a gap reached tens of radians, and the
 // passes then diverged. At 0.5 rad the damping also slowed a glitch's legitimate first steps
@@ -84,9 +84,6 @@ inline constexpr double kPredictedStepRatio = 3;
 // within 6.5e-7 rad of the batch optimum (fixed_lag_smoother_test's
 // GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimum).
 inline constexpr double kMaxStepRadians = 1.5;
-inline constexpr double kInitialDamping = 1e-3;
-inline constexpr double kDampingGrowth = 10;
-inline constexpr double kMaxDamping = 1e8;
 
 // Class invariant: instants_[j - first_] holds instant j for first_ <= j < size(); rows before
 // dirty_ are factored at their final matrix rows and the lin they hold; the frame columns hold

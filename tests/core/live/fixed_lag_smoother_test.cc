@@ -4,6 +4,7 @@
 #include "core/live/fixed_lag_smoother.h"
 
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <random>
@@ -409,6 +410,39 @@ TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
   EXPECT_LT(AngleRms(out, clean), AngleRms(noisy, clean));
 }
 
+// How far the frames out are from the batch optimum of the frames so far (the naive reference,
+// a batch solve per check), streaming the first `pushed` frames of c by least squares: over
+// the frames out at the pushes `check` picks (given the push and the first frame out at it).
+struct AgainstBatch {
+  double angle = 0;  // the largest, radians, at frame angle_at
+  size_t angle_at = 0;
+  double position = 0;  // the largest per axis, m
+};
+
+AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, double alpha, double beta,
+                              double lag, const std::function<bool(size_t, size_t)>& check) {
+  auto s = Make(WithWeights(alpha, beta, lag));
+  std::vector<StreamFrame> out;
+  AgainstBatch worst;
+  for (size_t k = 0; k < pushed; ++k) {
+    const size_t before = out.size();
+    EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok()) << "frame " << k;
+    if (out.size() == before || !check(k, before)) continue;
+    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
+    for (size_t f = before; f < out.size(); ++f) {
+      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
+      if (e > worst.angle) worst.angle = e, worst.angle_at = f;
+      for (int d = 0; d < 3; ++d) {
+        worst.position =
+            std::max(worst.position, std::abs(out[f].position[d] - ref.position[3 * f + d]));
+      }
+    }
+  }
+  EXPECT_TRUE(s->Flush(out).ok());
+  EXPECT_EQ(out.size(), pushed);
+  return worst;
+}
+
 // The same capture by least squares at stiff weights (beta 1e-3 to 3e-2: ~0.9 to ~0.3 Hz at its
 // ~300 Hz): the glitches after its gaps are linearised at their data, and the undamped
 // Gauss-Newton step from there turned instants by tens of radians (frames came out 160 degrees
@@ -423,29 +457,16 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
   AddGlitches(noisy.position, noisy.orientation);
   const double alpha = 1e-4;
   const size_t kPushed = 5300;  // past the second gap
+  // Around the glitches that had diverged: after the two gaps (frames 2950-2970 and
+  // 5225-5250), and one that a trust radius of 0.5 rad left unconverged at 3e-2 (2005-2025).
+  const auto near_glitch = [](size_t, size_t first_out) {
+    return (first_out >= 2005 && first_out < 2025) || (first_out >= 2950 && first_out < 2970) ||
+           (first_out >= 5225 && first_out < 5250);
+  };
   for (const double beta : {1e-3, 3e-3, 1e-2, 3e-2}) {
-    auto s = Make(WithWeights(alpha, beta, 0.1));
-    std::vector<StreamFrame> out;
-    double worst = 0;
-    size_t worst_at = 0;
-    for (size_t k = 0; k < kPushed; ++k) {
-      const size_t before = out.size();
-      ASSERT_TRUE(s->Push(FrameOf(noisy, k), out).ok());
-      // Around the glitches that had diverged: after the two gaps (frames 2950-2970 and
-      // 5225-5250), and one that a trust radius of 0.5 rad left unconverged at 3e-2 (2005-2025).
-      const bool near_gap = (before >= 2005 && before < 2025) || (before >= 2950 && before < 2970) ||
-                            (before >= 5225 && before < 5250);
-      if (out.size() == before || !near_gap) continue;
-      const Curve ref = BatchOfFramesSoFar(noisy, k + 1, alpha, beta);
-      for (size_t f = before; f < out.size(); ++f) {
-        const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
-        if (e > worst) worst = e, worst_at = f;
-      }
-    }
-    ASSERT_TRUE(s->Flush(out).ok());
-    EXPECT_EQ(out.size(), kPushed);
-    EXPECT_LE(worst, 1e-6) << "beta " << beta << ": frame " << worst_at << " is " << worst
-                           << " rad from the batch optimum of the frames so far";
+    const AgainstBatch worst = CompareWithBatch(noisy, kPushed, alpha, beta, 0.1, near_glitch);
+    EXPECT_LE(worst.angle, 1e-6) << "beta " << beta << ": frame " << worst.angle_at << " is "
+                                 << worst.angle << " rad from the batch optimum so far";
   }
 }
 
@@ -496,28 +517,11 @@ StressStream MakeStressStream(unsigned seed, bool gaps) {
   return g;
 }
 
-// The largest angle between a frame out and the batch optimum of the frames so far, over the
-// frames out at every 37th push (the naive reference costs a batch solve each); `at` its frame.
-double WorstAgainstBatch(const StressStream& g, size_t& at) {
-  const Curve& c = g.curve;
-  const double alpha = WeightFromCutoff(4, g.step);
-  const double beta = WeightFromCutoff(g.orientation_cutoff_hz, g.step);
-  auto s = Make(WithWeights(alpha, beta, g.lag));
-  std::vector<StreamFrame> out;
-  double worst = 0;
-  for (size_t k = 0; k < c.frames(); ++k) {
-    const size_t before = out.size();
-    EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok());
-    if (out.size() == before || k % 37 != 0) continue;
-    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
-    for (size_t f = before; f < out.size(); ++f) {
-      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
-      if (e > worst) worst = e, at = f;
-    }
-  }
-  EXPECT_TRUE(s->Flush(out).ok());
-  EXPECT_EQ(out.size(), c.frames());
-  return worst;
+// The stream against the batch at every 37th push (the naive reference costs a batch solve each).
+AgainstBatch CompareWithBatch(const StressStream& g) {
+  return CompareWithBatch(g.curve, g.curve.frames(), WeightFromCutoff(4, g.step),
+                          WeightFromCutoff(g.orientation_cutoff_hz, g.step), g.lag,
+                          [](size_t push, size_t) { return push % 37 == 0; });
 }
 
 // Seed 7 draws ~0.7 Hz, a stiff weight at 1 kHz, at a 10 ms lag. A glitch within the track's
@@ -526,10 +530,10 @@ double WorstAgainstBatch(const StressStream& g, size_t& at) {
 // (kPredictedStepRatio).
 TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOptimum) {
   const StressStream g = MakeStressStream(7, true);
-  size_t at = 0;
-  const double worst = WorstAgainstBatch(g, at);
-  EXPECT_LE(worst, 1e-6) << g.orientation_cutoff_hz << " Hz: frame " << at << " is " << worst
-                         << " rad from the batch optimum of the frames so far";
+  const AgainstBatch worst = CompareWithBatch(g);
+  EXPECT_LE(worst.angle, 1e-6) << g.orientation_cutoff_hz << " Hz: frame " << worst.angle_at
+                               << " is " << worst.angle
+                               << " rad from the batch optimum of the frames so far";
 }
 
 // Sixteen stress streams, with and without gaps: every frame checked is the batch optimum of
@@ -541,12 +545,12 @@ class StressStreamTest : public ::testing::TestWithParam<std::tuple<unsigned, bo
 TEST_P(StressStreamTest, EveryFrameCheckedIsTheBatchOptimum) {
   const auto [seed, gaps] = GetParam();
   const StressStream g = MakeStressStream(seed, gaps);
-  size_t at = 0;
-  const double worst = WorstAgainstBatch(g, at);
+  const AgainstBatch worst = CompareWithBatch(g);
   const double bound = g.orientation_cutoff_hz * g.step >= 2e-3 ? 1e-6 : 1e-5;
-  EXPECT_LE(worst, bound) << "seed " << seed << (gaps ? " with" : " without") << " gaps, "
-                          << g.orientation_cutoff_hz << " Hz at " << 1 / g.step << " Hz, lag "
-                          << g.lag << " s: frame " << at << " is " << worst << " rad off";
+  EXPECT_LE(worst.angle, bound) << "seed " << seed << (gaps ? " with" : " without") << " gaps, "
+                                << g.orientation_cutoff_hz << " Hz at " << 1 / g.step
+                                << " Hz, lag " << g.lag << " s: frame " << worst.angle_at
+                                << " is " << worst.angle << " rad off";
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, StressStreamTest,
@@ -570,29 +574,12 @@ TEST(FixedLagSmootherTest, ATrackStartingWithLongGapsIsSmoothedFromItsFirstFrame
     for (double v : {std::sin(t), 0.5 * t, 1.0}) c.position.push_back(v);
     for (double v : {x.w(), x.x(), x.y(), x.z()}) c.orientation.push_back(v);
   }
-  const double alpha = WeightFromCutoff(4, 0.002), beta = WeightFromCutoff(0.9, 0.002);
-  auto s = Make(WithWeights(alpha, beta, 0.05));
-  std::vector<StreamFrame> out;
-  double worst = 0, worst_p = 0;
-  size_t worst_at = 0;
-  for (size_t k = 0; k < c.frames(); ++k) {
-    const size_t before = out.size();
-    ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
-    if (out.size() == before || (k > 100 && k % 50 != 0)) continue;
-    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
-    for (size_t f = before; f < out.size(); ++f) {
-      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
-      if (e > worst) worst = e, worst_at = f;
-      for (int d = 0; d < 3; ++d) {
-        worst_p = std::max(worst_p, std::abs(out[f].position[d] - ref.position[3 * f + d]));
-      }
-    }
-  }
-  ASSERT_TRUE(s->Flush(out).ok());
-  EXPECT_EQ(out.size(), c.frames());
-  EXPECT_LE(worst_p, 1e-9);
-  EXPECT_LE(worst, 1e-6) << "frame " << worst_at << " is " << worst
-                         << " rad from the batch optimum of the frames so far";
+  const AgainstBatch worst =
+      CompareWithBatch(c, c.frames(), WeightFromCutoff(4, 0.002), WeightFromCutoff(0.9, 0.002),
+                       0.05, [](size_t push, size_t) { return push <= 100 || push % 50 == 0; });
+  EXPECT_LE(worst.position, 1e-9);
+  EXPECT_LE(worst.angle, 1e-6) << "frame " << worst.angle_at << " is " << worst.angle
+                               << " rad from the batch optimum of the frames so far";
 }
 
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first

@@ -88,10 +88,9 @@ TEST(OrientationRecursionTest, AStrongWeightAtAHighRateEqualsTheBatchSolve) {
     Feed(f, k, r, instant_frame);
     const int64_t n = r.size() - 1, from = std::max(r.first(), n - kLag);
     std::vector<double> x(4 * (n + 1 - from));
-    // At this weight the first instants' matrices are singular to rounding: no optimum yet.
-    const bool solved = r.Solve(from, absl::MakeSpan(x));
-    ASSERT_TRUE(solved || k < 64) << "arrival " << k;
-    if (!solved) continue;
+    // The first instants' matrices are singular to rounding at this weight; their rows are
+    // damped, so every arrival has its optimum.
+    ASSERT_TRUE(r.Solve(from, absl::MakeSpan(x))) << "arrival " << k;
     r.Retain(from);
     if (k < 1500 || k % 25 != 0) continue;
     const Curve batch = BatchOfFramesSoFar(f, k + 1, 0, beta);

@@ -70,6 +70,10 @@ grpc::Status MotionSmootherService::TrackOptions(const CallStop& stop,
   }
   options = *std::move(parsed);
   options.cancelled = stop.cancelled;
+  // A track's two adaptive curves run on the shared pool too (it bounds the threads a call uses).
+  options.run_jobs = [pool = &pool_](std::vector<std::function<void()>> jobs) {
+    pool->RunAll(std::move(jobs));
+  };
   return grpc::Status::OK;
 }
 

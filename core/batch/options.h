@@ -3,8 +3,10 @@
 #ifndef POSEFAIR_CORE_BATCH_OPTIONS_H_
 #define POSEFAIR_CORE_BATCH_OPTIONS_H_
 
+#include <cstdint>
 #include <functional>
 #include <optional>
+#include <vector>
 
 namespace posefair {
 
@@ -105,9 +107,23 @@ struct SmoothingOptions {
   OutputSign output_sign = OutputSign::kContinuous;
 
   // Polled between iterations; returning true abandons the solve with CANCELLED. Lets a server
-  // stop work for a cancelled or expired call. Default: never.
+  // stop work for a cancelled or expired call. Default: never. Must be safe to call from two
+  // threads at once when run_jobs is set.
   std::function<bool()> cancelled;
+
+  // Runs independent jobs, possibly at once, and returns when all are done (a thread pool's
+  // RunAll; the caller's threads bound the parallelism, the core starts none). SmoothTrack hands
+  // it a piece's two curves when both are adaptive (kParallelCurveFrames), whose costs are then
+  // alike. Default (empty): one after another on the calling thread. The output is the same
+  // either way, bit for bit.
+  std::function<void(std::vector<std::function<void()>>)> run_jobs;
 };
+
+// A piece of at least this many frames has its curves fitted through run_jobs when both are
+// adaptive (automatic or robust): below it a hand-over costs more than it saves. A plain position
+// solve is ~5% of the orientations' and stays on the calling thread, so a named solve's peak
+// memory is not raised by running the two at once.
+inline constexpr int64_t kParallelCurveFrames = 4096;
 
 inline constexpr double kDefaultTolerance = 1e-10;
 inline constexpr int kDefaultExactIterations = 100;

@@ -200,6 +200,12 @@ AdaptivePlan PlanFor(const SmoothingOptions& o, const std::optional<double>& wei
   return plan;
 }
 
+// The plan asks for the adaptive rounds (automatic strength or a robust loss), not the paper's
+// single solve.
+bool IsAdaptive(const AdaptivePlan& plan) {
+  return plan.automatic || plan.loss != RobustLoss::kNone;
+}
+
 void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h, CurveSummary& s) {
   const int rounds = fit.rounds;
   CopySolverReport(fit.report, s);
@@ -229,7 +235,7 @@ void CopyAdaptiveFit(const AdaptivePlan& plan, const AdaptiveFit& fit, double h,
 template <typename Adaptive, typename Plain>
 absl::Status SolveCurve(const AdaptivePlan& plan, double h, Adaptive adaptive, Plain plain,
                         CurveSummary& s) {
-  if (plan.automatic || plan.loss != RobustLoss::kNone) {
+  if (IsAdaptive(plan)) {
     absl::StatusOr<AdaptiveFit> fit = adaptive();
     if (!fit.ok()) return fit.status();
     CopyAdaptiveFit(plan, *fit, h, s);
@@ -307,8 +313,44 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
   return absl::OkStatus();
 }
 
+// A curve of a piece fitted into `out` with its wall time in the summary; nothing when the
+// track does not carry the curve.
+absl::Status SmoothPositionCurve(const TrackView& in, const SmoothingOptions& options,
+                                 const Timeline& tl, double h, absl::Span<double> out,
+                                 CurveSummary& s) {
+  if (in.position.empty()) return absl::OkStatus();
+  const Stopwatch watch;
+  RETURN_IF_ERROR(FairPositions(in, options, tl, h, out, s));
+  RETURN_IF_ERROR(CheckFinite(out, 3, "position"));
+  s.solve_seconds = watch.Seconds();
+  return absl::OkStatus();
+}
+
+absl::Status SmoothOrientationCurve(const TrackView& in, const SmoothingOptions& options,
+                                    const Timeline& tl, double h, absl::Span<double> out,
+                                    CurveSummary& s) {
+  if (in.orientation.empty()) return absl::OkStatus();
+  const Stopwatch watch;
+  RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out, s));
+  RETURN_IF_ERROR(CheckFinite(out, 4, "orientation"));
+  s.solve_seconds = watch.Seconds();
+  return absl::OkStatus();
+}
+
+// The two curves go to options.run_jobs when both are adaptive on a piece of at least
+// kParallelCurveFrames frames (options.h).
+bool CurvesAtOnce(const TrackView& in, const SmoothingOptions& o, const Timeline& tl, double h) {
+  if (!o.run_jobs || in.position.empty() || in.orientation.empty() ||
+      static_cast<int64_t>(in.frames()) < kParallelCurveFrames) {
+    return false;
+  }
+  return IsAdaptive(PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, {})) &&
+         IsAdaptive(PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, {}));
+}
+
 // One piece (the whole track when nothing splits it): both curves over its own timeline. h is
-// the whole track's median step, so cutoffs mean the same weight in every piece.
+// the whole track's median step, so cutoffs mean the same weight in every piece. The curves
+// share only the read-only input, so running them at once gives the same output.
 absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, double h,
                          const TrackOutput& out, TrackSummary& summary) {
   summary.frames = static_cast<int64_t>(in.frames());
@@ -316,19 +358,21 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
   const Timeline tl(in.time);
   summary.instants = tl.size();
   RETURN_IF_ERROR(CheckDetermined(tl, in.weight));
-  if (!in.position.empty()) {
-    const Stopwatch watch;
-    RETURN_IF_ERROR(FairPositions(in, options, tl, h, out.position, summary.position));
-    RETURN_IF_ERROR(CheckFinite(out.position, 3, "position"));
-    summary.position.solve_seconds = watch.Seconds();
+  absl::Status position, orientation;
+  auto positions = [&] {
+    position = SmoothPositionCurve(in, options, tl, h, out.position, summary.position);
+  };
+  auto orientations = [&] {
+    orientation = SmoothOrientationCurve(in, options, tl, h, out.orientation, summary.orientation);
+  };
+  if (CurvesAtOnce(in, options, tl, h)) {
+    options.run_jobs({positions, orientations});
+  } else {
+    positions();
+    if (position.ok()) orientations();
   }
-  if (!in.orientation.empty()) {
-    const Stopwatch watch;
-    RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out.orientation, summary.orientation));
-    RETURN_IF_ERROR(CheckFinite(out.orientation, 4, "orientation"));
-    summary.orientation.solve_seconds = watch.Seconds();
-  }
-  return absl::OkStatus();
+  RETURN_IF_ERROR(position);
+  return orientation;
 }
 
 // Folds a piece's curve summary (frames starting at `first_frame`, `observed` frames of

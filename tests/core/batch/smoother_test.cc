@@ -1,9 +1,13 @@
 // The core entry point end to end: real motion-capture data, short and one-curve tracks, the
-// summary's figures, cancellation, and every file in ../shared/data as it is.
+// summary's figures, cancellation, curves run at once, and every file in ../shared/data as it is.
 #include "core/batch/smoother.h"
 
 #include <atomic>
 #include <cmath>
+#include <functional>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
@@ -101,6 +105,76 @@ TEST(SmootherTest, CancellationStopsTheSolve) {
   const absl::StatusOr<TrackSummary> s =
       SmoothTrack(in.view(), o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)});
   EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled);
+}
+
+// A runner that starts each job but the first on a thread of its own, and counts its calls.
+struct CountingRunner {
+  std::atomic<int> calls{0};
+  std::atomic<int> jobs{0};
+  std::function<void(std::vector<std::function<void()>>)> Hook() {
+    return [this](std::vector<std::function<void()>> batch) {
+      ++calls;
+      jobs += static_cast<int>(batch.size());
+      std::vector<std::thread> threads;
+      for (size_t i = 1; i < batch.size(); ++i) threads.emplace_back(batch[i]);
+      if (!batch.empty()) batch[0]();
+      for (std::thread& t : threads) t.join();
+    };
+  }
+};
+
+// The default mode hands the two adaptive curves to run_jobs; run at once they give the same
+// output and the same choices, bit for bit, as one after another.
+TEST(SmootherTest, AdaptiveCurvesRunAtOnceWithTheSameResult) {
+  Curve in = SyntheticCurve(static_cast<int>(2 * kParallelCurveFrames), 0.002);
+  AddNoise(in, 11, 0.002, 0.01);
+  TrackSummary one, two;
+  const Curve sequential = Smooth(in, SmoothingOptions(), &one);
+  CountingRunner runner;
+  SmoothingOptions o;
+  o.run_jobs = runner.Hook();
+  const Curve parallel = Smooth(in, o, &two);
+  EXPECT_EQ(runner.calls, 1);
+  EXPECT_EQ(runner.jobs, 2);
+  EXPECT_EQ(parallel.position, sequential.position);
+  EXPECT_EQ(parallel.orientation, sequential.orientation);
+  for (auto [a, b] : {std::pair{&one.position, &two.position},
+                      std::pair{&one.orientation, &two.orientation}}) {
+    EXPECT_EQ(a->weight_choice, WeightChoice::kAutomatic);
+    EXPECT_EQ(a->smoothing_weight, b->smoothing_weight);
+    EXPECT_EQ(a->objective, b->objective);
+    EXPECT_EQ(a->rounds, b->rounds);
+    EXPECT_EQ(a->outliers, b->outliers);
+    EXPECT_EQ(a->iterations, b->iterations);
+    EXPECT_GT(b->solve_seconds, 0);
+  }
+}
+
+// A named plain solve keeps both curves on the calling thread (the positions are a small
+// share, and at once they would add to the orientations' peak memory), and so does a piece
+// shorter than kParallelCurveFrames; cancellation still ends a parallel solve.
+TEST(SmootherTest, OnlyLongAdaptivePiecesUseTheRunner) {
+  Curve in = SyntheticCurve(static_cast<int>(2 * kParallelCurveFrames), 0.002);
+  AddNoise(in, 12, 0.002, 0.01);
+  CountingRunner runner;
+  SmoothingOptions named;
+  named.position_cutoff_hz = named.orientation_cutoff_hz = 6;
+  named.run_jobs = runner.Hook();
+  Smooth(in, named);
+  SmoothingOptions short_piece;
+  short_piece.run_jobs = runner.Hook();
+  Smooth(Frames(in, 0, kParallelCurveFrames - 1), short_piece);
+  EXPECT_EQ(runner.calls, 0);
+
+  SmoothingOptions cancelled;
+  cancelled.run_jobs = runner.Hook();
+  std::atomic<int> polls{0};
+  cancelled.cancelled = [&polls] { return ++polls > 3; };
+  std::vector<double> p(in.position.size()), q(in.orientation.size());
+  const absl::StatusOr<TrackSummary> s =
+      SmoothTrack(in.view(), cancelled, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)});
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled) << s.status();
+  EXPECT_EQ(runner.calls, 1);
 }
 
 // A server must stop a cancelled call's solver within 50 ms; a million-frame sweep takes

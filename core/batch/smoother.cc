@@ -313,26 +313,15 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
   return absl::OkStatus();
 }
 
-// A curve of a piece fitted into `out` with its wall time in the summary; nothing when the
-// track does not carry the curve.
-absl::Status SmoothPositionCurve(const TrackView& in, const SmoothingOptions& options,
-                                 const Timeline& tl, double h, absl::Span<double> out,
-                                 CurveSummary& s) {
-  if (in.position.empty()) return absl::OkStatus();
+// One curve of a piece, fitted into `out` (`width` values a frame) by `fair`, with its wall
+// time in the summary; nothing when the track does not carry the curve.
+template <typename Fair>
+absl::Status SmoothCurve(absl::Span<const double> data, int width, const char* curve, Fair fair,
+                         absl::Span<double> out, CurveSummary& s) {
+  if (data.empty()) return absl::OkStatus();
   const Stopwatch watch;
-  RETURN_IF_ERROR(FairPositions(in, options, tl, h, out, s));
-  RETURN_IF_ERROR(CheckFinite(out, 3, "position"));
-  s.solve_seconds = watch.Seconds();
-  return absl::OkStatus();
-}
-
-absl::Status SmoothOrientationCurve(const TrackView& in, const SmoothingOptions& options,
-                                    const Timeline& tl, double h, absl::Span<double> out,
-                                    CurveSummary& s) {
-  if (in.orientation.empty()) return absl::OkStatus();
-  const Stopwatch watch;
-  RETURN_IF_ERROR(FairOrientations(in, options, tl, h, out, s));
-  RETURN_IF_ERROR(CheckFinite(out, 4, "orientation"));
+  RETURN_IF_ERROR(fair());
+  RETURN_IF_ERROR(CheckFinite(out, width, curve));
   s.solve_seconds = watch.Seconds();
   return absl::OkStatus();
 }
@@ -360,10 +349,16 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
   RETURN_IF_ERROR(CheckDetermined(tl, in.weight));
   absl::Status position, orientation;
   auto positions = [&] {
-    position = SmoothPositionCurve(in, options, tl, h, out.position, summary.position);
+    position = SmoothCurve(
+        in.position, 3, "position",
+        [&] { return FairPositions(in, options, tl, h, out.position, summary.position); },
+        out.position, summary.position);
   };
   auto orientations = [&] {
-    orientation = SmoothOrientationCurve(in, options, tl, h, out.orientation, summary.orientation);
+    orientation = SmoothCurve(
+        in.orientation, 4, "orientation",
+        [&] { return FairOrientations(in, options, tl, h, out.orientation, summary.orientation); },
+        out.orientation, summary.orientation);
   };
   if (CurvesAtOnce(in, options, tl, h)) {
     options.run_jobs({positions, orientations});

@@ -333,8 +333,11 @@ bool CurvesAtOnce(const TrackView& in, const SmoothingOptions& o, const Timeline
       static_cast<int64_t>(in.frames()) < kParallelCurveFrames) {
     return false;
   }
-  return IsAdaptive(PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, {})) &&
-         IsAdaptive(PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, {}));
+  const AdaptivePlan p =
+      PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, {});
+  const AdaptivePlan q =
+      PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, {});
+  return IsAdaptive(p) && IsAdaptive(q);
 }
 
 // One piece (the whole track when nothing splits it): both curves over its own timeline. h is

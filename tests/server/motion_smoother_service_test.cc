@@ -3,8 +3,10 @@
 #include "server/motion_smoother_service.h"
 
 #include <chrono>
-#include <thread>
 #include <memory>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "client/client.h"
 #include "core/batch/smoother.h"
@@ -70,6 +72,37 @@ TEST_F(ServiceTest, MultiTrackRoundTripEqualsTheCore) {
     EXPECT_EQ(d.orientation().converged(), s.orientation.converged);
     EXPECT_DOUBLE_EQ(d.orientation().objective(), s.orientation.objective);
     EXPECT_EQ(d.has_position(), s.position.present);
+  }
+}
+
+// The default mode fits a long track's two curves at once on the service's pool, inside the
+// request's own track jobs on the same pool: the output still equals the core's one after the
+// other, bit for bit, with more tracks than workers.
+TEST_F(ServiceTest, DefaultModeTracksWithBothCurvesAtOnceEqualTheCore) {
+  v1::SmoothRequest request;
+  std::vector<Curve> inputs;
+  for (unsigned seed = 0; seed < 3; ++seed) {
+    Curve c = SyntheticCurve(static_cast<int>(kParallelCurveFrames) + 1000, 0.002);
+    AddNoise(c, 20 + seed, 0.002, 0.01);
+    *request.add_tracks() = ToTrack(c, "track" + std::to_string(seed));
+    inputs.push_back(std::move(c));
+  }
+  v1::SmoothResponse response;
+  const grpc::Status status = Call(request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(response.tracks_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    TrackSummary s;
+    const Curve expected = Smooth(inputs[i], SmoothingOptions(), &s);
+    EXPECT_EQ(s.orientation.weight_choice, WeightChoice::kAutomatic);
+    const v1::Track& out = response.tracks(i);
+    ASSERT_EQ(out.position_size(), static_cast<int>(expected.position.size()));
+    ASSERT_EQ(out.orientation_size(), static_cast<int>(expected.orientation.size()));
+    for (int k = 0; k < out.position_size(); ++k) EXPECT_EQ(out.position(k), expected.position[k]);
+    for (int k = 0; k < out.orientation_size(); ++k) {
+      EXPECT_EQ(out.orientation(k), expected.orientation[k]);
+    }
+    EXPECT_DOUBLE_EQ(response.diagnostics(i).orientation().objective(), s.orientation.objective);
   }
 }
 

@@ -364,7 +364,9 @@ absl::Status SmoothPiece(const TrackView& in, const SmoothingOptions& options, d
         out.orientation, summary.orientation);
   };
   if (CurvesAtOnce(in, options, tl, h)) {
-    options.run_jobs({positions, orientations});
+    // The longer job first: a pool's caller runs it, and a worker that takes the positions is
+    // free again well before the orientations end (not blocked waiting on them).
+    options.run_jobs({orientations, positions});
   } else {
     positions();
     if (position.ok()) orientations();

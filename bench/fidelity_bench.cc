@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench/fidelity.h"
@@ -248,34 +250,41 @@ int main(int argc, char** argv) {
     }
   }
 
-  // What the default mode costs over one named-cutoff solve, same run (best of 5 each).
+  // What the default mode costs over one named-cutoff solve, same run (best of 5 each), on one
+  // thread and with its two curves at once (run_jobs, as the service runs it; tracks of at
+  // least kParallelCurveFrames frames).
   std::printf(
       "\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "
-      "cutoffs, best of 5\n");
+      "cutoffs, best of 5; \"2 threads\": the two curves at once\n");
   for (const std::string& path : DataFiles(argc, argv)) {
     absl::StatusOr<posefair::fidelity::Motion> m = posefair::fidelity::LoadMotion(path);
     if (!m.ok()) return 1;
     const posefair::fidelity::Motion noisy =
         posefair::fidelity::Corrupt(*m, Scenario::kGlitches, 7);
-    posefair::SmoothingOptions named;
-    named.position_cutoff_hz = 6;
-    named.orientation_cutoff_hz = 6;
-    double best[2] = {1e300, 1e300};
+    posefair::SmoothingOptions modes[3];
+    modes[1].position_cutoff_hz = 6;
+    modes[1].orientation_cutoff_hz = 6;
+    modes[2].run_jobs = [](std::vector<std::function<void()>> jobs) {
+      std::vector<std::thread> threads;
+      for (size_t i = 1; i < jobs.size(); ++i) threads.emplace_back(jobs[i]);
+      if (!jobs.empty()) jobs[0]();
+      for (std::thread& t : threads) t.join();
+    };
+    double best[3] = {1e300, 1e300, 1e300};
     for (int rep = 0; rep < 5; ++rep) {
-      for (int mode = 0; mode < 2; ++mode) {
+      for (int mode = 0; mode < 3; ++mode) {
         const auto t0 = std::chrono::steady_clock::now();
-        if (!posefair::fidelity::Smooth(noisy, mode == 0 ? posefair::SmoothingOptions() : named)
-                 .ok()) {
-          return 1;
-        }
+        if (!posefair::fidelity::Smooth(noisy, modes[mode]).ok()) return 1;
         best[mode] =
             std::min(best[mode],
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
     }
-    std::printf("%-32s %7zu frames: default %8.2f ms, named %7.2f ms, x%.1f (%.0f ns/frame)\n",
+    std::printf("%-32s %7zu frames: default %8.2f ms, named %7.2f ms, x%.1f (%.0f ns/frame); "
+                "2 threads %8.2f ms, x%.1f\n",
                 std::filesystem::path(path).filename().string().c_str(), m->frames(), best[0] * 1e3,
-                best[1] * 1e3, best[0] / best[1], best[0] / m->frames() * 1e9);
+                best[1] * 1e3, best[0] / best[1], best[0] / m->frames() * 1e9, best[2] * 1e3,
+                best[2] / best[1]);
   }
   return 0;
 }

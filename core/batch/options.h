@@ -120,10 +120,12 @@ struct SmoothingOptions {
 };
 
 // A piece of at least this many frames has its curves fitted through run_jobs when both are
-// adaptive (automatic or robust): below it a hand-over costs more than it saves. A plain position
-// solve is ~5% of the orientations' and stays on the calling thread, so a named solve's peak
-// memory is not raised by running the two at once.
-inline constexpr int64_t kParallelCurveFrames = 4096;
+// adaptive (automatic or robust). Such a piece takes ~4 ms or more in the default mode, against
+// a pool's hand-over of tens of microseconds. The fidelity bench's real files, at 788, 3000 and
+// 20957 frames, took 17-20% less time. A plain position solve is ~5% of the orientations' and
+// stays on the calling thread, so a named solve's peak memory is not raised by running the two
+// at once.
+inline constexpr int64_t kParallelCurveFrames = 512;
 
 inline constexpr double kDefaultTolerance = 1e-10;
 inline constexpr int kDefaultExactIterations = 100;

@@ -113,9 +113,10 @@ struct SmoothingOptions {
 
   // Runs independent jobs, possibly at once, and returns when all are done (a thread pool's
   // RunAll; the caller's threads bound the parallelism, the core starts none). SmoothTrack hands
-  // it a piece's two curves when both are adaptive (kParallelCurveFrames), whose costs are then
-  // alike, the longer (orientations) first. Default (empty): one after another on the calling
-  // thread. The output is the same either way, bit for bit.
+  // it the pieces of a track split at tracking losses (the longest first), and a piece's two
+  // curves when both are adaptive (kParallelCurveFrames), whose costs are then alike (the
+  // orientations first). Jobs it runs may hand it jobs of their own. Default (empty): one after
+  // another on the calling thread. The output is the same either way, bit for bit.
   std::function<void(std::vector<std::function<void()>>)> run_jobs;
 };
 

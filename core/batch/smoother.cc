@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -443,40 +444,84 @@ std::optional<double> MaxGap(const SmoothingOptions& o, const Timeline& tl) {
   return std::max(kDefaultMaxGapSeconds, kDefaultMaxGapSteps * tl.MedianStep());
 }
 
+// Piece i of a split track: its frames' views into the input and the output.
+struct Piece {
+  size_t begin = 0;
+  size_t frames = 0;
+  TrackView in;
+  TrackOutput out;
+};
+
+Piece PieceOf(const TrackView& in, const TrackOutput& out, const Timeline& tl,
+              const TrackPieces& split, size_t i) {
+  Piece p;
+  p.begin = tl.FrameBegin(split.pieces[i].first);
+  p.frames = tl.FrameBegin(split.pieces[i].second) - p.begin;
+  auto slice = [&p](auto span, size_t width) {
+    return span.empty() ? span : span.subspan(width * p.begin, width * p.frames);
+  };
+  p.in = TrackView{in.time.subspan(p.begin, p.frames), slice(in.position, 3),
+                   slice(in.orientation, 4), slice(in.weight, 1), slice(in.pinned, 1)};
+  p.out = TrackOutput{slice(out.position, 3), slice(out.orientation, 4)};
+  return p;
+}
+
+// Smooths the pieces, each on its own: at once through options.run_jobs (the longest first,
+// which a pool's caller runs), else in order until one fails.
+std::vector<absl::Status> SmoothEachPiece(const std::vector<Piece>& pieces,
+                                          const SmoothingOptions& options, double h,
+                                          std::vector<TrackSummary>& summaries) {
+  std::vector<absl::Status> status(pieces.size());
+  summaries.assign(pieces.size(), TrackSummary());
+  auto job = [&](size_t i) {
+    return [&, i] {
+      status[i] = SmoothPiece(pieces[i].in, options, h, pieces[i].out, summaries[i]);
+    };
+  };
+  if (options.run_jobs && pieces.size() > 1) {
+    std::vector<size_t> order(pieces.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return pieces[a].frames > pieces[b].frames; });
+    std::vector<std::function<void()>> jobs;
+    for (size_t i : order) jobs.push_back(job(i));
+    options.run_jobs(std::move(jobs));
+    return status;
+  }
+  for (size_t i = 0; i < pieces.size() && (i == 0 || status[i - 1].ok()); ++i) job(i)();
+  return status;
+}
+
 // Smooths each piece on its own, then gives the frames inside long gaps the value of the
-// nearer piece end.
+// nearer piece end. A failure names the first piece, in track order, that failed.
 absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, const Timeline& tl,
                           const TrackPieces& split, const TrackOutput& out, TrackSummary& summary) {
   summary.frames = static_cast<int64_t>(in.frames());
   summary.instants = tl.size();
   summary.pieces = static_cast<int64_t>(split.pieces.size());
-  int64_t largest = 0, largest_frames = -1;
+  std::vector<Piece> pieces;
+  size_t largest = 0;
   for (size_t i = 0; i < split.pieces.size(); ++i) {
-    const int64_t n = tl.FrameBegin(split.pieces[i].second) - tl.FrameBegin(split.pieces[i].first);
-    if (n > largest_frames) largest = static_cast<int64_t>(i), largest_frames = n;
+    pieces.push_back(PieceOf(in, out, tl, split, i));
+    if (pieces[i].frames > pieces[largest].frames) largest = i;
   }
+  std::vector<TrackSummary> results;
+  const std::vector<absl::Status> status =
+      SmoothEachPiece(pieces, options, tl.MedianStep(), results);
   int64_t observed_position = 0, observed_orientation = 0;
-  for (size_t i = 0; i < split.pieces.size(); ++i) {
-    const size_t begin = tl.FrameBegin(split.pieces[i].first);
-    const size_t n = tl.FrameBegin(split.pieces[i].second) - begin;
-    auto slice = [begin, n](auto span, size_t width) {
-      return span.empty() ? span : span.subspan(width * begin, width * n);
-    };
-    const TrackView piece{in.time.subspan(begin, n), slice(in.position, 3),
-                          slice(in.orientation, 4), slice(in.weight, 1), slice(in.pinned, 1)};
-    const TrackOutput piece_out{slice(out.position, 3), slice(out.orientation, 4)};
-    TrackSummary s;
-    if (absl::Status status = SmoothPiece(piece, options, tl.MedianStep(), piece_out, s);
-        !status.ok()) {
-      if (split.pieces.size() == 1) return status;
-      return absl::Status(status.code(), absl::StrCat("piece ", i, " (frames ", begin, " to ",
-                                                      begin + n - 1, "): ", status.message()));
+  for (size_t i = 0; i < pieces.size(); ++i) {
+    const Piece& p = pieces[i];
+    if (!status[i].ok()) {
+      if (pieces.size() == 1) return status[i];
+      return absl::Status(status[i].code(),
+                          absl::StrCat("piece ", i, " (frames ", p.begin, " to ",
+                                       p.begin + p.frames - 1, "): ", status[i].message()));
     }
     int64_t observed = 0;
-    for (size_t k = 0; k < n; ++k) observed += piece.weight.empty() || piece.weight[k] > 0;
-    const bool is_largest = static_cast<int64_t>(i) == largest;
-    MergeCurve(s.position, begin, observed, is_largest, observed_position, summary.position);
-    MergeCurve(s.orientation, begin, observed, is_largest, observed_orientation,
+    for (size_t k = 0; k < p.frames; ++k) observed += p.in.weight.empty() || p.in.weight[k] > 0;
+    MergeCurve(results[i].position, p.begin, observed, i == largest, observed_position,
+               summary.position);
+    MergeCurve(results[i].orientation, p.begin, observed, i == largest, observed_orientation,
                summary.orientation);
   }
   for (const auto& [j, source] : split.held) {

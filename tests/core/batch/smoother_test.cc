@@ -5,10 +5,12 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <string>
 #include <thread>
 #include <utility>
 #include <vector>
 
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
 
@@ -123,31 +125,83 @@ struct CountingRunner {
   }
 };
 
+// A track smoothed in the default mode one job after another and through a CountingRunner.
+struct BothWays {
+  Curve sequential, parallel;
+  TrackSummary one, two;
+  int calls = 0, jobs = 0;
+};
+
+BothWays SmoothBothWays(const Curve& in) {
+  BothWays r;
+  r.sequential = Smooth(in, SmoothingOptions(), &r.one);
+  CountingRunner runner;
+  SmoothingOptions o;
+  o.run_jobs = runner.Hook();
+  r.parallel = Smooth(in, o, &r.two);
+  r.calls = runner.calls;
+  r.jobs = runner.jobs;
+  return r;
+}
+
+// The default mode through `runner`, cancelled at the fourth poll.
+absl::Status CancelledThrough(CountingRunner& runner, const Curve& in) {
+  SmoothingOptions o;
+  o.run_jobs = runner.Hook();
+  std::atomic<int> polls{0};
+  o.cancelled = [&polls] { return ++polls > 3; };
+  std::vector<double> p(in.position.size()), q(in.orientation.size());
+  return SmoothTrack(in.view(), o, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)}).status();
+}
+
+// The same output and the same choices and figures, bit for bit.
+void ExpectTheSame(const BothWays& r) {
+  EXPECT_EQ(r.parallel.position, r.sequential.position);
+  EXPECT_EQ(r.parallel.orientation, r.sequential.orientation);
+  for (auto [a, b] : {std::pair{&r.one.position, &r.two.position},
+                      std::pair{&r.one.orientation, &r.two.orientation}}) {
+    EXPECT_EQ(a->weight_choice, WeightChoice::kAutomatic);
+    EXPECT_EQ(a->smoothing_weight, b->smoothing_weight);
+    EXPECT_EQ(a->objective, b->objective);
+    EXPECT_EQ(a->rounds, b->rounds);
+    EXPECT_EQ(a->iterations, b->iterations);
+    EXPECT_EQ(a->outliers, b->outliers);
+    EXPECT_EQ(a->first_outliers, b->first_outliers);
+    EXPECT_EQ(a->rms_correction, b->rms_correction);
+    EXPECT_GT(b->solve_seconds, 0);
+  }
+}
+
 // The default mode hands the two adaptive curves to run_jobs; run at once they give the same
 // output and the same choices, bit for bit, as one after another.
 TEST(SmootherTest, AdaptiveCurvesRunAtOnceWithTheSameResult) {
   Curve in = SyntheticCurve(static_cast<int>(2 * kParallelCurveFrames), 0.002);
   AddNoise(in, 11, 0.002, 0.01);
-  TrackSummary one, two;
-  const Curve sequential = Smooth(in, SmoothingOptions(), &one);
-  CountingRunner runner;
-  SmoothingOptions o;
-  o.run_jobs = runner.Hook();
-  const Curve parallel = Smooth(in, o, &two);
-  EXPECT_EQ(runner.calls, 1);
-  EXPECT_EQ(runner.jobs, 2);
-  EXPECT_EQ(parallel.position, sequential.position);
-  EXPECT_EQ(parallel.orientation, sequential.orientation);
-  for (auto [a, b] : {std::pair{&one.position, &two.position},
-                      std::pair{&one.orientation, &two.orientation}}) {
-    EXPECT_EQ(a->weight_choice, WeightChoice::kAutomatic);
-    EXPECT_EQ(a->smoothing_weight, b->smoothing_weight);
-    EXPECT_EQ(a->objective, b->objective);
-    EXPECT_EQ(a->rounds, b->rounds);
-    EXPECT_EQ(a->outliers, b->outliers);
-    EXPECT_EQ(a->iterations, b->iterations);
-    EXPECT_GT(b->solve_seconds, 0);
+  const BothWays r = SmoothBothWays(in);
+  EXPECT_EQ(r.calls, 1);
+  EXPECT_EQ(r.jobs, 2);
+  ExpectTheSame(r);
+}
+
+// A track split at three tracking losses (2 s each) into pieces of 600-2000 frames: the pieces
+// go to run_jobs at once (and each its two curves), with the output and the summary bit for bit
+// those of one piece after the other. A failure still names a piece.
+TEST(SmootherTest, PiecesOfASplitTrackRunAtOnceWithTheSameResult) {
+  Curve in = SyntheticCurve(4400, 0.002);
+  AddNoise(in, 13, 0.002, 0.01);
+  for (size_t k = 0; k < in.frames(); ++k) {
+    in.time[k] += 2.0 * ((k >= 600) + (k >= 2600) + (k >= 3400));
   }
+  const BothWays r = SmoothBothWays(in);
+  EXPECT_EQ(r.two.pieces, 4);
+  EXPECT_EQ(r.calls, 5);  // the pieces, then each piece's two curves
+  EXPECT_EQ(r.jobs, 4 + 2 * 4);
+  ExpectTheSame(r);
+
+  CountingRunner runner;
+  const absl::Status s = CancelledThrough(runner, in);
+  EXPECT_EQ(s.code(), absl::StatusCode::kCancelled) << s;
+  EXPECT_THAT(std::string(s.message()), ::testing::StartsWith("piece ")) << s;
 }
 
 // A named plain solve keeps both curves on the calling thread (the positions are a small
@@ -166,14 +220,8 @@ TEST(SmootherTest, OnlyLongAdaptivePiecesUseTheRunner) {
   Smooth(Frames(in, 0, kParallelCurveFrames - 1), short_piece);
   EXPECT_EQ(runner.calls, 0);
 
-  SmoothingOptions cancelled;
-  cancelled.run_jobs = runner.Hook();
-  std::atomic<int> polls{0};
-  cancelled.cancelled = [&polls] { return ++polls > 3; };
-  std::vector<double> p(in.position.size()), q(in.orientation.size());
-  const absl::StatusOr<TrackSummary> s =
-      SmoothTrack(in.view(), cancelled, TrackOutput{absl::MakeSpan(p), absl::MakeSpan(q)});
-  EXPECT_EQ(s.status().code(), absl::StatusCode::kCancelled) << s.status();
+  const absl::Status s = CancelledThrough(runner, in);
+  EXPECT_EQ(s.code(), absl::StatusCode::kCancelled) << s;
   EXPECT_EQ(runner.calls, 1);
 }
 

@@ -467,7 +467,8 @@ Piece PieceOf(const TrackView& in, const TrackOutput& out, const Timeline& tl,
 }
 
 // Smooths the pieces, each on its own: at once through options.run_jobs (the longest first,
-// which a pool's caller runs), else in order until one fails.
+// which a pool's caller runs), else in order until one fails. The pieces partition the frames, so
+// their scratch at once is at most what the track would take unsplit.
 std::vector<absl::Status> SmoothEachPiece(const std::vector<Piece>& pieces,
                                           const SmoothingOptions& options, double h,
                                           std::vector<TrackSummary>& summaries) {

@@ -34,6 +34,7 @@ SolverControl ControlFor(const SmoothingOptions& o) {
                      : o.method == Method::kExact ? kDefaultExactIterations
                                                   : kDefaultGradientDescentIterations;
   c.cancelled = o.cancelled;
+  c.run_jobs = o.run_jobs;
   return c;
 }
 

@@ -2,6 +2,7 @@
 // error maps to its status code with track, frame and field named, limits and deadlines hold.
 #include "server/motion_smoother_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <string>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "client/client.h"
+#include "core/batch/internal/cross_validation.h"
 #include "core/batch/smoother.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
@@ -75,14 +77,15 @@ TEST_F(ServiceTest, MultiTrackRoundTripEqualsTheCore) {
   }
 }
 
-// The default mode fits a long track's two curves at once on the service's pool, inside the
-// request's own track jobs on the same pool: the output still equals the core's one after the
-// other, bit for bit, with more tracks than workers.
+// The default mode fits a long track's two curves at once on the service's pool, and each
+// curve's GCV grids in two jobs, inside the request's own track jobs on the same pool: the output
+// still equals the core's one after the other, bit for bit, with more tracks than workers.
 TEST_F(ServiceTest, DefaultModeTracksWithBothCurvesAtOnceEqualTheCore) {
   v1::SmoothRequest request;
   std::vector<Curve> inputs;
+  const int frames = static_cast<int>(std::max(kParallelCurveFrames, kParallelGridInstants)) + 500;
   for (unsigned seed = 0; seed < 3; ++seed) {
-    Curve c = SyntheticCurve(static_cast<int>(kParallelCurveFrames) + 1000, 0.002);
+    Curve c = SyntheticCurve(frames, 0.002);
     AddNoise(c, 20 + seed, 0.002, 0.01);
     *request.add_tracks() = ToTrack(c, "track" + std::to_string(seed));
     inputs.push_back(std::move(c));

@@ -39,13 +39,14 @@ double MaxChange(const std::vector<double>& a, const std::vector<double>& b) {
 // data's criterion turns), down to 0.02 Hz, but never beyond lambda / h^4 = 1e11, past which
 // the band's factorisation loses its positive pivots to rounding on long tracks (seen at 2e14
 // with 1e6 frames at 1 kHz).
-GcvSearch WideSearch(double h, const std::function<bool()>& cancelled) {
+GcvSearch WideSearch(double h, const SolverControl& control) {
   const double top_cutoff = 0.9 * 0.5 / h;
   GcvSearch wide;
   wide.lambda_min = WeightFromCutoff(top_cutoff, h);
   wide.lambda_max =
       std::min(WeightFromCutoff(std::min(0.02, 0.05 * top_cutoff), h), 1e11 * h * h * h * h);
-  wide.cancelled = cancelled;
+  wide.cancelled = control.cancelled;
+  wide.run_jobs = control.run_jobs;
   return wide;
 }
 
@@ -77,7 +78,7 @@ class AdaptiveRounds {
         control_(control),
         linear_(linear),
         robust_(plan.loss != RobustLoss::kNone),
-        wide_(WideSearch(plan.median_step, control.cancelled)),
+        wide_(WideSearch(plan.median_step, control)),
         weights_(base_weight.begin(), base_weight.end()),
         warm_(control) {
     fit_.weight = start_weight;

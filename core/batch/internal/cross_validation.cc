@@ -115,42 +115,92 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
   return EvaluateGcv(p, SumsOf(p), lambda, scratch);
 }
 
+namespace {
+
+// One search's trials: each evaluated with a scratch of its own job's, then taken in trial order
+// (Take), which alone decides the best point.
+class GcvTrials {
+ public:
+  GcvTrials(const LinearSmoothing& p, const GcvSearch& s) : p_(p), s_(s), sums_(SumsOf(p)) {
+    best_.score = std::numeric_limits<double>::infinity();
+  }
+
+  // V at exp(log_lambda); a weight whose band does not factor scores infinity (at the stiffest
+  // weights of a long track W + lambda K is SPD only in exact arithmetic: rounding gave a
+  // negative pivot at 1e6 frames, 0.02 Hz). Cancelled when s.cancelled says so.
+  absl::StatusOr<GcvPoint> Evaluate(double log_lambda, GcvScratch& scratch) const {
+    if (s_.cancelled && s_.cancelled()) return absl::CancelledError("smoothing cancelled");
+    absl::StatusOr<GcvPoint> v = EvaluateGcv(p_, sums_, std::exp(log_lambda), scratch);
+    if (v.ok()) return v;
+    GcvPoint refused;
+    refused.lambda = std::exp(log_lambda);
+    refused.score = std::numeric_limits<double>::infinity();
+    return refused;
+  }
+
+  absl::StatusOr<GcvPoint> Take(absl::StatusOr<GcvPoint> v) {
+    if (v.ok() && v->score < best_.score) best_ = *v;
+    return v;
+  }
+
+  absl::StatusOr<GcvPoint> Trial(double log_lambda) { return Take(Evaluate(log_lambda, scratch_)); }
+
+  // Evaluate for every point, in two jobs at once when the search may (kParallelGridInstants),
+  // results in the points' order (not yet taken).
+  std::vector<absl::StatusOr<GcvPoint>> EvaluateAll(const std::vector<double>& log_lambdas) {
+    std::vector<absl::StatusOr<GcvPoint>> out(log_lambdas.size(), absl::UnknownError("not run"));
+    const bool at_once = s_.run_jobs && log_lambdas.size() >= 2 &&
+                         p_.timeline->size() >= kParallelGridInstants;
+    auto half = [&](size_t first, GcvScratch& scratch) {
+      for (size_t i = first; i < log_lambdas.size(); i += at_once ? 2 : 1) {
+        out[i] = Evaluate(log_lambdas[i], scratch);
+      }
+    };
+    if (!at_once) {
+      half(0, scratch_);
+      return out;
+    }
+    GcvScratch other;
+    s_.run_jobs({[&] { half(0, scratch_); }, [&] { half(1, other); }});
+    return out;
+  }
+
+  const GcvPoint& best() const { return best_; }
+
+ private:
+  const LinearSmoothing& p_;
+  const GcvSearch& s_;
+  const GcvSums sums_;
+  GcvScratch scratch_;
+  GcvPoint best_;
+};
+
+}  // namespace
+
 absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& s) {
   if (!(s.lambda_min > 0) || !(s.lambda_max >= s.lambda_min) || s.grid_points < 2) {
     return absl::InvalidArgumentError("GCV search needs 0 < lambda_min <= lambda_max");
   }
   const double lo = std::log(s.lambda_min), hi = std::log(s.lambda_max);
   const double step = (hi - lo) / (s.grid_points - 1);
-  GcvPoint best;
-  best.score = std::numeric_limits<double>::infinity();
+  GcvTrials trials(p, s);
+  std::vector<double> grid(s.grid_points);
+  for (int i = 0; i < s.grid_points; ++i) grid[i] = lo + i * step;
+  std::vector<absl::StatusOr<GcvPoint>> values = trials.EvaluateAll(grid);
   int best_index = 0;
-  const GcvSums sums = SumsOf(p);
-  GcvScratch scratch;
-  auto trial = [&](double log_lambda) -> absl::StatusOr<GcvPoint> {
-    if (s.cancelled && s.cancelled()) return absl::CancelledError("smoothing cancelled");
-    absl::StatusOr<GcvPoint> v = EvaluateGcv(p, sums, std::exp(log_lambda), scratch);
-    if (!v.ok()) {
-      // At the stiffest weights of a long track W + lambda K is SPD only in exact arithmetic
-      // (rounding gave a negative pivot at 1e6 frames, 0.02 Hz): such a weight is no choice.
-      GcvPoint refused;
-      refused.lambda = std::exp(log_lambda);
-      refused.score = std::numeric_limits<double>::infinity();
-      return refused;
-    }
-    if (v->score < best.score) best = *v;
-    return v;
-  };
   for (int i = 0; i < s.grid_points; ++i) {
-    absl::StatusOr<GcvPoint> v = trial(lo + i * step);
+    absl::StatusOr<GcvPoint> v = trials.Take(std::move(values[i]));
     if (!v.ok()) return v.status();
-    if (v->score <= best.score) best_index = i;
+    if (v->score <= trials.best().score) best_index = i;
   }
   // Golden section between the grid neighbours of the best point.
   double a = lo + std::max(0, best_index - 1) * step;
   double b = lo + std::min(s.grid_points - 1, best_index + 1) * step;
   const double ratio = (std::sqrt(5.0) - 1) / 2;
   double c = b - ratio * (b - a), d = a + ratio * (b - a);
-  absl::StatusOr<GcvPoint> fc = trial(c), fd = trial(d);
+  std::vector<absl::StatusOr<GcvPoint>> pair = trials.EvaluateAll({c, d});
+  absl::StatusOr<GcvPoint> fc = trials.Take(std::move(pair[0]));
+  absl::StatusOr<GcvPoint> fd = trials.Take(std::move(pair[1]));
   for (int i = 0; i < s.refinements; ++i) {
     if (!fc.ok()) return fc.status();
     if (!fd.ok()) return fd.status();
@@ -159,21 +209,21 @@ absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& 
       d = c;
       fd = fc;
       c = b - ratio * (b - a);
-      fc = trial(c);
+      fc = trials.Trial(c);
     } else {
       a = c;
       c = d;
       fc = fd;
       d = a + ratio * (b - a);
-      fd = trial(d);
+      fd = trials.Trial(d);
     }
   }
   if (!fc.ok()) return fc.status();
   if (!fd.ok()) return fd.status();
-  if (!std::isfinite(best.score)) {
+  if (!std::isfinite(trials.best().score)) {
     return absl::FailedPreconditionError("no smoothing weight could be factored for GCV");
   }
-  return best;
+  return trials.best();
 }
 
 }  // namespace posefair

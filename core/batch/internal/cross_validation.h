@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
@@ -41,14 +42,22 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& problem, double lamb
 
 // Minimises V over lambda in [lambda_min, lambda_max]: a grid in log lambda (V has several
 // local minima on real motion), then golden-section refinement around the best grid point.
-// `cancelled` (optional) is polled per trial.
+// `cancelled` (optional) is polled per trial. With `run_jobs` (optional; SmoothingOptions'),
+// problems of at least kParallelGridInstants instants have the grid's trials, and the
+// refinement's first pair, evaluated in two jobs at once; the results are taken in the order of
+// the trials, so the choice is the same bit for bit.
 struct GcvSearch {
   double lambda_min = 0;
   double lambda_max = 0;
   int grid_points = 25;
   int refinements = 12;
   std::function<bool()> cancelled;
+  std::function<void(std::vector<std::function<void()>>)> run_jobs;
 };
+
+// Below this many instants a search's trials stay on one thread (a job's half of the grid is
+// then under ~0.3 ms, against a pool's hand-over of tens of microseconds).
+inline constexpr int64_t kParallelGridInstants = 2048;
 
 absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& problem, const GcvSearch& search);
 

@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
@@ -23,6 +24,9 @@ struct SolverControl {
   double tolerance = kDefaultTolerance;  // on |grad| relative to |grad| at the start
   int max_iterations = kDefaultExactIterations;
   std::function<bool()> cancelled;  // optional; polled once per iteration
+  // Optional (SmoothingOptions::run_jobs): the adaptive rounds' GCV searches evaluate their
+  // grids in two jobs at once (cross_validation.h).
+  std::function<void(std::vector<std::function<void()>>)> run_jobs;
   // Also stop (converged) once the objective is at or below this; benchmarks use it to run
   // the paper's method "to the same objective" as the exact solver. Default: off.
   double target_objective = -1;

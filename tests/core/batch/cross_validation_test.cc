@@ -3,8 +3,11 @@
 // chosen weight's error is close to the best weight's.
 #include "core/batch/internal/cross_validation.h"
 
+#include <atomic>
 #include <cmath>
+#include <functional>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include "Eigen/Dense"
@@ -129,6 +132,36 @@ TEST(CrossValidationTest, ChosenWeightIsNearlyAsGoodAsTheBestInHindsight) {
     double oracle = 1e300;
     for (int i = 0; i <= 45; ++i) oracle = std::min(oracle, error_at(1e-10 * std::pow(1e9, i / 45.0)));
     EXPECT_LT(error_at(chosen), 1.3 * oracle) << seed;
+  }
+}
+
+// With run_jobs on a problem of kParallelGridInstants instants, the grid and the first
+// refinement pair go to two jobs at once (each on a thread here), and the choice is the
+// sequential one bit for bit; below that size the search stays on the calling thread.
+TEST(CrossValidationTest, TheGridInTwoJobsChoosesTheSame) {
+  for (const int m : {static_cast<int>(kParallelGridInstants), 300}) {
+    const Data d = NoisySignal(m, 0.02, 9);
+    const Timeline tl(d.time);
+    const LinearSmoothing p{&tl, d.y, d.weight, {}};
+    GcvSearch search;
+    search.lambda_min = 1e-10;
+    search.lambda_max = 1e-1;
+    const absl::StatusOr<GcvPoint> alone = MinimiseGcv(p, search);
+    std::atomic<int> calls{0};
+    search.run_jobs = [&calls](std::vector<std::function<void()>> jobs) {
+      ++calls;
+      ASSERT_EQ(jobs.size(), 2u);
+      std::thread other(jobs[1]);
+      jobs[0]();
+      other.join();
+    };
+    const absl::StatusOr<GcvPoint> together = MinimiseGcv(p, search);
+    ASSERT_TRUE(alone.ok() && together.ok()) << alone.status() << together.status();
+    EXPECT_EQ(calls, m >= kParallelGridInstants ? 2 : 0) << m;  // the grid, the first pair
+    EXPECT_EQ(together->lambda, alone->lambda);
+    EXPECT_EQ(together->score, alone->score);
+    EXPECT_EQ(together->trace, alone->trace);
+    EXPECT_EQ(together->rss, alone->rss);
   }
 }
 

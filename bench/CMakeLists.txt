@@ -1,6 +1,6 @@
 # Benchmarks print ratios measured in one run (never timed unit tests).
 add_executable(posefair_core_bench core_bench.cc)
-target_link_libraries(posefair_core_bench PRIVATE posefair_core)
+target_link_libraries(posefair_core_bench PRIVATE posefair_core posefair_worker_pool)
 
 # The comparison against Ceres Solver on the same objectives, when Ceres is installed
 # (scripts/bench.sh installs it; the product and the tests do not need it).
@@ -31,7 +31,7 @@ endif()
 add_library(posefair_fidelity STATIC fidelity.cc)
 target_link_libraries(posefair_fidelity PUBLIC posefair_core posefair_formats)
 add_executable(posefair_fidelity_bench fidelity_bench.cc)
-target_link_libraries(posefair_fidelity_bench PRIVATE posefair_fidelity)
+target_link_libraries(posefair_fidelity_bench PRIVATE posefair_fidelity posefair_worker_pool)
 target_compile_definitions(posefair_fidelity_bench PRIVATE POSEFAIR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Skeletons: world-space fidelity on the CMU take (BVH, GLB) and the CLI's speed on a long BVH.

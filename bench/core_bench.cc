@@ -11,7 +11,6 @@
 #include <new>
 #include <random>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "core/batch/internal/gradient_descent.h"
@@ -20,6 +19,7 @@
 #include "core/numerics/quaternion.h"
 #include "core/batch/smoother.h"
 #include "core/numerics/internal/timeline.h"
+#include "server/worker_pool.h"
 
 // Peak heap use beyond a baseline: every allocation goes through these.
 namespace {
@@ -207,18 +207,10 @@ void StrengthTable(int n) {
   }
 }
 
-// Runs each job but the first on a thread of its own: what a two-core pool gives SmoothTrack.
-void RunOnThreads(std::vector<std::function<void()>> jobs) {
-  std::vector<std::thread> threads;
-  for (size_t i = 1; i < jobs.size(); ++i) threads.emplace_back(jobs[i]);
-  if (!jobs.empty()) jobs[0]();
-  for (std::thread& t : threads) t.join();
-}
-
 // The default mode (GCV strength, Huber loss, gap splitting) against a named 6 Hz cutoff on
 // the same track, both curves in one SmoothTrack. Target (the big-files issue): at most 3x. The
-// ratio is one thread's; "2 threads" gives the default mode its two curves at once (run_jobs,
-// as the service does), against the same named time.
+// ratio is one thread's; "2 threads" runs the default mode on the service's pool with one worker
+// beside the caller (run_jobs: its curves and GCV grids at once), against the same named time.
 void DefaultModeTable(const std::vector<int>& sizes) {
   std::printf("\nthe default mode against a named 6 Hz cutoff, both curves\n");
   std::printf("%9s %14s %14s %8s %-15s %14s %8s\n", "frames", "named ns/frame", "default ns/fr",
@@ -240,8 +232,11 @@ void DefaultModeTable(const std::vector<int>& sizes) {
     SmoothingOptions named;
     named.position_cutoff_hz = 6;
     named.orientation_cutoff_hz = 6;
+    WorkerPool pool(1);
     SmoothingOptions two;
-    two.run_jobs = RunOnThreads;
+    two.run_jobs = [&pool](std::vector<std::function<void()>> jobs) {
+      pool.RunAll(std::move(jobs));
+    };
     const double a = best(named), b = best(SmoothingOptions()), c = best(two);
     std::printf("%9d %14.1f %14.1f %7.2fx %-15s %14.1f %7.2fx\n", n, a, b, b / a,
                 b <= 3 * a ? "<= 3x: met" : "<= 3x: NOT met", c, c / a);

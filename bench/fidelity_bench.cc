@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <functional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "bench/fidelity.h"
+#include "server/worker_pool.h"
 
 namespace {
 
@@ -251,11 +251,11 @@ int main(int argc, char** argv) {
   }
 
   // What the default mode costs over one named-cutoff solve, same run (best of 5 each), on one
-  // thread and with its two curves at once (run_jobs, as the service runs it; tracks of at
-  // least kParallelCurveFrames frames).
+  // thread and on the service's pool with one worker beside the caller (run_jobs: pieces, curves
+  // and GCV grids at once).
   std::printf(
       "\ncost of the default mode (GCV + Huber rounds) against one solve at named 6 Hz "
-      "cutoffs, best of 5; \"2 threads\": the two curves at once\n");
+      "cutoffs, best of 5; \"2 threads\": on a pool of one worker and the caller\n");
   for (const std::string& path : DataFiles(argc, argv)) {
     absl::StatusOr<posefair::fidelity::Motion> m = posefair::fidelity::LoadMotion(path);
     if (!m.ok()) return 1;
@@ -264,11 +264,9 @@ int main(int argc, char** argv) {
     posefair::SmoothingOptions modes[3];
     modes[1].position_cutoff_hz = 6;
     modes[1].orientation_cutoff_hz = 6;
-    modes[2].run_jobs = [](std::vector<std::function<void()>> jobs) {
-      std::vector<std::thread> threads;
-      for (size_t i = 1; i < jobs.size(); ++i) threads.emplace_back(jobs[i]);
-      if (!jobs.empty()) jobs[0]();
-      for (std::thread& t : threads) t.join();
+    posefair::WorkerPool pool(1);
+    modes[2].run_jobs = [&pool](std::vector<std::function<void()>> jobs) {
+      pool.RunAll(std::move(jobs));
     };
     double best[3] = {1e300, 1e300, 1e300};
     for (int rep = 0; rep < 5; ++rep) {

@@ -108,15 +108,6 @@ absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, const GcvSums& su
   return point;
 }
 
-}  // namespace
-
-absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
-  GcvScratch scratch;
-  return EvaluateGcv(p, SumsOf(p), lambda, scratch);
-}
-
-namespace {
-
 // One search's trials: each evaluated with a scratch of its own job's, then taken in trial order
 // (Take), which alone decides the best point.
 class GcvTrials {
@@ -176,6 +167,11 @@ class GcvTrials {
 };
 
 }  // namespace
+
+absl::StatusOr<GcvPoint> EvaluateGcv(const LinearSmoothing& p, double lambda) {
+  GcvScratch scratch;
+  return EvaluateGcv(p, SumsOf(p), lambda, scratch);
+}
 
 absl::StatusOr<GcvPoint> MinimiseGcv(const LinearSmoothing& p, const GcvSearch& s) {
   if (!(s.lambda_min > 0) || !(s.lambda_max >= s.lambda_min) || s.grid_points < 2) {

@@ -103,6 +103,9 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
     }
   }
   const Kept kept = Weigh(frame, instant);  // of the newest instant, instant_count_ - 1
+  if (options_.weighed) {
+    options_.weighed({counters().frames_in - 1, kept.position_weight, kept.orientation_weight});
+  }
   if (already_out) {
     // Another measurement of an instant already out: it gets that value (never revised), and
     // its data counts for the instants still to come.

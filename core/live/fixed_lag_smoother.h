@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -34,6 +35,15 @@ inline constexpr size_t kRobustHistory = 256;
 inline constexpr size_t kRobustMinResiduals = 32;
 inline constexpr int64_t kRobustRescaleEvery = 16;
 
+// The weights one frame enters the estimate with, per curve: its own weight times the robust
+// loss's factor (its own weight alone under least squares, and before the weights are resolved).
+// `frame` is its index in the stream, from 0.
+struct FrameWeights {
+  int64_t frame = 0;
+  double position = 0;
+  double orientation = 0;
+};
+
 struct FixedLagOptions {
   // alpha/beta or the cutoffs and output_sign, as in batch; tolerance and max_iterations serve
   // the automatic strength's batch solves. Cutoffs (and the default cutoff) are turned into
@@ -59,6 +69,10 @@ struct FixedLagOptions {
   int max_pending_frames = kDefaultMaxPendingFrames;
   // Frames breaking the batch rules are taken as missing instead of ending the stream.
   bool invalid_as_missing = false;
+  // Optional: called once per frame pushed, on the pushing thread, as the frame is weighed
+  // (before it comes out). Says which frames the robust loss cut and by how much; every frame
+  // out is the batch optimum of the frames so far at these weights.
+  std::function<void(const FrameWeights&)> weighed;
 };
 
 // Class invariant: instants_ holds the instants not yet out, oldest first, with pending_ their

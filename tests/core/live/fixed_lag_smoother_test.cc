@@ -411,36 +411,63 @@ TEST(FixedLagSmootherTest, GlitchesInACaptureWithGapsNeverComeOutAtFullSize) {
 }
 
 // How far the frames out are from the batch optimum of the frames so far (the naive reference,
-// a batch solve per check), streaming the first `pushed` frames of c by least squares: over
-// the frames out at the pushes `check` picks (given the push and the first frame out at it).
+// a batch solve per check), streaming the first `pushed` frames of c with options o: over the
+// frames out at the pushes `check` picks (given the push and the first frame out at it). With a
+// robust loss the reference is the batch optimum at the weights the stream's gate gave each
+// frame on arrival (FixedLagOptions::weighed), one solve per curve.
 struct AgainstBatch {
   double angle = 0;  // the largest, radians, at frame angle_at
   size_t angle_at = 0;
   double position = 0;  // the largest per axis, m
 };
 
-AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, double alpha, double beta,
-                              double lag, const std::function<bool(size_t, size_t)>& check) {
-  auto s = Make(WithWeights(alpha, beta, lag));
+// Frames [0, frames) of c with the weights w (one per frame), least squares at alpha, beta.
+Curve BatchAtWeights(const Curve& c, size_t frames, const std::vector<double>& w, double alpha,
+                     double beta) {
+  Curve weighted = Frames(c, 0, frames);
+  weighted.weight.assign(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(frames));
+  return BatchOfFramesSoFar(weighted, frames, alpha, beta);
+}
+
+AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, FixedLagOptions o,
+                              const std::function<bool(size_t, size_t)>& check) {
+  const bool robust = o.smoothing.robust_loss.has_value() &&
+                      *o.smoothing.robust_loss != RobustLoss::kNone;
+  std::vector<double> position_weight, orientation_weight;
+  o.weighed = [&](const FrameWeights& w) {
+    EXPECT_EQ(w.frame, static_cast<int64_t>(position_weight.size()));
+    position_weight.push_back(w.position);
+    orientation_weight.push_back(w.orientation);
+  };
+  const double alpha = *o.smoothing.alpha, beta = *o.smoothing.beta;
+  auto s = Make(o);
   std::vector<StreamFrame> out;
   AgainstBatch worst;
   for (size_t k = 0; k < pushed; ++k) {
     const size_t before = out.size();
     EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok()) << "frame " << k;
     if (out.size() == before || !check(k, before)) continue;
-    const Curve ref = BatchOfFramesSoFar(c, k + 1, alpha, beta);
+    const Curve ref_q = robust ? BatchAtWeights(c, k + 1, orientation_weight, alpha, beta)
+                               : BatchOfFramesSoFar(c, k + 1, alpha, beta);
+    const Curve ref_p = robust ? BatchAtWeights(c, k + 1, position_weight, alpha, beta) : ref_q;
     for (size_t f = before; f < out.size(); ++f) {
-      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref.q(f));
+      const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref_q.q(f));
       if (e > worst.angle) worst.angle = e, worst.angle_at = f;
       for (int d = 0; d < 3; ++d) {
         worst.position =
-            std::max(worst.position, std::abs(out[f].position[d] - ref.position[3 * f + d]));
+            std::max(worst.position, std::abs(out[f].position[d] - ref_p.position[3 * f + d]));
       }
     }
   }
   EXPECT_TRUE(s->Flush(out).ok());
   EXPECT_EQ(out.size(), pushed);
+  EXPECT_EQ(position_weight.size(), pushed);  // every frame weighed once
   return worst;
+}
+
+AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, double alpha, double beta,
+                              double lag, const std::function<bool(size_t, size_t)>& check) {
+  return CompareWithBatch(c, pushed, WithWeights(alpha, beta, lag), check);
 }
 
 // The same capture by least squares at stiff weights (beta 1e-3 to 3e-2: ~0.9 to ~0.3 Hz at its
@@ -517,10 +544,13 @@ StressStream MakeStressStream(unsigned seed, bool gaps) {
   return g;
 }
 
-// The stream against the batch at every 37th push (the naive reference costs a batch solve each).
-AgainstBatch CompareWithBatch(const StressStream& g) {
-  return CompareWithBatch(g.curve, g.curve.frames(), WeightFromCutoff(4, g.step),
-                          WeightFromCutoff(g.orientation_cutoff_hz, g.step), g.lag,
+// The stream against the batch at every 37th push (the naive reference costs a batch solve each),
+// by least squares or with the robust loss `robust`.
+AgainstBatch CompareWithBatch(const StressStream& g, RobustLoss robust = RobustLoss::kNone) {
+  FixedLagOptions o = WithWeights(WeightFromCutoff(4, g.step),
+                                  WeightFromCutoff(g.orientation_cutoff_hz, g.step), g.lag);
+  o.smoothing.robust_loss = robust;
+  return CompareWithBatch(g.curve, g.curve.frames(), o,
                           [](size_t push, size_t) { return push % 37 == 0; });
 }
 
@@ -554,6 +584,26 @@ TEST_P(StressStreamTest, EveryFrameCheckedIsTheBatchOptimum) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, StressStreamTest,
+                         ::testing::Combine(::testing::Range(1u, 17u), ::testing::Bool()));
+
+// The same streams with the robust loss (Huber, the default for streams naming no weight): the
+// gate fixes each frame's weight on arrival, and every frame checked is the batch optimum of the
+// frames so far at those weights, per curve, within the same bounds.
+class RobustStressStreamTest : public StressStreamTest {};
+
+TEST_P(RobustStressStreamTest, EveryFrameCheckedIsTheBatchOptimumAtTheGatesWeights) {
+  const auto [seed, gaps] = GetParam();
+  const StressStream g = MakeStressStream(seed, gaps);
+  const AgainstBatch worst = CompareWithBatch(g, RobustLoss::kHuber);
+  const double bound = g.orientation_cutoff_hz * g.step >= 2e-3 ? 1e-6 : 1e-5;
+  EXPECT_LE(worst.angle, bound) << "seed " << seed << (gaps ? " with" : " without") << " gaps, "
+                                << g.orientation_cutoff_hz << " Hz at " << 1 / g.step
+                                << " Hz, lag " << g.lag << " s: frame " << worst.angle_at
+                                << " is " << worst.angle << " rad off";
+  EXPECT_LE(worst.position, 1e-9) << "seed " << seed;
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, RobustStressStreamTest,
                          ::testing::Combine(::testing::Range(1u, 17u), ::testing::Bool()));
 
 // A track that starts with long gaps (5 frames, 0.9 s, 2 frames, 1 s, then 500 Hz) at a stiff

@@ -31,6 +31,7 @@
 #include "client/status_line.h"
 #include "server/heap_retention.h"
 #include "client/trajectory_file.h"
+#include "core/batch/summary.h"
 #include "grpcpp/grpcpp.h"
 
 namespace posefair {
@@ -311,18 +312,57 @@ v1::StreamRequest FrameRequest(const std::string& name, const TrajectoryFile& f,
   return request;
 }
 
+// What a replay's stats say over all its streams. A reconnect starts a new stream, whose counts
+// and frame indices start again from its first frame, the first not back: the frames from there
+// are judged again, so the old stream's rejections of them are taken back (exactly while all of
+// them were listed).
+struct StreamTally {
+  v1::TrackStreamStats last;      // the newest stream's
+  int64_t invalid_before = 0;     // in the streams before it
+  int64_t rejected_before = 0;
+  size_t stream_start = 0;        // file frame of the newest stream's frame 0
+  std::vector<int64_t> first_rejected;  // file frames, the first kMaxListedOutliers
+
+  void Take(const v1::TrackStreamStats& s) {
+    last = s;
+    for (int64_t k : s.rejected_frame_indices()) {
+      if (first_rejected.size() >= static_cast<size_t>(kMaxListedOutliers)) break;
+      first_rejected.push_back(static_cast<int64_t>(stream_start) + k);
+    }
+  }
+  void Reopened(size_t frames_back) {
+    const int64_t from = static_cast<int64_t>(frames_back);
+    const auto again = std::remove_if(first_rejected.begin(), first_rejected.end(),
+                                      [from](int64_t k) { return k >= from; });
+    invalid_before += last.invalid_frames();
+    rejected_before += last.rejected_frames() - (first_rejected.end() - again);
+    first_rejected.erase(again, first_rejected.end());
+    last.Clear();
+    stream_start = frames_back;
+  }
+};
+
 void PrintStreamSummary(const std::string& name, size_t n, const v1::StreamConfig& config,
-                        const v1::TrackStreamStats& stats) {
+                        const StreamTally& tally) {
   const bool one_euro = config.method() == v1::STREAM_METHOD_ONE_EURO;
+  const v1::TrackStreamStats& stats = tally.last;
   std::fprintf(stderr,
                "%s: %zu frames streamed (%s), %lld invalid taken as missing, solve %.1f us per "
                "frame",
                name.c_str(), n, one_euro ? "one-euro" : "fixed-lag",
-               static_cast<long long>(stats.invalid_frames()),
+               static_cast<long long>(tally.invalid_before + stats.invalid_frames()),
                stats.solve_seconds_per_frame() * 1e6);
   if (!one_euro) {
     std::fprintf(stderr, " (%.1f iterations), alpha %.3g beta %.3g", stats.iterations_per_solve(),
                  stats.alpha(), stats.beta());
+    const int64_t rejected = tally.rejected_before + stats.rejected_frames();
+    std::fprintf(stderr, ", %lld rejected as glitches", static_cast<long long>(rejected));
+    std::string frames;
+    for (int64_t k : tally.first_rejected) absl::StrAppend(&frames, frames.empty() ? "" : " ", k);
+    if (rejected > static_cast<int64_t>(tally.first_rejected.size())) {
+      absl::StrAppend(&frames, " ...");
+    }
+    if (!tally.first_rejected.empty()) std::fprintf(stderr, ": frames %s", frames.c_str());
   }
   std::fprintf(stderr, "\n");
 }
@@ -345,7 +385,7 @@ int StreamCommand(const Args& a) {
   std::vector<double> position(trajectory->position.size()),
       orientation(trajectory->orientation.size());
   bool times_match = true;
-  v1::TrackStreamStats stats;
+  StreamTally tally;
   const auto start = std::chrono::steady_clock::now();
   ReplayHooks hooks;
   hooks.frame = [&](size_t k) { return FrameRequest(name, *trajectory, k); };
@@ -366,9 +406,10 @@ int StreamCommand(const Args& a) {
           std::copy_n(t.orientation().data() + 4 * i, 4, &orientation[4 * k]);
       }
     }
-    for (const v1::TrackStreamStats& s : r.stats().tracks()) stats = s;
+    for (const v1::TrackStreamStats& s : r.stats().tracks()) tally.Take(s);
   };
   hooks.on_reconnect = [&](const absl::Status& status, size_t back) {
+    tally.Reopened(back);
     std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
                  absl::StatusCodeToString(status.code()).c_str(), back,
                  std::string(status.message()).c_str());
@@ -385,7 +426,7 @@ int StreamCommand(const Args& a) {
                              times_match ? "" : " with other timestamps"));
   }
   if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
-  PrintStreamSummary(name, n, config, stats);
+  PrintStreamSummary(name, n, config, tally);
   return 0;
 }
 

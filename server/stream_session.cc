@@ -16,7 +16,8 @@ namespace {
 // which refuses the bad ones by name.
 double OrDefault(double value, double fallback) { return value == 0 ? fallback : value; }
 
-void FillStats(const std::string& name, const StreamSmoother& s, v1::TrackStreamStats* t) {
+void FillStats(const std::string& name, const StreamSmoother& s,
+               const std::vector<int64_t>& rejected, v1::TrackStreamStats* t) {
   const StreamCounters& c = s.counters();
   t->set_name(name);
   t->set_frames_in(c.frames_in);
@@ -28,6 +29,7 @@ void FillStats(const std::string& name, const StreamSmoother& s, v1::TrackStream
   t->set_last_solve_seconds(c.last_solve_seconds);
   t->set_iterations_per_solve(c.solves > 0 ? static_cast<double>(c.iterations) / c.solves : 0);
   t->set_rejected_frames(c.rejected_frames);
+  t->mutable_rejected_frame_indices()->Add(rejected.begin(), rejected.end());
   if (const auto* f = dynamic_cast<const FixedLagSmoother*>(&s)) {
     t->set_alpha(f->alpha().value_or(0));
     t->set_beta(f->beta().value_or(0));
@@ -85,7 +87,7 @@ absl::StatusOr<std::unique_ptr<StreamSession>> StreamSession::Create(
 }
 
 absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
-    StreamLayout layout) const {
+    StreamLayout layout, TrackState* track) const {
   const v1::StreamConfig& c = config_;
   absl::StatusOr<SmoothingOptions> parsed = FromProto(c.options());
   if (!parsed.ok()) return parsed.status();
@@ -121,6 +123,13 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
   o.window_seconds = c.window_seconds();
   o.invalid_as_missing = c.invalid_frames_as_missing();
   o.max_pending_frames = limits_.max_pending_frames;
+  if (track != nullptr) {
+    o.weighed = [track](const FrameWeights& w) {
+      if (w.rejected && track->rejected.size() < kMaxListedRejectedFrames) {
+        track->rejected.push_back(w.frame);
+      }
+    };
+  }
   absl::StatusOr<std::unique_ptr<FixedLagSmoother>> f = FixedLagSmoother::Create(layout, o);
   if (!f.ok()) return f.status();
   return std::unique_ptr<StreamSmoother>(std::move(*f));
@@ -169,7 +178,7 @@ absl::Status StreamSession::Take(const v1::StreamRequest& request) {
       return error("field pinned_frames/options: batch only (Smooth, SmoothChunked)");
     }
     if (!t.smoother) {
-      absl::StatusOr<std::unique_ptr<StreamSmoother>> s = MakeSmoother(layout);
+      absl::StatusOr<std::unique_ptr<StreamSmoother>> s = MakeSmoother(layout, &t);
       if (!s.ok()) return error(std::string(s.status().message()));
       t.smoother = std::move(*s);
     } else if (layout.position != t.smoother->layout().position ||
@@ -236,7 +245,8 @@ bool StreamSession::NextResponse(int max_frames, v1::StreamResponse* response) {
   if (!more) {
     for (const auto& t : tracks_) {
       if (!t->touched || !t->smoother) continue;
-      FillStats(t->name, *t->smoother, response->mutable_stats()->add_tracks());
+      FillStats(t->name, *t->smoother, t->rejected, response->mutable_stats()->add_tracks());
+      t->rejected.clear();
       t->touched = false;
     }
   }

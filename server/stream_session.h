@@ -18,6 +18,10 @@ namespace posefair {
 
 // What one stream may hold (the server's flags).
 
+// A track's stats list at most this many of the frames rejected since its previous stats
+// (TrackStreamStats.rejected_frame_indices; rejected_frames counts them all).
+inline constexpr size_t kMaxListedRejectedFrames = 64;
+
 class StreamSession {
  public:
   // InvalidArgument for a bad config (the option named), ResourceExhausted past the limits.
@@ -47,6 +51,7 @@ class StreamSession {
     std::vector<StreamFrame> out;  // final, not yet sent
     size_t sent = 0;               // of out
     bool touched = false;          // stats owed
+    std::vector<int64_t> rejected;  // frames rejected since the last stats, the first listed
   };
 
   StreamSession(const v1::StreamConfig& config, const StreamLimits& limits,
@@ -54,7 +59,9 @@ class StreamSession {
       : config_(config), limits_(limits), cancelled_(std::move(cancelled)) {}
 
   absl::StatusOr<TrackState*> TrackFor(const v1::Track& frames);
-  absl::StatusOr<std::unique_ptr<StreamSmoother>> MakeSmoother(StreamLayout layout) const;
+  // A fixed-lag smoother lists its rejected frames in `track` (when given) for the stats.
+  absl::StatusOr<std::unique_ptr<StreamSmoother>> MakeSmoother(StreamLayout layout,
+                                                               TrackState* track = nullptr) const;
 
   v1::StreamConfig config_;
   StreamLimits limits_;

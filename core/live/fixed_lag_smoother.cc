@@ -103,9 +103,6 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
     }
   }
   const Kept kept = Weigh(frame, instant);  // of the newest instant, instant_count_ - 1
-  if (options_.weighed) {
-    options_.weighed({counters().frames_in - 1, kept.position_weight, kept.orientation_weight});
-  }
   if (already_out) {
     // Another measurement of an instant already out: it gets that value (never revised), and
     // its data counts for the instants still to come.
@@ -121,7 +118,16 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
 FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double instant) {
   Kept k{instant_count_ - 1, frame, frame.weight, frame.weight};
   k.frame.time = instant;
-  if (robust_ == RobustLoss::kNone || !(frame.weight > 0) || !recursions_) return k;
+  const bool rejected =
+      robust_ != RobustLoss::kNone && frame.weight > 0 && recursions_ && Gate(frame, instant, k);
+  if (options_.weighed) {
+    options_.weighed(
+        {counters().frames_in - 1, k.position_weight, k.orientation_weight, rejected});
+  }
+  return k;
+}
+
+bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
   const Recursions& r = *recursions_;
   bool outlier = false;
   std::array<double, 3> p;
@@ -147,7 +153,7 @@ FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double 
       c->sigma = RobustScale(recent, {}, 0);
     }
   }
-  return k;
+  return outlier;
 }
 
 double FixedLagSmoother::CurveFactor(RobustCurve& curve, double residual) {

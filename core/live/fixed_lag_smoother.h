@@ -37,11 +37,13 @@ inline constexpr int64_t kRobustRescaleEvery = 16;
 
 // The weights one frame enters the estimate with, per curve: its own weight times the robust
 // loss's factor (its own weight alone under least squares, and before the weights are resolved).
-// `frame` is its index in the stream, from 0.
+// `frame` is its index in the stream, from 0; `rejected`: the robust loss treated it as an
+// outlier (a curve's factor under 1/2), as counted in StreamCounters::rejected_frames.
 struct FrameWeights {
   int64_t frame = 0;
   double position = 0;
   double orientation = 0;
+  bool rejected = false;
 };
 
 struct FixedLagOptions {
@@ -133,8 +135,10 @@ class FixedLagSmoother final : public StreamSmoother {
   void Feed(const Kept& k);
   // The frame at `instant` as the recursions take it: with the robust loss, each curve's weight
   // is cut by the IRLS factor of its distance from where the curve was heading (an innovation
-  // gate). Counts a frame that either curve treats as an outlier.
+  // gate). Counts a frame that either curve treats as an outlier, and tells options_.weighed.
   Kept Weigh(const StreamFrame& frame, double instant);
+  // The gate itself, on k's weights; whether either curve treated the frame as an outlier.
+  bool Gate(const StreamFrame& frame, double instant, Kept& k);
   // The curve's IRLS factor for a residual, which joins its recent residuals.
   double CurveFactor(RobustCurve& curve, double residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.

@@ -282,6 +282,29 @@ TEST(CliTest, EverySharedFileStreams) {
   }
 }
 
+// A stream naming no weight has the robust loss: the summary counts the glitches it rejected
+// and names their frames (file frames, from 0).
+TEST(CliTest, StreamNamesTheFramesRejectedAsGlitches) {
+  Curve c = SyntheticCurve(600, 0.01);
+  AddNoise(c, 31, 0.002, 0.005);
+  c.position[3 * 250] += 0.05;
+  c.position[3 * 420 + 1] -= 0.05;
+  std::string text;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const double* p = &c.position[3 * k];
+    const double* q = &c.orientation[4 * k];
+    text += absl::StrFormat("%.4f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", c.time[k] + 1, p[0], p[1],
+                            p[2], q[1], q[2], q[3], q[0]);
+  }
+  const std::string in = Write("glitches.txt", text);
+  CliRun r = Posefair("stream " + in + " -o /dev/null");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("2 rejected as glitches: frames 250 420\n"));
+  r = Posefair("stream " + in + " -o /dev/null --position-cutoff 4 --orientation-cutoff 4");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("0 rejected as glitches\n"));  // named weights: least squares
+}
+
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   EXPECT_EQ(Posefair("stream " + in + " --method magic").exit_code, 2);

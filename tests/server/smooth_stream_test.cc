@@ -1,17 +1,20 @@
 // SmoothStream over a real loopback server: exactly-once per track in order with own times,
 // results equal to the core's live smoothers, the flush on half-close, errors naming track and
 // frame, invalid frames as missing, stats, flow control against a slow reader, cancellation.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <thread>
 
 #include "client/live_stream.h"
 #include "core/numerics/cutoff.h"
 #include "core/live/fixed_lag_smoother.h"
 #include "core/live/one_euro_filter.h"
+#include "server/stream_session.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"
@@ -21,13 +24,16 @@
 namespace posefair::testing {
 namespace {
 
+using ::testing::ElementsAre;
 using ::testing::HasSubstr;
+using ::testing::IsEmpty;
 
 // What came back: frames per track in arrival order, and the last stats per track.
 struct Received {
   std::mutex mu;
   std::map<std::string, v1::Track> tracks;
-  std::map<std::string, v1::TrackStreamStats> stats;
+  std::map<std::string, v1::TrackStreamStats> stats;  // the last per track
+  std::map<std::string, std::vector<int64_t>> rejected;  // listed over all stats
   int responses = 0;
 
   LiveStream::ResponseHandler Handler() {
@@ -41,7 +47,11 @@ struct Received {
         all.mutable_position()->MergeFrom(t.position());
         all.mutable_orientation()->MergeFrom(t.orientation());
       }
-      for (const v1::TrackStreamStats& s : r.stats().tracks()) stats[s.name()] = s;
+      for (const v1::TrackStreamStats& s : r.stats().tracks()) {
+        stats[s.name()] = s;
+        rejected[s.name()].insert(rejected[s.name()].end(), s.rejected_frame_indices().begin(),
+                                  s.rejected_frame_indices().end());
+      }
     };
   }
 };
@@ -200,8 +210,8 @@ TEST_F(StreamTest, InvalidFramesAsMissingAreCountedAndStillComeBack) {
   for (double v : got.tracks["head"].position()) EXPECT_TRUE(std::isfinite(v));
 }
 
-// A stream naming no weight gets the robust loss: glitches are counted in its stats, and a
-// config naming robust_loss NONE has none.
+// A stream naming no weight gets the robust loss: glitches are counted and listed in its stats,
+// and a config naming robust_loss NONE has none.
 TEST_F(StreamTest, GlitchesAreRejectedAndCounted) {
   Curve head = SyntheticCurve(600, 0.01);
   AddNoise(head, 21, 0.002, 0.01);
@@ -213,11 +223,66 @@ TEST_F(StreamTest, GlitchesAreRejectedAndCounted) {
   ASSERT_TRUE(Stream(defaults, {{"head", &head}}, got).ok());
   EXPECT_EQ(got.tracks["head"].time_size(), 600);
   EXPECT_EQ(got.stats["head"].rejected_frames(), 4);
+  EXPECT_THAT(got.rejected["head"], ElementsAre(100, 250, 400, 550));
   v1::StreamConfig plain = defaults;
   plain.mutable_options()->set_robust_loss(v1::ROBUST_LOSS_NONE);
   Received least_squares;
   ASSERT_TRUE(Stream(plain, {{"head", &head}}, least_squares).ok());
   EXPECT_EQ(least_squares.stats["head"].rejected_frames(), 0);
+  EXPECT_THAT(least_squares.rejected["head"], IsEmpty());
+}
+
+// The stats list at most kMaxListedRejectedFrames of the frames rejected since the track's last
+// stats, the first ones, while rejected_frames counts them all: a request of 300 frames with
+// 100 glitches after 1000 frames one at a time, against the core's own flags on the same
+// arrivals.
+TEST_F(StreamTest, RejectedFramesAreListedUpToTheLimit) {
+  Curve head = SyntheticCurve(1300, 0.001);
+  AddNoise(head, 22, 0.002, 0.01);
+  for (size_t k = 1000; k < 1300; k += 3) head.position[3 * k] += 0.05;
+  v1::StreamConfig config = FixedLag(0.05);
+  config.mutable_options()->set_robust_loss(v1::ROBUST_LOSS_HUBER);
+  std::vector<std::pair<size_t, size_t>> arrivals;
+  for (size_t k = 0; k < 1000; ++k) arrivals.push_back({k, k + 1});
+  arrivals.push_back({1000, 1300});
+
+  FixedLagOptions core_options;
+  core_options.lag_seconds = 0.05;
+  core_options.smoothing.alpha = config.options().alpha();
+  core_options.smoothing.beta = config.options().beta();
+  core_options.smoothing.robust_loss = RobustLoss::kHuber;
+  std::vector<int64_t> flagged;
+  core_options.weighed = [&](const FrameWeights& w) {
+    if (w.rejected) flagged.push_back(w.frame);
+  };
+  absl::StatusOr<std::unique_ptr<FixedLagSmoother>> core =
+      FixedLagSmoother::Create({true, true}, core_options);
+  ASSERT_TRUE(core.ok()) << core.status();
+  std::vector<StreamFrame> out;
+  for (const auto& [begin, end] : arrivals) {
+    std::vector<StreamFrame> frames;
+    for (size_t k = begin; k < end; ++k) frames.push_back(FrameOf(head, k));
+    ASSERT_TRUE((*core)->Push(absl::MakeConstSpan(frames), out).ok());
+  }
+  const auto in_last = std::find_if(flagged.begin(), flagged.end(),
+                                    [](int64_t k) { return k >= 1000; });
+  ASSERT_GT(flagged.end() - in_last, static_cast<std::ptrdiff_t>(kMaxListedRejectedFrames))
+      << "the case must reject more frames in its last request than the stats list";
+
+  Received got;
+  absl::StatusOr<std::unique_ptr<LiveStream>> s = LiveStream::Open(*stub_, config, got.Handler());
+  ASSERT_TRUE(s.ok()) << s.status();
+  for (const auto& [begin, end] : arrivals) {
+    v1::StreamRequest request;
+    *request.add_frames() = FramesOf(head, "head", begin, end);
+    ASSERT_TRUE((*s)->Send(request));
+  }
+  ASSERT_TRUE((*s)->Finish().ok());
+  EXPECT_EQ(got.tracks["head"].time_size(), 1300);
+  EXPECT_EQ(got.stats["head"].rejected_frames(), static_cast<int64_t>(flagged.size()));
+  std::vector<int64_t> listed(flagged.begin(), in_last);  // before it, one per stats
+  listed.insert(listed.end(), in_last, in_last + kMaxListedRejectedFrames);
+  EXPECT_EQ(got.rejected["head"], listed);
 }
 
 TEST_F(StreamTest, ConfigAndFramingErrors) {

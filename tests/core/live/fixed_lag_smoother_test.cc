@@ -3,11 +3,13 @@
 // result as the long-lag limit, edge cases of live input, and quality on real data.
 #include "core/live/fixed_lag_smoother.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <memory>
 #include <optional>
 #include <random>
+#include <set>
 #include <tuple>
 #include <vector>
 
@@ -349,8 +351,10 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
   std::uniform_int_distribution<size_t> pick(50, noisy.frames() - 1);
   std::uniform_real_distribution<double> sign(-1, 1);
   const size_t glitches = noisy.frames() / 100;
+  std::set<int64_t> glitched;
   for (size_t g = 0; g < glitches; ++g) {
     const size_t k = pick(rng);
+    glitched.insert(static_cast<int64_t>(k));
     Vec3 dir(sign(rng), sign(rng), sign(rng));
     dir.normalize();
     for (int d = 0; d < 3; ++d) noisy.position[3 * k + d] += 0.05 * dir[d];
@@ -364,8 +368,17 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
     auto plain = Make(o);
     const Curve plain_out = RunStream(*plain, noisy);
     o.smoothing.robust_loss = RobustLoss::kHuber;
+    std::vector<int64_t> flagged;  // the frames weighed as rejected, in order
+    o.weighed = [&](const FrameWeights& w) {
+      if (w.rejected) flagged.push_back(w.frame);
+    };
     auto robust = Make(o);
     const Curve robust_out = RunStream(*robust, noisy);
+    EXPECT_EQ(static_cast<int64_t>(flagged.size()), robust->counters().rejected_frames);
+    const auto caught = std::count_if(flagged.begin(), flagged.end(),
+                                      [&](int64_t k) { return glitched.count(k) > 0; });
+    EXPECT_GE(caught, static_cast<std::ptrdiff_t>(glitched.size() * 9 / 10))
+        << "of " << glitched.size() << " glitches, " << flagged.size() << " frames flagged";
     const double p_ratio = PositionRmse(robust_out, clean) / PositionRmse(plain_out, clean);
     const double q_ratio = AngleRms(robust_out, clean) / AngleRms(plain_out, clean);
     std::printf("lag %.2f s: plain %.3f mm %.3f deg, robust %.3f mm %.3f deg, %lld rejected of %zu\n",

@@ -115,8 +115,10 @@ struct SmoothingOptions {
   // RunAll; the caller's threads bound the parallelism, the core starts none). SmoothTrack hands
   // it the pieces of a track split at tracking losses (the longest first), and a piece's two
   // curves when both are adaptive (kParallelCurveFrames), whose costs are then alike (the
-  // orientations first). Jobs it runs may hand it jobs of their own. Default (empty): one after
-  // another on the calling thread. The output is the same either way, bit for bit.
+  // orientations first), a long GCV search's grid in two halves, and a long orientation solve's
+  // first sweep beside a job that faults its fresh factor in (kPrefaultInstants). Jobs it runs
+  // may hand it jobs of their own. Default (empty): one after another on the calling thread.
+  // The output is the same either way, bit for bit.
   std::function<void(std::vector<std::function<void()>>)> run_jobs;
 };
 

@@ -208,11 +208,31 @@ class OrientationMinimizer {
   }
 
   // Assembles, factors and forward-substitutes at damping lambda (or only the latter with the
-  // kept factor when refactor is false).
+  // kept factor when refactor is false). The first sweep writes a fresh factor: with run_jobs,
+  // its pages are faulted in by a second job ahead of the sweep (which stays on this thread).
   SweepResult Sweep(double lambda, bool refactor = true) {
+    const bool fresh = !factor_storage_.has_value();
     FactoringSink sink(fixed_, lambda, refactor, Factor(), y_, canceller_);
-    const ObjectiveTerms t = SweepOrientation(problem_, x_, &sink);
+    ObjectiveTerms t;
+    auto sweep = [&] { t = SweepOrientation(problem_, x_, &sink); };
+    if (fresh && control_.run_jobs && m_ >= kPrefaultInstants) {
+      control_.run_jobs({sweep, [this] { PrefaultScratch(); }});
+    } else {
+      sweep();
+    }
     return SweepResult{t, sink.gradient_norm(), !sink.failed()};
+  }
+
+  // The fresh factor's pages, and y_'s and backup_'s, faulted in a block of instants at a time
+  // in the order the first sweep (and the step after it) write them.
+  void PrefaultScratch() {
+    constexpr int64_t kBlock = int64_t{1} << 13;
+    for (int64_t j = 0; j < m_; j += kBlock) {
+      const size_t a = static_cast<size_t>(j), b = static_cast<size_t>(std::min(m_, j + kBlock));
+      factor_storage_->Prefault(a, b);
+      y_storage_.Prefault(3 * a, 3 * b);
+      backup_storage_.Prefault(4 * a, 4 * b);
+    }
   }
 
   // -grad into y_ and the terms, without the normal matrix.

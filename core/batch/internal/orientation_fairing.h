@@ -12,6 +12,12 @@
 
 namespace posefair {
 
+// From this many instants (a 6 MB factor, a ~7 ms first sweep), with control.run_jobs, the
+// first sweep's fresh factor and scratch are faulted in by a second job beside it (the sweep
+// stays on the calling thread; the result is the same bit for bit); below, the hand-over is
+// not worth it.
+inline constexpr int64_t kPrefaultInstants = int64_t{1} << 15;
+
 // Improves x (4 per instant, unit quaternions, the start on entry) until the gradient is
 // below control.tolerance relative to its start, or max_iterations. Instants with
 // fixed[j] != 0 (fixed may be empty) do not move. Every accepted step lowers G (or, within G's

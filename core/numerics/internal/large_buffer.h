@@ -5,6 +5,7 @@
 #define POSEFAIR_CORE_NUMERICS_INTERNAL_LARGE_BUFFER_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <new>
 #include <type_traits>
 
@@ -29,6 +30,23 @@ inline void* AllocateScratch(size_t bytes) {
   madvise(p, bytes / kHugePageBytes * kHugePageBytes, MADV_HUGEPAGE);
 #endif
   return p;
+}
+
+// Makes the pages of [begin, end) resident and writable now: the kernel zeroes a fresh page on
+// its first touch (at 1-2 GB/s here), and done ahead on another thread that work leaves the
+// thread that fills the array. Contents are left alone (MADV_POPULATE_WRITE only faults pages
+// in), so it may run while another thread writes into the range. A no-op where the kernel
+// cannot (before Linux 5.14).
+inline void PrefaultPages(const void* begin, const void* end) {
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+  constexpr uintptr_t kPage = 4096;
+  const uintptr_t b = reinterpret_cast<uintptr_t>(begin) & ~(kPage - 1);
+  const uintptr_t e = (reinterpret_cast<uintptr_t>(end) + kPage - 1) & ~(kPage - 1);
+  if (e > b) madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);
+#else
+  (void)begin;
+  (void)end;
+#endif
 }
 
 inline void FreeScratch(void* p, size_t bytes) {
@@ -69,6 +87,8 @@ class LargeBuffer {
   LargeBuffer& operator=(const LargeBuffer&) = delete;
 
   absl::Span<T> span() { return absl::Span<T>(data_, size_); }
+  // Elements [first, last) faulted in (PrefaultPages).
+  void Prefault(size_t first, size_t last) { PrefaultPages(data_ + first, data_ + last); }
 
  private:
   static_assert(std::is_trivially_destructible_v<T>, "no destructors are run");

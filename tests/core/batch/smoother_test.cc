@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/batch/internal/orientation_fairing.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
@@ -223,6 +224,32 @@ TEST(SmootherTest, OnlyLongAdaptivePiecesUseTheRunner) {
   const absl::Status s = CancelledThrough(runner, in);
   EXPECT_EQ(s.code(), absl::StatusCode::kCancelled) << s;
   EXPECT_EQ(runner.calls, 1);
+}
+
+// A named solve of kPrefaultInstants instants hands run_jobs its first orientation sweep with a
+// job that faults the fresh factor's pages in beside it; the output and the summary are the
+// same bit for bit. One instant fewer keeps to the calling thread.
+TEST(SmootherTest, ALongNamedSolveFaultsItsFactorInBesideTheFirstSweep) {
+  Curve in = SyntheticCurve(static_cast<int>(kPrefaultInstants), 0.001);
+  AddNoise(in, 14, 0.002, 0.01);
+  SmoothingOptions named;
+  named.position_cutoff_hz = named.orientation_cutoff_hz = 6;
+  TrackSummary one, two;
+  const Curve sequential = Smooth(in, named, &one);
+  CountingRunner runner;
+  named.run_jobs = runner.Hook();
+  const Curve parallel = Smooth(in, named, &two);
+  EXPECT_EQ(runner.calls, 1);
+  EXPECT_EQ(runner.jobs, 2);
+  EXPECT_EQ(parallel.position, sequential.position);
+  EXPECT_EQ(parallel.orientation, sequential.orientation);
+  EXPECT_EQ(one.orientation.objective, two.orientation.objective);
+  EXPECT_EQ(one.orientation.iterations, two.orientation.iterations);
+
+  CountingRunner shorter;
+  named.run_jobs = shorter.Hook();
+  Smooth(Frames(in, 0, kPrefaultInstants - 1), named);
+  EXPECT_EQ(shorter.calls, 0);
 }
 
 // A server must stop a cancelled call's solver within 50 ms; a million-frame sweep takes

@@ -127,7 +127,20 @@ FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double 
   return k;
 }
 
+void FixedLagSmoother::RefreshPrediction() {
+  Recursions& r = *recursions_;
+  std::array<double, 8> newest;
+  if (r.position && r.position->size() - r.position->first() >= 2) {
+    r.position->Solve(r.position->size() - 2, absl::MakeSpan(newest.data(), 6));
+  }
+  if (r.orientation && r.orientation->size() - r.orientation->first() >= 2) {
+    r.orientation->Solve(r.orientation->size() - 2, absl::MakeSpan(newest.data(), 8));
+  }
+  solved_instants_ = instant_count_;
+}
+
 bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
+  if (instant_count_ - solved_instants_ > kRobustRefreshInstants) RefreshPrediction();
   const Recursions& r = *recursions_;
   bool outlier = false;
   std::array<double, 3> p;
@@ -304,6 +317,7 @@ void FixedLagSmoother::Estimate(size_t count, std::vector<double>& p, std::vecto
   int passes = 0;
   if (recursions_) {
     Recursions& r = *recursions_;
+    solved_instants_ = instant_count_;
     if (r.position) p_done = r.position->Solve(from - r.base, absl::MakeSpan(p));
     if (r.orientation) {
       q_done = r.orientation->Solve(from - r.base, absl::MakeSpan(q));

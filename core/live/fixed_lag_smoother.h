@@ -34,6 +34,12 @@ inline constexpr int64_t kRebuildInstants = 2048;
 inline constexpr size_t kRobustHistory = 256;
 inline constexpr size_t kRobustMinResiduals = 32;
 inline constexpr int64_t kRobustRescaleEvery = 16;
+// The gate compares a frame with the last solve's newest estimates extrapolated, and a solve
+// runs once per arrival and only when a frame is due: within a message of many frames, or for
+// a lag after a gap, the extrapolation would reach far ahead (at 1 kHz, messages of 1000 frames
+// had 27 of 104 glitches flagged). Once more instants than this have arrived since the last
+// solve, the newest are solved again for the gate (nothing is emitted).
+inline constexpr int64_t kRobustRefreshInstants = 8;
 
 // The weights one frame enters the estimate with, per curve: its own weight times the robust
 // loss's factor (its own weight alone under least squares, and before the weights are resolved).
@@ -139,6 +145,8 @@ class FixedLagSmoother final : public StreamSmoother {
   Kept Weigh(const StreamFrame& frame, double instant);
   // The gate itself, on k's weights; whether either curve treated the frame as an outlier.
   bool Gate(const StreamFrame& frame, double instant, Kept& k);
+  // Solves the recursions' newest instants, for the gate's prediction (kRobustRefreshInstants).
+  void RefreshPrediction();
   // The curve's IRLS factor for a residual, which joins its recent residuals.
   double CurveFactor(RobustCurve& curve, double residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
@@ -174,6 +182,7 @@ class FixedLagSmoother final : public StreamSmoother {
   RobustLoss robust_ = RobustLoss::kNone;
   RobustCurve robust_position_, robust_orientation_;
   int64_t frames_weighed_ = 0;
+  int64_t solved_instants_ = 0;  // instant_count_ at the last solve
   int64_t tunings_ = 0;
 };
 

@@ -397,6 +397,36 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
   EXPECT_GE(s->counters().rejected_frames, static_cast<int64_t>(glitches * 9 / 10));
 }
 
+// The gate's prediction is refreshed within a long arrival (kRobustRefreshInstants): at 1 kHz,
+// messages of 1000 frames with a 5 cm glitch every 97th frame have every glitch rejected and no
+// clean frame, as one frame a message does (extrapolating from the solve before the message,
+// 27 of the 104 were).
+TEST(FixedLagSmootherTest, GlitchesInLongMessagesAreRejectedToo) {
+  Curve head = SyntheticCurve(12000, 0.001);
+  AddNoise(head, 22, 0.002, 0.01);
+  std::set<int64_t> glitched;
+  for (size_t k = 2000; k < head.frames(); k += 97) {
+    head.position[3 * k] += 0.05;
+    glitched.insert(static_cast<int64_t>(k));
+  }
+  for (const size_t per_message : {size_t{1}, size_t{1000}}) {
+    FixedLagOptions o;
+    o.lag_seconds = 0.05;
+    o.smoothing.position_cutoff_hz = o.smoothing.orientation_cutoff_hz = 6;
+    o.smoothing.robust_loss = RobustLoss::kHuber;
+    int64_t caught = 0, clean = 0;
+    o.weighed = [&](const FrameWeights& w) {
+      if (w.rejected) ++(glitched.count(w.frame) > 0 ? caught : clean);
+    };
+    auto s = Make(o);
+    std::vector<size_t> arrivals(2000, 1);  // one at a time first, for the scale
+    for (size_t k = 2000; k < head.frames(); k += per_message) arrivals.push_back(per_message);
+    RunStream(*s, head, arrivals);
+    EXPECT_EQ(caught, static_cast<int64_t>(glitched.size())) << per_message << " a message";
+    EXPECT_EQ(clean, 0) << per_message << " a message";
+  }
+}
+
 // A real capture with gaps (fr2_desk's ground truth drops frames) and 1% glitches of 5 cm / 20
 // degrees, the default stream (lag-aware strength, Huber): no glitch comes out at anything like
 // its size. After a gap nothing is due for a lag and no solve runs, so the instants arriving

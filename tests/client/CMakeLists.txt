@@ -21,7 +21,7 @@ gtest_discover_tests(kitti_pose_test)
 
 add_executable(load_balancing_test load_balancing_test.cc)
 target_link_libraries(load_balancing_test PRIVATE posefair_client posefair_proto_support
-                      posefair_test_support GTest::gtest_main)
+                      posefair_test_support GTest::gmock GTest::gtest_main)
 target_compile_definitions(load_balancing_test PRIVATE POSEFAIR_SERVER="$<TARGET_FILE:posefair-server>"
                            POSEFAIR_CLI="$<TARGET_FILE:posefair>")
 add_dependencies(load_balancing_test posefair-server posefair)

@@ -10,12 +10,16 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
+#include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "client/client.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/proto_support.h"
 #include "tests/support/server_process.h"
@@ -156,10 +160,16 @@ TEST(LoadBalancingTest, ALiveStreamMovesToAnotherServerWhenItsServerStops) {
   const std::string in = scratch + "_in.txt", out = scratch + "_out.txt", err = scratch + "_err.txt";
   {
     std::ofstream file(in);
-    for (int k = 0; k < 300; ++k) {  // 3 s at 100 Hz
+    // 3 s at 100 Hz with 2 mm / 0.3 degree of noise, and glitches at frames 100 and 250.
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0, 1);
+    for (int k = 0; k < 300; ++k) {
       const double t = 0.01 * k;
-      file << 50 + t << " " << std::sin(t) << " 0.5 1 0 0 " << std::sin(t / 2) << " "
-           << std::cos(t / 2) << "\n";
+      const double x = std::sin(t) + 0.002 * noise(rng) + ((k == 100 || k == 250) ? 0.05 : 0);
+      const double y = 0.5 + 0.002 * noise(rng), z = 1 + 0.002 * noise(rng);
+      const double a = t + 0.005 * noise(rng);
+      file << 50 + t << " " << x << " " << y << " " << z << " 0 0 " << std::sin(a / 2) << " "
+           << std::cos(a / 2) << "\n";
     }
   }
   const std::string target = "ipv4:" + a.address() + ",127.0.0.1:" + std::to_string(b_port);
@@ -181,6 +191,18 @@ TEST(LoadBalancingTest, ALiveStreamMovesToAnotherServerWhenItsServerStops) {
   cli_err << std::ifstream(err).rdbuf();
   ASSERT_EQ(exit_code, 0) << cli_err.str();
   EXPECT_NE(cli_err.str().find("reconnecting"), std::string::npos) << cli_err.str();
+  // The glitches are named as file frames across the reconnect, each once: frame 250 came to B
+  // as its stream's frame ~70.
+  const std::string summary = cli_err.str();
+  const size_t listed = summary.find("rejected as glitches: frames ");
+  ASSERT_NE(listed, std::string::npos) << summary;
+  std::istringstream frames(summary.substr(listed + 29, summary.find('\n', listed) - listed - 29));
+  std::vector<std::string> named{std::istream_iterator<std::string>(frames), {}};
+  const bool cut = !named.empty() && named.back() == "...";
+  if (cut) named.pop_back();
+  EXPECT_EQ(std::set<std::string>(named.begin(), named.end()).size(), named.size()) << summary;
+  EXPECT_THAT(named, ::testing::Contains("100")) << summary;
+  if (!cut) EXPECT_THAT(named, ::testing::Contains("250")) << summary;
   EXPECT_NE(a.log().find("SmoothStream"), std::string::npos) << "the stream started on A";
   // B logs a call as it ends, just after the client has its status.
   const auto t0 = std::chrono::steady_clock::now();

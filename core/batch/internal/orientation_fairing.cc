@@ -56,15 +56,18 @@ class Canceller {
 class FactoringSink : public OrientationRowSink {
  public:
   FactoringSink(absl::Span<const uint8_t> fixed, double lambda, bool refactor,
-                absl::Span<PackedBlockRow> factor, absl::Span<double> y, Canceller& canceller)
+                OrientationRows rows, absl::Span<PackedBlockRow> factor, absl::Span<double> y,
+                Canceller& canceller)
       : fixed_(fixed),
         lambda_(lambda),
         refactor_(refactor),
+        rows_(rows),
         factor_(factor),
         y_(y),
         canceller_(canceller) {}
 
   bool wants_normal() const override { return refactor_; }
+  OrientationRows rows() const override { return rows_; }
   bool Abandon() override { return canceller_.Poll(); }
 
   void Row(int64_t j, const Vec3& grad, BlockBandRow& row) override {
@@ -111,6 +114,7 @@ class FactoringSink : public OrientationRowSink {
   absl::Span<const uint8_t> fixed_;
   double lambda_;
   bool refactor_;
+  OrientationRows rows_;
   absl::Span<PackedBlockRow> factor_;
   BlockBandRow last_[2];  // factored rows j-1 and j-2, by j % 2
   absl::Span<double> y_;
@@ -208,11 +212,23 @@ class OrientationMinimizer {
   }
 
   // Assembles, factors and forward-substitutes at damping lambda (or only the latter with the
-  // kept factor when refactor is false). The first sweep writes a fresh factor: with run_jobs,
-  // its pages are faulted in by a second job ahead of the sweep (which stays on this thread).
+  // kept factor when refactor is false). Rows that are not positive definite are assembled
+  // again as 2 J^T J (OrientationRows): at a very stiff weight a point far from the optimum
+  // makes the cross term's rows indefinite, and Marquardt's damping of diagonals that large
+  // left steps too short to get anywhere in max_iterations.
   SweepResult Sweep(double lambda, bool refactor = true) {
+    SweepResult result = SweepRows(lambda, refactor, OrientationRows::kGaussNewton);
+    if (refactor && !result.factored && !canceller_.fired()) {
+      result = SweepRows(lambda, refactor, OrientationRows::kJacobianProduct);
+    }
+    return result;
+  }
+
+  // One sweep with the given rows. The first sweep writes a fresh factor: with run_jobs, its
+  // pages are faulted in by a second job ahead of the sweep (which stays on this thread).
+  SweepResult SweepRows(double lambda, bool refactor, OrientationRows rows) {
     const bool fresh = !factor_storage_.has_value();
-    FactoringSink sink(fixed_, lambda, refactor, Factor(), y_, canceller_);
+    FactoringSink sink(fixed_, lambda, refactor, rows, Factor(), y_, canceller_);
     ObjectiveTerms t;
     auto sweep = [&] { t = SweepOrientation(problem_, x_, &sink); };
     if (fresh && control_.run_jobs && m_ >= kPrefaultInstants) {

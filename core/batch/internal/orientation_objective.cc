@@ -128,7 +128,7 @@ void AddDistanceTerms(const OrientationProblem& p, absl::Span<const double> x, i
 // i and i+1, with s its divided difference, e its angular acceleration and prev, cur the
 // relative rotations u_{i-1}, u_i; A = a Jl^-1(u_{i-1}) and C = c Jr^-1(u_i) as in the gradient.
 void AddEnergyNormal(const SecondDifference& s, const Vec3& e, const RelativeRotation& prev,
-                     const RelativeRotation& cur, double g2, bool exact_hessian,
+                     const RelativeRotation& cur, double g2, OrientationRows rows,
                      PartialRow& before, PartialRow& here, PartialRow& after) {
   const Mat3 ja = s.a * prev.jl_inv;
   const Mat3 jc = s.c * cur.jr_inv;
@@ -145,16 +145,17 @@ void AddEnergyNormal(const SecondDifference& s, const Vec3& e, const RelativeRot
   after.row.sub2.noalias() += g2 * p_ca;                           // C^T A
   here.row.sub1.noalias() -= g2 * (ea + ata + p_ca);               // ([e]x - A - C)^T A
   after.row.sub1.noalias() -= g2 * (ec.transpose() + p_ca + ctc);  // C^T ([e]x - A - C)
-  // Beyond Gauss-Newton: the residual's curvature that does not shrink with u. By BCH,
+  here.row.diag.noalias() +=
+      g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
+  if (rows == OrientationRows::kJacobianProduct) return;
+  // Beyond 2 J^T J: the residual's curvature that does not shrink with u. By BCH,
   // log(exp(-d_i) exp(u) exp(d_j)) holds -d_i x d_j / 2, so 2 beta e . d2e adds
-  // beta c [e]x to H(i,i+1) and -beta a [e]x to H(i-1,i). Gauss-Newton alone converges
+  // beta c [e]x to H(i,i+1) and -beta a [e]x to H(i-1,i). J^T J alone converges
   // only linearly at a rate ~|e| h^2 (1e-3 on noisy mocap); with it, at ~|u| times that.
   const Mat3 eh = Hat(e);
   here.row.sub1.noalias() += (0.5 * g2 * s.a) * eh;   // H(i,i-1) = H(i-1,i)^T
   after.row.sub1.noalias() -= (0.5 * g2 * s.c) * eh;  // H(i+1,i) = H(i,i+1)^T
-  here.row.diag.noalias() +=
-      g2 * (ee + m + m.transpose() + ata + ctc + p_ca + p_ca.transpose());
-  if (exact_hessian) {
+  if (rows == OrientationRows::kExact) {
     // The rest of e . d2e to first order in u: what the smooth (low-frequency)
     // directions see, where D2 w is small and these terms are not.
     const Mat3 n_prev = BchCurvature(-s.a * e, prev.u);
@@ -195,7 +196,7 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
   const int64_t m = tl.size();
   const bool jacobians = sink != nullptr;
   const bool normal = jacobians && sink->wants_normal();
-  const bool exact_hessian = normal && sink->wants_exact_hessian();
+  const OrientationRows rows = normal ? sink->rows() : OrientationRows::kGaussNewton;
   const double g2 = 2 * p.beta;
   ObjectiveTerms terms;
   // Energy term i touches instants i-1, i, i+1, so instant j is final once term j+1 is in:
@@ -230,7 +231,7 @@ ObjectiveTerms SweepOrientation(const OrientationProblem& p, absl::Span<const do
         before.grad.noalias() += g2 * ga;
         here.grad.noalias() -= g2 * (ga + gc);  // ([e]x)^T e = 0
         after.grad.noalias() += g2 * gc;
-        if (normal) AddEnergyNormal(s, e, prev, cur, g2, exact_hessian, before, here, after);
+        if (normal) AddEnergyNormal(s, e, prev, cur, g2, rows, before, here, after);
       }
     }
     prev = cur;

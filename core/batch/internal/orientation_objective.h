@@ -24,6 +24,23 @@ struct OrientationProblem {
   double beta = 0;
 };
 
+// How much of the energy's curvature 2 beta e . d2e the normal rows hold beside 2 J^T J. Each
+// later kind converges faster near the optimum and is positive definite in fewer places: where
+// beta |e| outweighs the data term (the raw data at stiff weights, e ~ noise / h^2; or a chordal
+// start's uneven speed on a long turn at a very stiff weight), the [e]x terms make the rows
+// indefinite in smooth directions.
+enum class OrientationRows {
+  // 2 J^T J and the data term's curvature: positive definite whatever e (up to rounding);
+  // steps converge linearly at a rate ~|e| h^2.
+  kJacobianProduct,
+  // Also the BCH cross term beta [e]x on the off-diagonal blocks, the part of the curvature
+  // that does not shrink with u: ~|u| times the rate above. The default.
+  kGaussNewton,
+  // Every second-order term of e . d2e to first order in u (BchCurvature in the .cc): Newton
+  // steps, quadratic near the optimum.
+  kExact,
+};
+
 // Receives instant j's gradient dG/dw_j and its row of the Gauss-Newton matrix 2 J^T J (diag =
 // H(j,j), sub1 = H(j,j-1), sub2 = H(j,j-2)) as soon as they are final, for j = 0, 1, ..., m-1 in
 // order. Streaming lets the Gauss-Newton solver factor each row on the spot instead of storing
@@ -34,12 +51,8 @@ class OrientationRowSink {
   // row is left zero when wants_normal() is false (the gradient alone is cheaper to sweep).
   virtual void Row(int64_t j, const Vec3& grad, BlockBandRow& row) = 0;
   virtual bool wants_normal() const { return true; }
-  // Whether the rows hold the exact Hessian (every second-order term of e . d2e to first order
-  // in u, see BchCurvature in the .cc) or Gauss-Newton with the [e]x cross term only. The exact
-  // one makes Newton steps converge quadratically near the optimum; where e is large (the raw
-  // data: e ~ noise / h^2) its u-linear terms outweigh the data term in smooth directions and
-  // can make the rows indefinite, so solvers that start from the data keep the default.
-  virtual bool wants_exact_hessian() const { return false; }
+  // What the rows hold of the energy's second-order part (OrientationRows).
+  virtual OrientationRows rows() const { return OrientationRows::kGaussNewton; }
   // Polled every 4096 instants; true abandons the sweep (its results are then meaningless).
   // A million-frame sweep takes ~0.2 s, too long to wait for a cancelled call.
   virtual bool Abandon() { return false; }

@@ -97,7 +97,9 @@ class RowFactorer : public OrientationRowSink {
     ForwardSubstituteBlockRow(*f, y.data(), p1 ? y_(j - 1)->data() : nullptr,
                               p2 ? y_(j - 2)->data() : nullptr);
   }
-  bool wants_exact_hessian() const override { return exact_hessian_; }
+  OrientationRows rows() const override {
+    return exact_hessian_ ? OrientationRows::kExact : OrientationRows::kGaussNewton;
+  }
   bool failed() const { return failed_; }
   int64_t failed_at() const { return failed_at_; }
 

@@ -322,6 +322,30 @@ TEST(OrientationFairingTest, AStrongWeightOnFastTurnsSolvesToTheOptimum) {
   EXPECT_LE(MaxAngle(out, reference), 1e-7) << s.orientation.termination_message;
 }
 
+// A very stiff weight on a long turn (3 s of 1 rad/s about one axis at 100 Hz, 0.03 Hz: the
+// stiff end of GCV's search, beta/h^4 ~ 1e11, where the default mode lands on such a turn):
+// the chordal start's uneven speed leaves beta |e| far above the data term, the default rows
+// are indefinite there, and Marquardt-damped steps had crawled through max_iterations with
+// 0.06 rad RMS left (0.16 worst, against 0.005 of noise). 2 J^T J rows give the steps instead.
+TEST(OrientationFairingTest, AVeryStiffWeightOnALongTurnSolvesToTheOptimum) {
+  Curve in = SyntheticCurve(300, 0.01, false, true);
+  Curve truth = in;
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 0.005);
+  for (size_t k = 0; k < in.frames(); ++k) {
+    StoreQuat(Exp(Vec3(0, 0, in.time[k])), &truth.orientation[4 * k]);
+    StoreQuat(Exp(Vec3(0, 0, in.time[k] + noise(rng))), &in.orientation[4 * k]);
+  }
+  SmoothingOptions o;
+  o.orientation_cutoff_hz = 0.0283;
+  TrackSummary s;
+  const Curve out = Smooth(in, o, &s);
+  EXPECT_TRUE(s.orientation.converged) << s.orientation.termination_message;
+  EXPECT_LE(s.orientation.iterations, 4) << s.orientation.termination_message;
+  ExpectOptimal(in, out, s.orientation.smoothing_weight);
+  EXPECT_LT(MaxAngle(out, truth), 1e-3);
+}
+
 TEST(OrientationFairingTest, MaxIterationsIsHonouredAndReported) {
   const Curve in = NoisyRotations(100, true, 15, 0.05);
   SmoothingOptions o = Beta(1e3 * std::pow(0.01, 4));

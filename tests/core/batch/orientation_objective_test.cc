@@ -22,7 +22,9 @@ class RowCollector : public OrientationRowSink {
  public:
   RowCollector(int64_t m, bool exact) : rows_(m), exact_(exact) {}
   void Row(int64_t j, const Vec3&, BlockBandRow& row) override { rows_[j] = row; }
-  bool wants_exact_hessian() const override { return exact_; }
+  OrientationRows rows() const override {
+    return exact_ ? OrientationRows::kExact : OrientationRows::kGaussNewton;
+  }
 
   // v^T H v over the band (3 per instant).
   double QuadraticForm(const std::vector<double>& v) const {

@@ -145,15 +145,15 @@ bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
   bool outlier = false;
   std::array<double, 3> p;
   if (r.position && r.position->Predict(instant, p)) {
-    const double residual = std::hypot(frame.position[0] - p[0], frame.position[1] - p[1],
-                                       frame.position[2] - p[2]);
+    const Vec3 residual(frame.position[0] - p[0], frame.position[1] - p[1],
+                        frame.position[2] - p[2]);
     const double factor = CurveFactor(robust_position_, residual);
     k.position_weight *= factor;
     outlier = outlier || factor < 0.5;
   }
   Quat q;
   if (r.orientation && r.orientation->Predict(instant, q)) {
-    const double residual = AngleBetween(q, LoadQuat(frame.orientation.data()).normalized());
+    const Vec3 residual = Log(q.conjugate() * LoadQuat(frame.orientation.data()).normalized());
     const double factor = CurveFactor(robust_orientation_, residual);
     k.orientation_weight *= factor;
     outlier = outlier || factor < 0.5;
@@ -162,17 +162,19 @@ bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
   if (++frames_weighed_ % kRobustRescaleEvery == 0) {
     for (RobustCurve* c : {&robust_position_, &robust_orientation_}) {
       if (c->residuals.size() < kRobustMinResiduals) continue;
-      const std::vector<double> recent(c->residuals.begin(), c->residuals.end());
+      std::vector<double> recent;
+      recent.reserve(3 * c->residuals.size());
+      for (const Vec3& r : c->residuals) recent.insert(recent.end(), r.data(), r.data() + 3);
       c->sigma = RobustScale(recent, {}, 0);
     }
   }
   return outlier;
 }
 
-double FixedLagSmoother::CurveFactor(RobustCurve& curve, double residual) {
+double FixedLagSmoother::CurveFactor(RobustCurve& curve, const Vec3& residual) {
   curve.residuals.push_back(residual);
   if (curve.residuals.size() > kRobustHistory) curve.residuals.pop_front();
-  return RobustFactor(robust_, residual, curve.sigma);
+  return RobustFactor(robust_, residual.norm(), curve.sigma);
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {

@@ -17,6 +17,7 @@
 #include "core/batch/options.h"
 #include "core/live/internal/live_strength.h"
 #include "core/live/stream_smoother.h"
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 
@@ -124,7 +125,7 @@ class FixedLagSmoother final : public StreamSmoother {
   };
   // The robust loss's state for one curve: recent prediction residuals and their scale.
   struct RobustCurve {
-    std::deque<double> residuals;
+    std::deque<Vec3> residuals;
     double sigma = 0;
   };
 
@@ -147,8 +148,9 @@ class FixedLagSmoother final : public StreamSmoother {
   bool Gate(const StreamFrame& frame, double instant, Kept& k);
   // Solves the recursions' newest instants, for the gate's prediction (kRobustRefreshInstants).
   void RefreshPrediction();
-  // The curve's IRLS factor for a residual, which joins its recent residuals.
-  double CurveFactor(RobustCurve& curve, double residual);
+  // The curve's IRLS factor for a residual (data minus prediction; for orientations in the
+  // prediction's tangent space), which joins its recent residuals.
+  double CurveFactor(RobustCurve& curve, const Vec3& residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   void EmitDue(std::vector<StreamFrame>& out, bool all);

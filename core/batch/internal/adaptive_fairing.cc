@@ -19,6 +19,10 @@ namespace {
 struct Linearisation {
   std::vector<double> y;       // 3 per frame (0 where the weight is 0)
   std::vector<double> length;  // |residual| per frame: what the robust loss sees
+  // The residuals, 3 per frame, for the robust scale; orientations leave it empty and y is
+  // theirs.
+  std::vector<double> residual;
+  absl::Span<const double> Residuals() const { return residual.empty() ? y : residual; }
   std::vector<double> offset;  // 3 per instant, or empty
 };
 
@@ -115,7 +119,7 @@ class AdaptiveRounds {
     const RobustLoss loss =
         plan_.loss == RobustLoss::kCauchy && round <= 2 ? RobustLoss::kHuber : plan_.loss;
     fit_.robust_scale =
-        std::max(RobustScale(lin_.length, base_weight_, trace_fraction_), plan_.scale_floor);
+        std::max(RobustScale(lin_.Residuals(), base_weight_, trace_fraction_), plan_.scale_floor);
     RobustWeights r = ReweightFrames(loss, lin_.length, base_weight_, fit_.robust_scale);
     KeepEnds(r);
     fit_.outliers = std::move(r.outliers);
@@ -256,11 +260,13 @@ absl::StatusOr<AdaptiveFit> FairPositionsAdaptive(const PositionProblem& p,
     // Positions are linear: y is the data itself; only the residual lengths follow x.
     if (out.y.empty()) out.y.assign(p.data.begin(), p.data.end());
     out.length.assign(tl.frame_count(), 0.0);
+    out.residual.resize(3 * tl.frame_count());
     for (int64_t j = 0; j < tl.size(); ++j) {
       for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
         double s = 0;
         for (int d = 0; d < 3; ++d) {
           const double r = p.data[3 * k + d] - x[3 * j + d];
+          out.residual[3 * k + d] = r;
           s += r * r;
         }
         out.length[k] = std::sqrt(s);

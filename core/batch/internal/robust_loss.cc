@@ -3,21 +3,61 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include "core/numerics/quaternion.h"
 
 namespace posefair {
 
+namespace {
+
+double Median(std::vector<double>& v) {
+  auto mid = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// median |v . r| / 0.6745 along the principal axis v of the residuals' scatter with the largest
+// variance, each residual weighted min(1, c / |r|)^2 with c = kHuberThreshold x the isotropic
+// sigma (so that glitches do not turn it).
+double NoisiestAxisScale(const std::vector<Vec3>& r, double isotropic_sigma) {
+  const double c = kHuberThreshold * isotropic_sigma;
+  Mat3 scatter = Mat3::Zero();
+  for (const Vec3& v : r) {
+    const double n = v.norm();
+    const double w = n > c ? (c / n) * (c / n) : 1.0;
+    scatter.noalias() += w * v * v.transpose();
+  }
+  // Eigenvalues ascending: the last column is the noisiest axis.
+  const Vec3 axis = Eigen::SelfAdjointEigenSolver<Mat3>(scatter).eigenvectors().col(2);
+  std::vector<double> along(r.size());
+  for (size_t k = 0; k < r.size(); ++k) along[k] = std::abs(axis.dot(r[k]));
+  return Median(along) / kHalfNormalMedian;
+}
+
+}  // namespace
+
 double RobustScale(absl::Span<const double> r, absl::Span<const double> base,
                    double trace_fraction) {
-  std::vector<double> observed;
-  observed.reserve(r.size());
-  for (size_t k = 0; k < r.size(); ++k) {
-    if (base.empty() || base[k] > 0) observed.push_back(r[k]);
+  const size_t frames = r.size() / 3;
+  std::vector<double> length;
+  length.reserve(frames);
+  for (size_t k = 0; k < frames; ++k) {
+    if (base.empty() || base[k] > 0) length.push_back(Eigen::Map<const Vec3>(&r[3 * k]).norm());
   }
-  if (observed.empty()) return 0;
-  auto mid = observed.begin() + observed.size() / 2;
-  std::nth_element(observed.begin(), mid, observed.end());
+  if (length.empty()) return 0;
+  const double isotropic = Median(length) / kChi3Median;
+  const size_t stride = std::max<size_t>(1, length.size() / kAxisScaleSamples);
+  std::vector<Vec3> sample;
+  sample.reserve(length.size() / stride + 1);
+  for (size_t k = 0, observed = 0; k < frames; ++k) {
+    if (!(base.empty() || base[k] > 0)) continue;
+    if (observed++ % stride == 0) sample.push_back(Eigen::Map<const Vec3>(&r[3 * k]));
+  }
+  const double sigma = std::max(isotropic, NoisiestAxisScale(sample, isotropic));
   const double keep = std::max(1e-3, 1 - trace_fraction);
-  return *mid / kChi3Median / std::sqrt(keep);
+  return sigma / std::sqrt(keep);
 }
 
 double OutlierThreshold(RobustLoss loss, double sigma) {

@@ -18,11 +18,25 @@ inline constexpr double kHuberThreshold = 2.8;
 inline constexpr double kCauchyThreshold = 2.8;
 // The median of the chi distribution with 3 degrees of freedom: median |r| = 1.538 sigma.
 inline constexpr double kChi3Median = 1.5382;
+// The median of |N(0, 1)|: median |v . r| = 0.6745 sigma along a unit axis v.
+inline constexpr double kHalfNormalMedian = 0.67449;
+// The noisiest axis is measured on at most this many residuals (evenly strided): its
+// median's sampling error is then ~1%, and a long track's rounds cost no more.
+inline constexpr size_t kAxisScaleSamples = 16384;
 
-// sigma from residual lengths (one per frame; frames with base weight 0 ignored) as
-// median |r| / 1.538, divided by sqrt(1 - T / N) because a fit with T effective parameters out
-// of N observations absorbs that share of the noise. 0 if no frame is observed.
-double RobustScale(absl::Span<const double> residual_length, absl::Span<const double> base_weight,
+// The noise scale sigma from residual vectors (3 per frame; frames with base weight 0 ignored):
+// the larger of
+//  - median |r| / 1.538, the per-axis sigma if the noise is isotropic, and
+//  - the noisiest axis's: median |v . r| / 0.6745 along the principal axis v of the residuals'
+//    scatter with the largest variance (Huber-weighted, so glitches do not turn it),
+// divided by sqrt(1 - T / N) because a fit with T effective parameters out of N observations
+// absorbs that share of the noise. 0 if no frame is observed.
+// Real trackers' noise is seldom isotropic (a camera's depth axis, an IMU's heading). Any
+// zero-mean Gaussian noise whose noisiest axis has deviation s has |r| <= s chi_3, so with
+// sigma >= s the outlier rule below keeps its false rate at or under the isotropic one (one
+// clean frame in a million). The isotropic estimate alone had made 0.2% of clean frames
+// outliers with one axis 3x noisier than the others, and 1.4% with noise along one axis.
+double RobustScale(absl::Span<const double> residual, absl::Span<const double> base_weight,
                    double trace_fraction);
 
 struct RobustWeights {

@@ -3,6 +3,7 @@
 // each curve says where its weight came from, and a clean file's rounding is not outliers.
 #include <cmath>
 #include <random>
+#include <string>
 
 #include "core/batch/smoother.h"
 #include "gmock/gmock.h"
@@ -225,6 +226,38 @@ TEST(DefaultModeTest, ResolutionsAreValidated) {
                             TrackOutput{absl::MakeSpan(out.position),
                                         absl::MakeSpan(out.orientation)}),
                 StatusIs(absl::StatusCode::kInvalidArgument, "orientation_resolution"));
+  }
+}
+
+// A steady turn about one axis with heading noise only (an IMU's or a compass's): the truth is
+// a geodesic, so GCV goes to the stiff end of its range. There the orientation solver had
+// crawled through max_iterations (0.06 rad RMS off against 0.005 of noise: the rows with the
+// cross term were indefinite), and noise along one axis made the isotropic robust scale 0.44
+// of the noise's and 1-127 clean frames outliers (RobustScale now takes the noisiest axis).
+TEST(DefaultModeTest, ASteadyTurnWithHeadingNoiseComesOutOnItsGeodesic) {
+  struct Case {
+    int frames;
+    double step, rate;  // s, rad/s
+  };
+  for (const Case c : {Case{300, 0.01, 1}, Case{10000, 0.001, 2}}) {
+    for (unsigned seed : {1u, 2u}) {
+      Curve truth = SyntheticCurve(c.frames, c.step, false, true);
+      Curve noisy = truth;
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> heading(0, 0.005);
+      for (int k = 0; k < c.frames; ++k) {
+        const double t = truth.time[k];
+        StoreQuat(Exp(Vec3(0, 0, c.rate * t)), &truth.orientation[4 * k]);
+        StoreQuat(Exp(Vec3(0, 0, c.rate * t + heading(rng))), &noisy.orientation[4 * k]);
+      }
+      TrackSummary s;
+      const Curve out = Smooth(noisy, SmoothingOptions(), &s);
+      const std::string where = std::to_string(c.frames) + " frames, seed " + std::to_string(seed);
+      EXPECT_TRUE(s.orientation.converged) << where << ": " << s.orientation.termination_message;
+      EXPECT_LT(AngleRms(out, truth), 0.15 * AngleRms(noisy, truth)) << where;
+      EXPECT_EQ(s.orientation.outliers, 0) << where << ", scale " << s.orientation.robust_scale;
+      EXPECT_NEAR(s.orientation.robust_scale, 0.005, 0.0008) << where;
+    }
   }
 }
 

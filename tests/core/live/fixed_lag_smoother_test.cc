@@ -397,6 +397,35 @@ TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
   EXPECT_GE(s->counters().rejected_frames, static_cast<int64_t>(glitches * 9 / 10));
 }
 
+// Noise along one axis (heading, 0.3 degrees) on a steady turn, the default stream: no clean
+// frame is rejected, over eight seeds and a stream started mid-motion, while a 20 degree glitch
+// about another axis still is. The isotropic scale (median distance / 1.538) was 0.44 of the
+// noise's there, and 2-8 clean frames of each 300 were rejected.
+TEST(FixedLagSmootherTest, HeadingNoiseIsNotTakenForGlitches) {
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> noise(0, 1);
+    Curve turn = SyntheticCurve(300, 0.01);
+    for (int k = 0; k < 300; ++k) {
+      const double t = 0.01 * k;
+      const double p[3] = {std::sin(t), 0.5, 1};
+      for (int d = 0; d < 3; ++d) turn.position[3 * k + d] = p[d] + 0.002 * noise(rng);
+      StoreQuat(Exp(Vec3(0, 0, t + 0.005 * noise(rng))), &turn.orientation[4 * k]);
+    }
+    StoreQuat(turn.q(250) * Exp(Vec3(20 / kDeg, 0, 0)), &turn.orientation[4 * 250]);
+    for (const size_t start : {size_t{0}, size_t{180}}) {
+      std::vector<int64_t> rejected;
+      FixedLagOptions o;
+      o.weighed = [&](const FrameWeights& w) {
+        if (w.rejected) rejected.push_back(w.frame + static_cast<int64_t>(start));
+      };
+      auto s = Make(o);
+      RunStream(*s, Frames(turn, start, 300));
+      EXPECT_THAT(rejected, ::testing::ElementsAre(250)) << "seed " << seed << " from " << start;
+    }
+  }
+}
+
 // The gate's prediction is refreshed within a long arrival (kRobustRefreshInstants): at 1 kHz,
 // messages of 1000 frames with a 5 cm glitch every 97th frame have every glitch rejected and no
 // clean frame, as one frame a message does (extrapolating from the solve before the message,

@@ -1,9 +1,12 @@
 // The chordal start: one factorisation of the position band, four right-hand sides.
 #include "core/batch/internal/chordal_start.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/numerics/internal/energy_band.h"
+#include "core/numerics/status_macros.h"
 
 namespace posefair {
 namespace {
@@ -12,10 +15,9 @@ double Dot4(const double* a, const double* b) {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
 }
 
-}  // namespace
-
-absl::Status ChordalStart(const OrientationProblem& p, absl::Span<const double> hemisphere,
-                          absl::Span<double> x) {
+// The chordal start at p.beta; the smallest |z_j| into `shortest`.
+absl::Status ChordAtWeight(const OrientationProblem& p, absl::Span<const double> hemisphere,
+                           absl::Span<double> x, double& shortest) {
   const Timeline& tl = *p.timeline;
   // The hemisphere's instant j, signed to continue instant j - 1's (the forward pass visits the
   // instants in order).
@@ -36,11 +38,13 @@ absl::Status ChordalStart(const OrientationProblem& p, absl::Span<const double> 
   absl::StatusOr<PentadiagonalFactor> band =
       FactorEnergyBandForward<4>(tl, p.weight, p.beta, x.data(), 4, aligned_data);
   if (!band.ok()) return band.status();
+  shortest = std::numeric_limits<double>::infinity();
   band->BackSubstitute<4>(x.data(), 4, [&](int64_t j, const double* z, double) {
     double* out = &x[4 * j];
     const double* h = &hemisphere[4 * j];
     const double n = std::sqrt(Dot4(z, z));
-    if (!(n >= 1e-3)) {
+    shortest = std::min(shortest, n);
+    if (!(n >= kMinChordNorm)) {
       for (int d = 0; d < 4; ++d) out[d] = h[d];
       return;
     }
@@ -48,6 +52,18 @@ absl::Status ChordalStart(const OrientationProblem& p, absl::Span<const double> 
     for (int d = 0; d < 4; ++d) out[d] = f * z[d];
   });
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status ChordalStart(const OrientationProblem& p, absl::Span<const double> hemisphere,
+                          absl::Span<double> x) {
+  OrientationProblem at = p;
+  for (int softer = 0;; ++softer, at.beta /= kSofterChordFactor) {
+    double shortest = 0;
+    RETURN_IF_ERROR(ChordAtWeight(at, hemisphere, x, shortest));
+    if (shortest >= kFollowingChordNorm || softer == kMaxSofterChords) return absl::OkStatus();
+  }
 }
 
 }  // namespace posefair

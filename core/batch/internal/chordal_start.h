@@ -14,7 +14,15 @@ namespace posefair {
 // eq. (22)'s objective on the data quaternions q_k, each with the sign s_k that puts it in the
 // hemisphere of `hemisphere` at its instant (a curve of unit quaternions, 4 per instant, whose
 // signs are first made continuous along the curve), then z_j / |z_j| with the sign of
-// hemisphere_j. An instant whose |z_j| is below 1e-3 (data that cancels out) keeps hemisphere_j.
+// hemisphere_j. An instant whose |z_j| is below kMinChordNorm (data that cancels out) keeps
+// hemisphere_j.
+//
+// A stiff weight fits nearly a straight line in R^4, and a turn whose quaternion arc within a
+// cutoff period is long (on a 20 s steady turn of 1 rad/s at 100 Hz and 0.03 Hz) is cut through
+// the middle of the sphere: |z| fell to 0.07 and z / |z| was no start (the solve from it ended
+// in a local minimum 1 rad off, and the default mode with it). So where some |z_j| is below
+// kFollowingChordNorm, the chord is taken at a softer weight, kSofterChordFactor at a time (at
+// most kMaxSofterChords times), nearer the data; the solver goes on from there at beta.
 //
 // Why it is close: for unit a, b with a.b > 0, |log(a^-1 b)| = 2 |a - b| (1 + O(|a - b|^2)),
 // and the relative rotations' divided differences are 2 D2 of the quaternions to the same order
@@ -31,6 +39,11 @@ namespace posefair {
 // instants); x is then partly written.
 absl::Status ChordalStart(const OrientationProblem& problem, absl::Span<const double> hemisphere,
                           absl::Span<double> x);
+
+inline constexpr double kMinChordNorm = 1e-3;
+inline constexpr double kFollowingChordNorm = 0.5;
+inline constexpr double kSofterChordFactor = 16;  // a cutoff twice as high
+inline constexpr int kMaxSofterChords = 8;
 
 }  // namespace posefair
 

@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/batch/internal/orientation_fairing.h"
+#include "core/numerics/cutoff.h"
 #include "gtest/gtest.h"
 #include "tests/support/reference_objective.h"
 #include "tests/support/test_support.h"
@@ -118,6 +119,26 @@ TEST(ChordalStartTest, RefusesABandThatOneObservedInstantCannotPin) {
   const absl::Status s =
       ChordalStart({&tl, c.orientation, c.weight, 1e-8}, c.orientation, absl::MakeSpan(x));
   EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << s;
+}
+
+// A 20 s steady turn (1 rad/s at 100 Hz, heading noise) at 0.03 Hz: a chord at that weight
+// cuts through the sphere (its length fell to 0.07 and the start was 3.14 rad off the turn
+// somewhere, a basin the solve did not leave: its "optimum" was 3.14 rad off too). The start is
+// now the chord at a softer weight (0.69 rad off at worst, near the ends), and the solve from it
+// reaches the optimum, within 1e-3 rad of the turn itself.
+TEST(ChordalStartTest, ALongTurnAtAStiffWeightStartsFromASofterChord) {
+  Curve turn = SyntheticCurve(2048, 0.01, false, true);
+  Curve truth = turn;
+  std::mt19937 rng(1);
+  std::normal_distribution<double> heading(0, 0.005);
+  for (size_t k = 0; k < turn.frames(); ++k) {
+    const double t = turn.time[k];
+    StoreQuat(Exp(Vec3(0.3 * t, 0, t)), &truth.orientation[4 * k]);
+    StoreQuat(Exp(Vec3(0.3 * t, 0, t + heading(rng))), &turn.orientation[4 * k]);
+  }
+  const Solved s = Solve(turn, WeightFromCutoff(0.0283, 0.01));
+  EXPECT_LT(MaxAngle(s.start, truth.orientation), 1.0);
+  EXPECT_LT(MaxAngle(s.optimum, truth.orientation), 1e-3);
 }
 
 }  // namespace

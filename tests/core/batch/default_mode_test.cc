@@ -232,14 +232,16 @@ TEST(DefaultModeTest, ResolutionsAreValidated) {
 // A steady turn about one axis with heading noise only (an IMU's or a compass's): the truth is
 // a geodesic, so GCV goes to the stiff end of its range. There the orientation solver had
 // crawled through max_iterations (0.06 rad RMS off against 0.005 of noise: the rows with the
-// cross term were indefinite), and noise along one axis made the isotropic robust scale 0.44
-// of the noise's and 1-127 clean frames outliers (RobustScale now takes the noisiest axis).
+// cross term were indefinite), noise along one axis made the isotropic robust scale 0.44 of
+// the noise's and 1-127 clean frames outliers (RobustScale now takes the noisiest axis), and
+// on 30 s of it the chordal start cut through the sphere and the output was 1.06 rad RMS off
+// (ChordalStart now softens such a chord).
 TEST(DefaultModeTest, ASteadyTurnWithHeadingNoiseComesOutOnItsGeodesic) {
   struct Case {
     int frames;
     double step, rate;  // s, rad/s
   };
-  for (const Case c : {Case{300, 0.01, 1}, Case{10000, 0.001, 2}}) {
+  for (const Case c : {Case{300, 0.01, 1}, Case{10000, 0.001, 2}, Case{3000, 0.01, 1}}) {
     for (unsigned seed : {1u, 2u}) {
       Curve truth = SyntheticCurve(c.frames, c.step, false, true);
       Curve noisy = truth;

@@ -288,7 +288,7 @@ void FixedLagSmoother::Rebuild() {
   }
   for (const Kept& k : history_) Feed(k);
   for (const Pending& f : pending_) Feed(f.kept);
-  if (r.orientation) r.orientation->StartAtChordal();
+  if (r.orientation) r.orientation->StartAtOptimum();
 }
 
 namespace {

@@ -5,12 +5,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <utility>
 #include <vector>
 
 #include "absl/functional/function_ref.h"
-#include "core/batch/internal/chordal_start.h"
+#include "core/batch/internal/orientation_fairing.h"
 #include "core/batch/internal/orientation_objective.h"
 #include "core/numerics/cutoff.h"
 #include "core/numerics/internal/timeline.h"
@@ -54,13 +55,13 @@ constexpr int64_t kKeptRows = 4;
 // starts two instants earlier so that those rows see all their energy terms).
 class RowFactorer : public OrientationRowSink {
  public:
-  RowFactorer(int64_t sweep_begin, int64_t from, int64_t first, bool exact_hessian,
+  RowFactorer(int64_t sweep_begin, int64_t from, int64_t first, OrientationRows rows,
               double damping, absl::FunctionRef<BlockBandRow*(int64_t)> factor,
               absl::FunctionRef<Vec3*(int64_t)> y)
       : sweep_begin_(sweep_begin),
         from_(from),
         first_(first),
-        exact_hessian_(exact_hessian),
+        rows_(rows),
         damping_(damping),
         factor_(factor),
         y_(y) {}
@@ -84,7 +85,7 @@ class RowFactorer : public OrientationRowSink {
     // of a second at a stiff weight); refused there, every solve of the stream had failed.
     const double scale = std::max(row.diag.trace() / 3, 1e-300);
     for (double mu = 1e-9; !FactorBlockRow(*f, p1, p2); mu *= 100) {
-      if (mu > 1e3 || exact_hessian_) {
+      if (mu > 1e3 || rows_ == OrientationRows::kExact) {
         failed_ = true;
         failed_at_ = j;
         return;
@@ -97,15 +98,13 @@ class RowFactorer : public OrientationRowSink {
     ForwardSubstituteBlockRow(*f, y.data(), p1 ? y_(j - 1)->data() : nullptr,
                               p2 ? y_(j - 2)->data() : nullptr);
   }
-  OrientationRows rows() const override {
-    return exact_hessian_ ? OrientationRows::kExact : OrientationRows::kGaussNewton;
-  }
+  OrientationRows rows() const override { return rows_; }
   bool failed() const { return failed_; }
   int64_t failed_at() const { return failed_at_; }
 
  private:
   int64_t sweep_begin_, from_, first_;
-  bool exact_hessian_;
+  OrientationRows rows_;
   double damping_;
   absl::FunctionRef<BlockBandRow*(int64_t)> factor_;
   absl::FunctionRef<Vec3*(int64_t)> y_;
@@ -207,9 +206,9 @@ bool OrientationRecursion::Refactor(double damping) {
                                    beta_};
   const auto factor = [this](int64_t j) { return &At(j).factor; };
   const auto y = [this](int64_t j) { return &At(j).y; };
-  const auto sweep = [&](bool exact_rows) {
-    for (int64_t j = from; j < n; ++j) At(j).exact_row = exact_rows;
-    RowFactorer sink(sweep_begin, from, first_, exact_rows, damping, factor, y);
+  const auto sweep = [&](OrientationRows rows) {
+    for (int64_t j = from; j < n; ++j) At(j).rows = rows;
+    RowFactorer sink(sweep_begin, from, first_, rows, damping, factor, y);
     SweepOrientation(
         problem, absl::MakeConstSpan(lin_).subspan(4 * static_cast<size_t>(sweep_begin - first_)),
         &sink);
@@ -224,10 +223,11 @@ bool OrientationRecursion::Refactor(double damping) {
   for (int64_t j = sweep_begin; j < n && exact; ++j) {
     exact = !At(j).rough_lin && !At(j).gauss_newton;
   }
-  std::optional<int64_t> failed_at = sweep(exact);
+  std::optional<int64_t> failed_at =
+      sweep(exact ? OrientationRows::kExact : OrientationRows::kGaussNewton);
   if (failed_at && exact) {
     At(*failed_at).gauss_newton = true;
-    failed_at = sweep(false);
+    failed_at = sweep(OrientationRows::kGaussNewton);
   }
   if (failed_at) {
     dirty_ = std::min(from, *failed_at);
@@ -250,7 +250,8 @@ void OrientationRecursion::BackSubstitute(int64_t low) {
 
 int64_t OrientationRecursion::FirstBeyondRule(int64_t low) {
   for (int64_t j = low; j < size(); ++j) {
-    const double threshold = At(j).exact_row ? rule_.radians : rule_.gauss_newton_radians;
+    const double threshold =
+        At(j).rows == OrientationRows::kExact ? rule_.radians : rule_.gauss_newton_radians;
     if (At(j).delta.squaredNorm() > threshold * threshold) return j;
   }
   return -1;
@@ -279,13 +280,17 @@ void OrientationRecursion::RestartFromData(int64_t j) {
   dirty_ = std::min(dirty_, std::max(first_, j - 4));
 }
 
-void OrientationRecursion::StartAtChordal() {
+void OrientationRecursion::StartAtOptimum() {
   if (observed_ < 2 || instants_.size() < 3) return;
   const Timeline tl(frame_time_);
   const OrientationProblem problem{&tl, frame_q_, frame_weight_, beta_};
-  std::vector<double> start(lin_.size());
-  if (!ChordalStart(problem, lin_, absl::MakeSpan(start)).ok()) return;
-  lin_ = std::move(start);
+  std::vector<double> x = lin_;
+  const absl::StatusOr<SolverReport> report =
+      SolveOrientationsExact(problem, {}, SolverControl(), absl::MakeSpan(x));
+  if (!report.ok() || !std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); })) {
+    return;  // the passes start from the data, as before a first solve
+  }
+  lin_ = std::move(x);
   for (Instant& in : instants_) {
     in.rough_lin = false;
     in.delta.setZero();
@@ -320,13 +325,15 @@ bool OrientationRecursion::RunPasses(int64_t from) {
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, n + 1 - rule_.settle_instants));
   int64_t check_low = std::min(from, check_from);
+  double last_largest = std::numeric_limits<double>::infinity();
   const int64_t work_start = refactored_rows_;
+  last_converged_ = false;
   for (int pass = 0; pass < kMaxPasses && refactored_rows_ - work_start < kMaxRefactoredRows;
        ++pass, ++last_passes_) {
     if (!Refactor(0)) return false;
     BackSubstitute(check_low);
     int64_t moved = FirstBeyondRule(check_low);
-    if (moved < 0) return true;
+    if (moved < 0) return last_converged_ = true;
     // The deltas before `moved` are within the rule, far inside the trust radius.
     std::optional<int64_t> damped_from;
     if (LargestDelta(moved) > kMaxStepRadians) {
@@ -350,8 +357,13 @@ bool OrientationRecursion::RunPasses(int64_t from) {
     }
     // Instants older than the one moved were checked in this pass, and moving newer ones
     // changes their deltas only to second order: later passes check from it (or from the
-    // oldest one asked for), which halves the back substitution at long settle depths.
-    check_low = std::min(from, moved);
+    // oldest one asked for), which halves the back substitution at long settle depths. Not
+    // so at very stiff weights, where a long stretch moves as one: a pass whose largest delta
+    // did not shrink checks every instant again (kept narrow, the passes had relinearised the
+    // same newest instants against a stale older stretch and diverged to hundreds of rad).
+    const double largest = LargestDelta(moved);
+    check_low = largest < last_largest ? std::min(from, moved) : std::min(from, check_from);
+    last_largest = largest;
   }
   return true;
 }
@@ -360,7 +372,15 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
   const int64_t n = size() - 1;
   if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
   last_passes_ = 0;
-  if (!RunPasses(from)) {
+  bool ran = RunPasses(from);
+  if (!solved_ && !(ran && last_converged_) && first_ == 0) {
+    // A first solve from the data that the passes did not bring within the rule (a lag of
+    // frames linearised at their data, at a stiff weight: frames had come out 0.6 rad off)
+    // starts again at the batch optimum of every frame so far, which is then its result.
+    StartAtOptimum();
+    ran = RunPasses(from);
+  }
+  if (!ran) {
     // No optimum from here: the next solve starts again from the data (the batch's start).
     RestartFromData(dirty_);
     return false;

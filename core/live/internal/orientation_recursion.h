@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/types/span.h"
+#include "core/batch/internal/orientation_objective.h"
 #include "core/numerics/internal/banded.h"
 #include "core/numerics/quaternion.h"
 
@@ -111,11 +112,14 @@ class OrientationRecursion {
   // Instants before `from` are no longer solved for and may be dropped.
   void Retain(int64_t from);
 
-  // Linearises every kept instant at the chordal start of the kept frames (chordal_start.h, the
-  // batch solver's start) and marks all rows for refactoring: a recursion fed a long history at
-  // once (a rebuild at a new beta) then solves in one pass instead of relinearising the whole
-  // history from its data over many solves. Does nothing with fewer than two observed instants.
-  void StartAtChordal();
+  // Linearises every kept instant at the batch optimum of the kept frames (the exact solver,
+  // orientation_fairing.h) and marks all rows for refactoring: a recursion fed a long history
+  // at once (a rebuild at a new beta) then solves in one pass. Relinearising the history from
+  // its data over many solves left old instants rough for good; from the chordal start, at a
+  // stiff weight on a long turn (0.05 Hz at 100 Hz after 17 s of 1 rad/s), the undamped passes
+  // have no objective to refuse a step by and diverged (deltas of 1e23 rad, frames out 1 rad
+  // off). Does nothing with fewer than two observed instants, or where the solve fails.
+  void StartAtOptimum();
 
   // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
   // their geodesic. False before a solve that reached two instants.
@@ -132,10 +136,10 @@ class OrientationRecursion {
     int64_t frame_begin = 0;  // global frame index of its first frame
     bool observed = false;
     // lin is the instant's data (rough), not an estimate or a prediction from solved ones; and
-    // whether its row was factored as the exact Hessian (sweeps over no rough lin) or as
-    // Gauss-Newton, which sets its relinearisation threshold.
+    // the rows its row was factored as (kExact for sweeps over no rough lin, or kGaussNewton),
+    // which sets its relinearisation threshold.
     bool rough_lin = false;
-    bool exact_row = false;
+    OrientationRows rows = OrientationRows::kGaussNewton;
     // An exact sweep over this instant failed to factor: sweeps over it use Gauss-Newton's rows.
     bool gauss_newton = false;
     BlockBandRow factor = BlockBandRow::Zero();  // D_j^-1, L(j,j-1), L(j,j-2)
@@ -186,6 +190,7 @@ class OrientationRecursion {
   int64_t refactored_rows_ = 0;
   int last_passes_ = 0;
   bool solved_ = false;  // a solve has succeeded (instants then start at the prediction)
+  bool last_converged_ = false;  // the last RunPasses ended with every delta within the rule
 };
 
 }  // namespace posefair

@@ -569,6 +569,73 @@ TEST(FixedLagSmootherTest, GlitchesAfterGapsAtStiffWeightsAreStillTheBatchOptimu
   }
 }
 
+// A steady turn (1 rad/s about a tilted axis at 100 Hz, heading noise of 0.3 degrees): the
+// curve the default mode's and the lag-aware strength's stiffest choices are made for.
+Curve SteadyTurn(int frames, Curve* truth = nullptr) {
+  Curve turn = SyntheticCurve(frames, 0.01);
+  if (truth) *truth = turn;
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 1);
+  for (int k = 0; k < frames; ++k) {
+    const double t = turn.time[k];
+    if (truth) StoreQuat(Exp(Vec3(0.3 * t, 0, t)), &truth->orientation[4 * k]);
+    StoreQuat(Exp(Vec3(0.3 * t, 0, t + 0.005 * noise(rng))), &turn.orientation[4 * k]);
+    for (int d = 0; d < 3; ++d) {
+      turn.position[3 * k + d] = 0.1 * (d + 1) * t + 0.002 * noise(rng);
+      if (truth) truth->position[3 * k + d] = 0.1 * (d + 1) * t;
+    }
+  }
+  return turn;
+}
+
+// Orientations at 0.03 Hz (beta/h^4 ~ 1e11) move as one long stretch: once the relinearisation
+// passes narrowed their check to the newest instants, the older stretch went stale and the
+// passes diverged (a frame came out 2.42 rad off the batch optimum of the frames so far). A pass
+// whose largest delta does not shrink now checks every instant again. Under 2e-3 cutoff cycles
+// a step, the stress streams' bound (1e-5 rad); positions at 6 Hz.
+TEST(FixedLagSmootherTest, AVeryStiffWeightOnASteadyTurnIsStillTheBatchOptimum) {
+  const Curve turn = SteadyTurn(300);
+  const AgainstBatch worst = CompareWithBatch(
+      turn, turn.frames(), WeightFromCutoff(6, 0.01), WeightFromCutoff(0.0283, 0.01), 0.1,
+      [](size_t k, size_t) { return k % 25 == 24; });
+  EXPECT_LE(worst.angle, 1e-5) << "frame " << worst.angle_at;
+  EXPECT_LE(worst.position, 1e-9);
+}
+
+// The same weight with every frame due at the end (a lag longer than the stream): the first
+// solve is from the data, which the bounded passes did not bring to the optimum at this
+// stiffness (0.58 rad off). It starts again at the batch optimum of the frames so far.
+TEST(FixedLagSmootherTest, AFirstSolveFromTheDataAtAVeryStiffWeightIsTheBatchOptimum) {
+  const Curve turn = Frames(SteadyTurn(300), 0, 90);
+  const double weight = WeightFromCutoff(0.0283, 0.01);
+  auto s = Make(WithWeights(weight, weight, 1000));
+  const Curve live = RunStream(*s, turn);
+  const Curve batch = BatchOfFramesSoFar(turn, turn.frames(), weight, weight);
+  double worst = 0;
+  for (size_t k = 0; k < turn.frames(); ++k) {
+    worst = std::max(worst, AngleBetween(live.q(k), batch.q(k)));
+  }
+  EXPECT_LE(worst, 1e-6);
+}
+
+// The default stream on 30 s of the steady turn: the lag-aware strength goes stiff (~0.05 Hz),
+// and each choice rebuilds the recursions from 20 s of frames. From the chordal start of those
+// the passes diverged (deltas of 1e23 rad) and frames came out up to pi off for seconds after
+// each choice; the rebuild now starts at the batch optimum of the kept frames.
+TEST(FixedLagSmootherTest, ADefaultStreamFollowsALongSteadyTurn) {
+  Curve truth;
+  const Curve turn = SteadyTurn(3000, &truth);
+  auto s = Make(FixedLagOptions());
+  const Curve live = RunStream(*s, turn);
+  double worst = 0;
+  for (size_t k = 0; k < turn.frames(); ++k) {
+    worst = std::max(worst, AngleBetween(live.q(k), truth.q(k)));
+  }
+  EXPECT_GE(s->tunings(), 5);
+  EXPECT_LT(AngleRms(live, truth), 0.2 * AngleRms(turn, truth));
+  EXPECT_LT(worst, 0.01);
+}
+
 // A seeded stress stream: an 8 s head-like track at 100, 240, 500 or 1000 Hz (by seed) with
 // jittered steps, optionally a gap of 0.05-1.55 s every ~0.5 s, 1% of frames turned 0.1-0.5
 // rad off and 5% sign flips, streamed by least squares at a lag of 0-0.5 s (by seed); the

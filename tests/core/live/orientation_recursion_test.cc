@@ -121,7 +121,7 @@ TEST(OrientationRecursionTest, AHistoryStartedAtTheChordalStartSolvesInFewerPass
       for (size_t k = 0; k < f.frames(); ++k) {
         Feed(f, k, r, instant_frame);
         if (k + 1 < fed || (k + 1 < f.frames() && f.time[k + 1] == f.time[k])) continue;
-        if (k + 1 == fed && chordal) r.StartAtChordal();
+        if (k + 1 == fed && chordal) r.StartAtOptimum();
         const int64_t n = r.size() - 1, from = std::max(r.first(), n - kDepth);
         std::vector<double> x(4 * (n + 1 - from));
         if (!r.Solve(from, absl::MakeSpan(x))) continue;

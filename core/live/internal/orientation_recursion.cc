@@ -280,15 +280,15 @@ void OrientationRecursion::RestartFromData(int64_t j) {
   dirty_ = std::min(dirty_, std::max(first_, j - 4));
 }
 
-void OrientationRecursion::StartAtOptimum() {
-  if (observed_ < 2 || instants_.size() < 3) return;
+bool OrientationRecursion::StartAtOptimum() {
+  if (observed_ < 2 || instants_.size() < 3) return false;
   const Timeline tl(frame_time_);
   const OrientationProblem problem{&tl, frame_q_, frame_weight_, beta_};
   std::vector<double> x = lin_;
   const absl::StatusOr<SolverReport> report =
       SolveOrientationsExact(problem, {}, SolverControl(), absl::MakeSpan(x));
   if (!report.ok() || !std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); })) {
-    return;  // the passes start from the data, as before a first solve
+    return false;  // the passes start from the data, as before a first solve
   }
   lin_ = std::move(x);
   for (Instant& in : instants_) {
@@ -296,6 +296,7 @@ void OrientationRecursion::StartAtOptimum() {
     in.delta.setZero();
   }
   dirty_ = first_;
+  return true;
 }
 
 void OrientationRecursion::Relinearize(int64_t j) {
@@ -373,12 +374,15 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
   if (!(observed_ >= 2 || (observed_ == 1 && size() == 1))) return false;
   last_passes_ = 0;
   bool ran = RunPasses(from);
-  if (!solved_ && !(ran && last_converged_) && first_ == 0) {
-    // A first solve from the data that the passes did not bring within the rule (a lag of
-    // frames linearised at their data, at a stiff weight: frames had come out 0.6 rad off)
-    // starts again at the batch optimum of every frame so far, which is then its result.
-    StartAtOptimum();
-    ran = RunPasses(from);
+  if (!(ran && last_converged_) && first_ == 0) {
+    // The passes did not bring every delta within the rule: they have no objective to refuse a
+    // step by, and from the data at a stiff weight (frames had come out 0.6 rad off) or on fast
+    // spins at stiff weights (25 rad/s at 100 Hz: 12x the input's error) they did not
+    // converge. While the recursion holds every frame so far, the result is the batch optimum
+    // of those, solved from the data as the batch does (from the passes' point it was a local
+    // minimum), and the next solve refactors from it.
+    RestartFromData(first_);
+    ran = StartAtOptimum() || RunPasses(from);
   }
   if (!ran) {
     // No optimum from here: the next solve starts again from the data (the batch's start).

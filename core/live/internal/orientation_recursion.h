@@ -106,7 +106,9 @@ class OrientationRecursion {
   // The optimum at instants from, from + 1, ..., as many as `out` holds (unit quaternions, 4
   // doubles each, at most size() - from). False when there is none yet (fewer than two observed
   // instants, one if it is the only instant), or when no damping makes a pivot positive
-  // definite or brings a step within kMaxStepRadians.
+  // definite or brings a step within kMaxStepRadians. Where the passes end (their work bound)
+  // with a delta beyond the rule while every frame is kept (first() == 0), the values are the
+  // batch optimum of the frames so far instead (StartAtOptimum, from the data).
   bool Solve(int64_t from, absl::Span<double> out);
 
   // Instants before `from` are no longer solved for and may be dropped.
@@ -118,8 +120,9 @@ class OrientationRecursion {
   // its data over many solves left old instants rough for good; from the chordal start, at a
   // stiff weight on a long turn (0.05 Hz at 100 Hz after 17 s of 1 rad/s), the undamped passes
   // have no objective to refuse a step by and diverged (deltas of 1e23 rad, frames out 1 rad
-  // off). Does nothing with fewer than two observed instants, or where the solve fails.
-  void StartAtOptimum();
+  // off). Solve does the same when its passes do not converge while every frame is kept.
+  // False, doing nothing, with fewer than two observed instants or where the solve fails.
+  bool StartAtOptimum();
 
   // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
   // their geodesic. False before a solve that reached two instants.

@@ -636,6 +636,38 @@ TEST(FixedLagSmootherTest, ADefaultStreamFollowsALongSteadyTurn) {
   EXPECT_LT(worst, 0.01);
 }
 
+// Fast spins (constant rate about one axis, 0.3 degrees of noise on every axis at 100 Hz),
+// where the lag-aware strength goes to the stiff end. At 6 rad/s the seams of the
+// relinearisation passes made them diverge at ~0.025 Hz: the gate then took the estimate's
+// drift for glitches and rejected 108 clean frames, 0.55 rad off (16.7x the input's error);
+// now the seam shrinks with (cutoff h)^2. At 25 rad/s (0.25 rad a step) the passes did not
+// converge at all (least squares 16x the input's error); the solve then takes the batch
+// optimum of the frames so far.
+TEST(FixedLagSmootherTest, FastSpinsStayOnTheSpin) {
+  for (const double rate : {6.0, 25.0}) {
+    Curve spin = SyntheticCurve(1000, 0.01), truth = spin;
+    std::mt19937 rng(2);
+    std::normal_distribution<double> noise(0, 0.005);
+    for (size_t k = 0; k < spin.frames(); ++k) {
+      StoreQuat(Exp(Vec3(0, 0, rate * spin.time[k])), &truth.orientation[4 * k]);
+      StoreQuat(truth.q(k) * Exp(Vec3(noise(rng), noise(rng), noise(rng))),
+                &spin.orientation[4 * k]);
+    }
+    for (const RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kNone}) {
+      FixedLagOptions o;
+      o.smoothing.robust_loss = loss;
+      auto s = Make(o);
+      const Curve live = RunStream(*s, spin);
+      const double ratio = AngleRms(live, truth) / AngleRms(spin, truth);
+      std::printf("%.0f rad/s, %s: %.3f of the input's error, %lld rejected\n", rate,
+                  loss == RobustLoss::kNone ? "least squares" : "Huber", ratio,
+                  static_cast<long long>(s->counters().rejected_frames));
+      EXPECT_LT(ratio, rate < 10 ? 0.3 : 0.8) << rate << " rad/s";
+      EXPECT_EQ(s->counters().rejected_frames, 0) << rate << " rad/s";
+    }
+  }
+}
+
 // A seeded stress stream: an 8 s head-like track at 100, 240, 500 or 1000 Hz (by seed) with
 // jittered steps, optionally a gap of 0.05-1.55 s every ~0.5 s, 1% of frames turned 0.1-0.5
 // rad off and 5% sign flips, streamed by least squares at a lag of 0-0.5 s (by seed); the

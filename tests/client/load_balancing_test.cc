@@ -202,7 +202,9 @@ TEST(LoadBalancingTest, ALiveStreamMovesToAnotherServerWhenItsServerStops) {
   if (cut) named.pop_back();
   EXPECT_EQ(std::set<std::string>(named.begin(), named.end()).size(), named.size()) << summary;
   EXPECT_THAT(named, ::testing::Contains("100")) << summary;
-  if (!cut) EXPECT_THAT(named, ::testing::Contains("250")) << summary;
+  if (!cut) {
+    EXPECT_THAT(named, ::testing::Contains("250")) << summary;
+  }
   EXPECT_NE(a.log().find("SmoothStream"), std::string::npos) << "the stream started on A";
   // B logs a call as it ends, just after the client has its status.
   const auto t0 = std::chrono::steady_clock::now();

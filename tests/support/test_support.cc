@@ -59,6 +59,20 @@ Curve SyntheticCurve(int n, double h, bool position, bool orientation) {
   return c;
 }
 
+Curve SteadyTurn(int n, double h, double tilt, double rate, double noise_rad, unsigned seed,
+                 Curve* truth) {
+  Curve turn = SyntheticCurve(n, h, false, true);
+  if (truth) *truth = turn;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> heading(0, noise_rad);
+  for (size_t k = 0; k < turn.frames(); ++k) {
+    const double t = turn.time[k];
+    if (truth) StoreQuat(Exp(Vec3(tilt * t, 0, rate * t)), &truth->orientation[4 * k]);
+    StoreQuat(Exp(Vec3(tilt * t, 0, rate * t + heading(rng))), &turn.orientation[4 * k]);
+  }
+  return turn;
+}
+
 void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> pos(0, sigma_m), ang(0, sigma_rad);

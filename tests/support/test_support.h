@@ -41,6 +41,12 @@ Curve FreiburgXyz();
 // radians in total, both with curvature everywhere.
 Curve SyntheticCurve(int n, double h, bool position = true, bool orientation = true);
 
+// A steady turn with heading noise, orientations only, n frames at step h: exp((tilt t, 0,
+// rate t + noise)), noise ~ N(0, noise_rad) drawn once a frame from `seed`; the noise-free turn
+// into *truth when given. The curve the default mode's stiffest choices are made on.
+Curve SteadyTurn(int n, double h, double tilt, double rate, double noise_rad, unsigned seed,
+                 Curve* truth = nullptr);
+
 // Gaussian noise: sigma_m per position component, and a rotation vector with sigma_rad per
 // component applied on the right.
 void AddNoise(Curve& c, unsigned seed, double sigma_m, double sigma_rad);

@@ -127,15 +127,8 @@ TEST(ChordalStartTest, RefusesABandThatOneObservedInstantCannotPin) {
 // now the chord at a softer weight (0.69 rad off at worst, near the ends), and the solve from it
 // reaches the optimum, within 1e-3 rad of the turn itself.
 TEST(ChordalStartTest, ALongTurnAtAStiffWeightStartsFromASofterChord) {
-  Curve turn = SyntheticCurve(2048, 0.01, false, true);
-  Curve truth = turn;
-  std::mt19937 rng(1);
-  std::normal_distribution<double> heading(0, 0.005);
-  for (size_t k = 0; k < turn.frames(); ++k) {
-    const double t = turn.time[k];
-    StoreQuat(Exp(Vec3(0.3 * t, 0, t)), &truth.orientation[4 * k]);
-    StoreQuat(Exp(Vec3(0.3 * t, 0, t + heading(rng))), &turn.orientation[4 * k]);
-  }
+  Curve truth;
+  const Curve turn = SteadyTurn(2048, 0.01, 0.3, 1, 0.005, 1, &truth);
   const Solved s = Solve(turn, WeightFromCutoff(0.0283, 0.01));
   EXPECT_LT(MaxAngle(s.start, truth.orientation), 1.0);
   EXPECT_LT(MaxAngle(s.optimum, truth.orientation), 1e-3);

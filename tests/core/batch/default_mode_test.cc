@@ -243,18 +243,12 @@ TEST(DefaultModeTest, ASteadyTurnWithHeadingNoiseComesOutOnItsGeodesic) {
   };
   for (const Case c : {Case{300, 0.01, 1}, Case{10000, 0.001, 2}, Case{3000, 0.01, 1}}) {
     for (unsigned seed : {1u, 2u}) {
-      Curve truth = SyntheticCurve(c.frames, c.step, false, true);
-      Curve noisy = truth;
-      std::mt19937 rng(seed);
-      std::normal_distribution<double> heading(0, 0.005);
-      for (int k = 0; k < c.frames; ++k) {
-        const double t = truth.time[k];
-        StoreQuat(Exp(Vec3(0, 0, c.rate * t)), &truth.orientation[4 * k]);
-        StoreQuat(Exp(Vec3(0, 0, c.rate * t + heading(rng))), &noisy.orientation[4 * k]);
-      }
+      Curve truth;
+      const Curve noisy = SteadyTurn(c.frames, c.step, 0, c.rate, 0.005, seed, &truth);
       TrackSummary s;
       const Curve out = Smooth(noisy, SmoothingOptions(), &s);
-      const std::string where = std::to_string(c.frames) + " frames, seed " + std::to_string(seed);
+      const std::string where =
+          std::to_string(c.frames) + " frames, seed " + std::to_string(seed);
       EXPECT_TRUE(s.orientation.converged) << where << ": " << s.orientation.termination_message;
       EXPECT_LT(AngleRms(out, truth), 0.15 * AngleRms(noisy, truth)) << where;
       EXPECT_EQ(s.orientation.outliers, 0) << where << ", scale " << s.orientation.robust_scale;

@@ -328,14 +328,8 @@ TEST(OrientationFairingTest, AStrongWeightOnFastTurnsSolvesToTheOptimum) {
 // are indefinite there, and Marquardt-damped steps had crawled through max_iterations with
 // 0.06 rad RMS left (0.16 worst, against 0.005 of noise). 2 J^T J rows give the steps instead.
 TEST(OrientationFairingTest, AVeryStiffWeightOnALongTurnSolvesToTheOptimum) {
-  Curve in = SyntheticCurve(300, 0.01, false, true);
-  Curve truth = in;
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0, 0.005);
-  for (size_t k = 0; k < in.frames(); ++k) {
-    StoreQuat(Exp(Vec3(0, 0, in.time[k])), &truth.orientation[4 * k]);
-    StoreQuat(Exp(Vec3(0, 0, in.time[k] + noise(rng))), &in.orientation[4 * k]);
-  }
+  Curve truth;
+  const Curve in = SteadyTurn(300, 0.01, 0, 1, 0.005, 1, &truth);
   SmoothingOptions o;
   o.orientation_cutoff_hz = 0.0283;
   TrackSummary s;

@@ -1,5 +1,6 @@
 // The robust scale recovers the noise's sigma from residuals (also with outliers, a fit's share
-// removed, and anisotropic noise: its noisiest axis), and the Huber and Cauchy factors are psi(r) / r with outliers listed.
+// removed, and anisotropic noise: its noisiest axis), and the Huber and Cauchy factors are
+// psi(r) / r with outliers listed.
 #include "core/batch/internal/robust_loss.h"
 
 #include <cmath>

@@ -128,6 +128,18 @@ Motion VehicleTrack(double rate_hz, int frames, unsigned seed) {
   return m;
 }
 
+Motion Turntable(double rate_hz, int frames, double spin) {
+  Motion m;
+  for (int k = 0; k < frames; ++k) {
+    const double t = k / rate_hz, a = spin * t;
+    m.time.push_back(t);
+    m.position.insert(m.position.end(), {0.3 * std::cos(a), 0.3 * std::sin(a), 1.0});
+    const Quat q(Eigen::AngleAxisd(a, Vec3::UnitZ()));
+    m.orientation.insert(m.orientation.end(), {q.w(), q.x(), q.y(), q.z()});
+  }
+  return m;
+}
+
 absl::StatusOr<Motion> ThroughKittiFile(const Motion& m, double rate_hz) {
   std::string text;
   for (size_t k = 0; k < m.frames(); ++k) {

@@ -32,6 +32,11 @@ absl::StatusOr<Motion> LoadMotion(const std::string& path);
 // KITTI's odometry poses hold.
 Motion VehicleTrack(double rate_hz, int frames, unsigned seed);
 
+// An object on a turntable at `rate_hz` for `frames` frames: turning at `spin` rad/s about the
+// vertical, 0.3 m from the axis (a steady turn: the truth is a geodesic, so the default mode's
+// choice is at the stiff end of its range).
+Motion Turntable(double rate_hz, int frames, double spin);
+
 // `m` written as KITTI poses (%.9e, as 3x4 matrices) and read back through the CLI's KITTI
 // reader at `rate_hz`: the file format's own rounding and conversions included.
 absl::StatusOr<Motion> ThroughKittiFile(const Motion& m, double rate_hz);

@@ -187,8 +187,9 @@ bool PrintRow(const std::string& name, Scenario s, const Row& row) {
 }
 
 // The kinds of trajectory the shared files lack: a 1 Hz vehicle track (a GPS receiver's
-// rate: every step longer than the 1 s gap floor) and a 10 Hz KITTI sequence read through the
-// KITTI reader; seeded noise and glitches as above.
+// rate: every step longer than the 1 s gap floor), a 10 Hz KITTI sequence read through the
+// KITTI reader and a turntable (a steady turn, where the default mode goes stiffest); seeded
+// noise and glitches as above.
 int PrintOtherKinds() {
   absl::StatusOr<Motion> kitti =
       posefair::fidelity::ThroughKittiFile(posefair::fidelity::VehicleTrack(10, 4541, 3), 10);
@@ -198,7 +199,8 @@ int PrintOtherKinds() {
   }
   const std::pair<std::string, Motion> kinds[] = {
       {"vehicle track, 1 Hz (1800 s)", posefair::fidelity::VehicleTrack(1, 1800, 2)},
-      {"KITTI sequence, 10 Hz (4541)", *kitti}};
+      {"KITTI sequence, 10 Hz (4541)", *kitti},
+      {"turntable, 1 rad/s, 100 Hz (30 s)", posefair::fidelity::Turntable(100, 3000, 1)}};
   int failures = 0;
   for (const auto& [name, truth] : kinds) {
     for (Scenario s : {Scenario::kNoise, Scenario::kGlitches}) {

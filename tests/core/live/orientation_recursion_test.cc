@@ -104,33 +104,33 @@ TEST(OrientationRecursionTest, AStrongWeightAtAHighRateEqualsTheBatchSolve) {
 }
 
 // A rebuild: the whole history fed at once, no solve in between, then solves as frames go on
-// arriving. Started at the chordal start, the first solve takes fewer relinearisation passes
-// than from the data, and every solve is within 1e-6 rad of the batch optimum. (From the data
-// the instants older than the settle depth keep their rough linearisation for good: up to
-// 1.7e-3 rad off at 4 Hz, 3e-5 at 12 Hz.)
-TEST(OrientationRecursionTest, AHistoryStartedAtTheChordalStartSolvesInFewerPasses) {
+// arriving. Started at the batch optimum (StartAtOptimum), the first solve takes fewer
+// relinearisation passes than from the data, and every solve is within 1e-6 rad of the batch
+// optimum. (From the data the instants older than the settle depth keep their rough
+// linearisation for good: up to 1.7e-3 rad off at 4 Hz, 3e-5 at 12 Hz.)
+TEST(OrientationRecursionTest, AHistoryStartedAtTheOptimumSolvesInFewerPasses) {
   ForEachRecursionCase([](const RecursionCase& c, double cutoff_hz) {
     const double beta = WeightFromCutoff(cutoff_hz, kStep);
     const Curve& f = c.curve;
     const size_t fed = f.frames() / 2;
     int passes[2] = {0, 0};
     double worst[2] = {0, 0};
-    for (bool chordal : {false, true}) {
+    for (bool at_optimum : {false, true}) {
       OrientationRecursion r(beta, RelinearizationRuleFor(beta, kStep));
       std::vector<size_t> instant_frame;
       for (size_t k = 0; k < f.frames(); ++k) {
         Feed(f, k, r, instant_frame);
         if (k + 1 < fed || (k + 1 < f.frames() && f.time[k + 1] == f.time[k])) continue;
-        if (k + 1 == fed && chordal) r.StartAtOptimum();
+        if (k + 1 == fed && at_optimum) r.StartAtOptimum();
         const int64_t n = r.size() - 1, from = std::max(r.first(), n - kDepth);
         std::vector<double> x(4 * (n + 1 - from));
         if (!r.Solve(from, absl::MakeSpan(x))) continue;
-        if (k + 1 == fed) passes[chordal] = r.last_passes();
+        if (k + 1 == fed) passes[at_optimum] = r.last_passes();
         if (k % 16 != 0 && k + 1 != fed) continue;  // the batch reference is the slow part
         const Curve batch = BatchOfFramesSoFar(f, k + 1, 0, beta);
         for (int64_t j = from; j <= n; ++j) {
-          worst[chordal] = std::max(
-              worst[chordal],
+          worst[at_optimum] = std::max(
+              worst[at_optimum],
               AngleBetween(LoadQuat(&x[4 * (j - from)]), batch.q(instant_frame[j])));
         }
       }

@@ -41,19 +41,20 @@ double NoisiestAxisScale(const std::vector<Vec3>& r, double isotropic_sigma) {
 double RobustScale(absl::Span<const double> r, absl::Span<const double> base,
                    double trace_fraction) {
   const size_t frames = r.size() / 3;
+  const auto observed = [&](size_t k) { return base.empty() || base[k] > 0; };
+  const auto residual = [&](size_t k) { return Eigen::Map<const Vec3>(&r[3 * k]); };
   std::vector<double> length;
   length.reserve(frames);
   for (size_t k = 0; k < frames; ++k) {
-    if (base.empty() || base[k] > 0) length.push_back(Eigen::Map<const Vec3>(&r[3 * k]).norm());
+    if (observed(k)) length.push_back(residual(k).norm());
   }
   if (length.empty()) return 0;
   const double isotropic = Median(length) / kChi3Median;
   const size_t stride = std::max<size_t>(1, length.size() / kAxisScaleSamples);
   std::vector<Vec3> sample;
   sample.reserve(length.size() / stride + 1);
-  for (size_t k = 0, observed = 0; k < frames; ++k) {
-    if (!(base.empty() || base[k] > 0)) continue;
-    if (observed++ % stride == 0) sample.push_back(Eigen::Map<const Vec3>(&r[3 * k]));
+  for (size_t k = 0, seen = 0; k < frames; ++k) {
+    if (observed(k) && seen++ % stride == 0) sample.push_back(residual(k));
   }
   const double sigma = std::max(isotropic, NoisiestAxisScale(sample, isotropic));
   const double keep = std::max(1e-3, 1 - trace_fraction);

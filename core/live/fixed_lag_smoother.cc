@@ -196,14 +196,12 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
     RETURN_IF_ERROR(ResolveWeights(Timeline(times).MedianStep()));
     Rebuild();
   }
-  EmitDue(out, /*all=*/false);
-  return absl::OkStatus();
+  return EmitDue(out, /*all=*/false);
 }
 
 absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
   if (live_) live_->Abandon();
-  EmitDue(out, /*all=*/true);
-  return absl::OkStatus();
+  return EmitDue(out, /*all=*/true);
 }
 
 bool FixedLagSmoother::Due(size_t k, size_t frames_before) const {
@@ -350,9 +348,15 @@ void FixedLagSmoother::Estimate(size_t count, std::vector<double>& p, std::vecto
               passes);
 }
 
-void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
+absl::Status FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
   const size_t count = all ? instants_.size() : DueCount();
-  if (count == 0) return;
+  if (count == 0) return absl::OkStatus();
+  if (!observed_) {
+    // As a batch track of missing frames: no value to give them.
+    return absl::InvalidArgumentError(absl::StrCat(
+        "field weight: frames 0 to ", pending_.size() - 1, " have weight 0 (nothing observed) ",
+        all ? "at the end of the stream" : "when the pending bound forces them out"));
+  }
   std::vector<double> p, q;
   Estimate(count, p, q);
   for (size_t done = 0; done < count; ++done) {
@@ -378,6 +382,7 @@ void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
     if (recursions_->position) recursions_->position->Retain(from);
     if (recursions_->orientation) recursions_->orientation->Retain(from);
   }
+  return absl::OkStatus();
 }
 
 void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>& p,

@@ -153,7 +153,8 @@ class FixedLagSmoother final : public StreamSmoother {
   double CurveFactor(RobustCurve& curve, const Vec3& residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
-  void EmitDue(std::vector<StreamFrame>& out, bool all);
+  // The due instants out (all: every pending one); InvalidArgument when nothing was observed.
+  absl::Status EmitDue(std::vector<StreamFrame>& out, bool all);
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
               std::vector<StreamFrame>& out);
 

@@ -197,6 +197,22 @@ TEST_F(StreamTest, BadFrameEndsTheStreamNamingTrackFrameAndField) {
   EXPECT_EQ(got.tracks["head"].time_size(), 52);
 }
 
+// A track that never observes anything has no value to come back with: the stream ends with
+// INVALID_ARGUMENT naming it and the weight field (the server had crashed), as a batch of it.
+TEST_F(StreamTest, ATrackWithNothingObservedEndsTheStreamNamingIt) {
+  const Curve head = SyntheticCurve(60, 0.01);
+  Curve lost = head;
+  lost.weight.assign(lost.frames(), 0);
+  for (const bool named : {false, true}) {
+    v1::StreamConfig config = FixedLag(0.05);
+    if (!named) config.clear_options();
+    Received got;
+    const absl::Status s = Stream(config, {{"head", &head}, {"lost", &lost}}, got);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+    EXPECT_THAT(s.message(), HasSubstr("track \"lost\": field weight")) << s;
+  }
+}
+
 TEST_F(StreamTest, InvalidFramesAsMissingAreCountedAndStillComeBack) {
   Curve head = SyntheticCurve(100, 0.01);
   head.position[3 * 20] = INFINITY;

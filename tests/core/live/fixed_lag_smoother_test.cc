@@ -239,6 +239,44 @@ TEST(FixedLagSmootherTest, InvalidFramesEndTheStreamOrCountAsMissing) {
   EXPECT_TRUE(std::isfinite(out[30].position[1]));
 }
 
+// A track whose frames all have weight 0 has no value to give them (batch refuses it too): a
+// flush, or the pending bound forcing frames out before anything was observed, is
+// InvalidArgument on the weight field, for any weights (an uncaught case crashed the server).
+TEST(FixedLagSmootherTest, FramesWithNothingObservedAreRefusedOnTheWayOut) {
+  for (const bool named : {false, true}) {
+    for (const int frames : {1, 2, 5}) {
+      FixedLagOptions o = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
+      auto s = Make(o);
+      std::vector<StreamFrame> out;
+      for (int k = 0; k < frames; ++k) {
+        StreamFrame f;
+        f.time = k * kStep;
+        f.weight = 0;
+        ASSERT_TRUE(s->Push(f, out).ok()) << "frame " << k;
+      }
+      const absl::Status flushed = s->Flush(out);
+      EXPECT_EQ(flushed.code(), absl::StatusCode::kInvalidArgument) << flushed;
+      EXPECT_THAT(flushed.message(), HasSubstr("field weight")) << flushed;
+      EXPECT_TRUE(out.empty());
+    }
+    FixedLagOptions o = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
+    o.max_pending_frames = 10;
+    auto s = Make(o);
+    std::vector<StreamFrame> out;
+    absl::Status pushed;
+    int k = 0;
+    for (; k < 30 && pushed.ok(); ++k) {
+      StreamFrame f;
+      f.time = k * kStep;
+      f.weight = 0;
+      pushed = s->Push(f, out);
+    }
+    EXPECT_EQ(pushed.code(), absl::StatusCode::kInvalidArgument) << pushed;
+    EXPECT_THAT(pushed.message(), HasSubstr("field weight: frames 0 to 10")) << pushed;
+    EXPECT_EQ(k, 11);
+  }
+}
+
 TEST(FixedLagSmootherTest, RefusesBadOptions) {
   FixedLagOptions o;
   o.lag_seconds = -1;

@@ -81,7 +81,8 @@ struct SmoothingOptions {
   // and each piece is smoothed on its own: the energy never bridges a tracking loss. Frames
   // inside such a gap take the value of the nearer piece's end. Shorter gaps are filled.
   // Unset: the default-mode rule above (kDefaultMaxGapSeconds, or kDefaultMaxGapSteps median
-  // steps if longer) when the options name no weight and no cutoff, never otherwise.
+  // steps if longer) when the options name no weight and no cutoff, never otherwise. Streams
+  // split the same way (fixed_lag_smoother.h).
   std::optional<double> max_gap_seconds;
 
   // The finest step the input's values were written with: positions in m, orientations in rad
@@ -121,6 +122,11 @@ struct SmoothingOptions {
   // The output is the same either way, bit for bit.
   std::function<void(std::vector<std::function<void()>>)> run_jobs;
 };
+
+// Whether the options name a weight or a cutoff for either curve; the default mode is neither.
+inline bool NamesAWeight(const SmoothingOptions& o) {
+  return o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz;
+}
 
 // A piece of at least this many frames has its curves fitted through run_jobs when both are
 // adaptive (automatic or robust). Such a piece takes ~4 ms or more in the default mode, against

@@ -433,18 +433,6 @@ void MergeCurve(const CurveSummary& piece, int64_t first_frame, int64_t observed
   }
 }
 
-bool DefaultMode(const SmoothingOptions& o) {
-  return !o.alpha && !o.beta && !o.position_cutoff_hz && !o.orientation_cutoff_hz;
-}
-
-// The longest run without an observed frame that the energy still bridges: as asked, else in
-// the default mode long against the track's own rhythm (options.h), else unbounded.
-std::optional<double> MaxGap(const SmoothingOptions& o, const Timeline& tl) {
-  if (o.max_gap_seconds) return o.max_gap_seconds;
-  if (!DefaultMode(o)) return std::nullopt;
-  return std::max(kDefaultMaxGapSeconds, kDefaultMaxGapSteps * tl.MedianStep());
-}
-
 // Piece i of a split track: its frames' views into the input and the output.
 struct Piece {
   size_t begin = 0;
@@ -557,7 +545,7 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   summary.frames = static_cast<int64_t>(in.frames());
   if (in.frames() == 0) return summary;
   const Timeline tl(in.time);
-  const std::optional<double> max_gap = MaxGap(options, tl);
+  const std::optional<double> max_gap = MaxGap(options, tl.MedianStep());
   std::optional<TrackPieces> split;
   if (max_gap) {
     split = SplitAtGaps(tl, in.weight, *max_gap);

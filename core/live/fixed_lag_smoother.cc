@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "core/batch/internal/gaps.h"
 #include "core/batch/internal/initial_guess.h"
 #include "core/batch/internal/robust_loss.h"
 #include "core/batch/internal/sign.h"
@@ -43,10 +44,6 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
   if (o.smoothing.method != Method::kExact) {
     return OptionError("method", "fixed-lag streams use the exact method");
   }
-  // The robust scale and the gap split judge the whole track; a window is too little of it.
-  if (o.smoothing.max_gap_seconds) {
-    return OptionError("max_gap_seconds", "batch only");
-  }
   if (o.smoothing.position_resolution || o.smoothing.orientation_resolution) {
     return OptionError(o.smoothing.position_resolution ? "position_resolution"
                                                        : "orientation_resolution",
@@ -77,7 +74,7 @@ absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
 FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options)
     : StreamSmoother(layout, options.invalid_as_missing), options_(options) {
   const SmoothingOptions& o = options.smoothing;
-  const bool named = o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz;
+  const bool named = NamesAWeight(o);
   // No weight named: the lag-aware automatic strength (the default cutoff until its first
   // choice), as `automatic` asks explicitly, and Huber as in batch.
   const bool chosen = o.automatic || !named;
@@ -89,24 +86,30 @@ FixedLagSmoother::~FixedLagSmoother() = default;
 
 absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
-  if (frame.weight > 0) observed_ = true;
+  const bool observed = frame.weight > 0;
+  if (observed && EndsATrackingLoss(instant)) Split(frame, instant, out);
+  if (observed) observed_ = true;
   if (live_) live_->Observe(frame, instant);
+  if (instant_count_ == 0) first_time_ = instant;
   const bool already_out = instants_.empty() && last_out_ && instant == last_out_->time;
   if (!already_out) {
     const bool new_instant =
         instant_count_ == 0 ||
         instant > (instants_.empty() ? last_out_->time : instants_.back().time);
     if (new_instant) {
-      instants_.push_back(Instant{instant, instant_count_++, 1});
+      instants_.push_back(Instant{instant, instant_count_++, 1, observed});
     } else {
       ++instants_.back().frames;
+      instants_.back().observed = instants_.back().observed || observed;
     }
   }
+  if (observed) last_observed_time_ = instant;
   const Kept kept = Weigh(frame, instant);  // of the newest instant, instant_count_ - 1
   if (already_out) {
     // Another measurement of an instant already out: it gets that value (never revised), and
     // its data counts for the instants still to come.
     EmitAs(frame, last_out_->p, last_out_->q, out);
+    if (observed) last_observed_out_ = last_out_;
     history_.push_back(kept);
   } else {
     pending_.push_back(Pending{frame, kept});
@@ -348,17 +351,85 @@ void FixedLagSmoother::Estimate(size_t count, std::vector<double>& p, std::vecto
               passes);
 }
 
+std::optional<double> FixedLagSmoother::MaxGapNow() const {
+  if (!options_.smoothing.max_gap_seconds && !alpha_) return std::nullopt;
+  return MaxGap(options_.smoothing, median_step_);
+}
+
+bool FixedLagSmoother::EndsATrackingLoss(double instant) const {
+  const std::optional<double> gap = MaxGapNow();
+  // A frame at an instant already out joins it; the stream's first frame ends no loss.
+  if (!gap || instant_count_ == 0 || (instants_.empty() && instant <= last_out_->time)) {
+    return false;
+  }
+  return instant - last_observed_time_.value_or(first_time_) > *gap;
+}
+
+void FixedLagSmoother::Split(const StreamFrame& frame, double instant,
+                             std::vector<StreamFrame>& out) {
+  size_t before = 0;  // the instants before this one (its own may hold missing frames)
+  while (before < instants_.size() && instants_[before].time < instant) ++before;
+  EmitFront(before, &frame, out);
+  history_.clear();
+  last_observed_time_.reset();
+  last_observed_out_.reset();
+  if (alpha_) Rebuild();  // from the frames at this instant, if any
+  solved_instants_ = instant_count_;
+}
+
+void FixedLagSmoother::HoldAcrossLoss(size_t count, const StreamFrame* next,
+                                      std::vector<double>& p, std::vector<double>& q) const {
+  const std::optional<double> gap = MaxGapNow();
+  const std::optional<double> last = last_observed_time_;
+  if (!next && !(gap && last && instants_.back().time - *last > *gap)) return;
+  // The value the loss's first half takes: the newest observed instant's, pending or out.
+  std::optional<size_t> source;
+  for (size_t k = 0; k < count; ++k) {
+    if (instants_[k].observed) source = k;
+  }
+  for (size_t k = 0; k < count; ++k) {
+    const double t = instants_[k].time;
+    if (last && t <= *last) continue;
+    const bool to_next = next && (!last || t - *last > next->time - t);
+    double* pk = &p[3 * k];
+    double* qk = &q[4 * k];
+    if (to_next) {
+      std::copy_n(next->position.data(), 3, pk);
+      const Quat datum = LoadQuat(next->orientation.data()).normalized();
+      for (double v : {datum.w(), datum.x(), datum.y(), datum.z()}) *qk++ = v;
+    } else if (source) {
+      std::copy_n(&p[3 * *source], 3, pk);
+      std::copy_n(&q[4 * *source], 4, qk);
+    } else if (last_observed_out_) {
+      std::copy_n(last_observed_out_->p.data(), 3, pk);
+      std::copy_n(last_observed_out_->q.data(), 4, qk);
+    }
+  }
+}
+
 absl::Status FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
   const size_t count = all ? instants_.size() : DueCount();
-  if (count == 0) return absl::OkStatus();
-  if (!observed_) {
+  if (count > 0 && !observed_) {
     // As a batch track of missing frames: no value to give them.
     return absl::InvalidArgumentError(absl::StrCat(
         "field weight: frames 0 to ", pending_.size() - 1, " have weight 0 (nothing observed) ",
         all ? "at the end of the stream" : "when the pending bound forces them out"));
   }
+  EmitFront(count, nullptr, out);
+  return absl::OkStatus();
+}
+
+void FixedLagSmoother::EmitFront(size_t count, const StreamFrame* next,
+                                 std::vector<StreamFrame>& out) {
+  if (count == 0) return;
   std::vector<double> p, q;
-  Estimate(count, p, q);
+  if (next && !last_observed_time_) {  // a loss from the start: all of it takes the new frame
+    p.assign(3 * count, 0);
+    q.assign(4 * count, 0);
+  } else {
+    Estimate(count, p, q);
+  }
+  HoldAcrossLoss(count, next, p, q);
   for (size_t done = 0; done < count; ++done) {
     const Instant i = instants_.front();
     std::array<double, 3> pi{};
@@ -370,6 +441,7 @@ absl::Status FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) 
       history_.push_back(pending_[c].kept);
     }
     last_out_ = LastOut{i.time, pi, qi};
+    if (i.observed) last_observed_out_ = last_out_;
     instants_.pop_front();
     pending_.erase(pending_.begin(), pending_.begin() + i.frames);
   }
@@ -382,7 +454,6 @@ absl::Status FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) 
     if (recursions_->position) recursions_->position->Retain(from);
     if (recursions_->orientation) recursions_->orientation->Retain(from);
   }
-  return absl::OkStatus();
 }
 
 void FixedLagSmoother::EmitAs(const StreamFrame& in, const std::array<double, 3>& p,

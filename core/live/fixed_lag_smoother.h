@@ -60,8 +60,10 @@ struct FixedLagOptions {
   // `automatic` re-chooses them (live_strength.h). method must be kExact (the paper's descent
   // is a batch reference, far too slow per frame). robust_loss, as in batch (Huber when no
   // weight or cutoff is named), gates each arriving frame by its distance from where the curve
-  // was heading (kRobustHistory recent distances give the scale). max_gap_seconds and the
-  // resolutions are batch only. `cancelled` is only called from the thread that pushes frames.
+  // was heading (kRobustHistory recent distances give the scale). max_gap_seconds, as in batch
+  // (the default-mode rule with the stream's median step when no weight is named), splits the
+  // stream at tracking losses (below). The resolutions are batch only. `cancelled` is only
+  // called from the thread that pushes frames.
   SmoothingOptions smoothing;
   // A frame comes out once a frame at least lag_seconds later in stream time has arrived (and
   // lag_frames frames after it). >= 0; 0 with lag_frames = 0 emits each frame as it arrives
@@ -84,6 +86,15 @@ struct FixedLagOptions {
   std::function<void(const FrameWeights&)> weighed;
 };
 
+// Tracking losses: where an observed frame (weight > 0) comes more than the max gap after the
+// one before it (or after the stream's first instant), the stream splits as a batch track
+// does. Every frame before it comes out at once (the energy never bridges the loss, so the
+// future cannot change them), the missing instants of the loss take the value of the nearer
+// end (the last estimate before it, or the new frame), and the estimate starts again from the
+// new frame, keeping the gate's noise scale. While a loss is open and longer than the max gap,
+// its missing frames take the last estimate before it. So every frame out is still the batch
+// optimum, with the batch's split, of the frames so far.
+//
 // Class invariant: instants_ holds the instants not yet out, oldest first, with pending_ their
 // frames in arrival order; once the weights are resolved, the recursions have been given every
 // frame pushed since they were (re)built, and history_ keeps the frames of up to
@@ -114,6 +125,7 @@ class FixedLagSmoother final : public StreamSmoother {
     double time;
     int64_t index;
     int frames;
+    bool observed;  // some frame of it has weight > 0
   };
   // A frame as the recursions take it: at its instant's time, with the weight each curve gives
   // it (its own, times the robust factor).
@@ -155,6 +167,19 @@ class FixedLagSmoother final : public StreamSmoother {
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   // The due instants out (all: every pending one); InvalidArgument when nothing was observed.
   absl::Status EmitDue(std::vector<StreamFrame>& out, bool all);
+  // The first `count` pending instants out; `next` is the first frame after a tracking loss
+  // when the stream splits before it.
+  void EmitFront(size_t count, const StreamFrame* next, std::vector<StreamFrame>& out);
+  // The max gap in effect (MaxGap in gaps.h), once the weights are resolved or one is named.
+  std::optional<double> MaxGapNow() const;
+  // Whether an observed frame at `instant` ends a tracking loss, and the split there.
+  bool EndsATrackingLoss(double instant) const;
+  void Split(const StreamFrame& frame, double instant, std::vector<StreamFrame>& out);
+  // Overwrites the values of the first `count` pending instants that lie in a tracking loss
+  // (after the newest observed instant, once the loss is longer than the max gap, or before
+  // `next`) with those of the nearer end.
+  void HoldAcrossLoss(size_t count, const StreamFrame* next, std::vector<double>& p,
+                      std::vector<double>& q) const;
   void EmitAs(const StreamFrame& in, const std::array<double, 3>& p, std::array<double, 4> q,
               std::vector<StreamFrame>& out);
 
@@ -179,6 +204,9 @@ class FixedLagSmoother final : public StreamSmoother {
     std::array<double, 4> q;
   };
   std::optional<LastOut> last_out_;  // the newest emitted instant, as it went out
+  double first_time_ = 0;            // of the stream's first instant
+  std::optional<double> last_observed_time_;  // of the newest observed instant
+  std::optional<LastOut> last_observed_out_;  // the newest observed instant out, as it went
   bool observed_ = false;            // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
   std::unique_ptr<LiveStrength> live_;  // automatic strength, if asked for

@@ -1,9 +1,17 @@
 // Splitting instants at long runs without an observed frame.
 #include "core/batch/internal/gaps.h"
 
+#include <algorithm>
+
 #include "core/batch/internal/initial_guess.h"
 
 namespace posefair {
+
+std::optional<double> MaxGap(const SmoothingOptions& o, double median_step) {
+  if (o.max_gap_seconds) return o.max_gap_seconds;
+  if (NamesAWeight(o)) return std::nullopt;
+  return std::max(kDefaultMaxGapSeconds, kDefaultMaxGapSteps * median_step);
+}
 
 TrackPieces SplitAtGaps(const Timeline& tl, absl::Span<const double> weight, double max_gap) {
   TrackPieces out;

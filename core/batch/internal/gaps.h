@@ -4,10 +4,12 @@
 #define POSEFAIR_CORE_BATCH_INTERNAL_GAPS_H_
 
 #include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
 #include "absl/types/span.h"
+#include "core/batch/options.h"
 #include "core/numerics/internal/timeline.h"
 
 namespace posefair {
@@ -19,6 +21,11 @@ struct TrackPieces {
   // (in time) observed end of the neighbouring pieces.
   std::vector<std::pair<int64_t, int64_t>> held;
 };
+
+// The longest run without an observed frame that the energy still bridges: as asked, else in
+// the default mode long against the track's own rhythm (options.h, from its median step), else
+// unbounded. One rule for batch and streams.
+std::optional<double> MaxGap(const SmoothingOptions& o, double median_step);
 
 // A gap is the time between successive observed instants (a frame of positive weight), or
 // between the track's first or last instant and the nearest observed one. Gaps longer than

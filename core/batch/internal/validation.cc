@@ -133,7 +133,7 @@ absl::Status ValidateOptions(const SmoothingOptions& o) {
     return absl::InvalidArgumentError(
         "options beta and orientation_cutoff_hz: give one or the other, not both");
   }
-  if (o.automatic && (o.alpha || o.beta || o.position_cutoff_hz || o.orientation_cutoff_hz)) {
+  if (o.automatic && NamesAWeight(o)) {
     return absl::InvalidArgumentError(
         "option automatic: the weights are chosen from the data; leave alpha, beta and the "
         "cutoffs unset");

@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <random>
 #include <set>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -299,13 +301,15 @@ TEST(FixedLagSmootherTest, RefusesBadOptions) {
   EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
   o.smoothing.beta = 1e-6;  // automatic and a named weight
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(), HasSubstr("automatic"));
-  // Every robust loss serves streams; the gap split and the resolutions judge a whole track.
+  // Every robust loss and the gap split serve streams; the resolutions judge a whole track.
   o = FixedLagOptions();
   for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy, RobustLoss::kNone}) {
     o.smoothing.robust_loss = loss;
     EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
   }
   o.smoothing.max_gap_seconds = 1;
+  EXPECT_TRUE(FixedLagSmoother::Create({true, true}, o).ok());
+  o.smoothing.max_gap_seconds = 0;
   EXPECT_THAT(FixedLagSmoother::Create({true, true}, o).status().message(),
               HasSubstr("max_gap_seconds"));
   o = FixedLagOptions();
@@ -533,10 +537,10 @@ struct AgainstBatch {
 
 // Frames [0, frames) of c with the weights w (one per frame), least squares at alpha, beta.
 Curve BatchAtWeights(const Curve& c, size_t frames, const std::vector<double>& w, double alpha,
-                     double beta) {
+                     double beta, std::optional<double> max_gap) {
   Curve weighted = Frames(c, 0, frames);
   weighted.weight.assign(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(frames));
-  return BatchOfFramesSoFar(weighted, frames, alpha, beta);
+  return BatchOfFramesSoFar(weighted, frames, alpha, beta, max_gap);
 }
 
 AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, FixedLagOptions o,
@@ -550,16 +554,24 @@ AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, FixedLagOptions o,
     orientation_weight.push_back(w.orientation);
   };
   const double alpha = *o.smoothing.alpha, beta = *o.smoothing.beta;
+  const std::optional<double> gap = o.smoothing.max_gap_seconds;
   auto s = Make(o);
   std::vector<StreamFrame> out;
   AgainstBatch worst;
-  for (size_t k = 0; k < pushed; ++k) {
+  for (size_t k = 0; k <= pushed; ++k) {  // the last round flushes
     const size_t before = out.size();
-    EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok()) << "frame " << k;
-    if (out.size() == before || !check(k, before)) continue;
-    const Curve ref_q = robust ? BatchAtWeights(c, k + 1, orientation_weight, alpha, beta)
-                               : BatchOfFramesSoFar(c, k + 1, alpha, beta);
-    const Curve ref_p = robust ? BatchAtWeights(c, k + 1, position_weight, alpha, beta) : ref_q;
+    if (k == pushed) {
+      EXPECT_TRUE(s->Flush(out).ok());
+      if (!check(k - 1, before)) break;
+    } else {
+      EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok()) << "frame " << k;
+      if (out.size() == before || !check(k, before)) continue;
+    }
+    const size_t so_far = std::min(k + 1, pushed);
+    const Curve ref_q = robust ? BatchAtWeights(c, so_far, orientation_weight, alpha, beta, gap)
+                               : BatchOfFramesSoFar(c, so_far, alpha, beta, gap);
+    const Curve ref_p =
+        robust ? BatchAtWeights(c, so_far, position_weight, alpha, beta, gap) : ref_q;
     for (size_t f = before; f < out.size(); ++f) {
       const double e = AngleBetween(LoadQuat(out[f].orientation.data()), ref_q.q(f));
       if (e > worst.angle) worst.angle = e, worst.angle_at = f;
@@ -569,7 +581,6 @@ AgainstBatch CompareWithBatch(const Curve& c, size_t pushed, FixedLagOptions o,
       }
     }
   }
-  EXPECT_TRUE(s->Flush(out).ok());
   EXPECT_EQ(out.size(), pushed);
   EXPECT_EQ(position_weight.size(), pushed);  // every frame weighed once
   return worst;
@@ -839,6 +850,86 @@ TEST(FixedLagSmootherTest, ATrackStartingWithLongGapsIsSmoothedFromItsFirstFrame
   EXPECT_LE(worst.position, 1e-9);
   EXPECT_LE(worst.angle, 1e-6) << "frame " << worst.angle_at << " is " << worst.angle
                                << " rad from the batch optimum of the frames so far";
+}
+
+// A motion with tracking losses: frames of the loss pushed as missing (weight 0, NaN values),
+// or not pushed at all. Losses [0, 80), [200, 300) and [820, 900) are missing frames (0.62 and
+// 0.78 s), [420, 520) has no frames, [600, 640) is a shorter gap the energy bridges (0.31 s);
+// after the second loss the subject is 0.3 m and 30 degrees away.
+Curve WithTrackingLosses() {
+  Curve base = SyntheticCurve(900, kStep);
+  AddNoise(base, 5, 0.002, 0.5 / kDeg);
+  const Quat turn(Eigen::AngleAxisd(30 / kDeg, Vec3::UnitZ()));
+  Curve c;
+  for (size_t k = 0; k < base.frames(); ++k) {
+    if (k >= 420 && k < 520) continue;
+    Curve f = Frames(base, k, k + 1);
+    if (k >= 300) {
+      f.position[0] += 0.3;
+      const Quat q = turn * f.q(0);
+      f.orientation = {q.w(), q.x(), q.y(), q.z()};
+    }
+    const bool lost = k < 80 || (k >= 200 && k < 300) || (k >= 600 && k < 640) || k >= 820;
+    if (lost) f.position[1] = std::numeric_limits<double>::quiet_NaN();
+    c.time.push_back(f.time[0]);
+    c.weight.push_back(lost ? 0 : 1);
+    c.position.insert(c.position.end(), f.position.begin(), f.position.end());
+    c.orientation.insert(c.orientation.end(), f.orientation.begin(), f.orientation.end());
+  }
+  return c;
+}
+
+// Streams split at tracking losses as batch tracks do (max gap 0.5 s here): every frame out,
+// at each push and at the flush, is the batch optimum of the frames so far with the batch's
+// split, frames in a loss at the nearer end, for lags from 0 to 0.5 s and a lag in frames.
+TEST(FixedLagSmootherTest, TrackingLossesSplitTheStreamAsTheySplitATrack) {
+  const Curve c = WithTrackingLosses();
+  for (const auto& [lag, lag_frames] : std::vector<std::pair<double, int>>{
+           {0.0, 0}, {0.05, 0}, {0.05, 12}, {0.2, 0}, {0.5, 0}}) {
+    FixedLagOptions o = WithWeights(WeightFromCutoff(4, kStep), WeightFromCutoff(2, kStep), lag);
+    o.lag_frames = lag_frames;
+    o.smoothing.max_gap_seconds = 0.5;
+    const AgainstBatch worst = CompareWithBatch(c, c.frames(), o, [](size_t, size_t) {
+      return true;
+    });
+    EXPECT_LE(worst.position, 1e-9) << "lag " << lag << " s, " << lag_frames << " frames";
+    EXPECT_LE(worst.angle, 1e-6) << "lag " << lag << " s, " << lag_frames << " frames: frame "
+                                 << worst.angle_at << " is " << worst.angle << " rad off";
+  }
+}
+
+// The default stream across a 2 s tracking loss (longer than its 1 s max gap) after which the
+// subject is 0.3 m and 30 degrees away: the frames after it start a new piece, so none is
+// taken for a glitch (5 to 8 were, judged against an extrapolation across the loss), and they
+// come out well inside the noise.
+TEST(FixedLagSmootherTest, ADefaultStreamStartsAfreshAfterATrackingLoss) {
+  Curve truth = SyntheticCurve(1200, 0.01);
+  const Quat turn(Eigen::AngleAxisd(30 / kDeg, Vec3::UnitZ()));
+  for (size_t k = 500; k < truth.frames(); ++k) {  // frames [500, 700) are lost
+    truth.position[3 * k] += 0.3;
+    const Quat q = turn * truth.q(k);
+    std::copy_n(std::array<double, 4>{q.w(), q.x(), q.y(), q.z()}.data(), 4,
+                &truth.orientation[4 * k]);
+  }
+  Curve seen = Frames(truth, 0, 500), after = Frames(truth, 700, truth.frames());
+  seen.time.insert(seen.time.end(), after.time.begin(), after.time.end());
+  seen.position.insert(seen.position.end(), after.position.begin(), after.position.end());
+  seen.orientation.insert(seen.orientation.end(), after.orientation.begin(),
+                          after.orientation.end());
+  truth = seen;
+  Curve noisy = truth;
+  AddNoise(noisy, 3, 0.002, 0.5 / kDeg);
+  FixedLagOptions o;
+  int64_t rejected = 0;
+  o.weighed = [&](const FrameWeights& w) { rejected += w.rejected; };
+  auto s = Make(o);
+  const Curve out = RunStream(*s, noisy);
+  EXPECT_EQ(rejected, 0);
+  const size_t n = out.frames();
+  EXPECT_LT(PositionRmse(Frames(out, 500, n), Frames(truth, 500, n)),
+            0.5 * PositionRmse(Frames(noisy, 500, n), Frames(truth, 500, n)));
+  EXPECT_LT(AngleRms(Frames(out, 500, n), Frames(truth, 500, n)),
+            0.5 * AngleRms(Frames(noisy, 500, n), Frames(truth, 500, n)));
 }
 
 // Clean data (an animation curve): the estimate needs no relinearisation beyond the first

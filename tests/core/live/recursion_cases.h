@@ -3,6 +3,7 @@
 #ifndef POSEFAIR_TESTS_CORE_LIVE_RECURSION_CASES_H_
 #define POSEFAIR_TESTS_CORE_LIVE_RECURSION_CASES_H_
 
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -61,12 +62,15 @@ void ForEachRecursionCase(Check check) {
   }
 }
 
-// The batch optimum of frames [0, frames) of c with the named weights (least squares, no gap
-// split): what the exact fixed-lag estimate must equal at every instant.
-inline Curve BatchOfFramesSoFar(const Curve& c, size_t frames, double alpha, double beta) {
+// The batch optimum of frames [0, frames) of c with the named weights (least squares, split
+// at gaps longer than max_gap_seconds if given): what the exact fixed-lag estimate must equal
+// at every instant.
+inline Curve BatchOfFramesSoFar(const Curve& c, size_t frames, double alpha, double beta,
+                                std::optional<double> max_gap_seconds = std::nullopt) {
   SmoothingOptions o;
   o.alpha = alpha;
   o.beta = beta;
+  o.max_gap_seconds = max_gap_seconds;
   o.tolerance = 1e-14;
   return Smooth(Frames(c, 0, frames), o);
 }

@@ -231,7 +231,17 @@ bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options) {
          EnumOption<v1::OutputSign>(a, "output-sign",
                                     {{"continuous", v1::OUTPUT_SIGN_CONTINUOUS},
                                      {"match-input", v1::OUTPUT_SIGN_MATCH_INPUT}},
-                                    [&](v1::OutputSign o) { options.set_output_sign(o); });
+                                    [&](v1::OutputSign o) { options.set_output_sign(o); }) &&
+         EnumOption<v1::RobustLoss>(a, "robust-loss",
+                                    {{"none", v1::ROBUST_LOSS_NONE},
+                                     {"huber", v1::ROBUST_LOSS_HUBER},
+                                     {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
+                                    [&](v1::RobustLoss l) { options.set_robust_loss(l); }) &&
+         NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); }) &&
+         NumberOption(a, "tolerance", [&](double v) { options.set_tolerance(v); }) &&
+         NumberOption(a, "max-iterations", [&](double v) {
+           options.set_max_iterations(static_cast<int32_t>(std::clamp(v, 0.0, 2e9)));
+         });
 }
 
 std::optional<Connection> Connect(const Args& a) {
@@ -314,20 +324,10 @@ bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options) {
              a, "method",
              {{"exact", v1::METHOD_EXACT}, {"gradient-descent", v1::METHOD_GRADIENT_DESCENT}},
              [&](v1::Method m) { options.set_method(m); }) &&
-         EnumOption<v1::RobustLoss>(a, "robust-loss",
-                                    {{"none", v1::ROBUST_LOSS_NONE},
-                                     {"huber", v1::ROBUST_LOSS_HUBER},
-                                     {"cauchy", v1::ROBUST_LOSS_CAUCHY}},
-                                    [&](v1::RobustLoss l) { options.set_robust_loss(l); }) &&
-         NumberOption(a, "max-gap", [&](double v) { options.set_max_gap_seconds(v); }) &&
          NumberOption(a, "position-resolution",
                       [&](double v) { options.set_position_resolution(v); }) &&
          NumberOption(a, "orientation-resolution",
-                      [&](double v) { options.set_orientation_resolution(v); }) &&
-         NumberOption(a, "tolerance", [&](double v) { options.set_tolerance(v); }) &&
-         NumberOption(a, "max-iterations", [&](double v) {
-           options.set_max_iterations(static_cast<int32_t>(std::clamp(v, 0.0, 2e9)));
-         });
+                      [&](double v) { options.set_orientation_resolution(v); });
 }
 
 int WriteJson(const std::string& path, const google::protobuf::Message& message) {

@@ -121,8 +121,8 @@ bool EnumOption(const Args& a, const std::string& name,
 
 std::string Basename(const std::string& path);
 
-// The options both commands take, and those of `smooth` only; false (message printed) on a
-// bad value.
+// The smoothing options both commands take (weights, cutoffs, loss, gap split, solver
+// bounds), and those of `smooth` only; false (message printed) on a bad value.
 bool ReadSmoothingOptions(const Args& a, v1::SmoothingOptions& options);
 bool ReadBatchOptions(const Args& a, v1::SmoothingOptions& options);
 

@@ -57,6 +57,8 @@ constexpr char kUsage[] =
     "                  [--realtime] [--method fixed-lag|one-euro] [--lag S] [--lag-frames N]\n"
     "                  [--window S] [--alpha A] [--beta B] [--position-cutoff HZ]\n"
     "                  [--orientation-cutoff HZ] [--automatic]\n"
+    "                  [--robust-loss none|huber|cauchy] [--max-gap S]\n"
+    "                  [--tolerance T] [--max-iterations N]\n"
     "                  [--output-sign continuous|match-input] [--one-euro-min-cutoff HZ]\n"
     "                  [--one-euro-speed K] [--one-euro-orientation-speed K]\n"
     "                  [--one-euro-derivative-cutoff HZ] [--invalid-as-missing]\n"
@@ -430,6 +432,38 @@ int StreamCommand(const Args& a) {
   return 0;
 }
 
+// The options each command takes; another command's would be ignored, so they are refused.
+constexpr const char* kSmoothOnly[] = {"jobs",        "input-list",     "share",
+                                       "report",      "plot",           "pin",
+                                       "joint",       "joints",         "exclude-joints",
+                                       "plot-joints", "timeout",        "position-resolution",
+                                       "orientation-resolution"};
+constexpr const char* kStreamOnly[] = {"realtime",
+                                       "lag",
+                                       "lag-frames",
+                                       "window",
+                                       "invalid-as-missing",
+                                       "one-euro-min-cutoff",
+                                       "one-euro-speed",
+                                       "one-euro-orientation-speed",
+                                       "one-euro-derivative-cutoff"};
+constexpr const char* kConnection[] = {"server", "tls-ca", "tls-cert", "tls-key",
+                                       "tls-server-name", "auth-token-file"};
+
+// The first option of `a` that `command` does not take, or "".
+std::string ForeignOption(const Args& a, const std::string& command) {
+  auto in = [](const auto& list, const std::string& name) {
+    return std::find(std::begin(list), std::end(list), name) != std::end(list);
+  };
+  for (const auto& [name, value] : a.named) {
+    const bool foreign = command == "smooth"   ? in(kStreamOnly, name)
+                         : command == "stream" ? in(kSmoothOnly, name)
+                                               : !in(kConnection, name);
+    if (foreign) return name;
+  }
+  return "";
+}
+
 int HealthCommand(const Args& a) {
   const auto target = Get(a, "server");
   if (!target) return Fail(absl::StrCat("health needs --server HOST:PORT\n", kUsage), 2);
@@ -460,6 +494,12 @@ int main(int argc, char** argv) {
   const Args args = Parse(argc, argv);
   if (!args.error.empty()) return Fail(absl::StrCat(args.error, "\n", kUsage), 2);
   const std::string command = argv[1];
+  if (const std::string foreign = ForeignOption(args, command);
+      !foreign.empty() && (command == "smooth" || command == "stream" || command == "health")) {
+    return Fail(absl::StrCat(foreign.size() == 1 ? "-" : "--", foreign, " is not an option of `",
+                             command, "`\n", kUsage),
+                2);
+  }
   if (command == "smooth") return SmoothCommand(args);
   if (command == "stream") return StreamCommand(args);
   if (command == "health") return HealthCommand(args);

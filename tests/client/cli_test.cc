@@ -303,6 +303,18 @@ TEST(CliTest, StreamNamesTheFramesRejectedAsGlitches) {
   r = Posefair("stream " + in + " -o /dev/null --position-cutoff 4 --orientation-cutoff 4");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("0 rejected as glitches\n"));  // named weights: least squares
+  // The loss and the gap split are the stream's too: least squares with no weight named, and
+  // Huber with one.
+  r = Posefair("stream " + in + " -o /dev/null --robust-loss none");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("0 rejected as glitches\n"));
+  r = Posefair("stream " + in +
+               " -o /dev/null --position-cutoff 4 --orientation-cutoff 4 --robust-loss huber");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("2 rejected as glitches: frames 250 420\n"));
+  r = Posefair("stream " + in + " -o /dev/null --max-gap -1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("max_gap_seconds"));
 }
 
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
@@ -339,6 +351,17 @@ TEST(CliTest, BadOptionsExitWithUsage) {
   EXPECT_EQ(Posefair("smooth " + in + " --frobnicate 1").exit_code, 2);
   EXPECT_EQ(Posefair("explode").exit_code, 2);
   EXPECT_EQ(Posefair("health").exit_code, 2);
+  // Another command's option would be ignored: it is refused, named.
+  for (const auto& [args, option] : std::vector<std::pair<std::string, std::string>>{
+           {"smooth " + in + " -o /dev/null --lag 0.05", "--lag"},
+           {"smooth " + in + " -o /dev/null --realtime", "--realtime"},
+           {"stream " + in + " -o /dev/null --jobs 2", "--jobs"},
+           {"stream " + in + " -o /dev/null --position-resolution 1e-4", "--position-resolution"},
+           {"health --server localhost:1 -o x", "-o"}}) {
+    const CliRun r = Posefair(args);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_THAT(r.err, HasSubstr(option + " is not an option of `")) << args << ": " << r.err;
+  }
 }
 
 // Writes `n` TUM lines of the test motion at steps `step` (one per line, %.*f with `decimals`),

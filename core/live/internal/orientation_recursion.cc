@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <optional>
 #include <utility>
@@ -167,6 +168,7 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
   if (!At(n).observed) {
     At(n).observed = true;
     ++observed_;
+    observed_instants_.push_back(n);
     // The instant stays linearised at the prediction (AddInstant) once any solve has been made:
     // a smooth point, where the exact Hessian is positive definite. That holds for instants
     // arriving while no solve runs too (the lag after a gap, when nothing is due): the
@@ -320,11 +322,18 @@ std::optional<int64_t> OrientationRecursion::DampStep(int64_t low) {
   return std::nullopt;
 }
 
+int64_t OrientationRecursion::SettleFrom() const {
+  const size_t settle = static_cast<size_t>(rule_.settle_instants);
+  return observed_instants_.size() < settle
+             ? first_
+             : observed_instants_[observed_instants_.size() - settle];
+}
+
 bool OrientationRecursion::RunPasses(int64_t from) {
   const int64_t n = size() - 1;
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
-  const int64_t check_from = std::min(n, std::max(floor, n + 1 - rule_.settle_instants));
+  const int64_t check_from = std::min(n, std::max(floor, SettleFrom()));
   int64_t check_low = std::min(from, check_from);
   double last_largest = std::numeric_limits<double>::infinity();
   const int64_t work_start = refactored_rows_;
@@ -415,7 +424,7 @@ void OrientationRecursion::Retain(int64_t from) {
   // Kept: the instants asked for, those still checked and the rows a refactor reads.
   const int64_t n = size();
   const int64_t keep = std::max<int64_t>(
-      0, std::min({from, n - rule_.settle_instants - kKeptRows, std::min(dirty_, n) - kKeptRows}));
+      0, std::min({from, SettleFrom() - kKeptRows, std::min(dirty_, n) - kKeptRows}));
   if (keep <= first_ || 2 * (keep - first_) < static_cast<int64_t>(instants_.size())) return;
   const size_t drop = static_cast<size_t>(keep - first_);
   const int64_t frame_keep = At(keep).frame_begin;
@@ -427,6 +436,9 @@ void OrientationRecursion::Retain(int64_t from) {
   frame_q_.erase(frame_q_.begin(), frame_q_.begin() + 4 * frame_drop);
   first_ = keep;
   frame_first_ = frame_keep;
+  while (!observed_instants_.empty() && observed_instants_.front() < first_) {
+    observed_instants_.pop_front();
+  }
 }
 
 }  // namespace posefair

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <vector>
 
@@ -48,8 +49,8 @@ struct RelinearizationRule {
   // of that size / h^2. So the run relinearised starts at an instant whose delta is at most
   // kSeamFraction x radians (earlier than the first instant beyond `radians`).
   double seam_radians = 0;
-  // How far back from the newest instant deltas are checked: kSettlePeriods periods of the
-  // cutoff, from kMinSettleInstants to kMaxSettleInstants. Instants older than it keep the
+  // How far back from the newest instant deltas are checked, in observed instants:
+  // kSettlePeriods periods of the cutoff, from kMinSettleInstants to kMaxSettleInstants. Instants older than it keep the
   // delta they have, so the cap bounds the stiffest weight solved exactly: at 2048 a 0.5 Hz
   // cutoff at 1 kHz (3000 instants) was 1.2e-6 rad off and 0.39 Hz up to 3 rad with glitches;
   // at 8192 (0.18 Hz at 1 kHz) 3.4e-8 and 4e-6, for 7% more time at 0.5 Hz.
@@ -164,6 +165,9 @@ class OrientationRecursion {
   // Linearises rows dirty_..size()-1 at lin and factors them, their block diagonals times
   // 1 + damping; false if a pivot is not SPD.
   bool Refactor(double damping);
+  // The oldest instant still checked: the settle depth counts observed instants, since the
+  // missing ones of a tracking loss do not settle (their values follow both ends of the loss).
+  int64_t SettleFrom() const;
   // delta for instants low..size()-1.
   void BackSubstitute(int64_t low);
   // The oldest instant from low on whose delta is beyond the rule's threshold, or -1.
@@ -184,6 +188,7 @@ class OrientationRecursion {
   int64_t first_ = 0;
   int64_t dirty_ = 0;
   int64_t observed_ = 0;
+  std::deque<int64_t> observed_instants_;  // the kept observed instants, oldest first
   int64_t frame_first_ = 0;  // global index of frames_[0]
   std::vector<Instant> instants_;
   std::vector<double> lin_;  // 4 per kept instant, the layout the objective sweeps

@@ -879,6 +879,30 @@ Curve WithTrackingLosses() {
   return c;
 }
 
+// A tracking loss sent as frames of weight 0 (0.5-1 s at 50-100 Hz), bridged: the missing
+// instants have no data to settle them, and their values follow both ends of the loss while
+// the data after it comes in. With the settle depth counted in instants, the recursion stopped
+// checking (and dropped) instants inside the loss, its exact rows there became indefinite and
+// the frames of the loss came out up to 3 rad off; it counts observed instants now.
+TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
+  for (const auto& [rate, cutoff, loss, lag] : std::vector<std::tuple<double, double, double, double>>{
+           {50, 4, 0.52, 0.45}, {100, 4, 0.52, 0.45}, {100, 4, 1.0, 0.45}, {100, 2, 1.0, 0.1}}) {
+    Curve c = SyntheticCurve(static_cast<int>(6 * rate), 1 / rate);
+    AddNoise(c, 3, 0.002, 0.01);
+    c.weight.assign(c.frames(), 1);
+    for (size_t k = 0; k < c.frames(); ++k) {
+      if (c.time[k] >= 2 && c.time[k] < 2 + loss) c.weight[k] = 0;
+    }
+    const double w = WeightFromCutoff(cutoff, 1 / rate);
+    const AgainstBatch worst =
+        CompareWithBatch(c, c.frames(), w, w, lag, [](size_t, size_t) { return true; });
+    EXPECT_LE(worst.position, 1e-9);
+    EXPECT_LE(worst.angle, 1e-6) << rate << " Hz, " << cutoff << " Hz cutoff, a loss of " << loss
+                                 << " s, lag " << lag << " s: frame " << worst.angle_at << " is "
+                                 << worst.angle << " rad from the batch optimum so far";
+  }
+}
+
 // Streams split at tracking losses as batch tracks do (max gap 0.5 s here): every frame out,
 // at each push and at the flush, is the batch optimum of the frames so far with the batch's
 // split, frames in a loss at the nearer end, for lags from 0 to 0.5 s and a lag in frames.

@@ -329,12 +329,17 @@ int64_t OrientationRecursion::SettleFrom() const {
              : observed_instants_[observed_instants_.size() - settle];
 }
 
+int64_t OrientationRecursion::Anchored(int64_t from) const {
+  const auto after = std::lower_bound(observed_instants_.begin(), observed_instants_.end(), from);
+  return after - observed_instants_.begin() < kAnchorObserved ? first_ : *(after - kAnchorObserved);
+}
+
 bool OrientationRecursion::RunPasses(int64_t from) {
   const int64_t n = size() - 1;
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, SettleFrom()));
-  int64_t check_low = std::min(from, check_from);
+  int64_t check_low = std::min(Anchored(from), check_from);
   double last_largest = std::numeric_limits<double>::infinity();
   const int64_t work_start = refactored_rows_;
   last_converged_ = false;
@@ -424,7 +429,7 @@ void OrientationRecursion::Retain(int64_t from) {
   // Kept: the instants asked for, those still checked and the rows a refactor reads.
   const int64_t n = size();
   const int64_t keep = std::max<int64_t>(
-      0, std::min({from, SettleFrom() - kKeptRows, std::min(dirty_, n) - kKeptRows}));
+      0, std::min({Anchored(from), SettleFrom(), std::min(dirty_, n)}) - kKeptRows);
   if (keep <= first_ || 2 * (keep - first_) < static_cast<int64_t>(instants_.size())) return;
   const size_t drop = static_cast<size_t>(keep - first_);
   const int64_t frame_keep = At(keep).frame_begin;

@@ -64,6 +64,7 @@ inline constexpr double kSeamFraction = 0.25;
 inline constexpr double kSettlePeriods = 1.5;
 inline constexpr int64_t kMinSettleInstants = 8;
 inline constexpr int64_t kMaxSettleInstants = 8192;
+inline constexpr int64_t kAnchorObserved = 2;
 
 // The rule for weight beta > 0 at a typical step h > 0 (the median step).
 RelinearizationRule RelinearizationRuleFor(double beta, double h);
@@ -168,6 +169,10 @@ class OrientationRecursion {
   // The oldest instant still checked: the settle depth counts observed instants, since the
   // missing ones of a tracking loss do not settle (their values follow both ends of the loss).
   int64_t SettleFrom() const;
+  // The instant kAnchorObserved observed instants before `from` (or the oldest kept): instants
+  // asked for inside a tracking loss are checked and kept together with the observed end
+  // before the loss, whose rows a relinearisation of theirs refactors.
+  int64_t Anchored(int64_t from) const;
   // delta for instants low..size()-1.
   void BackSubstitute(int64_t low);
   // The oldest instant from low on whose delta is beyond the rule's threshold, or -1.

@@ -883,10 +883,14 @@ Curve WithTrackingLosses() {
 // instants have no data to settle them, and their values follow both ends of the loss while
 // the data after it comes in. With the settle depth counted in instants, the recursion stopped
 // checking (and dropped) instants inside the loss, its exact rows there became indefinite and
-// the frames of the loss came out up to 3 rad off; it counts observed instants now.
+// the frames of the loss came out up to 3 rad off; it counts observed instants now. And with a
+// lag reaching into the loss (the 8 Hz cases), the oldest instants asked for were kept and
+// checked without the observed end before the loss: they are anchored to it now.
 TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
-  for (const auto& [rate, cutoff, loss, lag] : std::vector<std::tuple<double, double, double, double>>{
-           {50, 4, 0.52, 0.45}, {100, 4, 0.52, 0.45}, {100, 4, 1.0, 0.45}, {100, 2, 1.0, 0.1}}) {
+  using Case = std::tuple<double, double, double, double>;  // rate, cutoff, loss, lag
+  for (const auto& [rate, cutoff, loss, lag] :
+       {Case{50, 4, 0.52, 0.45}, Case{100, 4, 0.52, 0.45}, Case{100, 4, 1.0, 0.45},
+        Case{100, 2, 1.0, 0.1}, Case{50, 8, 0.52, 0.45}, Case{100, 8, 0.52, 0.45}}) {
     Curve c = SyntheticCurve(static_cast<int>(6 * rate), 1 / rate);
     AddNoise(c, 3, 0.002, 0.01);
     c.weight.assign(c.frames(), 1);

@@ -907,6 +907,57 @@ TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
   }
 }
 
+// Random streams with tracking losses (30-500 Hz, jittered steps, repeated instants, weights
+// 0.1-2, sign flips, missing frames, runs of missing frames and dropped spans of 0.3-1.8 s),
+// split at a max gap of 0.1-0.9 s, lags 0-0.5 s and in frames, cutoffs 1-9 Hz: every 7th push
+// and the flush against the batch optimum of the frames so far with the batch's split. At lag
+// 0 a frame repeating an instant already out takes that value (never revised), so instants
+// repeat only with a lag. This sweep found the two faults of losses of missing frames above
+// (frames 1-3 rad off). Positions are exact to 1e-9 m; orientations within 1e-6 rad in 37 of
+// the 40 streams and 1.4e-6 to 4.5e-6 in three (the relinearisation rule's threshold, as in
+// the 1.1e-6 case of docs/cli.md's sweep): the bound is 1e-5, with at most three over 1e-6.
+TEST(FixedLagSmootherTest, RandomStreamsWithTrackingLossesAreTheBatchOptimum) {
+  int over_1e6 = 0;
+  for (unsigned seed = 0; seed < 40; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    const double rate = std::exp(std::log(30.0) + u(rng) * std::log(500.0 / 30));
+    const double h = 1 / rate;
+    const double lag = u(rng) < 0.2 ? 0 : 0.5 * u(rng);
+    FixedLagOptions o = WithWeights(WeightFromCutoff(1 + 8 * u(rng), h),
+                                    WeightFromCutoff(1 + 8 * u(rng), h), lag);
+    o.lag_frames = u(rng) < 0.7 ? 0 : static_cast<int>(20 * u(rng));
+    o.smoothing.max_gap_seconds = 0.1 + 0.8 * u(rng);
+    const bool repeats = lag > 0 || o.lag_frames > 0;
+    const int n = 300 + static_cast<int>(400 * u(rng));
+    Curve base = SyntheticCurve(n, h);
+    AddNoise(base, seed, 0.002, 0.01);
+    Curve c;
+    double t = 0, loss_until = -1;
+    for (int k = 0; k < n; ++k) {
+      const double r = u(rng);
+      t += r < 0.03 && k > 0 && repeats ? 0
+           : r < 0.04                   ? 0.3 + 1.5 * u(rng)
+                                        : (0.85 + 0.3 * u(rng)) * h;
+      if (u(rng) < 0.01) loss_until = t + 2 * u(rng);
+      const double w = t < loss_until || u(rng) < 0.05 ? 0 : u(rng) < 0.1 ? 0.1 + 2 * u(rng) : 1;
+      Quat q = base.q(k);
+      if (u(rng) < 0.05) q.coeffs() *= -1;
+      c.time.push_back(t);
+      c.weight.push_back(w);
+      c.position.insert(c.position.end(), &base.position[3 * k], &base.position[3 * k + 3]);
+      for (double v : {q.w(), q.x(), q.y(), q.z()}) c.orientation.push_back(v);
+    }
+    const AgainstBatch worst =
+        CompareWithBatch(c, c.frames(), o, [](size_t push, size_t) { return push % 7 == 0; });
+    EXPECT_LE(worst.position, 1e-9) << "seed " << seed;
+    EXPECT_LE(worst.angle, 1e-5) << "seed " << seed << ": frame " << worst.angle_at << " is "
+                                 << worst.angle << " rad from the batch optimum so far";
+    over_1e6 += worst.angle > 1e-6;
+  }
+  EXPECT_LE(over_1e6, 3);
+}
+
 // Streams split at tracking losses as batch tracks do (max gap 0.5 s here): every frame out,
 // at each push and at the flush, is the batch optimum of the frames so far with the batch's
 // split, frames in a loss at the nearer end, for lags from 0 to 0.5 s and a lag in frames.

@@ -322,6 +322,7 @@ struct StreamTally {
   v1::TrackStreamStats last;      // the newest stream's
   int64_t invalid_before = 0;     // in the streams before it
   int64_t rejected_before = 0;
+  int64_t losses_before = 0;  // a loss ends at a frame its stream took: never seen twice
   size_t stream_start = 0;        // file frame of the newest stream's frame 0
   std::vector<int64_t> first_rejected;  // file frames, the first kMaxListedOutliers
 
@@ -337,6 +338,7 @@ struct StreamTally {
     const auto again = std::remove_if(first_rejected.begin(), first_rejected.end(),
                                       [from](int64_t k) { return k >= from; });
     invalid_before += last.invalid_frames();
+    losses_before += last.tracking_losses();
     rejected_before += last.rejected_frames() - (first_rejected.end() - again);
     first_rejected.erase(again, first_rejected.end());
     last.Clear();
@@ -357,6 +359,11 @@ void PrintStreamSummary(const std::string& name, size_t n, const v1::StreamConfi
   if (!one_euro) {
     std::fprintf(stderr, " (%.1f iterations), alpha %.3g beta %.3g", stats.iterations_per_solve(),
                  stats.alpha(), stats.beta());
+    const int64_t losses = tally.losses_before + stats.tracking_losses();
+    if (losses > 0) {
+      std::fprintf(stderr, ", split at %lld tracking loss%s", static_cast<long long>(losses),
+                   losses == 1 ? "" : "es");
+    }
     const int64_t rejected = tally.rejected_before + stats.rejected_frames();
     std::fprintf(stderr, ", %lld rejected as glitches", static_cast<long long>(rejected));
     std::string frames;

@@ -29,6 +29,7 @@ void FillStats(const std::string& name, const StreamSmoother& s,
   t->set_last_solve_seconds(c.last_solve_seconds);
   t->set_iterations_per_solve(c.solves > 0 ? static_cast<double>(c.iterations) / c.solves : 0);
   t->set_rejected_frames(c.rejected_frames);
+  t->set_tracking_losses(c.tracking_losses);
   t->mutable_rejected_frame_indices()->Add(rejected.begin(), rejected.end());
   if (const auto* f = dynamic_cast<const FixedLagSmoother*>(&s)) {
     t->set_alpha(f->alpha().value_or(0));

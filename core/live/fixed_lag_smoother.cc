@@ -370,6 +370,7 @@ void FixedLagSmoother::Split(const StreamFrame& frame, double instant,
   size_t before = 0;  // the instants before this one (its own may hold missing frames)
   while (before < instants_.size() && instants_[before].time < instant) ++before;
   EmitFront(before, &frame, out);
+  RecordTrackingLoss();
   history_.clear();
   last_observed_time_.reset();
   last_observed_out_.reset();

@@ -45,6 +45,7 @@ struct StreamCounters {
   double last_solve_seconds = 0;  // of the latest solve
   int64_t iterations = 0;         // solver iterations over all solves (orientations)
   int64_t rejected_frames = 0;    // frames the robust loss treated as outliers (factor < 1/2)
+  int64_t tracking_losses = 0;    // losses the track was split at (fixed_lag_smoother.h)
 };
 
 // Base of the live smoothers. Push takes frames in arrival order and appends to `out` those
@@ -86,6 +87,7 @@ class StreamSmoother {
   // Subclasses record each solve's duration (and solver iterations) here.
   void RecordSolve(double seconds, int iterations = 0);
   void RecordRejected() { ++counters_.rejected_frames; }
+  void RecordTrackingLoss() { ++counters_.tracking_losses; }
 
  private:
   void NoteOut(const std::vector<StreamFrame>& out, size_t before);

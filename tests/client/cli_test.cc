@@ -317,6 +317,31 @@ TEST(CliTest, StreamNamesTheFramesRejectedAsGlitches) {
   EXPECT_THAT(r.err, HasSubstr("max_gap_seconds"));
 }
 
+// The summary says where a stream was split at tracking losses: a 2 s gap splits the default
+// stream (its rule: over 1 s), not one naming cutoffs, unless --max-gap asks.
+TEST(CliTest, StreamSummaryCountsTheTrackingLossesSplitAt) {
+  Curve c = SyntheticCurve(600, 0.01);
+  std::string text;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const double* p = &c.position[3 * k];
+    const double* q = &c.orientation[4 * k];
+    text += absl::StrFormat("%.4f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n",
+                            c.time[k] + 1 + (k >= 300 ? 2 : 0), p[0], p[1], p[2], q[1], q[2],
+                            q[3], q[0]);
+  }
+  const std::string in = Write("loss.txt", text);
+  CliRun r = Posefair("stream " + in + " -o /dev/null");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(", split at 1 tracking loss, "));
+  const std::string cutoffs = " --position-cutoff 4 --orientation-cutoff 4";
+  r = Posefair("stream " + in + " -o /dev/null" + cutoffs);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, Not(HasSubstr("tracking loss")));
+  r = Posefair("stream " + in + " -o /dev/null --max-gap 0.5" + cutoffs);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(", split at 1 tracking loss, "));
+}
+
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   EXPECT_EQ(Posefair("stream " + in + " --method magic").exit_code, 2);

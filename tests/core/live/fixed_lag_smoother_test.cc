@@ -1004,6 +1004,7 @@ TEST(FixedLagSmootherTest, ADefaultStreamStartsAfreshAfterATrackingLoss) {
   auto s = Make(o);
   const Curve out = RunStream(*s, noisy);
   EXPECT_EQ(rejected, 0);
+  EXPECT_EQ(s->counters().tracking_losses, 1);
   const size_t n = out.frames();
   EXPECT_LT(PositionRmse(Frames(out, 500, n), Frames(truth, 500, n)),
             0.5 * PositionRmse(Frames(noisy, 500, n), Frames(truth, 500, n)));

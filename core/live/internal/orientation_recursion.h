@@ -50,10 +50,11 @@ struct RelinearizationRule {
   // kSeamFraction x radians (earlier than the first instant beyond `radians`).
   double seam_radians = 0;
   // How far back from the newest instant deltas are checked, in observed instants:
-  // kSettlePeriods periods of the cutoff, from kMinSettleInstants to kMaxSettleInstants. Instants older than it keep the
-  // delta they have, so the cap bounds the stiffest weight solved exactly: at 2048 a 0.5 Hz
-  // cutoff at 1 kHz (3000 instants) was 1.2e-6 rad off and 0.39 Hz up to 3 rad with glitches;
-  // at 8192 (0.18 Hz at 1 kHz) 3.4e-8 and 4e-6, for 7% more time at 0.5 Hz.
+  // kSettlePeriods periods of the cutoff, from kMinSettleInstants to kMaxSettleInstants.
+  // Instants older than it keep the delta they have, so the cap bounds the stiffest weight
+  // solved exactly: at 2048 a 0.5 Hz cutoff at 1 kHz (3000 instants) was 1.2e-6 rad off and
+  // 0.39 Hz up to 3 rad with glitches; at 8192 (0.18 Hz at 1 kHz) 3.4e-8 and 4e-6, for 7% more
+  // time at 0.5 Hz.
   int64_t settle_instants = 0;
 };
 

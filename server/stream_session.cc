@@ -104,6 +104,7 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
     }
     o.output_sign = smoothing.output_sign;
     o.invalid_as_missing = c.invalid_frames_as_missing();
+    o.max_pending_frames = limits_.max_pending_frames;
     absl::StatusOr<std::unique_ptr<OneEuroFilter>> f = OneEuroFilter::Create(layout, o);
     if (!f.ok()) return f.status();
     if (const char* field = FixedLagOnly(c.options())) {

@@ -199,12 +199,14 @@ absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {
     RETURN_IF_ERROR(ResolveWeights(Timeline(times).MedianStep()));
     Rebuild();
   }
-  return EmitDue(out, /*all=*/false);
+  EmitDue(out, /*all=*/false);
+  return absl::OkStatus();
 }
 
 absl::Status FixedLagSmoother::Drain(std::vector<StreamFrame>& out) {
   if (live_) live_->Abandon();
-  return EmitDue(out, /*all=*/true);
+  EmitDue(out, /*all=*/true);
+  return absl::OkStatus();
 }
 
 bool FixedLagSmoother::Due(size_t k, size_t frames_before) const {
@@ -408,23 +410,18 @@ void FixedLagSmoother::HoldAcrossLoss(size_t count, const StreamFrame* next,
   }
 }
 
-absl::Status FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
-  const size_t count = all ? instants_.size() : DueCount();
-  if (count > 0 && !observed_) {
-    // As a batch track of missing frames: no value to give them.
-    return absl::InvalidArgumentError(absl::StrCat(
-        "field weight: frames 0 to ", pending_.size() - 1, " have weight 0 (nothing observed) ",
-        all ? "at the end of the stream" : "when the pending bound forces them out"));
-  }
-  EmitFront(count, nullptr, out);
-  return absl::OkStatus();
+void FixedLagSmoother::EmitDue(std::vector<StreamFrame>& out, bool all) {
+  EmitFront(all ? instants_.size() : DueCount(), nullptr, out);
 }
 
 void FixedLagSmoother::EmitFront(size_t count, const StreamFrame* next,
                                  std::vector<StreamFrame>& out) {
   if (count == 0) return;
+  // Nothing observed yet (a flush, or the pending bound): no value to give them, so they come
+  // out as they went in, as the 1-euro filter's do.
+  const bool as_sent = !observed_ && !next;
   std::vector<double> p, q;
-  if (next && !last_observed_time_) {  // a loss from the start: all of it takes the new frame
+  if (as_sent || (next && !last_observed_time_)) {  // a loss from the start takes the new frame
     p.assign(3 * count, 0);
     q.assign(4 * count, 0);
   } else {
@@ -438,7 +435,14 @@ void FixedLagSmoother::EmitFront(size_t count, const StreamFrame* next,
     std::copy_n(&p[3 * done], 3, pi.data());
     std::copy_n(&q[4 * done], 4, qi.data());
     for (int c = 0; c < i.frames; ++c) {
-      EmitAs(pending_[c].pushed, pi, qi, out);
+      const StreamFrame& pushed = pending_[c].pushed;
+      if (as_sent) {
+        out.push_back(pushed);
+        pi = pushed.position;
+        qi = pushed.orientation;
+      } else {
+        EmitAs(pushed, pi, qi, out);
+      }
       history_.push_back(pending_[c].kept);
     }
     last_out_ = LastOut{i.time, pi, qi};

@@ -21,10 +21,6 @@
 
 namespace posefair {
 
-// The default bound on a live track's frames not yet out (FixedLagOptions::max_pending_frames,
-// and the server's --max_stream_pending_frames).
-inline constexpr int kDefaultMaxPendingFrames = 20'000;
-
 // Emitted instants kept with their frames: when the automatic strength changes a weight, the
 // estimate is rebuilt from them (the past before them is then forgotten; its influence on
 // the instants still to come out has decayed well below the noise by then).
@@ -93,7 +89,9 @@ struct FixedLagOptions {
 // end (the last estimate before it, or the new frame), and the estimate starts again from the
 // new frame, keeping the gate's noise scale. While a loss is open and longer than the max gap,
 // its missing frames take the last estimate before it. So every frame out is still the batch
-// optimum, with the batch's split, of the frames so far.
+// optimum, with the batch's split, of the frames so far. Frames out before anything was
+// observed (at the flush, or forced by max_pending_frames) have no optimum: they come out as
+// they went in, as the 1-euro filter's do.
 //
 // Class invariant: instants_ holds the instants not yet out, oldest first, with pending_ their
 // frames in arrival order; once the weights are resolved, the recursions have been given every
@@ -165,8 +163,8 @@ class FixedLagSmoother final : public StreamSmoother {
   double CurveFactor(RobustCurve& curve, const Vec3& residual);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
-  // The due instants out (all: every pending one); InvalidArgument when nothing was observed.
-  absl::Status EmitDue(std::vector<StreamFrame>& out, bool all);
+  // The due instants out (all: every pending one).
+  void EmitDue(std::vector<StreamFrame>& out, bool all);
   // The first `count` pending instants out; `next` is the first frame after a tracking loss
   // when the stream splits before it.
   void EmitFront(size_t count, const StreamFrame* next, std::vector<StreamFrame>& out);

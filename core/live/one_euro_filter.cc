@@ -35,6 +35,10 @@ absl::StatusOr<std::unique_ptr<OneEuroFilter>> OneEuroFilter::Create(StreamLayou
         absl::StrCat("option one_euro_derivative_cutoff_hz: must be finite and > 0, got ",
                      o.derivative_cutoff_hz));
   }
+  if (o.max_pending_frames < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("option max_pending_frames: must be >= 1, got ", o.max_pending_frames));
+  }
   if (!layout.position && !layout.orientation) {
     return absl::InvalidArgumentError("track has neither position nor orientation values");
   }
@@ -82,6 +86,10 @@ absl::Status OneEuroFilter::Accept(const StreamFrame& frame, double instant,
   }
   if (!started_) {
     leading_.push_back(frame);
+    if (leading_.size() > static_cast<size_t>(options_.max_pending_frames)) {
+      out.push_back(leading_.front());  // nothing observed yet: as sent
+      leading_.pop_front();
+    }
     return absl::OkStatus();
   }
   Emit(frame, out);

@@ -4,6 +4,7 @@
 #define POSEFAIR_CORE_LIVE_ONE_EURO_FILTER_H_
 
 #include <array>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -33,12 +34,16 @@ struct OneEuroOptions {
   // Sign convention of the output quaternions, as in batch.
   OutputSign output_sign = OutputSign::kContinuous;
   bool invalid_as_missing = false;
+  // Most frames held before the first observed one; beyond it the oldest come out as sent.
+  // >= 1.
+  int max_pending_frames = kDefaultMaxPendingFrames;
 };
 
 // Orientations: the speed is the rotation vector log(q_prev^-1 q) / dt (rad/s) and the step is
 // slerp(q_prev, q, a) = q_prev exp(a log(q_prev^-1 q)), the shortest way, so input sign flips
 // do not matter. Every frame comes out as it arrives, except frames before the first observed
-// one, which wait for it (there is nothing to estimate them from). A missing frame holds the
+// one, which wait for it (there is nothing to estimate them from; beyond max_pending_frames the
+// oldest come out as sent). A missing frame holds the
 // estimate; several frames of one instant get the first one's value; a stream with nothing
 // observed comes back as it went in.
 class OneEuroFilter final : public StreamSmoother {
@@ -64,7 +69,7 @@ class OneEuroFilter final : public StreamSmoother {
   Vec3 velocity_ = Vec3::Zero();  // m/s, low-passed
   Quat orientation_ = Quat::Identity();
   Vec3 angular_velocity_ = Vec3::Zero();  // rad/s, low-passed
-  std::vector<StreamFrame> leading_;      // missing frames before the first observed one
+  std::deque<StreamFrame> leading_;       // missing frames before the first observed one
   std::optional<std::array<double, 4>> last_out_q_;
 };
 

@@ -18,6 +18,10 @@ namespace posefair {
 // 0.24 us, so an exact comparison would now and then hold a frame one more frame period.
 inline constexpr double kStreamTimeSlack = 1e-6;
 
+// The default bound on a live track's frames not yet out (FixedLagOptions and OneEuroOptions
+// max_pending_frames, and the server's --max_stream_pending_frames).
+inline constexpr int kDefaultMaxPendingFrames = 20'000;
+
 // One measured frame of a live track, and one smoothed frame coming back. `time` is the
 // frame's own timestamp, which the output keeps.
 struct StreamFrame {

@@ -197,9 +197,9 @@ TEST_F(StreamTest, BadFrameEndsTheStreamNamingTrackFrameAndField) {
   EXPECT_EQ(got.tracks["head"].time_size(), 52);
 }
 
-// A track that never observes anything has no value to come back with: the stream ends with
-// INVALID_ARGUMENT naming it and the weight field (the server had crashed), as a batch of it.
-TEST_F(StreamTest, ATrackWithNothingObservedEndsTheStreamNamingIt) {
+// A track that never observes anything has no optimum: its frames come back as sent, and
+// the other tracks as smoothed (the server had crashed; an error would end every track).
+TEST_F(StreamTest, ATrackWithNothingObservedComesBackAsSent) {
   const Curve head = SyntheticCurve(60, 0.01);
   Curve lost = head;
   lost.weight.assign(lost.frames(), 0);
@@ -208,8 +208,9 @@ TEST_F(StreamTest, ATrackWithNothingObservedEndsTheStreamNamingIt) {
     if (!named) config.clear_options();
     Received got;
     const absl::Status s = Stream(config, {{"head", &head}, {"lost", &lost}}, got);
-    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
-    EXPECT_THAT(s.message(), HasSubstr("track \"lost\": field weight")) << s;
+    ASSERT_TRUE(s.ok()) << s;
+    ExpectSameFrames(got.tracks["lost"], lost, lost);
+    EXPECT_EQ(got.tracks["head"].time_size(), static_cast<int>(head.frames()));
   }
 }
 

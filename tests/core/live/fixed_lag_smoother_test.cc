@@ -241,41 +241,54 @@ TEST(FixedLagSmootherTest, InvalidFramesEndTheStreamOrCountAsMissing) {
   EXPECT_TRUE(std::isfinite(out[30].position[1]));
 }
 
-// A track whose frames all have weight 0 has no value to give them (batch refuses it too): a
-// flush, or the pending bound forcing frames out before anything was observed, is
-// InvalidArgument on the weight field, for any weights (an uncaught case crashed the server).
-TEST(FixedLagSmootherTest, FramesWithNothingObservedAreRefusedOnTheWayOut) {
+// A track whose frames all have weight 0 has no optimum (batch refuses it): at the flush, or
+// when the pending bound forces frames out before anything was observed, they come out as
+// they went in (as the 1-euro filter's do), for any weights; the first observed frame then
+// starts the estimate. These had reached the batch initial guess with nothing observed and
+// crashed the server.
+TEST(FixedLagSmootherTest, FramesOutBeforeAnythingIsObservedComeOutAsSent) {
+  const auto missing = [](int k) {
+    StreamFrame f;
+    f.time = k * kStep;
+    f.weight = 0;
+    f.position = {0.5 * k, std::nan(""), 1};
+    f.orientation = {0, 1, 0, 0};
+    return f;
+  };
   for (const bool named : {false, true}) {
+    const FixedLagOptions base = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
     for (const int frames : {1, 2, 5}) {
-      FixedLagOptions o = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
-      auto s = Make(o);
+      auto s = Make(base);
       std::vector<StreamFrame> out;
+      for (int k = 0; k < frames; ++k) ASSERT_TRUE(s->Push(missing(k), out).ok()) << k;
+      ASSERT_TRUE(s->Flush(out).ok());
+      ASSERT_EQ(out.size(), static_cast<size_t>(frames));
       for (int k = 0; k < frames; ++k) {
-        StreamFrame f;
-        f.time = k * kStep;
-        f.weight = 0;
-        ASSERT_TRUE(s->Push(f, out).ok()) << "frame " << k;
+        EXPECT_EQ(out[k].time, missing(k).time);
+        EXPECT_EQ(out[k].position[0], missing(k).position[0]);
+        EXPECT_TRUE(std::isnan(out[k].position[1]));
+        EXPECT_EQ(out[k].orientation, missing(k).orientation);
       }
-      const absl::Status flushed = s->Flush(out);
-      EXPECT_EQ(flushed.code(), absl::StatusCode::kInvalidArgument) << flushed;
-      EXPECT_THAT(flushed.message(), HasSubstr("field weight")) << flushed;
-      EXPECT_TRUE(out.empty());
     }
-    FixedLagOptions o = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
+    FixedLagOptions o = base;
     o.max_pending_frames = 10;
     auto s = Make(o);
     std::vector<StreamFrame> out;
-    absl::Status pushed;
-    int k = 0;
-    for (; k < 30 && pushed.ok(); ++k) {
-      StreamFrame f;
-      f.time = k * kStep;
-      f.weight = 0;
-      pushed = s->Push(f, out);
+    for (int k = 0; k < 30; ++k) ASSERT_TRUE(s->Push(missing(k), out).ok()) << k;
+    EXPECT_EQ(out.size(), 20u);  // all but the bound's 10 are out, as sent
+    for (const StreamFrame& f : out) EXPECT_EQ(f.weight, 0);
+    const Curve c = SyntheticCurve(60, kStep);
+    for (size_t k = 0; k < c.frames(); ++k) {
+      StreamFrame f = FrameOf(c, k);
+      f.time += 30 * kStep;
+      ASSERT_TRUE(s->Push(f, out).ok()) << k;
     }
-    EXPECT_EQ(pushed.code(), absl::StatusCode::kInvalidArgument) << pushed;
-    EXPECT_THAT(pushed.message(), HasSubstr("field weight: frames 0 to 10")) << pushed;
-    EXPECT_EQ(k, 11);
+    ASSERT_TRUE(s->Flush(out).ok());
+    ASSERT_EQ(out.size(), 90u);
+    for (size_t k = 30; k < out.size(); ++k) {
+      EXPECT_TRUE(std::isfinite(out[k].position[1])) << k;
+      EXPECT_LT(AngleBetween(LoadQuat(out[k].orientation.data()), c.q(k - 30)), 0.05) << k;
+    }
   }
 }
 

@@ -121,6 +121,33 @@ TEST(OneEuroFilterTest, RefusesBadOptions) {
   o = OneEuroOptions();
   o.derivative_cutoff_hz = NAN;
   EXPECT_FALSE(OneEuroFilter::Create({true, true}, o).ok());
+  o = OneEuroOptions();
+  o.max_pending_frames = 0;
+  EXPECT_FALSE(OneEuroFilter::Create({true, true}, o).ok());
+}
+
+// Frames before the first observed one wait for it, but never more than max_pending_frames:
+// beyond it the oldest come out as sent (nothing to estimate them from), so a track that is
+// not tracked yet holds a bounded buffer; the rest take the first observed frame's value.
+TEST(OneEuroFilterTest, MissingFramesBeforeTheFirstObservedOneAreBounded) {
+  OneEuroOptions o;
+  o.max_pending_frames = 10;
+  auto f = Make(o);
+  Curve c = SyntheticCurve(60, 0.01);
+  c.weight.assign(c.frames(), 1);
+  for (size_t k = 0; k < 30; ++k) c.weight[k] = 0;
+  std::vector<StreamFrame> out;
+  for (size_t k = 0; k < 30; ++k) {
+    ASSERT_TRUE(f->Push(FrameOf(c, k), out).ok());
+    EXPECT_EQ(f->pending(), static_cast<int64_t>(std::min<size_t>(k + 1, 10)));
+  }
+  ASSERT_EQ(out.size(), 20u);
+  for (size_t k = 0; k < 20; ++k) EXPECT_EQ(out[k].position, FrameOf(c, k).position) << k;
+  const Curve all = RunStream(*Make(o), c);  // and whole: every frame once, in order
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_EQ(all.position[3 * 19 + d], c.position[3 * 19 + d]);  // as sent
+    EXPECT_EQ(all.position[3 * 20 + d], c.position[3 * 30 + d]);  // the first observed value
+  }
 }
 
 TEST(OneEuroFilterTest, RealCaptureComesOutCloser) {

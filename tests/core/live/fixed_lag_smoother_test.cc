@@ -927,8 +927,10 @@ TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
 // 0 a frame repeating an instant already out takes that value (never revised), so instants
 // repeat only with a lag. This sweep found the two faults of losses of missing frames above
 // (frames 1-3 rad off). Positions are exact to 1e-9 m; orientations within 1e-6 rad in 37 of
-// the 40 streams and 1.4e-6 to 4.5e-6 in three (the relinearisation rule's threshold, as in
-// the 1.1e-6 case of docs/cli.md's sweep): the bound is 1e-5, with at most three over 1e-6.
+// the 40 streams and 1.4e-6 to 4.5e-6 in three, each at a missing frame 10-25 instants into a
+// loss still open (an extrapolation, which multiplies the end's own error; tighter
+// relinearisation thresholds and a deeper anchor leave them as they are): the bound is 1e-5,
+// with at most three over 1e-6.
 TEST(FixedLagSmootherTest, RandomStreamsWithTrackingLossesAreTheBatchOptimum) {
   int over_1e6 = 0;
   for (unsigned seed = 0; seed < 40; ++seed) {

@@ -457,7 +457,7 @@ constexpr const char* kStreamOnly[] = {"realtime",
 constexpr const char* kConnection[] = {"server", "tls-ca", "tls-cert", "tls-key",
                                        "tls-server-name", "auth-token-file"};
 
-// The first option of `a` that `command` does not take, or "".
+// The first option of `a` that `command` does not take, or "" (and for an unknown command).
 std::string ForeignOption(const Args& a, const std::string& command) {
   auto in = [](const auto& list, const std::string& name) {
     return std::find(std::begin(list), std::end(list), name) != std::end(list);
@@ -465,7 +465,7 @@ std::string ForeignOption(const Args& a, const std::string& command) {
   for (const auto& [name, value] : a.named) {
     const bool foreign = command == "smooth"   ? in(kStreamOnly, name)
                          : command == "stream" ? in(kSmoothOnly, name)
-                                               : !in(kConnection, name);
+                         : command == "health" && !in(kConnection, name);
     if (foreign) return name;
   }
   return "";
@@ -501,8 +501,7 @@ int main(int argc, char** argv) {
   const Args args = Parse(argc, argv);
   if (!args.error.empty()) return Fail(absl::StrCat(args.error, "\n", kUsage), 2);
   const std::string command = argv[1];
-  if (const std::string foreign = ForeignOption(args, command);
-      !foreign.empty() && (command == "smooth" || command == "stream" || command == "health")) {
+  if (const std::string foreign = ForeignOption(args, command); !foreign.empty()) {
     return Fail(absl::StrCat(foreign.size() == 1 ? "-" : "--", foreign, " is not an option of `",
                              command, "`\n", kUsage),
                 2);

@@ -88,7 +88,6 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
                                       std::vector<StreamFrame>& out) {
   const bool observed = frame.weight > 0;
   if (observed && EndsATrackingLoss(instant)) Split(frame, instant, out);
-  if (observed) observed_ = true;
   if (live_) live_->Observe(frame, instant);
   if (instant_count_ == 0) first_time_ = instant;
   const bool already_out = instants_.empty() && last_out_ && instant == last_out_->time;
@@ -220,7 +219,7 @@ bool FixedLagSmoother::Due(size_t k, size_t frames_before) const {
   const bool lagged =
       span >= options_.lag_seconds - kStreamTimeSlack && after >= options_.lag_frames;
   // Nothing observed yet means nothing to estimate from: wait for data unless forced.
-  return forced || (lagged && observed_);
+  return forced || (lagged && last_observed_time_);
 }
 
 size_t FixedLagSmoother::DueCount() const {
@@ -374,8 +373,7 @@ void FixedLagSmoother::Split(const StreamFrame& frame, double instant,
   EmitFront(before, &frame, out);
   RecordTrackingLoss();
   history_.clear();
-  last_observed_time_.reset();
-  last_observed_out_.reset();
+  last_observed_out_.reset();  // the new frame is the newest observed instant (Accept)
   if (alpha_) Rebuild();  // from the frames at this instant, if any
   solved_instants_ = instant_count_;
 }
@@ -398,8 +396,7 @@ void FixedLagSmoother::HoldAcrossLoss(size_t count, const StreamFrame* next,
     double* qk = &q[4 * k];
     if (to_next) {
       std::copy_n(next->position.data(), 3, pk);
-      const Quat datum = LoadQuat(next->orientation.data()).normalized();
-      for (double v : {datum.w(), datum.x(), datum.y(), datum.z()}) *qk++ = v;
+      StoreQuat(LoadQuat(next->orientation.data()).normalized(), qk);
     } else if (source) {
       std::copy_n(&p[3 * *source], 3, pk);
       std::copy_n(&q[4 * *source], 4, qk);
@@ -419,7 +416,7 @@ void FixedLagSmoother::EmitFront(size_t count, const StreamFrame* next,
   if (count == 0) return;
   // Nothing observed yet (a flush, or the pending bound): no value to give them, so they come
   // out as they went in, as the 1-euro filter's do.
-  const bool as_sent = !observed_ && !next;
+  const bool as_sent = !last_observed_time_ && !next;
   std::vector<double> p, q;
   if (as_sent || (next && !last_observed_time_)) {  // a loss from the start takes the new frame
     p.assign(3 * count, 0);

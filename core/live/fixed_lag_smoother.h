@@ -203,9 +203,8 @@ class FixedLagSmoother final : public StreamSmoother {
   };
   std::optional<LastOut> last_out_;  // the newest emitted instant, as it went out
   double first_time_ = 0;            // of the stream's first instant
-  std::optional<double> last_observed_time_;  // of the newest observed instant
+  std::optional<double> last_observed_time_;  // of the newest observed instant, if any
   std::optional<LastOut> last_observed_out_;  // the newest observed instant out, as it went
-  bool observed_ = false;            // some frame so far had weight > 0
   std::optional<std::array<double, 4>> last_out_q_;
   std::unique_ptr<LiveStrength> live_;  // automatic strength, if asked for
   RobustLoss robust_ = RobustLoss::kNone;

@@ -339,7 +339,8 @@ bool OrientationRecursion::RunPasses(int64_t from) {
   // Relinearising instant j refactors rows from j - 2, whose sweep starts at j - 4.
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, SettleFrom()));
-  int64_t check_low = std::min(Anchored(from), check_from);
+  const int64_t asked = Anchored(from);  // the oldest instant asked for, with its anchor
+  int64_t check_low = std::min(asked, check_from);
   double last_largest = std::numeric_limits<double>::infinity();
   const int64_t work_start = refactored_rows_;
   last_converged_ = false;
@@ -377,7 +378,7 @@ bool OrientationRecursion::RunPasses(int64_t from) {
     // did not shrink checks every instant again (kept narrow, the passes had relinearised the
     // same newest instants against a stale older stretch and diverged to hundreds of rad).
     const double largest = LargestDelta(moved);
-    check_low = largest < last_largest ? std::min(from, moved) : std::min(from, check_from);
+    check_low = largest < last_largest ? std::min(asked, moved) : std::min(asked, check_from);
     last_largest = largest;
   }
   return true;

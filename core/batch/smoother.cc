@@ -117,6 +117,20 @@ std::vector<uint8_t> HoldPinned(const Timeline& tl, absl::Span<const uint8_t> pi
   return fixed;
 }
 
+// The instants the solve holds at x's start: the pinned ones (HoldPinned) and, on a timeline
+// of fewer than 3 instants, the missing ones too. There D is the whole objective (E needs three
+// instants), so it leaves a missing instant free; it keeps the initial guess (the nearest
+// observed value), and each observed one is solved to the optimum of its frames' D.
+std::vector<uint8_t> HeldInstants(const Timeline& tl, const TrackView& in,
+                                  absl::Span<const double> data, int width, absl::Span<double> x) {
+  std::vector<uint8_t> fixed = HoldPinned(tl, in.pinned, data, width, x);
+  if (tl.size() >= 3 || in.weight.empty()) return fixed;
+  const std::vector<uint8_t> observed = ObservedInstants(tl, in.weight);
+  if (fixed.empty()) fixed.assign(tl.size(), 0);
+  for (int64_t j = 0; j < tl.size(); ++j) fixed[j] |= !observed[j];
+  return fixed;
+}
+
 // The mean of the positive frame weights (1 without weights): the scale of D that a
 // smoothing weight is measured against.
 double TypicalWeight(absl::Span<const double> weight) {
@@ -264,23 +278,16 @@ absl::Status FairPositions(const TrackView& in, const SmoothingOptions& o, const
   } else {
     InitialPositions(problem, x);
   }
-  if (tl.size() < 3) {
-    buffer.Scatter();
-    for (size_t k = 0; k < in.frames(); ++k) {
-      if (in.weight.empty() || in.weight[k] > 0) std::copy_n(&in.position[3 * k], 3, &out[3 * k]);
-    }
-  } else {
-    const std::vector<uint8_t> fixed = HoldPinned(tl, in.pinned, in.position, 3, x);
-    const AdaptivePlan plan =
-        PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, fixed);
-    RETURN_IF_ERROR(InCurve(
-        SolveCurve(
-            plan, h,
-            [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairPositionInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
-        "position"));
-    buffer.Scatter();
-  }
+  const std::vector<uint8_t> fixed = HeldInstants(tl, in, in.position, 3, x);
+  const AdaptivePlan plan =
+      PlanFor(o, o.alpha, o.position_cutoff_hz, o.position_resolution, tl, h, fixed);
+  RETURN_IF_ERROR(InCurve(
+      SolveCurve(
+          plan, h,
+          [&] { return FairPositionsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+          [&] { return FairPositionInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
+      "position"));
+  buffer.Scatter();
   return absl::OkStatus();
 }
 
@@ -293,25 +300,16 @@ absl::Status FairOrientations(const TrackView& in, const SmoothingOptions& o, co
   InstantBuffer buffer(tl, 4, out);
   absl::Span<double> x = buffer.values();
   InitialOrientations(problem, x);
-  if (tl.size() < 3) {
-    buffer.Scatter();
-    for (size_t k = 0; k < in.frames(); ++k) {
-      if (in.weight.empty() || in.weight[k] > 0) {
-        StoreQuat(LoadQuat(&in.orientation[4 * k]).normalized(), &out[4 * k]);
-      }
-    }
-  } else {
-    const std::vector<uint8_t> fixed = HoldPinned(tl, in.pinned, in.orientation, 4, x);
-    const AdaptivePlan plan =
-        PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, fixed);
-    RETURN_IF_ERROR(InCurve(
-        SolveCurve(
-            plan, h,
-            [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
-            [&] { return FairOrientationInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
-        "orientation"));
-    buffer.Scatter();
-  }
+  const std::vector<uint8_t> fixed = HeldInstants(tl, in, in.orientation, 4, x);
+  const AdaptivePlan plan =
+      PlanFor(o, o.beta, o.orientation_cutoff_hz, o.orientation_resolution, tl, h, fixed);
+  RETURN_IF_ERROR(InCurve(
+      SolveCurve(
+          plan, h,
+          [&] { return FairOrientationsAdaptive(problem, plan, o.method, ControlFor(o), x); },
+          [&] { return FairOrientationInstants(problem, fixed, o.method, ControlFor(o), x); }, s),
+      "orientation"));
+  buffer.Scatter();
   return absl::OkStatus();
 }
 

@@ -13,8 +13,9 @@ namespace posefair {
 // Smooths `track` into `out` (same frame count, same order; frames at one time get one value).
 // Errors: InvalidArgument for bad input or options (frame index and field named);
 // Cancelled when options.cancelled fires. Tracks with fewer than 3 distinct times have no
-// energy term and come back unchanged (missing frames take their instant's or nearest
-// observed value; quaternions normalised and signed per output_sign).
+// energy term: D alone is minimised (a frame alone at its time comes back unchanged, frames
+// sharing one get their mean, missing frames their nearest observed value; quaternions
+// normalised and signed per output_sign).
 absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& track, const SmoothingOptions& options,
                                          const TrackOutput& out);
 

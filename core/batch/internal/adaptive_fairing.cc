@@ -68,6 +68,24 @@ SearchBound BoundOf(double weight, const GcvSearch& wide) {
   return SearchBound::kNone;
 }
 
+// The hat matrix's trace and N with no energy term (fewer than 3 instants, where EvaluateGcv's
+// band is singular at a missing instant): each observed instant is fitted by its frames'
+// weighted mean, one parameter a coordinate.
+GcvPoint TraceWithoutEnergy(const LinearSmoothing& p) {
+  const Timeline& tl = *p.timeline;
+  GcvPoint point;
+  for (int64_t j = 0; j < tl.size(); ++j) {
+    bool observed = false;
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      if (!p.weight.empty() && p.weight[k] == 0) continue;
+      point.observations += 3;
+      observed = true;
+    }
+    if (observed) point.trace += 3;
+  }
+  return point;
+}
+
 // The rounds of choose-weight / reweight / solve, as named steps: per round Linearise,
 // Reweight (robust rounds after the first), ChooseWeight (GCV on the inliers), then Settled
 // or Solve. Class invariant: between rounds, weights_ are the frame weights of the last solve
@@ -186,6 +204,8 @@ class AdaptiveRounds {
       } else if (gcv.status().code() == absl::StatusCode::kCancelled || round == 0) {
         return gcv.status();
       }  // else: no trial weight factored this round; the last choice stands
+    } else if (robust_ && round == 0 && tl_.size() < 3) {
+      TakeTrace(TraceWithoutEnergy(problem));
     } else if (robust_ && round == 0) {
       ASSIGN_OR_RETURN(const GcvPoint at, EvaluateGcv(problem, weight));
       TakeTrace(at);

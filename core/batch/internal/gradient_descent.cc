@@ -57,8 +57,10 @@ absl::StatusOr<SolverReport> Descend(absl::Span<const uint8_t> fixed, const Solv
       const ObjectiveTerms f = evaluate(trial, absl::MakeSpan(trial_grad));
       // An evaluation abandoned for cancellation returns garbage: check before using it.
       if (control.cancelled && control.cancelled()) return CancelledAfter(report);
+      // Strictly below: where c l |g|^2 is under F's rounding, an equal F is no decrease, and
+      // accepting it would repeat the step until max_iterations (NO_PROGRESS instead).
       if (!(std::isfinite(f.objective) &&
-            f.objective <= report.end.objective - kArmijo * step * g2)) {
+            f.objective < report.end.objective - kArmijo * step * g2)) {
         step *= kShrink;
       } else {
         accepted = true;
@@ -103,8 +105,9 @@ absl::StatusOr<SolverReport> DescendOrientations(const OrientationProblem& probl
                                                  absl::Span<const uint8_t> fixed,
                                                  const SolverControl& control,
                                                  absl::Span<double> x) {
+  const Timeline& tl = *problem.timeline;
   return Descend(
-      fixed, control, x, problem.timeline->size(),
+      fixed, WithRoundingFloor(control, tl.size(), tl.MedianStep(), problem.beta), x, tl.size(),
       [&](absl::Span<const double> at, absl::Span<double> grad) {
         return LinearizeOrientation(problem, at, grad, {}, control.cancelled);
       },

@@ -152,7 +152,8 @@ class OrientationMinimizer {
                        const SolverControl& control, absl::Span<double> x)
       : problem_(problem),
         fixed_(fixed),
-        control_(WithRoundingFloor(control, problem)),
+        control_(WithRoundingFloor(control, problem.timeline->size(),
+                                    problem.timeline->MedianStep(), problem.beta)),
         x_(x),
         m_(problem.timeline->size()),
         // Uninitialised on purpose (every entry is written before it is read): zero-filling
@@ -394,17 +395,6 @@ class OrientationMinimizer {
 
   const OrientationProblem& problem_;
   const absl::Span<const uint8_t> fixed_;
-  // A clean curve starts with its gradient near the rounding floor, where no relative rule
-  // can be met: the floor stops it too.
-  static SolverControl WithRoundingFloor(const SolverControl& control,
-                                         const OrientationProblem& p) {
-    SolverControl c = control;
-    c.gradient_floor = std::max(
-        c.gradient_floor,
-        GradientRoundingFloor(p.timeline->size(), p.timeline->MedianStep(), p.beta));
-    return c;
-  }
-
   const SolverControl control_;
   const absl::Span<double> x_;
   const int64_t m_;

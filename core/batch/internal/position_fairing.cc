@@ -110,7 +110,8 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
                                  absl::Span<double> x) {
   const Timeline& tl = *p.timeline;
   const int64_t m = tl.size();
-  if (!fixed.empty() || !(p.alpha > 0)) return SolveWithFixedInstants(p, fixed, x);
+  // Under 3 instants there is no energy term (and a single instant no step for kappa).
+  if (!fixed.empty() || !(p.alpha > 0) || m < 3) return SolveWithFixedInstants(p, fixed, x);
 
   // The common case of a regular tracker: uniform steps, one weight for all.
   if (const double w = CommonWeight(tl, p.weight); w > 0 && tl.uniform()) {

@@ -44,11 +44,22 @@ struct SolverControl {
 // weight / h^4 (unit frame weights): 64 eps sqrt(m) (1 + weight / h^4). Measured to scale with
 // the strength (1e-13 at 6 Hz and 100 Hz, 1e-11 at 2 Hz, 1e-15 at 33 Hz); 64 is a margin of
 // ~6 over the largest seen.
+// Under 3 instants there is no energy term: D's floor alone.
 inline double GradientRoundingFloor(int64_t instants, double median_step, double weight) {
-  if (!(median_step > 0)) return 0;
   const double h4 = median_step * median_step * median_step * median_step;
+  const double stiffness = instants >= 3 ? weight / h4 : 0;
   return 64 * std::numeric_limits<double>::epsilon() * std::sqrt(static_cast<double>(instants)) *
-         (1 + weight / h4);
+         (1 + stiffness);
+}
+
+// `control` with its gradient floor raised to that rounding floor, for either orientation
+// solver: a clean curve starts with its gradient near it, where no relative rule can be met.
+inline SolverControl WithRoundingFloor(const SolverControl& control, int64_t instants,
+                                       double median_step, double weight) {
+  SolverControl c = control;
+  c.gradient_floor =
+      std::max(c.gradient_floor, GradientRoundingFloor(instants, median_step, weight));
+  return c;
 }
 
 // Class invariant: converged == (termination == kConvergence) once a solver has returned it.

@@ -66,20 +66,66 @@ TEST(SmootherTest, SummaryFiguresAreConsistent) {
   EXPECT_NEAR(s.position.rms_correction, PositionRmse(in, out), 1e-15);
 }
 
-TEST(SmootherTest, ShortTracksComeBackUnchanged) {
-  for (int n : {0, 1, 2}) {
-    Curve in = SyntheticCurve(n, 0.01);
-    AddNoise(in, 4, 0.002, 0.01);
-    TrackSummary s;
-    const Curve out = Smooth(in, SmoothingOptions(), &s);
-    EXPECT_EQ(out.position, in.position);
-    for (size_t k = 0; k < in.frames(); ++k) EXPECT_LT(AngleBetween(out.q(k), in.q(k)), 1e-15);
+// The sum of the log maps from q to the frames of instant j (weights w, empty for 1): zero at
+// the geodesic mean, where D's gradient vanishes.
+Vec3 MeanPull(const Curve& in, const Quat& q, size_t begin, size_t end) {
+  Vec3 pull = Vec3::Zero();
+  for (size_t k = begin; k < end; ++k) {
+    const double w = in.weight.empty() ? 1.0 : in.weight[k];
+    pull += w * Log(q.conjugate() * in.q(k));
   }
-  // Three frames at two distinct times are still two instants.
-  Curve in = SyntheticCurve(3, 0.01);
-  in.time[2] = in.time[1];
-  const Curve out = Smooth(in, SmoothingOptions());
-  EXPECT_EQ(out.position, in.position);
+  return pull;
+}
+
+// Under 3 instants D is the whole objective: one frame an instant comes back as it is, frames
+// sharing an instant get their (weighted) mean, a missing instant its observed neighbour's value,
+// with every option set that could solve it, and each curve reports convergence.
+TEST(SmootherTest, ShortTracksAreTheOptimumOfTheirDistance) {
+  SmoothingOptions named;
+  named.alpha = 1;
+  named.beta = 1;
+  SmoothingOptions robust = named;
+  robust.robust_loss = RobustLoss::kHuber;
+  SmoothingOptions descent = named;
+  descent.method = Method::kGradientDescent;
+  for (const SmoothingOptions& o : {SmoothingOptions(), named, robust, descent}) {
+    for (int n : {0, 1, 2}) {
+      Curve in = SyntheticCurve(n, 0.01);
+      AddNoise(in, 4, 0.002, 0.01);
+      TrackSummary s;
+      const Curve out = Smooth(in, o, &s);
+      EXPECT_EQ(out.position, in.position) << n;
+      for (size_t k = 0; k < in.frames(); ++k) EXPECT_LT(AngleBetween(out.q(k), in.q(k)), 1e-15);
+      if (n == 0) continue;
+      EXPECT_TRUE(s.position.converged) << n << " " << s.position.termination_message;
+      EXPECT_TRUE(s.orientation.converged) << n << " " << s.orientation.termination_message;
+    }
+    // Four frames at two distinct times: the last three share an instant and its mean.
+    Curve in = SyntheticCurve(4, 0.01);
+    AddNoise(in, 5, 0.002, 0.01);
+    in.time[3] = in.time[2] = in.time[1];
+    in.weight = {1, 1, 3, 2};
+    TrackSummary s;
+    const Curve out = Smooth(in, o, &s);
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_DOUBLE_EQ(out.position[d], in.position[d]);
+      const double mean = (in.position[3 + d] + 3 * in.position[6 + d] + 2 * in.position[9 + d]) / 6;
+      for (int k = 1; k < 4; ++k) EXPECT_NEAR(out.position[3 * k + d], mean, 1e-9) << k;
+    }
+    EXPECT_LT(AngleBetween(out.q(0), in.q(0)), 1e-15);
+    for (int k = 2; k < 4; ++k) EXPECT_EQ(out.q(k).coeffs(), out.q(1).coeffs()) << k;
+    // Gradient descent stops where D's decrease is below its rounding (NO_PROGRESS).
+    const double pull = o.method == Method::kGradientDescent ? 1e-8 : 1e-12;
+    EXPECT_LT(MeanPull(in, out.q(1), 1, 4).norm(), pull) << s.orientation.termination_message;
+    EXPECT_LT(s.orientation.iterations, 100) << s.orientation.termination_message;
+    // A missing instant takes the observed one's value.
+    in.weight = {2, 0, 0, 0};
+    const Curve filled = Smooth(in, o, &s);
+    for (int k = 1; k < 4; ++k) {
+      for (int d = 0; d < 3; ++d) EXPECT_DOUBLE_EQ(filled.position[3 * k + d], in.position[d]);
+      EXPECT_LT(AngleBetween(filled.q(k), in.q(0)), 1e-15);
+    }
+  }
 }
 
 TEST(SmootherTest, PositionOnlyAndOrientationOnlyTracks) {

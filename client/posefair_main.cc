@@ -311,6 +311,7 @@ v1::StreamRequest FrameRequest(const std::string& name, const TrajectoryFile& f,
   if (!f.orientation.empty()) {
     t->mutable_orientation()->Add(&f.orientation[4 * k], &f.orientation[4 * k + 4]);
   }
+  if (!f.weight.empty()) t->add_weight(f.weight[k]);
   return request;
 }
 

@@ -342,6 +342,32 @@ TEST(CliTest, StreamSummaryCountsTheTrackingLossesSplitAt) {
   EXPECT_THAT(r.err, HasSubstr(", split at 1 tracking loss, "));
 }
 
+// A CSV's weight column goes with each streamed frame: a frame of weight 0 is missing, so what
+// it holds (here 5 m off, and not a unit quaternion) changes nothing that comes back.
+TEST(CliTest, StreamSendsEachFramesWeight) {
+  auto csv = [](double x150, const std::string& q150) {
+    std::string text = "time,x,y,z,qw,qx,qy,qz,weight\n";
+    for (int k = 0; k < 300; ++k) {
+      const double t = 0.01 * k;
+      text += k == 150 ? absl::StrFormat("%.2f,%.6f,0,0,%s,0\n", t, x150, q150)
+                       : absl::StrFormat("%.2f,%.6f,0,0,1,0,0,0,1\n", t, std::sin(t));
+    }
+    return text;
+  };
+  const std::string wild = Write("weighted_wild.csv", csv(5, "0.9,0.1,0,0"));
+  const std::string tame = Write("weighted_tame.csv", csv(std::sin(1.5), "1,0,0,0"));
+  for (const std::string options : {"", " --lag 0.1 --position-cutoff 4 --orientation-cutoff 4"}) {
+    const std::string a = Scratch("weighted_wild_out.csv"), b = Scratch("weighted_tame_out.csv");
+    const CliRun rw = Posefair("stream " + wild + " -o " + a + options);
+    ASSERT_EQ(rw.exit_code, 0) << rw.err;
+    const CliRun rt = Posefair("stream " + tame + " -o " + b + options);
+    ASSERT_EQ(rt.exit_code, 0) << rt.err;
+    const std::vector<std::string> la = Lines(a), lb = Lines(b);
+    ASSERT_EQ(la.size(), 301u);
+    for (size_t i = 0; i < la.size(); ++i) EXPECT_EQ(la[i], lb[i]) << options << " line " << i + 1;
+  }
+}
+
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   EXPECT_EQ(Posefair("stream " + in + " --method magic").exit_code, 2);

@@ -337,10 +337,8 @@ int WriteJson(const std::string& path, const google::protobuf::Message& message)
   if (!google::protobuf::util::MessageToJsonString(message, &json, print).ok()) {
     return Fail("cannot encode the report");
   }
-  std::ofstream file(path, std::ios::binary);
-  file << json;
-  if (!file) return Fail(absl::StrCat("cannot write ", path));
-  return 0;
+  const absl::Status written = WriteFileAtomically(path, json);
+  return written.ok() ? 0 : Fail(std::string(written.message()));
 }
 
 int WriteFailureReport(const std::string& path, const absl::Status& status) {

@@ -6,16 +6,46 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 
 #include "absl/strings/str_cat.h"
 
 namespace posefair {
+namespace {
+
+// "cannot VERB PATH: REASON" from errno as the failing call left it: NotFound for a path that is
+// not there, PermissionDenied for one that may not be used, ResourceExhausted for a full disk.
+absl::Status FileError(absl::string_view verb, const std::string& path, int error) {
+  const std::string message = absl::StrCat("cannot ", verb, " ", path, ": ", strerror(error));
+  switch (error) {
+    case ENOENT:
+    case ENOTDIR:
+      return absl::NotFoundError(message);
+    case EACCES:
+    case EPERM:
+    case EROFS:
+      return absl::PermissionDeniedError(message);
+    case ENOSPC:
+    case EDQUOT:
+      return absl::ResourceExhaustedError(message);
+    default:
+      return absl::InternalError(message);
+  }
+}
+
+absl::Status WriteError(const std::string& path, int error) {
+  return FileError("write", path, error);
+}
+
+}  // namespace
 
 absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
+  if (!in) return FileError("open", path, errno);
   const std::streamoff size = in.tellg();
   std::string text;
   if (size > 0) {
@@ -29,7 +59,7 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
 
 absl::StatusOr<FileBytes> FileBytes::Read(const std::string& path) {
   const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return absl::NotFoundError(absl::StrCat("cannot open ", path));
+  if (fd < 0) return FileError("open", path, errno);
   struct stat info {};
   FileBytes bytes;
   if (fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
@@ -70,42 +100,62 @@ FileBytes::~FileBytes() {
 }
 
 absl::StatusOr<AtomicFileWriter> AtomicFileWriter::Open(const std::string& path) {
-  std::FILE* file = std::fopen(absl::StrCat(path, ".partial").c_str(), "wb");
-  if (file == nullptr) return absl::PermissionDeniedError(absl::StrCat("cannot write ", path));
-  return AtomicFileWriter(path, file);
+  struct stat info {};
+  if (stat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
+    // A device, a pipe or a socket (-o /dev/null, a FIFO): written in place, never replaced.
+    std::FILE* file = std::fopen(path.c_str(), "wb");
+    if (file == nullptr) return WriteError(path, errno);
+    return AtomicFileWriter(path, "", "", file);
+  }
+  // Through a symbolic link, the file it names is replaced and the link kept.
+  std::string target = path;
+  if (char* real = realpath(path.c_str(), nullptr); real != nullptr) {
+    target = real;
+    free(real);
+  }
+  std::string partial = absl::StrCat(target, ".partial");
+  std::FILE* file = std::fopen(partial.c_str(), "wb");
+  if (file == nullptr) return WriteError(path, errno);
+  return AtomicFileWriter(path, std::move(target), std::move(partial), file);
 }
 
 AtomicFileWriter::AtomicFileWriter(AtomicFileWriter&& other) noexcept
-    : path_(std::move(other.path_)), file_(other.file_) {
+    : path_(std::move(other.path_)),
+      target_(std::move(other.target_)),
+      partial_(std::move(other.partial_)),
+      file_(other.file_) {
   other.file_ = nullptr;
 }
 
 AtomicFileWriter::~AtomicFileWriter() {
   if (file_ == nullptr) return;
   std::fclose(file_);
-  std::remove(absl::StrCat(path_, ".partial").c_str());
+  if (!partial_.empty()) std::remove(partial_.c_str());
 }
 
 absl::Status AtomicFileWriter::Append(absl::string_view text) {
   if (file_ == nullptr) return absl::FailedPreconditionError("the file is closed");
   if (std::fwrite(text.data(), 1, text.size(), file_) != text.size()) {
-    return absl::PermissionDeniedError(absl::StrCat("cannot write ", path_));
+    return WriteError(path_, errno);
   }
   return absl::OkStatus();
 }
 
 absl::Status AtomicFileWriter::Commit() {
-  const std::string partial = absl::StrCat(path_, ".partial");
   std::FILE* file = file_;
   file_ = nullptr;
-  if (file == nullptr || std::fclose(file) != 0) {
-    std::remove(partial.c_str());
-    return absl::PermissionDeniedError(absl::StrCat("cannot write ", path_));
+  if (file == nullptr) return absl::FailedPreconditionError("the file is closed");
+  const int closed = std::fclose(file);
+  const int error = errno;
+  if (partial_.empty()) return closed == 0 ? absl::OkStatus() : WriteError(path_, error);
+  if (closed != 0) {
+    std::remove(partial_.c_str());
+    return WriteError(path_, error);
   }
-  if (std::rename(partial.c_str(), path_.c_str()) != 0) {
-    std::remove(partial.c_str());
-    return absl::PermissionDeniedError(
-        absl::StrCat("cannot write ", path_, " (rename from ", partial, " failed)"));
+  if (std::rename(partial_.c_str(), target_.c_str()) != 0) {
+    const int rename_error = errno;
+    std::remove(partial_.c_str());
+    return WriteError(path_, rename_error);
   }
   return absl::OkStatus();
 }

@@ -44,6 +44,8 @@ class FileBytes {
 
 // A file written in consecutive parts to PATH.partial and renamed to `path` by Commit(); a
 // writer destroyed before Commit() removes the partial file, so no half-written file remains.
+// Through a symbolic link the file it names is replaced (the link stays); a path that is not a
+// regular file (a device such as /dev/null, a FIFO) is written in place.
 class AtomicFileWriter {
  public:
   static absl::StatusOr<AtomicFileWriter> Open(const std::string& path);
@@ -54,8 +56,12 @@ class AtomicFileWriter {
   absl::Status Commit();
 
  private:
-  AtomicFileWriter(std::string path, std::FILE* file) : path_(std::move(path)), file_(file) {}
-  std::string path_;
+  AtomicFileWriter(std::string path, std::string target, std::string partial, std::FILE* file)
+      : path_(std::move(path)), target_(std::move(target)), partial_(std::move(partial)),
+        file_(file) {}
+  std::string path_;     // as the caller named it, for messages
+  std::string target_;   // what Commit() renames onto: path_ through any symbolic link
+  std::string partial_;  // written until Commit(); empty when writing in place
   std::FILE* file_ = nullptr;
 };
 

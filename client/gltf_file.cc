@@ -3,6 +3,7 @@
 #include "client/gltf_file.h"
 
 #include <stdlib.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -10,11 +11,13 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include <tiny_gltf.h>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "client/file_io.h"
 
 namespace posefair {
 namespace {
@@ -433,6 +436,12 @@ std::string BaseOf(const std::string& path) {
 // A .gltf and its buffers written into a fresh directory beside `path`, then renamed into
 // place (buffers first): the .gltf appears only when everything it names is there.
 absl::Status WriteTextGltf(tinygltf::Model& m, const std::string& path) {
+  struct stat info {};
+  if (stat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cannot write ", path, ": a .gltf and its buffers are written beside each other, so the "
+        "output must be a regular file's path"));
+  }
   const std::string dir = DirectoryOf(path), stem = StemOf(path);
   bool external = false;
   int count = 0;
@@ -464,22 +473,13 @@ absl::Status WriteTextGltf(tinygltf::Model& m, const std::string& path) {
 }
 
 absl::Status WriteBinaryGltf(tinygltf::Model& m, const std::string& path) {
-  const std::string partial = absl::StrCat(path, ".partial");
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(NoImageWriting, nullptr);
-  bool ok;
-  {
-    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
-    ok = out && writer.WriteGltfSceneToStream(&m, out, false, true);
-    out.close();
-    ok = ok && out;
+  std::ostringstream out;
+  if (!writer.WriteGltfSceneToStream(&m, out, false, true)) {
+    return absl::InternalError(absl::StrCat("cannot write ", path, ": the GLB did not serialise"));
   }
-  ok = ok && std::rename(partial.c_str(), path.c_str()) == 0;
-  if (!ok) {
-    std::remove(partial.c_str());
-    return absl::InternalError(absl::StrCat("cannot write ", path));
-  }
-  return absl::OkStatus();
+  return WriteFileAtomically(path, out.str());
 }
 
 }  // namespace

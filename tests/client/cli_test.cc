@@ -1,5 +1,6 @@
 // The posefair CLI as a user runs it: real tracker files keep every frame and their timestamp
 // text, malformed files fail with the line named, bad options with exit code 2.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
@@ -198,6 +199,37 @@ TEST(CliTest, MalformedFilesNameTheLine) {
   EXPECT_THAT(r.err, HasSubstr("frame 2"));
   r = Posefair("smooth /nonexistent/file.txt");
   EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("cannot open /nonexistent/file.txt: No such file or directory"));
+  // A failed write says why.
+  const std::string good = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  r = Posefair("smooth " + good + " -o /nonexistent/out.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("cannot write /nonexistent/out.txt: No such file or directory"));
+}
+
+// -o through a symbolic link replaces the file it names and keeps the link; -o of a device
+// (/dev/null, /dev/full) writes into it and leaves it a device (it was renamed over as root).
+TEST(CliTest, OutputsThroughLinksAndIntoDevices) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string target = Write("link_target.txt", "old\n");
+  const std::string link = Scratch("link.txt");
+  std::remove(link.c_str());
+  ASSERT_EQ(symlink(target.c_str(), link.c_str()), 0);
+  CliRun r = Posefair("smooth " + in + " -o " + link);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  struct stat info {};
+  ASSERT_EQ(lstat(link.c_str(), &info), 0);
+  EXPECT_TRUE(S_ISLNK(info.st_mode));
+  EXPECT_EQ(Lines(target).size(), Lines(in).size());
+  r = Posefair("smooth " + in + " -o /dev/null");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(stat("/dev/null", &info), 0);
+  EXPECT_TRUE(S_ISCHR(info.st_mode));
+  r = Posefair("smooth " + in + " -o /dev/full");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("cannot write /dev/full: No space left on device"));
+  ASSERT_EQ(stat("/dev/full", &info), 0);
+  EXPECT_TRUE(S_ISCHR(info.st_mode));
 }
 
 TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {

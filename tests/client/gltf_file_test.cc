@@ -4,6 +4,8 @@
 // accessors and rotations are named by animation, channel and key.
 #include "client/gltf_file.h"
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -224,6 +226,25 @@ TEST_P(GltfFileTest, RoundTripChangesOnlyTheSmoothedKeys) {
     EXPECT_NEAR(a.angularDistance(b), 0.01, 2e-4) << k;
     EXPECT_GT(a.dot(b), 0) << "the sign of the key it replaces";
   }
+}
+
+// -o /dev/null: a GLB is written into the device, which stays one; a .gltf, which needs its
+// buffers beside it, is refused by name.
+TEST_P(GltfFileTest, ADeviceIsWrittenInPlaceOrRefused) {
+  const bool binary = GetParam();
+  const std::string in = Save(TestModel(), binary ? "dev.glb" : "dev.gltf", binary);
+  absl::StatusOr<GltfFile> f = GltfFile::Read(in);
+  ASSERT_TRUE(f.ok()) << f.status();
+  const absl::Status s = f->Write("/dev/null", f->animation().tracks, {});
+  if (binary) {
+    EXPECT_TRUE(s.ok()) << s;
+  } else {
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+    EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("regular file"));
+  }
+  struct stat info {};
+  ASSERT_EQ(stat("/dev/null", &info), 0);
+  EXPECT_TRUE(S_ISCHR(info.st_mode));
 }
 
 INSTANTIATE_TEST_SUITE_P(TextAndBinary, GltfFileTest, ::testing::Bool());

@@ -2,6 +2,8 @@
 // the observed instants.
 #include "core/batch/internal/initial_guess.h"
 
+#include <limits>
+
 #include "core/numerics/quaternion.h"
 
 namespace posefair {
@@ -35,6 +37,32 @@ void ForEachMissing(const Timeline& tl, absl::Span<const uint8_t> observed, Fill
       fill(j, left, right, t);
     }
   }
+}
+
+// The weighted geodesic mean of instant j's frames, D's optimum there, from `start` (its
+// highest-weight frame): x <- x exp(sum w_k log(x^-1 q_k) / sum w_k), the fixed point where D's
+// gradient over right perturbations, -2 sum w_k log(x^-1 q_k), vanishes; until the step is at
+// rounding or stops shrinking.
+Quat GeodesicMean(const OrientationProblem& p, int64_t j, Quat x) {
+  const Timeline& tl = *p.timeline;
+  constexpr int kMaxSteps = 64;
+  double last = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < kMaxSteps; ++step) {
+    Vec3 sum = Vec3::Zero();
+    double total = 0;
+    for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+      const double w = WeightOf(p.weight, k);
+      if (w == 0) continue;
+      sum += w * Log(x.conjugate() * LoadQuat(&p.data[4 * k]).normalized());
+      total += w;
+    }
+    const Vec3 v = sum / total;
+    if (!(v.norm() < last)) break;
+    last = v.norm();
+    x = (x * Exp(v)).normalized();
+    if (last <= 4 * std::numeric_limits<double>::epsilon()) break;
+  }
+  return x;
 }
 
 }  // namespace
@@ -77,14 +105,17 @@ void InitialOrientations(const OrientationProblem& p, absl::Span<double> x) {
   const std::vector<uint8_t> observed = ObservedInstants(tl, p.weight);
   for (int64_t j = 0; j < tl.size(); ++j) {
     double best = 0;
+    int frames = 0;
     Quat q = Quat::Identity();
     for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
       const double w = WeightOf(p.weight, k);
+      frames += w > 0;
       if (w > best) {
         best = w;
         q = LoadQuat(&p.data[4 * k]).normalized();
       }
     }
+    if (frames > 1) q = GeodesicMean(p, j, q);
     StoreQuat(q, &x[4 * j]);
   }
   ForEachMissing(tl, observed, [&](int64_t j, int64_t left, int64_t right, double t) {

@@ -21,8 +21,9 @@ std::vector<uint8_t> ObservedInstants(const Timeline& timeline, absl::Span<const
 // observed instant.
 void InitialPositions(const PositionProblem& problem, absl::Span<double> x);
 
-// x (4 per instant, unit): each instant's highest-weight measurement, missing instants slerped
-// in time (shortest path), held constant beyond the ends. Needs one observed instant.
+// x (4 per instant, unit): each instant's frame, or the weighted geodesic mean of its frames
+// (D's optimum there), missing instants slerped in time (shortest path), held constant beyond
+// the ends. Needs one observed instant.
 void InitialOrientations(const OrientationProblem& problem, absl::Span<double> x);
 
 }  // namespace posefair

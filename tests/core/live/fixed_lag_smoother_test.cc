@@ -292,6 +292,29 @@ TEST(FixedLagSmootherTest, FramesOutBeforeAnythingIsObservedComeOutAsSent) {
   }
 }
 
+// Frames sharing the stream's only instant, flushed (or pushed out by the pending bound)
+// before a second one arrives, get the batch's value there: their weighted mean, on the sphere
+// the geodesic mean (it had been the highest-weight frame's orientation, 0.54 degrees off).
+TEST(FixedLagSmootherTest, FramesSharingTheOnlyInstantComeOutAsTheBatchsMean) {
+  Curve c = SyntheticCurve(5, kStep);
+  AddNoise(c, 8, 0.002, 0.02);
+  for (double& t : c.time) t = c.time[0];
+  c.weight = {1, 2, 0, 0.5, 1};
+  for (const bool named : {false, true}) {
+    const FixedLagOptions o = named ? WithWeights(1e-6, 1e-6, 0.1) : FixedLagOptions();
+    auto s = Make(o);
+    std::vector<StreamFrame> out;
+    for (size_t k = 0; k < c.frames(); ++k) ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok()) << k;
+    ASSERT_TRUE(s->Flush(out).ok());
+    ASSERT_EQ(out.size(), c.frames());
+    const Curve batch = Smooth(c, named ? o.smoothing : SmoothingOptions());
+    for (size_t k = 0; k < c.frames(); ++k) {
+      for (int d = 0; d < 3; ++d) EXPECT_NEAR(out[k].position[d], batch.position[3 * k + d], 1e-15);
+      EXPECT_LT(AngleBetween(LoadQuat(out[k].orientation.data()), batch.q(k)), 1e-12) << k;
+    }
+  }
+}
+
 TEST(FixedLagSmootherTest, RefusesBadOptions) {
   FixedLagOptions o;
   o.lag_seconds = -1;

@@ -17,6 +17,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/types/span.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
@@ -247,6 +248,25 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   return WriteJson(*report, r);
 }
 
+// Options for one kind of input. A one-input `smooth` of the other kind refuses them (they
+// would be ignored); several inputs may mix kinds, each file taking those that fit it.
+constexpr const char* kSkeletonOnly[] = {"joint", "joints", "exclude-joints", "plot-joints"};
+constexpr const char* kKittiOnly[] = {"times", "rate"};
+
+// The first option of `a` for the other kind of input than `input`'s, with why; "" if none.
+std::string OptionOfTheOtherKind(const Args& a, const std::string& input) {
+  const bool skeleton = SkeletonFormatOf(input, Get(a, "format")).has_value();
+  const absl::Span<const char* const> others =
+      skeleton ? absl::MakeConstSpan(kKittiOnly) : absl::MakeConstSpan(kSkeletonOnly);
+  for (const char* name : others) {
+    if (a.named.count(name) == 0 && a.repeated.count(name) == 0) continue;
+    return absl::StrCat("--", name, skeleton ? " is for KITTI poses; " : " is for skeletons; ",
+                        input, skeleton ? " is a skeleton, with its own frame times"
+                                        : " is a trajectory file");
+  }
+  return "";
+}
+
 int SmoothCommand(const Args& a) {
   if (a.positional.empty() && !Get(a, "input-list")) {
     return Fail(absl::StrCat("smooth takes an INPUT\n", kUsage), 2);
@@ -262,6 +282,9 @@ int SmoothCommand(const Args& a) {
     });
   }
   const std::string input = a.positional[0];
+  if (const std::string other = OptionOfTheOtherKind(a, input); !other.empty()) {
+    return Fail(other, 2);
+  }
   int64_t frames = 0;
   if (!StderrIsTerminal()) return SmoothFile(a, input, *connection, options, timeout, &frames);
   // On a terminal a long file shows its phase as it goes, and what it says comes after.

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <utility>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <random>
@@ -445,6 +446,27 @@ TEST(CliTest, BadOptionsExitWithUsage) {
     EXPECT_EQ(r.exit_code, 2) << args;
     EXPECT_THAT(r.err, HasSubstr(option + " is not an option of `")) << args << ": " << r.err;
   }
+  // So is an option for the other kind of input, when there is one input; a folder may mix
+  // kinds, each file taking the options that fit it.
+  const std::string bvh = BundledDataPath("cmu_131_01_walk_2s.bvh");
+  for (const auto& [args, said] : std::vector<std::pair<std::string, std::string>>{
+           {"smooth " + in + " -o /dev/null --joints Hips", "--joints is for skeletons"},
+           {"smooth " + in + " -o /dev/null --joint 'Hips:position-cutoff=3'", "--joint is for"},
+           {"smooth " + in + " -o /dev/null --plot-joints Hips", "--plot-joints is for"},
+           {"smooth " + bvh + " -o /dev/null --rate 100", "--rate is for KITTI poses"},
+           {"smooth " + bvh + " -o /dev/null --times " + in, "--times is for KITTI poses"}}) {
+    const CliRun r = Posefair(args);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_THAT(r.err, HasSubstr(said)) << args << ": " << r.err;
+  }
+  const std::string folder = Scratch("mixed_kinds");
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  std::filesystem::copy_file(in, folder + "/take.txt");
+  std::filesystem::copy_file(bvh, folder + "/walk.bvh");
+  const CliRun mixed = Posefair("smooth " + folder + " -o " + Scratch("mixed_kinds_out") +
+                                " --joints Hips");
+  EXPECT_EQ(mixed.exit_code, 0) << mixed.err;
 }
 
 // Writes `n` TUM lines of the test motion at steps `step` (one per line, %.*f with `decimals`),

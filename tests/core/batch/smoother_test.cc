@@ -109,7 +109,8 @@ TEST(SmootherTest, ShortTracksAreTheOptimumOfTheirDistance) {
     const Curve out = Smooth(in, o, &s);
     for (int d = 0; d < 3; ++d) {
       EXPECT_DOUBLE_EQ(out.position[d], in.position[d]);
-      const double mean = (in.position[3 + d] + 3 * in.position[6 + d] + 2 * in.position[9 + d]) / 6;
+      const double mean =
+          (in.position[3 + d] + 3 * in.position[6 + d] + 2 * in.position[9 + d]) / 6;
       for (int k = 1; k < 4; ++k) EXPECT_NEAR(out.position[3 * k + d], mean, 1e-9) << k;
     }
     EXPECT_LT(AngleBetween(out.q(0), in.q(0)), 1e-15);

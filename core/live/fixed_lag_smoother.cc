@@ -149,14 +149,14 @@ bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
   if (r.position && r.position->Predict(instant, p)) {
     const Vec3 residual(frame.position[0] - p[0], frame.position[1] - p[1],
                         frame.position[2] - p[2]);
-    const double factor = CurveFactor(robust_position_, residual);
+    const double factor = CurveFactor(robust_position_, residual, instant);
     k.position_weight *= factor;
     outlier = outlier || factor < 0.5;
   }
   Quat q;
   if (r.orientation && r.orientation->Predict(instant, q)) {
     const Vec3 residual = Log(q.conjugate() * LoadQuat(frame.orientation.data()).normalized());
-    const double factor = CurveFactor(robust_orientation_, residual);
+    const double factor = CurveFactor(robust_orientation_, residual, instant);
     k.orientation_weight *= factor;
     outlier = outlier || factor < 0.5;
   }
@@ -173,10 +173,29 @@ bool FixedLagSmoother::Gate(const StreamFrame& frame, double instant, Kept& k) {
   return outlier;
 }
 
-double FixedLagSmoother::CurveFactor(RobustCurve& curve, const Vec3& residual) {
+double FixedLagSmoother::CurveFactor(RobustCurve& curve, const Vec3& residual, double instant) {
   curve.residuals.push_back(residual);
   if (curve.residuals.size() > kRobustHistory) curve.residuals.pop_front();
-  return RobustFactor(robust_, residual.norm(), curve.sigma);
+  const double factor = RobustFactor(robust_, residual.norm(), curve.sigma);
+  const bool inside = factor >= 0.5;
+  if (curve.open) {
+    // Open until kGateRunFrames frames in a row are inside again: while the estimate settles
+    // on the moved data, the prediction overshoots it.
+    curve.run = inside ? curve.run + 1 : 0;
+    if (curve.run >= kGateRunFrames) curve.open = false, curve.run = 0;
+    return 1.0;
+  }
+  if (inside) {
+    curve.run = 0;
+    return factor;
+  }
+  if (curve.run++ == 0) curve.run_begin = instant;
+  if (curve.run > kGateRunFrames && instant - curve.run_begin >= kGateRunSeconds) {
+    curve.open = true;
+    curve.run = 0;
+    return 1.0;
+  }
+  return factor;
 }
 
 absl::Status FixedLagSmoother::EndArrival(std::vector<StreamFrame>& out) {

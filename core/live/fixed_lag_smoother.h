@@ -37,6 +37,12 @@ inline constexpr int64_t kRobustRescaleEvery = 16;
 // had 27 of 104 glitches flagged). Once more instants than this have arrived since the last
 // solve, the newest are solved again for the gate (nothing is emitted).
 inline constexpr int64_t kRobustRefreshInstants = 8;
+// A curve's gate opens after a run of rejected frames spanning at least this long (and this many
+// frames): the data has moved (a tracker's relocalisation, a real step) and the prediction is
+// what is off. Its frames then enter at their own weight until one is within the gate again.
+// A glitch shorter than the run is rejected whole.
+inline constexpr double kGateRunSeconds = 0.05;
+inline constexpr int kGateRunFrames = 4;
 
 // The weights one frame enters the estimate with, per curve: its own weight times the robust
 // loss's factor (its own weight alone under least squares, and before the weights are resolved).
@@ -137,6 +143,9 @@ class FixedLagSmoother final : public StreamSmoother {
   struct RobustCurve {
     std::deque<Vec3> residuals;
     double sigma = 0;
+    bool open = false;      // the gate lets every frame in at its own weight
+    int64_t run = 0;        // consecutive frames outside the gate (inside it, while open)
+    double run_begin = 0;   // the first one's instant
   };
 
   // Whether pending instant k would be due once the k before it are out (`frames_before`
@@ -158,9 +167,10 @@ class FixedLagSmoother final : public StreamSmoother {
   bool Gate(const StreamFrame& frame, double instant, Kept& k);
   // Solves the recursions' newest instants, for the gate's prediction (kRobustRefreshInstants).
   void RefreshPrediction();
-  // The curve's IRLS factor for a residual (data minus prediction; for orientations in the
-  // prediction's tangent space), which joins its recent residuals.
-  double CurveFactor(RobustCurve& curve, const Vec3& residual);
+  // The curve's IRLS factor for a residual at `instant` (data minus prediction; for orientations
+  // in the prediction's tangent space), which joins its recent residuals; 1 while the curve's
+  // gate is open (kGateRunSeconds).
+  double CurveFactor(RobustCurve& curve, const Vec3& residual, double instant);
   // The values of the first `count` pending instants (3 and 4 doubles each), recording the solve.
   void Estimate(size_t count, std::vector<double>& p, std::vector<double>& q);
   // The due instants out (all: every pending one).

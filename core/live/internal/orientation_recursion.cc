@@ -405,7 +405,9 @@ bool OrientationRecursion::Solve(int64_t from, absl::Span<double> out) {
     return false;
   }
   solved_ = true;
-  newest_known_ = n >= 1 && from <= n - 1;
+  // The passes back-substituted from the anchor before `from` (Anchored), so the second newest
+  // instant is current too when a lag of 0 asks for the newest alone.
+  newest_known_ = n >= 1 && n - 1 >= first_;
   if (newest_known_) {
     for (int k = 0; k < 2; ++k) {
       newest_time_[k] = At(n - 1 + k).time;

@@ -64,20 +64,22 @@ bool PositionRecursion::Refactor() {
 
 bool PositionRecursion::Solve(int64_t from, absl::Span<double> out) {
   if (!(observed_ >= 2 || (observed_ == 1 && size() == 1)) || !Refactor()) return false;
-  newest_count_ = static_cast<int>(std::min<int64_t>(2, size() - from));
+  // Down to the second newest at least, which Predict needs (a lag of 0 asks for the newest).
+  const int64_t low = std::max(first_, std::min(from, size() - 2));
+  newest_count_ = static_cast<int>(std::min<int64_t>(2, size() - low));
   // x_j = z_j / D_j - L(j+1,j) x_{j+1} - L(j+2,j) x_{j+2}, from the newest instant down.
   double x1[3] = {0, 0, 0}, x2[3] = {0, 0, 0};
   double l1 = 0, l2 = 0;  // L(j+1,j), L(j+2,j)
   double next_sub2 = 0;   // L(j+1,j-1): l2 one row down
   const int64_t end = from + static_cast<int64_t>(out.size() / 3);
-  for (int64_t j = size() - 1; j >= from; --j) {
+  for (int64_t j = size() - 1; j >= low; --j) {
     const Row& r = At(j);
     for (int k = 0; k < 3; ++k) {
       const double x = (r.z[k] * r.factor.diag - l2 * x2[k]) - l1 * x1[k];
       x2[k] = x1[k];
       x1[k] = x;
     }
-    if (j < end) std::copy_n(x1, 3, &out[3 * (j - from)]);
+    if (j >= from && j < end) std::copy_n(x1, 3, &out[3 * (j - from)]);
     if (j + 2 >= size()) {  // the two newest: kept for Predict
       const int slot = static_cast<int>(j + 2 - size());
       newest_time_[slot] = r.time;

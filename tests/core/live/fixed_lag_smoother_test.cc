@@ -421,6 +421,69 @@ TEST(FixedLagSmootherTest, ShortLagsAndStiffWeightsStayBelowTheInputNoise) {
 // Glitches (a marker swap, a reflection: 1% of frames off by 5 cm / 20 degrees) on a 100 Hz
 // motion with 2 mm / 0.5 degree noise: the robust stream (Huber, the default when no weight is
 // named) keeps them from coming out at full size, and counts them.
+// When the data moves for good (a tracker's relocalisation: 20 cm and 20 degrees at once, at
+// 100 Hz), the gate opens once its run of rejected frames spans kGateRunSeconds, and the stream
+// follows the new data as least squares does, 5 frames later. Measured from 0.25 s after the
+// step, at lags 0 / 30 ms / 0.1 s: 4.2 / 3.1 / 5.5 mm and 2.0 / 1.0 / 0.75 degrees, 10-12
+// frames rejected (least squares: 4.2 / 2.3 / 4.3 mm, 1.4 / 0.74 / 0.82 degrees); with the
+// gate kept shut 28 / 27 / 8.4 mm, 3.9 / 2.2 / 1.05 degrees, 28-38 frames rejected. A burst of
+// glitches shorter than the run is still rejected whole, at any lag (at lag 0 the gate had
+// had no prediction: the solve of the newest instant alone left Predict without a second).
+TEST(FixedLagSmootherTest, AStepInTheDataOpensTheGate) {
+  const Curve clean = SyntheticCurve(600, 0.01);
+  constexpr size_t kStep = 300;
+  const Vec3 offset(0.2, 0, 0);
+  const Quat turn = Exp(Vec3(0, 0, 20 / kDeg));
+  Curve moved = clean;
+  for (size_t k = kStep; k < moved.frames(); ++k) {
+    for (int d = 0; d < 3; ++d) moved.position[3 * k + d] += offset[d];
+    StoreQuat(moved.q(k) * turn, &moved.orientation[4 * k]);
+  }
+  Curve noisy = moved;
+  AddNoise(noisy, 21, 0.002, 0.5 / kDeg);
+  for (const double lag : {0.0, 0.03, 0.1}) {
+    FixedLagOptions o;
+    o.lag_seconds = lag;
+    int64_t rejected = 0;
+    o.weighed = [&](const FrameWeights& w) { rejected += w.rejected; };
+    auto s = Make(o);
+    const Curve out = RunStream(*s, noisy);
+    double worst_p = 0, worst_q = 0;
+    for (size_t k = kStep + 25; k < out.frames(); ++k) {
+      const Vec3 off = Vec3(&out.position[3 * k]) - Vec3(&moved.position[3 * k]);
+      worst_p = std::max(worst_p, off.norm());
+      worst_q = std::max(worst_q, AngleBetween(out.q(k), moved.q(k)));
+    }
+    std::printf("lag %.2f s: %lld rejected, from 0.25 s after the step %.1f mm / %.2f deg\n", lag,
+                static_cast<long long>(rejected), worst_p * 1e3, worst_q * kDeg);
+    EXPECT_LT(worst_p, 0.007) << "lag " << lag;
+    EXPECT_LT(worst_q, 2.5 / kDeg) << "lag " << lag;
+    EXPECT_LE(rejected, 15) << "lag " << lag;
+  }
+  // Three frames of a 5 cm / 20 degree glitch in a row (30 ms) stay under the run: all rejected.
+  Curve burst = clean;
+  AddNoise(burst, 22, 0.002, 0.5 / kDeg);
+  for (size_t k = kStep; k < kStep + 3; ++k) {
+    burst.position[3 * k] += 0.05;
+    StoreQuat(burst.q(k) * turn, &burst.orientation[4 * k]);
+  }
+  for (const double lag : {0.0, 0.1}) {
+    FixedLagOptions o;
+    o.lag_seconds = lag;
+    std::set<int64_t> flagged;
+    o.weighed = [&](const FrameWeights& w) {
+      if (w.rejected) flagged.insert(w.frame);
+    };
+    auto s = Make(o);
+    const Curve out = RunStream(*s, burst);
+    for (int64_t k = kStep; k < static_cast<int64_t>(kStep) + 3; ++k) {
+      EXPECT_EQ(flagged.count(k), 1u) << "lag " << lag << " frame " << k;
+      EXPECT_LT(std::abs(out.position[3 * k] - clean.position[3 * k]), 0.025) << k;
+      EXPECT_LT(AngleBetween(out.q(k), clean.q(k)), 10 / kDeg) << k;
+    }
+  }
+}
+
 TEST(FixedLagSmootherTest, RobustStreamsRejectGlitches) {
   const Curve clean = SyntheticCurve(3000, 0.01);
   Curve noisy = clean;

@@ -120,7 +120,7 @@ absl::StatusOr<std::unique_ptr<StreamSmoother>> StreamSession::MakeSmoother(
   }
   FixedLagOptions o;
   o.smoothing = smoothing;
-  if (c.lag_seconds() != 0 || c.has_lag_frames()) o.lag_seconds = c.lag_seconds();
+  if (c.has_lag_seconds() || c.has_lag_frames()) o.lag_seconds = c.lag_seconds();
   o.lag_frames = c.has_lag_frames() ? c.lag_frames() : 0;
   o.window_seconds = c.window_seconds();
   o.invalid_as_missing = c.invalid_frames_as_missing();

@@ -375,6 +375,19 @@ TEST(CliTest, StreamSummaryCountsTheTrackingLossesSplitAt) {
   EXPECT_THAT(r.err, HasSubstr(", split at 1 tracking loss, "));
 }
 
+// --lag 0 is no lag (each frame as it arrives), as --lag 0 --lag-frames 0; it had gone over
+// the wire as an unset lag, and the server's default 0.1 s was used.
+TEST(CliTest, StreamLagZeroIsNoLag) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string zero = Scratch("lag_zero.txt"), frames = Scratch("lag_zero_frames.txt");
+  const std::string tenth = Scratch("lag_tenth.txt");
+  ASSERT_EQ(Posefair("stream " + in + " -o " + zero + " --lag 0").exit_code, 0);
+  ASSERT_EQ(Posefair("stream " + in + " -o " + frames + " --lag 0 --lag-frames 0").exit_code, 0);
+  ASSERT_EQ(Posefair("stream " + in + " -o " + tenth + " --lag 0.1").exit_code, 0);
+  EXPECT_EQ(Lines(zero), Lines(frames));
+  EXPECT_NE(Lines(zero), Lines(tenth));
+}
+
 // A CSV's weight column goes with each streamed frame: a frame of weight 0 is missing, so what
 // it holds (here 5 m off, and not a unit quaternion) changes nothing that comes back.
 TEST(CliTest, StreamSendsEachFramesWeight) {

@@ -403,6 +403,11 @@ class InterfaceTest(unittest.TestCase):
                 message = message_of(build({field.name: samples[kind]}))
                 self.assertEqual(getattr(message, field.name), samples[kind], field.name)
 
+    def test_a_lag_of_zero_is_sent(self):
+        # lag_seconds=0 asks for no lag; left out, the server's default 0.1 s.
+        self.assertTrue(_options.split_stream_options({"lag_seconds": 0}).HasField("lag_seconds"))
+        self.assertFalse(_options.split_stream_options({}).HasField("lag_seconds"))
+
     def test_help_shows_the_package(self):
         text = pydoc.render_doc(posefair)
         for name in ("connect", "local", "Track", "Error", "smooth_tracks"):

@@ -144,6 +144,26 @@ TEST_F(StreamTest, EveryFrameOnceInOrderAndEqualToTheCore) {
   EXPECT_GT(s.solve_seconds_per_frame(), 0);
 }
 
+// lag_seconds set to 0 is a lag of 0 (each frame as it arrives), as the core's; unset, the
+// default 0.1 s. An explicit 0 had been taken for unset: a client asking for no lag got 0.1 s.
+TEST_F(StreamTest, ALagSetToZeroIsNoLag) {
+  Curve head = SyntheticCurve(300, 0.01);
+  AddNoise(head, 4, 0.002, 0.01);
+  for (const bool set : {true, false}) {
+    v1::StreamConfig config = FixedLag(0);
+    if (!set) config.clear_lag_seconds();
+    Received got;
+    ASSERT_TRUE(Stream(config, {{"head", &head}}, got).ok());
+    FixedLagOptions o;
+    o.smoothing.alpha = 1e-6;
+    o.smoothing.beta = 2e-6;
+    o.lag_seconds = set ? 0.0 : 0.1;
+    auto core = FixedLagSmoother::Create({true, true}, o);
+    ASSERT_TRUE(core.ok());
+    ExpectSameFrames(got.tracks["head"], head, RunStream(**core, head, {1, 2, 3, 4, 5}));
+  }
+}
+
 // Automatic strength through the service: the same frames as the core's automatic fixed-lag
 // smoother, the chosen weights in the stats; the 1-euro filter has no weight to choose.
 TEST_F(StreamTest, AutomaticStrengthEqualsTheCore) {

@@ -95,6 +95,14 @@ Args Parse(int argc, char** argv) {
     a.named[name] = value;
     a.repeated[name].push_back(value);
   }
+  // "-" is standard input as INPUT and standard output as -o (as with no -o).
+  for (std::string& p : a.positional) {
+    if (p == "-") p = "/dev/stdin";
+  }
+  if (auto o = a.named.find("o"); o != a.named.end() && o->second == "-") {
+    a.named.erase(o);
+    a.repeated.erase("o");
+  }
   return a;
 }
 

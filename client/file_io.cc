@@ -44,16 +44,30 @@ absl::Status WriteError(const std::string& path, int error) {
 }  // namespace
 
 absl::StatusOr<std::string> ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) return FileError("open", path, errno);
-  const std::streamoff size = in.tellg();
+  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return FileError("open", path, errno);
+  // Read to the end, not to a size: a pipe, a FIFO or /dev/stdin has none and cannot seek.
   std::string text;
-  if (size > 0) {
-    text.resize(static_cast<size_t>(size));
-    in.seekg(0);
-    in.read(text.data(), size);
-    if (in.gcount() != size) return absl::InternalError(absl::StrCat("cannot read ", path));
+  struct stat info {};
+  if (fstat(fd, &info) == 0 && S_ISREG(info.st_mode)) text.reserve(info.st_size);
+  constexpr size_t kChunk = 1 << 16;
+  while (true) {
+    const size_t used = text.size();
+    text.resize(used + kChunk);
+    const ssize_t got = read(fd, text.data() + used, kChunk);
+    if (got < 0 && errno == EINTR) {
+      text.resize(used);
+      continue;
+    }
+    if (got < 0) {
+      const int error = errno;
+      close(fd);
+      return FileError("read", path, error);
+    }
+    text.resize(used + static_cast<size_t>(got));
+    if (got == 0) break;
   }
+  close(fd);
   return text;
 }
 

@@ -2,6 +2,8 @@
 // options -> one Smooth call for all of them -> write the file -> world-space diagnostics.
 #include "client/skeleton_command.h"
 
+#include <sys/stat.h>
+
 #include <fnmatch.h>
 
 #include <algorithm>
@@ -359,6 +361,9 @@ std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
   const std::string lower = absl::AsciiStrToLower(path);
   if (absl::EndsWith(lower, ".bvh")) return SkeletonFormat::kBvh;
   if (absl::EndsWith(lower, ".gltf") || absl::EndsWith(lower, ".glb")) return SkeletonFormat::kGltf;
+  // Only a regular file is sniffed: reading a pipe's first bytes would take them from the read.
+  struct stat info {};
+  if (stat(path.c_str(), &info) != 0 || !S_ISREG(info.st_mode)) return std::nullopt;
   char head[9] = {};
   std::ifstream(path, std::ios::binary).read(head, 9);
   if (std::string(head, 4) == "glTF") return SkeletonFormat::kGltf;

@@ -460,6 +460,13 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
                                                const FrameTimes& times) {
   TrajectoryFile f;
   f.text = std::move(text);
+  // A skeleton that reached here unrecognised: a pipe, whose first bytes are not sniffed.
+  const absl::string_view head = f.text.view().substr(0, 9);
+  if (!format && (head == "HIERARCHY" || absl::StartsWith(head, "glTF"))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "line 1: a ", head == "HIERARCHY" ? "BVH" : "GLB",
+        " skeleton; one read from a pipe needs --format ", head == "HIERARCHY" ? "bvh" : "gltf"));
+  }
   f.format = format ? *format : Detect(f.text.view());
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;

@@ -208,6 +208,35 @@ TEST(CliTest, MalformedFilesNameTheLine) {
   EXPECT_THAT(r.err, HasSubstr("cannot write /nonexistent/out.txt: No such file or directory"));
 }
 
+// A pipe is read to its end ("-" is standard input, "-o -" standard output), with the same
+// output as the file; a skeleton through a pipe is not sniffed (that would take its first
+// bytes from the read) and asks for --format. A pipe had failed with "Illegal seek".
+TEST(CliTest, ReadsPipesAndStandardInput) {
+  const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
+  const std::string direct = Scratch("pipe_direct.txt"), piped = Scratch("pipe_piped.txt");
+  ASSERT_EQ(Posefair("smooth " + in + " -o " + direct).exit_code, 0);
+  const std::string cli = POSEFAIR_CLI;
+  ASSERT_EQ(std::system(("cat " + in + " | " + cli + " smooth - -o - > " + piped + " 2>/dev/null")
+                            .c_str()),
+            0);
+  EXPECT_EQ(Lines(piped), Lines(direct));
+  ASSERT_EQ(std::system(("cat " + in + " | " + cli + " smooth /dev/stdin -o " + piped +
+                         " 2>/dev/null")
+                            .c_str()),
+            0);
+  EXPECT_EQ(Lines(piped), Lines(direct));
+  const std::string bvh = BundledDataPath("cmu_131_01_walk_2s.bvh");
+  const std::string said = Scratch("pipe_said.txt");
+  EXPECT_NE(std::system(("cat " + bvh + " | " + cli + " smooth - -o " + piped + " 2>" + said)
+                            .c_str()),
+            0);
+  EXPECT_THAT(ReadText(said), HasSubstr("needs --format bvh"));
+  EXPECT_EQ(std::system(("cat " + bvh + " | " + cli + " smooth - --format bvh -o " + piped +
+                         " 2>/dev/null")
+                            .c_str()),
+            0);
+}
+
 // -o through a symbolic link replaces the file it names and keeps the link; -o of a device
 // (/dev/null, /dev/full) writes into it and leaves it a device (it was renamed over as root).
 TEST(CliTest, OutputsThroughLinksAndIntoDevices) {

@@ -393,19 +393,24 @@ const std::vector<std::string>& GltfFile::animation_names() const { return impl_
 bool GltfFile::binary() const { return impl_->binary; }
 
 absl::StatusOr<GltfFile> GltfFile::Read(const std::string& path) {
-  char magic[4] = {0, 0, 0, 0};
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
-    in.read(magic, 4);
-  }
+  // The bytes first (a pipe too), then tinygltf on them, buffers relative to the file's folder
+  // as its own file loaders take them.
+  absl::StatusOr<std::string> bytes = ReadWholeFile(path);
+  if (!bytes.ok()) return bytes.status();
   auto impl = std::make_unique<Impl>();
-  impl->binary = std::memcmp(magic, "glTF", 4) == 0;
+  impl->binary = absl::StartsWith(*bytes, "glTF");
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(NoImageDecoding, nullptr);
   std::string err, warn;
-  const bool ok = impl->binary ? loader.LoadBinaryFromFile(&impl->model, &err, &warn, path)
-                               : loader.LoadASCIIFromFile(&impl->model, &err, &warn, path);
+  const size_t slash = path.find_last_of('/');
+  const std::string base_dir = slash == std::string::npos ? "" : path.substr(0, slash);
+  const auto size = static_cast<unsigned int>(bytes->size());
+  const bool ok =
+      impl->binary
+          ? loader.LoadBinaryFromMemory(&impl->model, &err, &warn,
+                                        reinterpret_cast<const unsigned char*>(bytes->data()),
+                                        size, base_dir)
+          : loader.LoadASCIIFromString(&impl->model, &err, &warn, bytes->data(), size, base_dir);
   if (!ok) {
     return absl::InvalidArgumentError(absl::StrCat("not a glTF file (tinygltf: ", err, ")"));
   }

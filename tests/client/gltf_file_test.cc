@@ -5,10 +5,12 @@
 #include "client/gltf_file.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <thread>
 
 #include <tiny_gltf.h>
 
@@ -245,6 +247,31 @@ TEST_P(GltfFileTest, ADeviceIsWrittenInPlaceOrRefused) {
   struct stat info {};
   ASSERT_EQ(stat("/dev/null", &info), 0);
   EXPECT_TRUE(S_ISCHR(info.st_mode));
+}
+
+// A file read through a FIFO (as from a pipe) gives what the file gives: tinygltf's own file
+// loaders had refused it ("Invalid file size").
+TEST_P(GltfFileTest, ReadsThroughAPipe) {
+  const bool binary = GetParam();
+  const std::string in = Save(TestModel(), binary ? "fifo_in.glb" : "fifo_in.gltf", binary);
+  const std::string fifo = ::testing::TempDir() + (binary ? "model_glb.fifo" : "model_gltf.fifo");
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ifstream from(in, std::ios::binary);
+    std::ofstream(fifo, std::ios::binary) << from.rdbuf();
+  });
+  absl::StatusOr<GltfFile> piped = GltfFile::Read(fifo);
+  writer.join();
+  absl::StatusOr<GltfFile> direct = GltfFile::Read(in);
+  ASSERT_TRUE(piped.ok()) << piped.status();
+  ASSERT_TRUE(direct.ok()) << direct.status();
+  EXPECT_EQ(piped->binary(), binary);
+  ASSERT_EQ(piped->animation().tracks.size(), direct->animation().tracks.size());
+  for (size_t i = 0; i < direct->animation().tracks.size(); ++i) {
+    EXPECT_EQ(piped->animation().tracks[i].orientation, direct->animation().tracks[i].orientation);
+  }
+  std::remove(fifo.c_str());
 }
 
 INSTANTIATE_TEST_SUITE_P(TextAndBinary, GltfFileTest, ::testing::Bool());

@@ -348,6 +348,11 @@ class LocalTest(unittest.TestCase):
         with self.assertRaisesRegex(posefair.Error, "exited with code"):
             posefair.local(server_binary=SERVER, args=["--no_such_flag"])
 
+    def test_a_named_server_that_is_not_there_is_an_error(self):
+        # Named, it is the one to run: not another found on PATH or in the build.
+        with self.assertRaisesRegex(posefair.Error, "server_binary /nonexistent/posefair-server"):
+            posefair.local(server_binary="/nonexistent/posefair-server")
+
 
 class WireTest(unittest.TestCase):
     """The numpy codec (posefair._wire) against the generated classes, byte for byte."""

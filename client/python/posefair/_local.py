@@ -27,9 +27,15 @@ _RUNNING: "weakref.WeakSet[LocalServer]" = weakref.WeakSet()
 
 def find_server(path: Optional[str] = None) -> str:
     """The posefair-server to run: `path`, else $POSEFAIR_SERVER, else the one on PATH, else the
-    one this package was built beside."""
-    for candidate in (path, os.environ.get("POSEFAIR_SERVER"), shutil.which("posefair-server"),
-                      _build.SERVER_BINARY):
+    one this package was built beside. One named (path or $POSEFAIR_SERVER) must be there."""
+    for named, how in ((path, "server_binary"), (os.environ.get("POSEFAIR_SERVER"),
+                                                 "$POSEFAIR_SERVER")):
+        if named:
+            if os.path.isfile(named) and os.access(named, os.X_OK):
+                return named
+            raise Error(grpc.StatusCode.FAILED_PRECONDITION,
+                        f"{how} {named}: not an executable file")
+    for candidate in (shutil.which("posefair-server"), _build.SERVER_BINARY):
         if candidate and os.access(candidate, os.X_OK):
             return candidate
     raise Error(grpc.StatusCode.FAILED_PRECONDITION,

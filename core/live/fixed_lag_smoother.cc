@@ -391,6 +391,8 @@ void FixedLagSmoother::Split(const StreamFrame& frame, double instant,
   while (before < instants_.size() && instants_[before].time < instant) ++before;
   EmitFront(before, &frame, out);
   RecordTrackingLoss();
+  robust_position_.ShutGate();
+  robust_orientation_.ShutGate();
   history_.clear();
   last_observed_out_.reset();  // the new frame is the newest observed instant (Accept)
   if (alpha_) Rebuild();  // from the frames at this instant, if any

@@ -146,6 +146,8 @@ class FixedLagSmoother final : public StreamSmoother {
     bool open = false;      // the gate lets every frame in at its own weight
     int64_t run = 0;        // consecutive frames outside the gate (inside it, while open)
     double run_begin = 0;   // the first one's instant
+    // A new piece (a split at a tracking loss) starts with the gate shut; the scale stays.
+    void ShutGate() { open = false, run = 0; }
   };
 
   // Whether pending instant k would be due once the k before it are out (`frames_before`

@@ -18,48 +18,33 @@
 
 namespace posefair {
 
+namespace {
+
+// The options that take a value, and the switches (no value; "true" when given).
+constexpr const char* kNamed[] = {
+    "o", "format", "alpha", "beta", "position-cutoff", "orientation-cutoff", "method",
+    "output-sign", "server", "report", "lag", "lag-frames", "window", "one-euro-min-cutoff",
+    "one-euro-speed", "one-euro-orientation-speed", "one-euro-derivative-cutoff", "tls-ca",
+    "tls-cert", "tls-key", "tls-server-name", "auth-token-file", "robust-loss", "max-gap", "plot",
+    "tolerance", "max-iterations", "timeout", "times", "rate", "position-resolution",
+    "orientation-resolution", "joint", "joints", "exclude-joints", "pin", "plot-joints", "jobs",
+    "input-list", "share"};
+constexpr const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
+
+// "-" is standard input as INPUT and standard output as -o (as with no -o).
+void TakeStandardStreams(Args& a) {
+  for (std::string& p : a.positional) {
+    if (p == "-") p = "/dev/stdin";
+  }
+  if (auto o = a.named.find("o"); o != a.named.end() && o->second == "-") {
+    a.named.erase(o);
+    a.repeated.erase("o");
+  }
+}
+
+}  // namespace
+
 Args Parse(int argc, char** argv) {
-  static const char* kNamed[] = {"o",
-                                 "format",
-                                 "alpha",
-                                 "beta",
-                                 "position-cutoff",
-                                 "orientation-cutoff",
-                                 "method",
-                                 "output-sign",
-                                 "server",
-                                 "report",
-                                 "lag",
-                                 "lag-frames",
-                                 "window",
-                                 "one-euro-min-cutoff",
-                                 "one-euro-speed",
-                                 "one-euro-orientation-speed",
-                                 "one-euro-derivative-cutoff",
-                                 "tls-ca",
-                                 "tls-cert",
-                                 "tls-key",
-                                 "tls-server-name",
-                                 "auth-token-file",
-                                 "robust-loss",
-                                 "max-gap",
-                                 "plot",
-                                 "tolerance",
-                                 "max-iterations",
-                                 "timeout",
-                                 "times",
-                                 "rate",
-                                 "position-resolution",
-                                 "orientation-resolution",
-                                 "joint",
-                                 "joints",
-                                 "exclude-joints",
-                                 "pin",
-                                 "plot-joints",
-                                 "jobs",
-                                 "input-list",
-                                 "share"};
-  static const char* kSwitches[] = {"realtime", "invalid-as-missing", "automatic"};
   Args a;
   for (int i = 2; i < argc; ++i) {
     std::string arg = argv[i];
@@ -95,14 +80,7 @@ Args Parse(int argc, char** argv) {
     a.named[name] = value;
     a.repeated[name].push_back(value);
   }
-  // "-" is standard input as INPUT and standard output as -o (as with no -o).
-  for (std::string& p : a.positional) {
-    if (p == "-") p = "/dev/stdin";
-  }
-  if (auto o = a.named.find("o"); o != a.named.end() && o->second == "-") {
-    a.named.erase(o);
-    a.repeated.erase("o");
-  }
+  TakeStandardStreams(a);
   return a;
 }
 

@@ -392,6 +392,15 @@ const std::vector<int>& GltfFile::track_animation() const { return impl_->track_
 const std::vector<std::string>& GltfFile::animation_names() const { return impl_->animation_names; }
 bool GltfFile::binary() const { return impl_->binary; }
 
+namespace {
+
+std::string DirectoryOf(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : path.substr(0, slash);
+}
+
+}  // namespace
+
 absl::StatusOr<GltfFile> GltfFile::Read(const std::string& path) {
   // The bytes first (a pipe too), then tinygltf on them, buffers relative to the file's folder
   // as its own file loaders take them.
@@ -402,8 +411,7 @@ absl::StatusOr<GltfFile> GltfFile::Read(const std::string& path) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(NoImageDecoding, nullptr);
   std::string err, warn;
-  const size_t slash = path.find_last_of('/');
-  const std::string base_dir = slash == std::string::npos ? "" : path.substr(0, slash);
+  const std::string base_dir = DirectoryOf(path);
   const auto size = static_cast<unsigned int>(bytes->size());
   const bool ok =
       impl->binary
@@ -420,11 +428,6 @@ absl::StatusOr<GltfFile> GltfFile::Read(const std::string& path) {
 }
 
 namespace {
-
-std::string DirectoryOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
-}
 
 std::string StemOf(const std::string& path) {
   const size_t slash = path.find_last_of('/');

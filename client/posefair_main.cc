@@ -17,10 +17,10 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/types/span.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "absl/time/clock.h"
+#include "absl/types/span.h"
 #include "client/cli_support.h"
 #include "client/batch_command.h"
 #include "client/client.h"
@@ -259,7 +259,7 @@ std::string OptionOfTheOtherKind(const Args& a, const std::string& input) {
   const absl::Span<const char* const> others =
       skeleton ? absl::MakeConstSpan(kKittiOnly) : absl::MakeConstSpan(kSkeletonOnly);
   for (const char* name : others) {
-    if (a.named.count(name) == 0 && a.repeated.count(name) == 0) continue;
+    if (a.named.count(name) == 0) continue;  // Parse keeps every option there
     return absl::StrCat("--", name, skeleton ? " is for KITTI poses; " : " is for skeletons; ",
                         input, skeleton ? " is a skeleton, with its own frame times"
                                         : " is a trajectory file");

@@ -182,7 +182,7 @@ double FixedLagSmoother::CurveFactor(RobustCurve& curve, const Vec3& residual, d
     // Open until kGateRunFrames frames in a row are inside again: while the estimate settles
     // on the moved data, the prediction overshoots it.
     curve.run = inside ? curve.run + 1 : 0;
-    if (curve.run >= kGateRunFrames) curve.open = false, curve.run = 0;
+    if (curve.run >= kGateRunFrames) curve.ShutGate();
     return 1.0;
   }
   if (inside) {
@@ -439,7 +439,7 @@ void FixedLagSmoother::EmitFront(size_t count, const StreamFrame* next,
   // out as they went in, as the 1-euro filter's do.
   const bool as_sent = !last_observed_time_ && !next;
   std::vector<double> p, q;
-  if (as_sent || (next && !last_observed_time_)) {  // a loss from the start takes the new frame
+  if (!last_observed_time_) {  // as sent, or (a loss from the start) the new frame's values
     p.assign(3 * count, 0);
     q.assign(4 * count, 0);
   } else {

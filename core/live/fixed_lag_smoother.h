@@ -39,8 +39,8 @@ inline constexpr int64_t kRobustRescaleEvery = 16;
 inline constexpr int64_t kRobustRefreshInstants = 8;
 // A curve's gate opens after a run of rejected frames spanning at least this long (and this many
 // frames): the data has moved (a tracker's relocalisation, a real step) and the prediction is
-// what is off. Its frames then enter at their own weight until one is within the gate again.
-// A glitch shorter than the run is rejected whole.
+// what is off. Its frames then enter at their own weight until kGateRunFrames in a row are
+// within the gate again. A glitch shorter than the run is rejected whole.
 inline constexpr double kGateRunSeconds = 0.05;
 inline constexpr int kGateRunFrames = 4;
 

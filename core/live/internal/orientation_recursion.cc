@@ -132,6 +132,16 @@ RelinearizationRule RelinearizationRuleFor(double beta, double h) {
   return rule;
 }
 
+RelinearizationRule WithinOpenLoss(const RelinearizationRule& rule, int64_t missing) {
+  if (missing <= 0) return rule;
+  RelinearizationRule within = rule;
+  const double growth = 1 + static_cast<double>(missing);
+  within.radians /= std::sqrt(growth);
+  within.seam_radians /= std::sqrt(growth);
+  within.gauss_newton_radians /= growth;
+  return within;
+}
+
 void OrientationRecursion::AddInstant(double time) {
   Instant in;
   in.time = time;
@@ -250,10 +260,10 @@ void OrientationRecursion::BackSubstitute(int64_t low) {
   }
 }
 
-int64_t OrientationRecursion::FirstBeyondRule(int64_t low) {
+int64_t OrientationRecursion::FirstBeyondRule(int64_t low, const RelinearizationRule& rule) {
   for (int64_t j = low; j < size(); ++j) {
     const double threshold =
-        At(j).rows == OrientationRows::kExact ? rule_.radians : rule_.gauss_newton_radians;
+        At(j).rows == OrientationRows::kExact ? rule.radians : rule.gauss_newton_radians;
     if (At(j).delta.squaredNorm() > threshold * threshold) return j;
   }
   return -1;
@@ -340,6 +350,8 @@ bool OrientationRecursion::RunPasses(int64_t from) {
   const int64_t floor = first_ == 0 ? 0 : first_ + kKeptRows;
   const int64_t check_from = std::min(n, std::max(floor, SettleFrom()));
   const int64_t asked = Anchored(from);  // the oldest instant asked for, with its anchor
+  const RelinearizationRule rule = WithinOpenLoss(
+      rule_, observed_instants_.empty() ? 0 : n - observed_instants_.back());
   int64_t check_low = std::min(asked, check_from);
   double last_largest = std::numeric_limits<double>::infinity();
   const int64_t work_start = refactored_rows_;
@@ -348,19 +360,19 @@ bool OrientationRecursion::RunPasses(int64_t from) {
        ++pass, ++last_passes_) {
     if (!Refactor(0)) return false;
     BackSubstitute(check_low);
-    int64_t moved = FirstBeyondRule(check_low);
+    int64_t moved = FirstBeyondRule(check_low, rule);
     if (moved < 0) return last_converged_ = true;
     // The deltas before `moved` are within the rule, far inside the trust radius.
     std::optional<int64_t> damped_from;
     if (LargestDelta(moved) > kMaxStepRadians) {
       damped_from = DampStep(check_low);
       if (!damped_from) return false;
-      moved = std::max(check_low, FirstBeyondRule(check_low));  // the damped step is taken
+      moved = std::max(check_low, FirstBeyondRule(check_low, rule));  // the damped step is taken
     }
     // The run relinearised extends back to an instant that has hardly moved (seam_radians),
     // within what this pass checked.
     const int64_t seam_floor = std::max(check_low, floor);
-    const double seam2 = rule_.seam_radians * rule_.seam_radians;
+    const double seam2 = rule.seam_radians * rule.seam_radians;
     while (moved > seam_floor && At(moved - 1).delta.squaredNorm() > seam2) {
       --moved;
     }

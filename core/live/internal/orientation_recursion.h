@@ -70,6 +70,12 @@ inline constexpr int64_t kAnchorObserved = 2;
 // The rule for weight beta > 0 at a typical step h > 0 (the median step).
 RelinearizationRule RelinearizationRuleFor(double beta, double h);
 
+// `rule` while the newest `missing` instants are missing (a tracking loss still open): frames
+// asked for there extrapolate the observed end, which multiplies its error by about
+// 1 + missing. An exact row's error goes as delta^2, so its threshold (and the seam) is divided
+// by sqrt(1 + missing); a Gauss-Newton row's goes as delta, so its threshold by 1 + missing.
+RelinearizationRule WithinOpenLoss(const RelinearizationRule& rule, int64_t missing);
+
 // A new instant after a gap (a step more than kPredictedStepRatio times the one before it) is
 // linearised at its data instead of the prediction when the two are farther apart than
 // kMaxPredictedStartRadians: a turn the prediction missed over the gap. Within the track's
@@ -176,8 +182,8 @@ class OrientationRecursion {
   int64_t Anchored(int64_t from) const;
   // delta for instants low..size()-1.
   void BackSubstitute(int64_t low);
-  // The oldest instant from low on whose delta is beyond the rule's threshold, or -1.
-  int64_t FirstBeyondRule(int64_t low);
+  // The oldest instant from low on whose delta is beyond `rule`'s threshold, or -1.
+  int64_t FirstBeyondRule(int64_t low, const RelinearizationRule& rule);
   // max |delta| over instants low..size()-1.
   double LargestDelta(int64_t low);
   // lin <- estimate and delta <- 0 for instants j..size()-1.

@@ -1012,14 +1012,12 @@ TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
 // and the flush against the batch optimum of the frames so far with the batch's split. At lag
 // 0 a frame repeating an instant already out takes that value (never revised), so instants
 // repeat only with a lag. This sweep found the two faults of losses of missing frames above
-// (frames 1-3 rad off). Positions are exact to 1e-9 m; orientations within 1e-6 rad in 37 of
-// the 40 streams and 1.4e-6 to 4.5e-6 in three, each at a missing frame 10-25 instants into a
-// loss still open (an extrapolation, which multiplies the end's own error; tighter
-// relinearisation thresholds and a deeper anchor leave them as they are): the bound is 1e-5,
-// with at most three over 1e-6.
+// (frames 1-3 rad off), and frames 10-30 instants into a loss still open 1.4e-6 to 7.7e-6 rad
+// off in 6 of 300 streams: an extrapolation of the observed end, whose error it multiplies,
+// until the relinearisation rule tightened with the loss (WithinOpenLoss; worst of 300 now
+// 7.4e-7).
 TEST(FixedLagSmootherTest, RandomStreamsWithTrackingLossesAreTheBatchOptimum) {
-  int over_1e6 = 0;
-  for (unsigned seed = 0; seed < 40; ++seed) {
+  for (unsigned seed = 0; seed < 60; ++seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     const double rate = std::exp(std::log(30.0) + u(rng) * std::log(500.0 / 30));
@@ -1052,11 +1050,9 @@ TEST(FixedLagSmootherTest, RandomStreamsWithTrackingLossesAreTheBatchOptimum) {
     const AgainstBatch worst =
         CompareWithBatch(c, c.frames(), o, [](size_t push, size_t) { return push % 7 == 0; });
     EXPECT_LE(worst.position, 1e-9) << "seed " << seed;
-    EXPECT_LE(worst.angle, 1e-5) << "seed " << seed << ": frame " << worst.angle_at << " is "
+    EXPECT_LE(worst.angle, 1e-6) << "seed " << seed << ": frame " << worst.angle_at << " is "
                                  << worst.angle << " rad from the batch optimum so far";
-    over_1e6 += worst.angle > 1e-6;
   }
-  EXPECT_LE(over_1e6, 3);
 }
 
 // Streams split at tracking losses as batch tracks do (max gap 0.5 s here): every frame out,

@@ -12,6 +12,10 @@
 
 namespace posefair {
 
+// The UTF-8 byte-order mark that spreadsheets and Windows editors put before a text's first
+// line: the readers skip it, and a file written back keeps it.
+inline constexpr char kUtf8ByteOrderMark[] = "\xEF\xBB\xBF";
+
 // NotFound when the file cannot be opened, Internal when it cannot be read.
 absl::StatusOr<std::string> ReadWholeFile(const std::string& path);
 

@@ -14,6 +14,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "client/bvh_file.h"
 #include "client/bvh_skeleton.h"
 #include "client/client.h"
@@ -364,10 +365,12 @@ std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
   // Only a regular file is sniffed: reading a pipe's first bytes would take them from the read.
   struct stat info {};
   if (stat(path.c_str(), &info) != 0 || !S_ISREG(info.st_mode)) return std::nullopt;
-  char head[9] = {};
-  std::ifstream(path, std::ios::binary).read(head, 9);
-  if (std::string(head, 4) == "glTF") return SkeletonFormat::kGltf;
-  if (std::string(head, 9) == "HIERARCHY") return SkeletonFormat::kBvh;
+  char bytes[12] = {};
+  std::ifstream(path, std::ios::binary).read(bytes, sizeof(bytes));
+  absl::string_view head(bytes, sizeof(bytes));
+  if (absl::StartsWith(head, "glTF")) return SkeletonFormat::kGltf;
+  absl::ConsumePrefix(&head, kUtf8ByteOrderMark);
+  if (absl::StartsWith(head, "HIERARCHY")) return SkeletonFormat::kBvh;
   return std::nullopt;
 }
 

@@ -20,6 +20,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/file_io.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "client/kitti_pose.h"
 #include "client/parallel_for.h"
 #include "core/numerics/status_macros.h"
@@ -467,7 +468,12 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
         "line 1: a ", head == "HIERARCHY" ? "BVH" : "GLB",
         " skeleton; one read from a pipe needs --format ", head == "HIERARCHY" ? "bvh" : "gltf"));
   }
-  f.format = format ? *format : Detect(f.text.view());
+  // A UTF-8 byte-order mark (spreadsheets write one) is no part of the first line; the writer
+  // puts it back (FormatLines).
+  const size_t start = absl::StartsWith(f.text.view(), kUtf8ByteOrderMark)
+                           ? sizeof(kUtf8ByteOrderMark) - 1
+                           : 0;
+  f.format = format ? *format : Detect(f.text.view().substr(start));
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
   if (f.format == FileFormat::kKitti) state.width = kKittiFields;
@@ -482,7 +488,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
   double first[9];  // the first frame's values until the columns are sized
   const Slot first_slot{&first[0], &first[1], &first[4], &first[8]};
   absl::Status status;
-  ForEachLine(all, 0, all.size(), [&](size_t begin, size_t size) {
+  ForEachLine(all, start, all.size(), [&](size_t begin, size_t size) {
     const int line_number = static_cast<int>(f.lines.size()) + 1;
     f.lines.push_back(TrajectoryFile::Line{begin, false});
     const absl::string_view line_text = all.substr(begin, size);
@@ -570,13 +576,16 @@ void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
                  std::string& out) {
   const char separator = Whitespace(f.format) ? ' ' : ',';
   std::vector<absl::string_view> fields;
+  if (begin == 0 && !f.lines.empty()) out.append(f.text.view().data(), f.lines[0].begin);
   for (size_t i = begin; i < end; ++i) {
-    const absl::string_view text = f.LineText(i);
+    absl::string_view text = f.LineText(i);
     if (!f.lines[i].data) {
       out.append(text.data(), text.size());
       out += '\n';
       continue;
     }
+    // A line ending in CR LF (a file from Windows) keeps it.
+    const bool crlf = absl::ConsumeSuffix(&text, "\r");
     SplitFields(text, f.format, fields);
     const Replaced r = ReplacedOf(f, position, orientation, frame++);
     for (size_t c = 0; c < fields.size(); ++c) {
@@ -589,7 +598,7 @@ void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
         out.append(fields[c].data(), fields[c].size());
       }
     }
-    out += '\n';
+    out += crlf ? "\r\n" : "\n";
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/bvh_skeleton.h"
+#include "client/file_io.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/test_support.h"
@@ -126,6 +127,20 @@ TEST(BvhFileTest, WrittenAnglesAreContinuousWhereTheInputWraps) {
         << "frame " << k;
   }
   EXPECT_NEAR(values[49 * f->channels + c], 194.5, 1e-9);
+}
+
+// A UTF-8 byte-order mark before HIERARCHY (a Windows editor's save) is skipped: the file
+// reads as without it (it had been "line 1: a BVH file starts with HIERARCHY") and its header,
+// the mark among it, writes back byte for byte.
+TEST(BvhFileTest, AByteOrderMarkBeforeTheHierarchyIsSkipped) {
+  const std::string text = OddLayout(20);
+  absl::StatusOr<BvhFile> plain = ParseBvh(text);
+  absl::StatusOr<BvhFile> marked = ParseBvh(absl::StrCat(kUtf8ByteOrderMark, text));
+  ASSERT_TRUE(marked.ok()) << marked.status();
+  EXPECT_EQ(marked->values, plain->values);
+  EXPECT_EQ(marked->joints.size(), plain->joints.size());
+  ExpectIdentityRoundTrip(*marked);
+  EXPECT_EQ(marked->text.substr(0, 3), kUtf8ByteOrderMark);
 }
 
 TEST(BvhFileTest, KeptLinesAndUnreplacedChannelsKeepTheirText) {

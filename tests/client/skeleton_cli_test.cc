@@ -10,6 +10,7 @@
 #include "absl/strings/str_split.h"
 #include "client/bvh_file.h"
 #include "client/bvh_skeleton.h"
+#include "client/file_io.h"
 #include "client/gltf_file.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -105,6 +106,22 @@ TEST(SkeletonCliTest, ZeroWeightsGiveTheFileBack) {
       ASSERT_EQ(back.values[i], in.values[i]);
     }
   }
+}
+
+// A BVH saved with a UTF-8 byte-order mark and no .bvh name is still found by its content
+// (the sniff had looked for HIERARCHY at byte 0 and read it as a trajectory) and comes back
+// with the mark.
+TEST(SkeletonCliTest, ATakeWithAByteOrderMarkIsFoundByItsContent) {
+  const std::string take = ReadText(BundledDataPath("cmu_131_01_walk_2s.bvh"));
+  const std::string in = Write("take-with-mark", absl::StrCat(kUtf8ByteOrderMark, take));
+  const std::string out = Scratch("take-with-mark.out");
+  const CliRun r = Posefair(absl::StrCat("smooth ", in, " --alpha 0 --beta 0 -o ", out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string back = ReadText(out);
+  EXPECT_EQ(back.substr(0, 3), kUtf8ByteOrderMark);
+  const absl::StatusOr<BvhFile> f = ParseBvh(back);
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(f->frames, Take().frames);
 }
 
 TEST(SkeletonCliTest, OverridesExclusionsAndPinsDoWhatTheySay) {

@@ -6,6 +6,9 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
+#include "client/file_io.h"
+#include "client/kitti_pose.h"
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -96,6 +99,56 @@ TEST(TrajectoryFileTest, WritingBackKeepsEverythingButThePoses) {
   EXPECT_THAT(again, HasSubstr("1403636580838555648,4.688319,-1.786938,0.783338,0.534108,"
                                "-0.153029,-0.827383,-0.082152,0.5\n"));
   EXPECT_THAT(again, HasSubstr(",1e-3\n"));
+}
+
+// `text` with every line ending in CR LF.
+std::string WithCrLf(absl::string_view text) {
+  return absl::StrReplaceAll(text, {{"\n", "\r\n"}});
+}
+
+// A file from Windows reads as the same frames and writes back with CR LF on every line, the
+// frames' lines too (they had come back with LF alone), whether the line's last field is a pose
+// value (TUM's qw) or another column (EuRoC's velocity).
+TEST(TrajectoryFileTest, CrLfLineEndingsAreReadAndKept) {
+  for (const char* text : {kEuroc, kCsv, kTum}) {
+    const absl::StatusOr<TrajectoryFile> lf = ParseTrajectory(text);
+    const absl::StatusOr<TrajectoryFile> crlf = ParseTrajectory(WithCrLf(text));
+    ASSERT_THAT(crlf, IsOk());
+    EXPECT_EQ(crlf->format, lf->format);
+    EXPECT_EQ(crlf->time, lf->time);
+    EXPECT_EQ(crlf->position, lf->position);
+    EXPECT_EQ(crlf->orientation, lf->orientation);
+    std::vector<double> p = lf->position, q = lf->orientation;
+    for (double& v : p) v += 1;
+    const std::string out = FormatTrajectory(*crlf, p, q);
+    EXPECT_EQ(out, WithCrLf(FormatTrajectory(*lf, p, q))) << text;
+  }
+}
+
+// A UTF-8 byte-order mark (a spreadsheet's CSV, a Windows editor's TUM file) is no part of the
+// first line: the header is found (it had been "no time column" for a CSV and 9 columns for a
+// TUM header), a first data line parses, and the file writes back with the mark.
+TEST(TrajectoryFileTest, AByteOrderMarkIsSkippedAndKept) {
+  constexpr char kTumNoHeader[] =
+      "1305031098.6659 1.3563 0.6305 1.6380 0.6132 0.5962 -0.3311 -0.3986\n"
+      "1305031098.6758 1.3543 0.6306 1.6360 0.6129 0.5966 -0.3316 -0.3980\n";
+  for (const char* text : {kEuroc, kCsv, kTum, kTumNoHeader}) {
+    const absl::StatusOr<TrajectoryFile> plain = ParseTrajectory(text);
+    const absl::StatusOr<TrajectoryFile> marked =
+        ParseTrajectory(absl::StrCat(kUtf8ByteOrderMark, text));
+    ASSERT_THAT(marked, IsOk()) << text;
+    EXPECT_EQ(marked->format, plain->format);
+    EXPECT_EQ(marked->time, plain->time);
+    EXPECT_EQ(marked->position, plain->position);
+    EXPECT_EQ(marked->orientation, plain->orientation);
+    EXPECT_EQ(FormatTrajectory(*marked, marked->position, marked->orientation),
+              absl::StrCat(kUtf8ByteOrderMark,
+                           FormatTrajectory(*plain, plain->position, plain->orientation)));
+  }
+  const absl::StatusOr<std::vector<double>> times =
+      ParseTimes(absl::StrCat(kUtf8ByteOrderMark, "0.5\r\n0.6\r\n"));
+  ASSERT_THAT(times, IsOk());
+  EXPECT_EQ(*times, (std::vector<double>{0.5, 0.6}));
 }
 
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {

@@ -102,12 +102,14 @@ void AppendShortest(std::string& out, double v) {
   out.append(buf, r.ptr);
 }
 
-// Column names of a CSV header, trimmed and lower-cased.
+// Column names of a CSV header, trimmed, unquoted (R and spreadsheets quote them) and
+// lower-cased.
 std::vector<std::string> HeaderNames(absl::string_view header) {
   std::vector<std::string> names = absl::StrSplit(header, ',');
   for (std::string& n : names) {
     n = absl::AsciiStrToLower(absl::StripAsciiWhitespace(n));
     if (!n.empty() && n[0] == '#') n = std::string(absl::StripAsciiWhitespace(n.substr(1)));
+    if (n.size() >= 2 && n.front() == '"' && n.back() == '"') n = n.substr(1, n.size() - 2);
   }
   return names;
 }
@@ -123,22 +125,32 @@ int Find(const std::vector<std::string>& names, std::initializer_list<const char
   return -1;
 }
 
-FileFormat Detect(absl::string_view text) {
+absl::Status LineError(int line, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("line ", line, ": ", what));
+}
+
+// The format of a text by its first line that is not a comment; InvalidArgument for a table
+// separated by semicolons (a spreadsheet's export where the comma is the decimal mark), which
+// would otherwise read as one column.
+absl::StatusOr<FileFormat> Detect(absl::string_view text) {
+  int number = 0;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    ++number;
     line = absl::StripAsciiWhitespace(line);
     if (line.empty()) continue;
     if (absl::StrContains(line, "p_RS_R_x")) return FileFormat::kEuroc;
     if (line[0] == '#') continue;
     if (absl::StrContains(line, ",")) return FileFormat::kCsv;
+    if (absl::StrContains(line, ";")) {
+      return LineError(number,
+                       "fields separated by ';' (a spreadsheet's export with decimal commas?): "
+                       "posefair reads CSV separated by commas, with decimal points");
+    }
     const std::vector<absl::string_view> fields =
         absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
     return fields.size() == kKittiFields ? FileFormat::kKitti : FileFormat::kTum;
   }
   return FileFormat::kTum;
-}
-
-absl::Status LineError(int line, const std::string& what) {
-  return absl::InvalidArgumentError(absl::StrCat("line ", line, ": ", what));
 }
 
 }  // namespace
@@ -473,7 +485,13 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
   const size_t start = absl::StartsWith(f.text.view(), kUtf8ByteOrderMark)
                            ? sizeof(kUtf8ByteOrderMark) - 1
                            : 0;
-  f.format = format ? *format : Detect(f.text.view().substr(start));
+  if (format) {
+    f.format = *format;
+  } else {
+    absl::StatusOr<FileFormat> detected = Detect(f.text.view().substr(start));
+    if (!detected.ok()) return detected.status();
+    f.format = *detected;
+  }
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
   if (f.format == FileFormat::kKitti) state.width = kKittiFields;

@@ -151,6 +151,28 @@ TEST(TrajectoryFileTest, AByteOrderMarkIsSkippedAndKept) {
   EXPECT_EQ(*times, (std::vector<double>{0.5, 0.6}));
 }
 
+// R's write.csv and spreadsheets quote the header's names (and R a first column of row names):
+// the columns are found (it had been "no time column") and the header and the quoted column
+// write back as they were. A table separated by semicolons (a spreadsheet's export where the
+// comma is the decimal mark) is refused naming the separator; it had read as one column.
+TEST(TrajectoryFileTest, QuotedHeaderNamesAndSemicolonTables) {
+  const std::string quoted =
+      "\"\",\"time\",\"label\",\"qw\",\"qx\",\"qy\",\"qz\"\n"
+      "\"1\",0.000,a,1,0,0,0\n"
+      "\"2\",0.010,b,0.9999875,0.005,0,0\n"
+      "\"3\",0.020,c,0.99995,0.01,0,0\n";
+  const absl::StatusOr<TrajectoryFile> f = ParseTrajectory(quoted);
+  ASSERT_THAT(f, IsOk());
+  const absl::StatusOr<TrajectoryFile> plain = ParseTrajectory(kCsv);
+  EXPECT_EQ(f->time, plain->time);
+  EXPECT_EQ(f->orientation, plain->orientation);
+  EXPECT_EQ(FormatTrajectory(*f, f->position, f->orientation), quoted);
+  const absl::StatusOr<TrajectoryFile> semicolons =
+      ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n");
+  EXPECT_THAT(semicolons.status().message(), HasSubstr("line 1: fields separated by ';'"));
+  EXPECT_EQ(semicolons.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {
   EXPECT_THAT(std::string(ParseTrajectory("1 2 3\n").status().message()), HasSubstr("line 1"));
   EXPECT_THAT(std::string(ParseTrajectory("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 x 1\n").status().message()),

@@ -164,10 +164,22 @@ std::string WeightSource(const v1::CurveDiagnostics& c) {
   return source;
 }
 
+// Median steps beyond these (seconds) are no tracker's: times in another unit, most likely
+// nanoseconds or microseconds since the epoch (a step of 1e6 s), which PrintSummary warns of.
+constexpr double kLongestPlausibleStep = 10;
+constexpr double kShortestPlausibleStep = 1e-6;
+
 void PrintSummary(const v1::TrackDiagnostics& d) {
   constexpr double kDeg = 180.0 / 3.14159265358979323846;
-  Say("%s: %d frames (%d instants), %d input sign flips, %.1f ms", d.name(), d.frames(),
-      d.instants(), d.input_sign_flips(), d.solve_seconds() * 1e3);
+  const double step = d.median_step_seconds();
+  Say("%s: %d frames (%d instants%s), %d input sign flips, %.1f ms", d.name(), d.frames(),
+      d.instants(), step > 0 ? absl::StrFormat(", %.4g Hz median rate", 1 / step) : "",
+      d.input_sign_flips(), d.solve_seconds() * 1e3);
+  if (step > kLongestPlausibleStep || (step > 0 && step < kShortestPlausibleStep)) {
+    Say("  warning: the median step between frames is %.3g s: times are read as seconds (EuRoC's "
+        "as nanoseconds); in another unit the cutoffs and the default mode's choice mean nothing",
+        step);
+  }
   if (d.pieces() > 1) {
     Say("  split at tracking losses into %d pieces; %d frames in the losses", d.pieces(),
         d.unbridged_frames());

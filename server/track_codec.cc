@@ -224,6 +224,7 @@ v1::TrackDiagnostics ToProto(const std::string& name, const TrackSummary& s) {
   d.set_instants(s.instants);
   d.set_pieces(s.pieces);
   d.set_unbridged_frames(s.unbridged_frames);
+  d.set_median_step_seconds(s.median_step_seconds);
   return d;
 }
 

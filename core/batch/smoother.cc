@@ -556,6 +556,7 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   if (!split) {
     RETURN_IF_ERROR(SmoothPiece(in, options, tl.MedianStep(), out, summary));
   }
+  summary.median_step_seconds = tl.MedianStep();
   if (!in.orientation.empty()) {
     summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
     ApplyOutputSign(options.output_sign, in.orientation, in.weight, out.orientation);

@@ -130,6 +130,9 @@ struct TrackSummary {
   // split), and the frames inside those gaps (held at the nearer piece's end).
   int64_t pieces = 0;
   int64_t unbridged_frames = 0;
+  // The median time between successive instants, in the track's unit of time (seconds): the
+  // step the cutoffs and the default mode's search range are read against. 0 with one instant.
+  double median_step_seconds = 0;
   double solve_seconds = 0;
 };
 

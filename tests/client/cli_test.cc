@@ -586,6 +586,26 @@ TEST(CliTest, TheSummaryNamesHowEachWeightWasChosen) {
   EXPECT_THAT(r.err, HasSubstr("cutoff 5.00 Hz as asked"));
 }
 
+// The summary gives the rate the times say; times in nanoseconds (a TUM file written with a
+// ROS stamp) are smoothed as asked but warned of, naming the step (they had given "0.00 Hz"
+// cutoffs and a choice at the end of the search, silently).
+TEST(CliTest, TheSummaryGivesTheRateAndWarnsOfTimesInAnotherUnit) {
+  std::vector<double> seconds, nanoseconds;
+  for (int k = 0; k < 400; ++k) {
+    seconds.push_back(k * 0.005);
+    nanoseconds.push_back(1.7e18 + k * 5e6);
+  }
+  CliRun r = Posefair("smooth " + TumFile("s.txt", 400, seconds, 4, 0.01) + " -o " +
+                      Scratch("s_out.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("400 frames (400 instants, 200 Hz median rate)")) << r.err;
+  EXPECT_THAT(r.err, Not(HasSubstr("warning"))) << r.err;
+  r = Posefair("smooth " + TumFile("ns.txt", 400, nanoseconds, 4, 0.01, 1.7e18) + " -o " +
+               Scratch("ns_out.txt"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("warning: the median step between frames is 5e+06 s")) << r.err;
+}
+
 // A clean 200 Hz capture printed with 6 decimals: next to no outliers.
 TEST(CliTest, ACleanFilePrintedWithSixDecimalsHasNextToNoOutliers) {
   std::vector<double> times;

@@ -64,6 +64,22 @@ TEST(SmootherTest, SummaryFiguresAreConsistent) {
   EXPECT_NEAR(s.position.distance, 500 * std::pow(s.position.rms_correction, 2),
               1e-9 * s.position.distance);
   EXPECT_NEAR(s.position.rms_correction, PositionRmse(in, out), 1e-15);
+  EXPECT_NEAR(s.median_step_seconds, 0.01, 1e-12);
+}
+
+// The summary's median step is the median of the steps between instants: frames sharing a time
+// are one instant, and a split track reports the whole track's.
+TEST(SmootherTest, TheMedianStepIsTheTracksRhythm) {
+  Curve in = SyntheticCurve(9, 0.01);
+  const double times[] = {0, 0.01, 0.01, 0.03, 0.035, 0.045, 2.0, 2.02, 2.04};
+  for (size_t k = 0; k < 9; ++k) in.time[k] = times[k];
+  SmoothingOptions o;
+  o.max_gap_seconds = 1;
+  TrackSummary s;
+  Smooth(in, o, &s);
+  EXPECT_EQ(s.pieces, 2);
+  // Steps between the 8 instants: 0.01 0.02 0.005 0.01 1.955 0.02 0.02; the 4th smallest.
+  EXPECT_NEAR(s.median_step_seconds, 0.02, 1e-12);
 }
 
 // The sum of the log maps from q to the frames of instant j (weights w, empty for 1): zero at

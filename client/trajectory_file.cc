@@ -114,8 +114,8 @@ std::vector<std::string> HeaderNames(absl::string_view header) {
   return names;
 }
 
-int Find(const std::vector<std::string>& names, std::initializer_list<const char*> wanted) {
-  for (const char* w : wanted) {
+int Find(const std::vector<std::string>& names, std::initializer_list<std::string> wanted) {
+  for (const std::string& w : wanted) {
     for (size_t i = 0; i < names.size(); ++i) {
       if (names[i] == w || absl::StartsWith(names[i], absl::StrCat(w, " "))) {
         return static_cast<int>(i);
@@ -181,13 +181,21 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
   const std::vector<std::string> names = HeaderNames(stripped);
   f.time_column = Find(names, {"timestamp", "time", "t"});
   const bool euroc = f.format == FileFormat::kEuroc;
-  f.position_columns[0] = Find(names, {euroc ? "p_rs_r_x" : "x"});
-  f.position_columns[1] = Find(names, {euroc ? "p_rs_r_y" : "y"});
-  f.position_columns[2] = Find(names, {euroc ? "p_rs_r_z" : "z"});
-  f.orientation_columns[0] = Find(names, {euroc ? "q_rs_w" : "qw"});
-  f.orientation_columns[1] = Find(names, {euroc ? "q_rs_x" : "qx"});
-  f.orientation_columns[2] = Find(names, {euroc ? "q_rs_y" : "qy"});
-  f.orientation_columns[3] = Find(names, {euroc ? "q_rs_z" : "qz"});
+  // A curve's columns by the first of their names the header has: x, or TUM's tx, or pos_x /
+  // position_x; qw, or q_w / quat_w / orientation_w (and so on for each axis).
+  static constexpr const char* kAxes = "xyz";
+  static constexpr const char* kQuaternion = "wxyz";
+  for (int c = 0; c < 3; ++c) {
+    const std::string a(1, kAxes[c]);
+    f.position_columns[c] = euroc ? Find(names, {"p_rs_r_" + a})
+                                  : Find(names, {a, "t" + a, "pos_" + a, "position_" + a});
+  }
+  for (int c = 0; c < 4; ++c) {
+    const std::string a(1, kQuaternion[c]);
+    f.orientation_columns[c] =
+        euroc ? Find(names, {"q_rs_" + a})
+              : Find(names, {"q" + a, "q_" + a, "quat_" + a, "orientation_" + a});
+  }
   if (!euroc) f.weight_column = Find(names, {"weight", "confidence"});
   if (f.time_column < 0) {
     return LineError(line_number, "the header names no time column (time, t or timestamp)");
@@ -198,7 +206,8 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
                 (f.orientation_columns[2] >= 0) + (f.orientation_columns[3] >= 0);
   if ((p != 0 && p != 3) || (q != 0 && q != 4) || p + q == 0) {
     return LineError(line_number,
-                     "the header needs x,y,z and/or qw,qx,qy,qz (all of a group or none)");
+                     "the header needs x,y,z (or tx,ty,tz, pos_x,...) and/or qw,qx,qy,qz (or "
+                     "q_w,..., quat_w,...), all of a group or none");
   }
   if (p == 0) f.position_columns[0] = -1;
   if (q == 0) f.orientation_columns[0] = -1;

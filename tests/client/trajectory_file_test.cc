@@ -173,6 +173,31 @@ TEST(TrajectoryFileTest, QuotedHeaderNamesAndSemicolonTables) {
   EXPECT_EQ(semicolons.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// A CSV's curves by their usual names: TUM's (tx, and qx,qy,qz,qw in its order), pos_x /
+// position_x, q_w / quat_w / orientation_w, in any column order, read as the canonical names.
+TEST(TrajectoryFileTest, CsvColumnsGoByTheirUsualNames) {
+  constexpr char kCanonical[] =
+      "time,x,y,z,qw,qx,qy,qz\n0.0,1,2,3,1,0,0,0\n0.01,1.5,2.5,3.5,0.9999875,0.005,0,0\n";
+  const absl::StatusOr<TrajectoryFile> canonical = ParseTrajectory(kCanonical);
+  ASSERT_THAT(canonical, IsOk());
+  for (const char* text : {
+           "#timestamp,tx,ty,tz,qx,qy,qz,qw\n0.0,1,2,3,0,0,0,1\n"
+           "0.01,1.5,2.5,3.5,0.005,0,0,0.9999875\n",
+           "t,pos_x,pos_y,pos_z,quat_w,quat_x,quat_y,quat_z\n0.0,1,2,3,1,0,0,0\n"
+           "0.01,1.5,2.5,3.5,0.9999875,0.005,0,0\n",
+           "time,q_w,q_x,q_y,q_z,position_x,position_y,position_z\n0.0,1,0,0,0,1,2,3\n"
+           "0.01,0.9999875,0.005,0,0,1.5,2.5,3.5\n",
+           "time,orientation_w,orientation_x,orientation_y,orientation_z,x [m],y [m],z [m]\n"
+           "0.0,1,0,0,0,1,2,3\n0.01,0.9999875,0.005,0,0,1.5,2.5,3.5\n"}) {
+    const absl::StatusOr<TrajectoryFile> f = ParseTrajectory(text);
+    ASSERT_THAT(f, IsOk()) << text;
+    EXPECT_EQ(f->format, FileFormat::kCsv);
+    EXPECT_EQ(f->time, canonical->time) << text;
+    EXPECT_EQ(f->position, canonical->position) << text;
+    EXPECT_EQ(f->orientation, canonical->orientation) << text;
+  }
+}
+
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {
   EXPECT_THAT(std::string(ParseTrajectory("1 2 3\n").status().message()), HasSubstr("line 1"));
   EXPECT_THAT(std::string(ParseTrajectory("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 x 1\n").status().message()),

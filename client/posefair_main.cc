@@ -50,7 +50,7 @@ constexpr char kUsage[] =
     "                  [--method exact|gradient-descent] [--output-sign continuous|match-input]\n"
     "                  [--tolerance T] [--max-iterations N] [--timeout S]\n"
     "                  [--server HOST:PORT] [--report FILE] [--plot FILE.png|FILE.svg]\n"
-    "                  [--pin FRAMES e.g. 0,120-130]\n"
+    "                  [--pin FRAMES e.g. 0,120-130] [--invalid-as-missing]\n"
     "                  skeletons (.bvh .gltf .glb): [--joint 'GLOB:position-cutoff=HZ,...']...\n"
     "                  [--joints GLOB,...] [--exclude-joints GLOB,...] [--plot-joints NAME,...]\n"
     "  posefair stream INPUT [-o OUTPUT] [--format tum|euroc|csv|kitti] [--times FILE]\n"
@@ -94,7 +94,8 @@ constexpr char kUsage[] =
     "the last seconds (6 Hz until the first choice, after 2 s) and gates glitches (Huber).\n";
 
 // The input file, with --format honoured; exit code in `code` on failure.
-std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input, int& code) {
+std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input, int& code,
+                                        bool streaming) {
   std::optional<FileFormat> format;
   if (const auto f = Get(a, "format")) {
     absl::StatusOr<FileFormat> parsed = FormatFromName(*f);
@@ -129,6 +130,20 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
   if (trajectory->time.empty()) {
     code = Fail(absl::StrCat(input, ": no frames"));
     return std::nullopt;
+  }
+  // Values that are not finite: with --invalid-as-missing, `smooth` makes their frames missing
+  // here and `stream` sends them for the server to (StreamConfig.invalid_frames_as_missing);
+  // without it, an error naming the line.
+  const bool as_missing = Get(a, "invalid-as-missing").has_value();
+  if (!(streaming && as_missing)) {
+    const absl::StatusOr<int64_t> missing = TakeNonFiniteFrames(*trajectory, as_missing);
+    if (!missing.ok()) {
+      code = Fail(absl::StrCat(input, ": ", missing.status().message()));
+      return std::nullopt;
+    }
+    if (*missing > 0) {
+      Say("%s: %d frames with values that are not finite taken as missing", input, *missing);
+    }
   }
   return *std::move(trajectory);
 }
@@ -214,7 +229,7 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   if (!ReadPins(a, pins)) return 2;
   int code = 0;
   Phase("reading");
-  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, false);
   if (!trajectory) return code;
   *frames = static_cast<int64_t>(trajectory->time.size());
   v1::SmoothingOptions options = common;
@@ -251,18 +266,22 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
 // Options for one kind of input. A one-input `smooth` of the other kind refuses them (they
 // would be ignored); several inputs may mix kinds, each file taking those that fit it.
 constexpr const char* kSkeletonOnly[] = {"joint", "joints", "exclude-joints", "plot-joints"};
-constexpr const char* kKittiOnly[] = {"times", "rate"};
+constexpr const char* kTrajectoryOnly[] = {"times", "rate", "invalid-as-missing"};
 
 // The first option of `a` for the other kind of input than `input`'s, with why; "" if none.
 std::string OptionOfTheOtherKind(const Args& a, const std::string& input) {
   const bool skeleton = SkeletonFormatOf(input, Get(a, "format")).has_value();
   const absl::Span<const char* const> others =
-      skeleton ? absl::MakeConstSpan(kKittiOnly) : absl::MakeConstSpan(kSkeletonOnly);
-  for (const char* name : others) {
+      skeleton ? absl::MakeConstSpan(kTrajectoryOnly) : absl::MakeConstSpan(kSkeletonOnly);
+  for (const std::string name : others) {
     if (a.named.count(name) == 0) continue;  // Parse keeps every option there
-    return absl::StrCat("--", name, skeleton ? " is for KITTI poses; " : " is for skeletons; ",
-                        input, skeleton ? " is a skeleton, with its own frame times"
-                                        : " is a trajectory file");
+    if (!skeleton) return absl::StrCat("--", name, " is for skeletons; ", input,
+                                       " is a trajectory file");
+    return name == "invalid-as-missing"
+               ? absl::StrCat("--", name, " is for trajectory files; ", input,
+                              " is a skeleton, whose values must all be numbers")
+               : absl::StrCat("--", name, " is for KITTI poses; ", input,
+                              " is a skeleton, with its own frame times");
   }
   return "";
 }
@@ -407,7 +426,7 @@ int StreamCommand(const Args& a) {
   if (!ReadStreamConfig(a, config)) return 2;
   const bool realtime = Get(a, "realtime").has_value();
   int code = 0;
-  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code);
+  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, true);
   if (!trajectory) return code;
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
@@ -473,7 +492,6 @@ constexpr const char* kStreamOnly[] = {"realtime",
                                        "lag",
                                        "lag-frames",
                                        "window",
-                                       "invalid-as-missing",
                                        "one-euro-min-cutoff",
                                        "one-euro-speed",
                                        "one-euro-orientation-speed",

@@ -564,6 +564,47 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
   return ParseTrajectory(*std::move(bytes), format, times);
 }
 
+absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) {
+  static const char* const kTumNames[] = {"tx", "ty", "tz", "qw", "qx", "qy", "qz"};
+  static const char* const kNames[] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
+  const char* const* names = f.format == FileFormat::kCsv ? kNames : kTumNames;
+  const size_t frames = f.time.size();
+  int64_t missing = 0;
+  for (size_t line = 0, k = 0; line < f.lines.size() && k < frames; ++line) {
+    if (!f.lines[line].data) continue;
+    const size_t frame = k++;
+    if (!f.weight.empty() && f.weight[frame] == 0) continue;
+    // The first value of the frame that is not finite: its index among x, y, z, qw, .. qz.
+    int bad = std::isfinite(f.time[frame]) ? -1 : 7;
+    for (int c = 0; c < 3 && bad < 0 && !f.position.empty(); ++c) {
+      if (!std::isfinite(f.position[3 * frame + c])) bad = c;
+    }
+    for (int c = 0; c < 4 && bad < 0 && !f.orientation.empty(); ++c) {
+      if (!std::isfinite(f.orientation[4 * frame + c])) bad = 3 + c;
+    }
+    if (bad < 0) continue;
+    if (as_missing && bad < 7) {
+      if (f.weight.empty()) f.weight.assign(frames, 1.0);
+      f.weight[frame] = 0;
+      ++missing;
+      continue;
+    }
+    const int column = bad == 7  ? f.time_column
+                       : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
+                                                                  : f.position_columns[bad])
+                                 : f.orientation_columns[bad - 3];
+    const std::vector<absl::string_view> fields = f.Fields(line);
+    const std::string text =
+        column >= 0 && column < static_cast<int>(fields.size()) ? std::string(fields[column]) : "";
+    return LineError(static_cast<int>(line) + 1,
+                     absl::StrCat("column ", bad == 7 ? "time" : names[bad], ": '", text,
+                                  "' is not finite",
+                                  bad == 7 ? "" : " (--invalid-as-missing takes such frames as "
+                                                  "missing)"));
+  }
+  return missing;
+}
+
 namespace {
 
 // The columns a data line's frame replaces, with the frame's values, in column order.

@@ -104,6 +104,16 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format = std::nullopt,
                                                   const FrameTimes& times = {});
 
+// Frames whose position or orientation holds a value that is not finite (a tracker's "nan" for
+// a lost marker), frames of weight 0 left out. With `as_missing` they become missing frames
+// (weight 0: filled by the smoothing, and written back with the filled values), and their
+// count is returned; otherwise the first is an InvalidArgument naming its line and column. A
+// time that is not finite is always an error (the frame has no place on the timeline).
+//
+// Example:
+//   absl::StatusOr<int64_t> missing = TakeNonFiniteFrames(file, /*as_missing=*/true);
+absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& file, bool as_missing);
+
 // The file again with its pose columns replaced by `position` and `orientation` (sized like the
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the
 // same double; every other byte of a line is kept. WriteTrajectory hands it to `sink` in

@@ -443,6 +443,40 @@ TEST(CliTest, StreamSendsEachFramesWeight) {
   }
 }
 
+// A tracker's "nan" for a lost marker: `smooth` names its line and column (the service had
+// named frame 17 counting from 0), and with --invalid-as-missing fills the frame like any
+// missing one: every frame back, no "nan" left, the filled frame between its neighbours.
+// `stream` names the line too; a skeleton refuses the option.
+TEST(CliTest, SmoothTakesFramesThatAreNotFiniteAsMissing) {
+  std::string text = "# lost for a frame\n";
+  for (int k = 0; k < 40; ++k) {
+    absl::StrAppend(&text, absl::StrFormat("%.3f ", 1.0 + 0.01 * k),
+                    k == 17 ? "nan nan nan nan nan nan nan\n"
+                            : absl::StrFormat("%.4f 0 0 0 0 0 1\n", 0.01 * k));
+  }
+  const std::string in = Write("lost.txt", text);
+  CliRun r = Posefair("smooth " + in + " -o " + Scratch("lost_out.txt"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 19: column tx: 'nan' is not finite")) << r.err;
+  EXPECT_FALSE(std::ifstream(Scratch("lost_out.txt")).good());
+  r = Posefair("stream " + in + " -o /dev/null");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 19: column tx")) << r.err;
+  const std::string out = Scratch("filled.txt");
+  r = Posefair("smooth " + in + " -o " + out + " --invalid-as-missing --position-cutoff 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("1 frames with values that are not finite taken as missing"));
+  EXPECT_THAT(ReadText(out), Not(HasSubstr("nan")));
+  const Curve filled = LoadTum(out);
+  ASSERT_EQ(filled.frames(), 40u);
+  EXPECT_GT(filled.position[3 * 17], filled.position[3 * 16]);
+  EXPECT_LT(filled.position[3 * 17], filled.position[3 * 18]);
+  r = Posefair("smooth " + BundledDataPath("cmu_131_01_walk_2s.bvh") +
+               " -o /dev/null --invalid-as-missing");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--invalid-as-missing is for trajectory files"));
+}
+
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   EXPECT_EQ(Posefair("stream " + in + " --method magic").exit_code, 2);

@@ -198,6 +198,36 @@ TEST(TrajectoryFileTest, CsvColumnsGoByTheirUsualNames) {
   }
 }
 
+// A tracker's "nan" for a lost marker: an error naming the line and column, or with
+// as_missing a missing frame (weight 0) and its count. Frames already of weight 0 may hold
+// anything; a time that is not finite is an error either way.
+TEST(TrajectoryFileTest, FramesThatAreNotFiniteAreNamedOrMissing) {
+  const std::string tum = absl::StrReplaceAll(kTum, {{"1.6360 0.6129", "1.6360 nan"}});
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(tum);
+  ASSERT_THAT(f, IsOk());
+  absl::StatusOr<int64_t> taken = TakeNonFiniteFrames(*f, false);
+  EXPECT_EQ(taken.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(taken.status().message(), HasSubstr("line 4: column qx: 'nan' is not finite"));
+  taken = TakeNonFiniteFrames(*f, true);
+  ASSERT_THAT(taken, IsOk());
+  EXPECT_EQ(*taken, 1);
+  EXPECT_EQ(f->weight, (std::vector<double>{1, 0}));
+  constexpr char kWeighted[] =
+      "time,x,y,z,weight\n0.0,1,2,3,1\n0.01,inf,2,3,1\n0.02,nan,nan,nan,0\n";
+  f = ParseTrajectory(kWeighted);
+  ASSERT_THAT(f, IsOk());
+  EXPECT_THAT(TakeNonFiniteFrames(*f, false).status().message(),
+              HasSubstr("line 3: column x: 'inf' is not finite"));
+  taken = TakeNonFiniteFrames(*f, true);
+  ASSERT_THAT(taken, IsOk());
+  EXPECT_EQ(*taken, 1);  // the third frame was missing already
+  EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 0}));
+  f = ParseTrajectory("time,x,y,z\n0.0,1,2,3\nnan,1,2,3\n");
+  ASSERT_THAT(f, IsOk());
+  EXPECT_THAT(TakeNonFiniteFrames(*f, true).status().message(),
+              HasSubstr("line 3: column time: 'nan' is not finite"));
+}
+
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {
   EXPECT_THAT(std::string(ParseTrajectory("1 2 3\n").status().message()), HasSubstr("line 1"));
   EXPECT_THAT(std::string(ParseTrajectory("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 x 1\n").status().message()),

@@ -245,12 +245,25 @@ void NoteStep(double value, absl::string_view text, double& step) {
 // The finest printed step of each column so far is kept in `step` (count entries).
 using Fields = absl::Span<const absl::string_view>;
 
+// A pose value the file leaves out: an empty field, or NA (pandas, R and trackers' exports mark
+// a lost marker so). It reads as NaN, as "nan" does; TakeNonFiniteFrames names it or takes the
+// frame as missing.
+bool NoValue(absl::string_view field) {
+  field = absl::StripAsciiWhitespace(field);
+  return field.empty() || absl::EqualsIgnoreCase(field, "na") ||
+         absl::EqualsIgnoreCase(field, "n/a");
+}
+
 absl::Status ReadColumns(Fields fields, int line_number,
                          const int* columns, int count, const char* const* names,
                          double* to, double* step) {
   if (columns[0] < 0) return absl::OkStatus();
   for (int c = 0; c < count; ++c) {
     double v;
+    if (NoValue(fields[columns[c]])) {
+      to[c] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
     if (!ParseNumber(fields[columns[c]], v)) {
       return LineError(line_number, absl::StrCat("column ", names[c], ": '", fields[columns[c]],
                                                  "' is not a number"));
@@ -598,7 +611,7 @@ absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) 
         column >= 0 && column < static_cast<int>(fields.size()) ? std::string(fields[column]) : "";
     return LineError(static_cast<int>(line) + 1,
                      absl::StrCat("column ", bad == 7 ? "time" : names[bad], ": '", text,
-                                  "' is not finite",
+                                  NoValue(text) ? "' is no value" : "' is not finite",
                                   bad == 7 ? "" : " (--invalid-as-missing takes such frames as "
                                                   "missing)"));
   }

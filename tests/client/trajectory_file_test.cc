@@ -226,6 +226,15 @@ TEST(TrajectoryFileTest, FramesThatAreNotFiniteAreNamedOrMissing) {
   ASSERT_THAT(f, IsOk());
   EXPECT_THAT(TakeNonFiniteFrames(*f, true).status().message(),
               HasSubstr("line 3: column time: 'nan' is not finite"));
+  // Empty cells (pandas, trackers' exports) and R's NA are no values, read as "nan" is.
+  f = ParseTrajectory("time,x,y,z\n0.0,1,2,3\n0.01,1,,3\n0.02,NA,n/a,na\n0.03,1,2,3\n");
+  ASSERT_THAT(f, IsOk());
+  EXPECT_THAT(TakeNonFiniteFrames(*f, false).status().message(),
+              HasSubstr("line 3: column y: '' is no value"));
+  taken = TakeNonFiniteFrames(*f, true);
+  ASSERT_THAT(taken, IsOk());
+  EXPECT_EQ(*taken, 2);
+  EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 0, 1}));
 }
 
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {

@@ -8,8 +8,10 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <fstream>
@@ -94,12 +96,6 @@ double PrintedStep(absl::string_view field) {
   }();
   const int k = exponent - decimals;
   return k >= -30 && k <= 30 ? (*kPowers)[k + 30] : std::pow(10.0, k);
-}
-
-void AppendShortest(std::string& out, double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
-  out.append(buf, r.ptr);
 }
 
 // Column names of a CSV header, trimmed, unquoted (R and spreadsheets quote them) and
@@ -651,18 +647,35 @@ Replaced ReplacedOf(const TrajectoryFile& f, absl::Span<const double> position,
   return r;
 }
 
-// Lines [begin, end) of `f`, the first data line among them frame `frame`, appended to `out`.
-void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
-                 absl::Span<const double> orientation, size_t begin, size_t end, size_t frame,
-                 std::string& out) {
+// The longest text of a value in to_chars' shortest form ("-2.2250738585072014e-308").
+constexpr size_t kShortestChars = 24;
+
+// Bytes that FormatLines may write for lines [begin, end) when `replaced` values a data line are
+// printed anew: the lines' text (the byte-order mark before line 0 among it), a CR LF each, and
+// the longest text for every replaced value.
+size_t FormatBound(const TrajectoryFile& f, size_t begin, size_t end, int replaced) {
+  const size_t lines = end - begin;
+  return f.LineEnd(end - 1) - (begin == 0 ? 0 : f.lines[begin].begin) + 2 * lines +
+         lines * static_cast<size_t>(replaced) * kShortestChars;
+}
+
+// Lines [begin, end) of `f`, the first data line among them frame `frame`, written from `out`
+// on (FormatBound bytes at most); the end of what was written.
+char* FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
+                  absl::Span<const double> orientation, size_t begin, size_t end, size_t frame,
+                  char* out) {
   const char separator = Whitespace(f.format) ? ' ' : ',';
+  const auto copy = [&out](absl::string_view text) {
+    std::memcpy(out, text.data(), text.size());
+    out += text.size();
+  };
   std::vector<absl::string_view> fields;
-  if (begin == 0 && !f.lines.empty()) out.append(f.text.view().data(), f.lines[0].begin);
+  if (begin == 0 && !f.lines.empty()) copy(f.text.view().substr(0, f.lines[0].begin));
   for (size_t i = begin; i < end; ++i) {
     absl::string_view text = f.LineText(i);
     if (!f.lines[i].data) {
-      out.append(text.data(), text.size());
-      out += '\n';
+      copy(text);
+      *out++ = '\n';
       continue;
     }
     // A line ending in CR LF (a file from Windows) keeps it.
@@ -670,17 +683,19 @@ void FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
     SplitFields(text, f.format, fields);
     const Replaced r = ReplacedOf(f, position, orientation, frame++);
     for (size_t c = 0; c < fields.size(); ++c) {
-      if (c > 0) out += separator;
+      if (c > 0) *out++ = separator;
       int k = 0;
       while (k < r.count && r.column[k] != static_cast<int>(c)) ++k;
       if (k < r.count) {
-        AppendShortest(out, r.value[k]);
+        out = std::to_chars(out, out + kShortestChars, r.value[k]).ptr;
       } else {
-        out.append(fields[c].data(), fields[c].size());
+        copy(fields[c]);
       }
     }
-    out += crlf ? "\r\n" : "\n";
+    if (crlf) *out++ = '\r';
+    *out++ = '\n';
   }
+  return out;
 }
 
 }  // namespace
@@ -698,7 +713,14 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       frames += f.lines[i].data;
     }
   }
-  std::vector<std::string> text(blocks);
+  // A block's text: allocated to FormatBound and left uninitialised, so only the bytes written
+  // are ever faulted in.
+  struct Block {
+    std::unique_ptr<char[]> bytes;
+    size_t size = 0;
+  };
+  const int replaced = ReplacedOf(f, position, orientation, 0).count;
+  std::vector<Block> text(blocks);
   std::vector<char> done(blocks, 0);
   std::mutex mu;
   std::condition_variable changed;
@@ -711,10 +733,12 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       changed.wait(lock, [&] { return stop || k < written + kAhead; });
       if (stop) break;
       lock.unlock();
-      std::string out;
       const size_t begin = k * kBlockLines, end = std::min(n, begin + kBlockLines);
-      out.reserve(f.LineEnd(end - 1) - f.lines[begin].begin + (end - begin) * 8);
-      FormatLines(f, position, orientation, begin, end, first_frame[k], out);
+      Block out;
+      out.bytes.reset(new char[FormatBound(f, begin, end, replaced)]);
+      out.size = static_cast<size_t>(
+          FormatLines(f, position, orientation, begin, end, first_frame[k], out.bytes.get()) -
+          out.bytes.get());
       lock.lock();
       text[k] = std::move(out);
       done[k] = 1;
@@ -726,13 +750,13 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
   for (size_t w = 0; w < std::min(cores, blocks); ++w) workers.emplace_back(format);
   absl::Status status;
   for (size_t k = 0; k < blocks && status.ok(); ++k) {
-    std::string block;
+    Block block;
     {
       std::unique_lock<std::mutex> lock(mu);
       changed.wait(lock, [&] { return done[k] != 0; });
-      block.swap(text[k]);
+      block = std::move(text[k]);
     }
-    status = sink(block);
+    status = sink(absl::string_view(block.bytes.get(), block.size));
     std::lock_guard<std::mutex> lock(mu);
     written = k + 1;
     stop = !status.ok();

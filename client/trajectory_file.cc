@@ -714,13 +714,15 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
     }
   }
   // A block's text: allocated to FormatBound and left uninitialised, so only the bytes written
-  // are ever faulted in.
+  // are faulted in; the buffers the sink is done with are reused (`spare`), so they are
+  // faulted in once (freed, a long file's blocks went back to the system one by one and came
+  // back zeroed).
   struct Block {
     std::unique_ptr<char[]> bytes;
-    size_t size = 0;
+    size_t capacity = 0, size = 0;
   };
   const int replaced = ReplacedOf(f, position, orientation, 0).count;
-  std::vector<Block> text(blocks);
+  std::vector<Block> text(blocks), spare;
   std::vector<char> done(blocks, 0);
   std::mutex mu;
   std::condition_variable changed;
@@ -732,10 +734,14 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       const size_t k = next++;
       changed.wait(lock, [&] { return stop || k < written + kAhead; });
       if (stop) break;
+      Block out;
+      if (!spare.empty()) out = std::move(spare.back()), spare.pop_back();
       lock.unlock();
       const size_t begin = k * kBlockLines, end = std::min(n, begin + kBlockLines);
-      Block out;
-      out.bytes.reset(new char[FormatBound(f, begin, end, replaced)]);
+      if (const size_t bound = FormatBound(f, begin, end, replaced); out.capacity < bound) {
+        out.bytes.reset(new char[bound]);
+        out.capacity = bound;
+      }
       out.size = static_cast<size_t>(
           FormatLines(f, position, orientation, begin, end, first_frame[k], out.bytes.get()) -
           out.bytes.get());
@@ -758,6 +764,7 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
     }
     status = sink(absl::string_view(block.bytes.get(), block.size));
     std::lock_guard<std::mutex> lock(mu);
+    spare.push_back(std::move(block));
     written = k + 1;
     stop = !status.ok();
     changed.notify_all();

@@ -887,8 +887,11 @@ TEST(FixedLagSmootherTest, GlitchesAtAStiffWeightAtAHighRateAreStillTheBatchOpti
 
 // Sixteen stress streams, with and without gaps: every frame checked is the batch optimum of
 // the frames so far, within 1e-6 rad while the cutoff is at least 2e-3 cycles a step; below
-// that the relinearisation rule's error grows (RelinearizationRule) and the glitches leave up
-// to 4e-6 (0.37-0.39 Hz at 240 Hz and 1 kHz), so the bound is 1e-5 there.
+// that the bound is 1e-5. There the relinearisation rule's error grows (RelinearizationRule:
+// 1.1e-6 at 0.37 Hz / 240 Hz, 4.4e-8 at half the threshold), and the batch reference itself
+// stops short: at 0.39 Hz / 1 kHz (beta/h^4 ~ 3e10) the stream is 4.0e-6 rad from it at every
+// lag, yet the recursion's whole estimate has the lower objective (123.806691494 against
+// 123.806691512); the batch stops at its rounding floor however tight the tolerance.
 class StressStreamTest : public ::testing::TestWithParam<std::tuple<unsigned, bool>> {};
 
 TEST_P(StressStreamTest, EveryFrameCheckedIsTheBatchOptimum) {

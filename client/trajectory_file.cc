@@ -327,12 +327,16 @@ absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, co
   return absl::OkStatus();
 }
 
+// The names errors give a frame's pose values: x, y, z, qw, qx, qy, qz (TUM's tx, ty, tz).
+const char* const* PoseColumnNames(FileFormat format) {
+  static const char* const kTum[] = {"tx", "ty", "tz", "qw", "qx", "qy", "qz"};
+  static const char* const kOthers[] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
+  return format == FileFormat::kTum || format == FileFormat::kKitti ? kTum : kOthers;
+}
+
 // One data line's fields into the columns of `f`.
 absl::Status ReadDataLine(Fields fields, int line_number, const TrajectoryFile& f,
                           ParseState& state, const Slot& slot) {
-  static const char* const kTumPosition[] = {"tx", "ty", "tz"};
-  static const char* const kPosition[] = {"x", "y", "z"};
-  static const char* const kOrientation[] = {"qw", "qx", "qy", "qz"};
   if (fields.size() != state.width) {
     return LineError(line_number, absl::StrCat("expected ", state.width, " columns, found ",
                                                fields.size()));
@@ -340,9 +344,9 @@ absl::Status ReadDataLine(Fields fields, int line_number, const TrajectoryFile& 
   if (f.format == FileFormat::kKitti) return ReadKittiPose(fields, line_number, state, slot);
   RETURN_IF_ERROR(
       ReadTime(fields[f.time_column], line_number, f.format, state.first_ns, *slot.time));
-  const char* const* position_names = f.format == FileFormat::kTum ? kTumPosition : kPosition;
-  RETURN_IF_ERROR(ReadColumns(fields, line_number, f.position_columns, 3, position_names,
-                              slot.position, state.position_step));
+  const char* const* names = PoseColumnNames(f.format);
+  RETURN_IF_ERROR(ReadColumns(fields, line_number, f.position_columns, 3, names, slot.position,
+                              state.position_step));
   if (f.weight_column >= 0) {
     const absl::string_view text = fields[f.weight_column];
     double& w = *slot.weight;
@@ -351,7 +355,7 @@ absl::Status ReadDataLine(Fields fields, int line_number, const TrajectoryFile& 
                                                  "' is not a number >= 0"));
     }
   }
-  return ReadColumns(fields, line_number, f.orientation_columns, 4, kOrientation,
+  return ReadColumns(fields, line_number, f.orientation_columns, 4, names + 3,
                      slot.orientation, state.orientation_step);
 }
 
@@ -574,9 +578,7 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
 }
 
 absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) {
-  static const char* const kTumNames[] = {"tx", "ty", "tz", "qw", "qx", "qy", "qz"};
-  static const char* const kNames[] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
-  const char* const* names = f.format == FileFormat::kCsv ? kNames : kTumNames;
+  const char* const* names = PoseColumnNames(f.format);
   const size_t frames = f.time.size();
   int64_t missing = 0;
   for (size_t line = 0, k = 0; line < f.lines.size() && k < frames; ++line) {

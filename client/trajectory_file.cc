@@ -113,7 +113,10 @@ std::vector<std::string> HeaderNames(absl::string_view header) {
 int Find(const std::vector<std::string>& names, std::initializer_list<std::string> wanted) {
   for (const std::string& w : wanted) {
     for (size_t i = 0; i < names.size(); ++i) {
-      if (names[i] == w || absl::StartsWith(names[i], absl::StrCat(w, " "))) {
+      // The name alone, or followed by a unit or a comment: "x [m]", "time(s)".
+      const absl::string_view rest =
+          absl::StartsWith(names[i], w) ? absl::string_view(names[i]).substr(w.size()) : "-";
+      if (rest.empty() || rest[0] == ' ' || rest[0] == '[' || rest[0] == '(') {
         return static_cast<int>(i);
       }
     }
@@ -170,6 +173,21 @@ void SetTumColumns(TrajectoryFile& f) {
   f.orientation_columns[2] = 5, f.orientation_columns[3] = 6;
 }
 
+// The unit of a time column named `name` ("timestamp [ns]", "time (ms)"): seconds per unit, 1
+// when the name gives none, 0 for a unit posefair does not read.
+double TimeUnit(absl::string_view name) {
+  const size_t open = name.find_first_of("[(");
+  if (open == absl::string_view::npos) return 1;
+  absl::string_view unit = name.substr(open + 1);
+  if (!absl::ConsumeSuffix(&unit, name[open] == '[' ? "]" : ")")) return 0;
+  unit = absl::StripAsciiWhitespace(unit);
+  if (unit == "s" || unit == "sec" || unit == "seconds") return 1;
+  if (unit == "ms") return 1e-3;
+  if (unit == "us" || unit == "\xC2\xB5s" || unit == "\xCE\xBCs") return 1e-6;  // us, µs, μs
+  if (unit == "ns") return 1e-9;
+  return 0;
+}
+
 // The header of a CSV or EuRoC file (EuRoC's starts with '#', a plain CSV's is its first
 // line): the column map and the number of columns every data line must have.
 absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryFile& f,
@@ -196,6 +214,12 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
   if (f.time_column < 0) {
     return LineError(line_number, "the header names no time column (time, t or timestamp)");
   }
+  f.time_unit = euroc ? 1e-9 : TimeUnit(names[f.time_column]);
+  if (f.time_unit == 0) {
+    return LineError(line_number, absl::StrCat("the time column '", names[f.time_column],
+                                               "' is in a unit posefair does not read (s, ms, "
+                                               "us or ns)"));
+  }
   const int p =
       (f.position_columns[0] >= 0) + (f.position_columns[1] >= 0) + (f.position_columns[2] >= 0);
   const int q = (f.orientation_columns[0] >= 0) + (f.orientation_columns[1] >= 0) +
@@ -212,10 +236,12 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
 }
 
 // A data line's time: seconds, or EuRoC's integer nanoseconds relative to the first frame
-// (`first_ns`, set by the first line) so that epoch times keep their resolution.
-absl::Status ReadTime(absl::string_view text, int line_number, FileFormat format,
-                      std::optional<int64_t>& first_ns, double& time) {
-  if (format == FileFormat::kEuroc) {
+// (`first_ns`, set by the first line) so that epoch times keep their resolution; other units
+// than seconds (TrajectoryFile::time_unit) likewise relative to the first (`first_stamp`).
+absl::Status ReadTime(absl::string_view text, int line_number, double unit,
+                      std::optional<int64_t>& first_ns, std::optional<double>& first_stamp,
+                      double& time) {
+  if (unit == 1e-9) {
     int64_t ns;
     if (!ParseNumber(text, ns)) {
       return LineError(line_number, absl::StrCat("column timestamp: '", text,
@@ -227,6 +253,10 @@ absl::Status ReadTime(absl::string_view text, int line_number, FileFormat format
   }
   if (!ParseNumber(text, time)) {
     return LineError(line_number, absl::StrCat("column timestamp: '", text, "' is not a number"));
+  }
+  if (unit != 1) {
+    if (!first_stamp) first_stamp = time;
+    time = (time - *first_stamp) * unit;
   }
   return absl::OkStatus();
 }
@@ -282,7 +312,8 @@ double CurveResolution(const double* step, int count, double scale) {
 // What a parse carries from line to line.
 struct ParseState {
   size_t width = 0;                // fields every data line must have
-  std::optional<int64_t> first_ns;  // EuRoC's first stamp, once read
+  std::optional<int64_t> first_ns;  // the first stamp in nanoseconds, once read
+  std::optional<double> first_stamp;  // in another unit than seconds or nanoseconds
   double position_step[3];         // finest printed step per position column
   double orientation_step[9];      // per quaternion column, or per KITTI rotation entry
   ParseState() {
@@ -343,7 +374,8 @@ absl::Status ReadDataLine(Fields fields, int line_number, const TrajectoryFile& 
   }
   if (f.format == FileFormat::kKitti) return ReadKittiPose(fields, line_number, state, slot);
   RETURN_IF_ERROR(
-      ReadTime(fields[f.time_column], line_number, f.format, state.first_ns, *slot.time));
+      ReadTime(fields[f.time_column], line_number, f.time_unit, state.first_ns, state.first_stamp,
+               *slot.time));
   const char* const* names = PoseColumnNames(f.format);
   RETURN_IF_ERROR(ReadColumns(fields, line_number, f.position_columns, 3, names, slot.position,
                               state.position_step));

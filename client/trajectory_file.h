@@ -66,6 +66,11 @@ struct TrajectoryFile {
   int position_columns[3] = {-1, -1, -1};         // x, y, z
   int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
   int weight_column = -1;                         // CSV only
+  // Seconds per unit of the time column: EuRoC's nanoseconds, or the unit a CSV header gives
+  // its time column in brackets or parentheses (`timestamp [ns]`, `time (ms)`: s, ms, us, ns).
+  // Times in another unit than seconds are read relative to the first frame's (integers of
+  // nanoseconds exactly), so epoch stamps keep their resolution.
+  double time_unit = 1;
 
   // Per data frame, in file order. EuRoC times are seconds after the first frame, computed in
   // integer nanoseconds so equal and ordered stamps stay so.

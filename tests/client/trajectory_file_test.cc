@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <string>
+#include <tuple>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
@@ -235,6 +236,30 @@ TEST(TrajectoryFileTest, FramesThatAreNotFiniteAreNamedOrMissing) {
   ASSERT_THAT(taken, IsOk());
   EXPECT_EQ(*taken, 2);
   EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 0, 1}));
+}
+
+// A CSV's time column in the unit its header names: nanoseconds exactly (as EuRoC's), ms and
+// us relative to the first frame, so epoch stamps keep their resolution; the stamps write back
+// as they were. A unit posefair does not read is refused by name (it had been read as seconds).
+TEST(TrajectoryFileTest, TheTimeColumnsUnitIsTheHeaders) {
+  for (const auto& [header, first, second] :
+       {std::tuple{"timestamp [ns]", "1700000000000000000", "1700000000010000000"},
+        std::tuple{"time (ms)", "1700000000000", "1700000000010"},
+        std::tuple{"t[us]", "1700000000000000", "1700000000010000"},
+        std::tuple{"time [s]", "0.5", "0.51"}}) {
+    const std::string text = absl::StrCat(header, ",x,y,z\n", first, ",1,2,3\n", second,
+                                          ",1,2,3.5\n");
+    const absl::StatusOr<TrajectoryFile> f = ParseTrajectory(text);
+    ASSERT_THAT(f, IsOk()) << header;
+    ASSERT_EQ(f->time.size(), 2u);
+    EXPECT_NEAR(f->time[1] - f->time[0], 0.01, 1e-15) << header;
+    EXPECT_EQ(FormatTrajectory(*f, f->position, f->orientation), text) << header;
+  }
+  const absl::StatusOr<TrajectoryFile> frames =
+      ParseTrajectory("time [frames],x,y,z\n0,1,2,3\n1,1,2,3\n");
+  EXPECT_THAT(frames.status().message(),
+              HasSubstr("line 1: the time column 'time [frames]' is in a unit posefair does not "
+                        "read"));
 }
 
 TEST(TrajectoryFileTest, ErrorsNameTheLineAndColumn) {

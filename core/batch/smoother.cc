@@ -483,7 +483,8 @@ std::vector<absl::Status> SmoothEachPiece(const std::vector<Piece>& pieces,
 // Smooths each piece on its own, then gives the frames inside long gaps the value of the
 // nearer piece end. A failure names the first piece, in track order, that failed.
 absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, const Timeline& tl,
-                          const TrackPieces& split, const TrackOutput& out, TrackSummary& summary) {
+                          double median_step, const TrackPieces& split, const TrackOutput& out,
+                          TrackSummary& summary) {
   summary.frames = static_cast<int64_t>(in.frames());
   summary.instants = tl.size();
   summary.pieces = static_cast<int64_t>(split.pieces.size());
@@ -495,7 +496,7 @@ absl::Status SmoothPieces(const TrackView& in, const SmoothingOptions& options, 
   }
   std::vector<TrackSummary> results;
   const std::vector<absl::Status> status =
-      SmoothEachPiece(pieces, options, tl.MedianStep(), results);
+      SmoothEachPiece(pieces, options, median_step, results);
   int64_t observed_position = 0, observed_orientation = 0;
   for (size_t i = 0; i < pieces.size(); ++i) {
     const Piece& p = pieces[i];
@@ -543,20 +544,23 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   summary.frames = static_cast<int64_t>(in.frames());
   if (in.frames() == 0) return summary;
   const Timeline tl(in.time);
-  const std::optional<double> max_gap = MaxGap(options, tl.MedianStep());
+  // The track's one median step: for the default mode's split, every piece's search range and
+  // the summary.
+  const double median_step = tl.MedianStep();
+  const std::optional<double> max_gap = MaxGap(options, median_step);
   std::optional<TrackPieces> split;
   if (max_gap) {
     split = SplitAtGaps(tl, in.weight, *max_gap);
     if (split->pieces.size() > 1 || !split->held.empty()) {
-      RETURN_IF_ERROR(SmoothPieces(in, options, tl, *split, out, summary));
+      RETURN_IF_ERROR(SmoothPieces(in, options, tl, median_step, *split, out, summary));
     } else {
       split.reset();
     }
   }
   if (!split) {
-    RETURN_IF_ERROR(SmoothPiece(in, options, tl.MedianStep(), out, summary));
+    RETURN_IF_ERROR(SmoothPiece(in, options, median_step, out, summary));
   }
-  summary.median_step_seconds = tl.MedianStep();
+  summary.median_step_seconds = median_step;
   if (!in.orientation.empty()) {
     summary.input_sign_flips = CountSignFlips(in.orientation, in.weight);
     ApplyOutputSign(options.output_sign, in.orientation, in.weight, out.orientation);

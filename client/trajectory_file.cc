@@ -732,6 +732,28 @@ char* FormatLines(const TrajectoryFile& f, absl::Span<const double> position,
   return out;
 }
 
+// The frame of each block's first data line, blocks of `block_lines` lines.
+std::vector<size_t> FirstFrames(const TrajectoryFile& f, size_t block_lines) {
+  const size_t n = f.lines.size();
+  std::vector<size_t> first((n + block_lines - 1) / block_lines, 0);
+  for (size_t k = 0, frames = 0; k < first.size(); ++k) {
+    first[k] = frames;
+    for (size_t i = k * block_lines; i < std::min(n, (k + 1) * block_lines); ++i) {
+      frames += f.lines[i].data;
+    }
+  }
+  return first;
+}
+
+// A block's text: allocated to FormatBound and left uninitialised, so only the bytes written
+// are faulted in. WriteTrajectory reuses the buffers the sink is done with, so they are faulted
+// in once (freed, a long file's blocks went back to the system one by one and came back
+// zeroed).
+struct FormattedBlock {
+  std::unique_ptr<char[]> bytes;
+  size_t capacity = 0, size = 0;
+};
+
 }  // namespace
 
 absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> position,
@@ -739,24 +761,11 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
                              const std::function<absl::Status(absl::string_view)>& sink) {
   // Blocks of lines, formatted by one thread a core at most kAhead blocks ahead of the sink.
   constexpr size_t kBlockLines = 32768, kAhead = 4;
-  const size_t n = f.lines.size(), blocks = (n + kBlockLines - 1) / kBlockLines;
-  std::vector<size_t> first_frame(blocks, 0);
-  for (size_t k = 0, frames = 0; k < blocks; ++k) {
-    first_frame[k] = frames;
-    for (size_t i = k * kBlockLines; i < std::min(n, (k + 1) * kBlockLines); ++i) {
-      frames += f.lines[i].data;
-    }
-  }
-  // A block's text: allocated to FormatBound and left uninitialised, so only the bytes written
-  // are faulted in; the buffers the sink is done with are reused (`spare`), so they are
-  // faulted in once (freed, a long file's blocks went back to the system one by one and came
-  // back zeroed).
-  struct Block {
-    std::unique_ptr<char[]> bytes;
-    size_t capacity = 0, size = 0;
-  };
+  const size_t n = f.lines.size();
+  const std::vector<size_t> first_frame = FirstFrames(f, kBlockLines);
+  const size_t blocks = first_frame.size();
   const int replaced = ReplacedOf(f, position, orientation, 0).count;
-  std::vector<Block> text(blocks), spare;
+  std::vector<FormattedBlock> text(blocks), spare;
   std::vector<char> done(blocks, 0);
   std::mutex mu;
   std::condition_variable changed;
@@ -768,7 +777,7 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       const size_t k = next++;
       changed.wait(lock, [&] { return stop || k < written + kAhead; });
       if (stop) break;
-      Block out;
+      FormattedBlock out;
       if (!spare.empty()) out = std::move(spare.back()), spare.pop_back();
       lock.unlock();
       const size_t begin = k * kBlockLines, end = std::min(n, begin + kBlockLines);
@@ -790,7 +799,7 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
   for (size_t w = 0; w < std::min(cores, blocks); ++w) workers.emplace_back(format);
   absl::Status status;
   for (size_t k = 0; k < blocks && status.ok(); ++k) {
-    Block block;
+    FormattedBlock block;
     {
       std::unique_lock<std::mutex> lock(mu);
       changed.wait(lock, [&] { return done[k] != 0; });

@@ -22,8 +22,7 @@ bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' ||
 // before the first: the header bytes, it among them, are written back as read).
 struct Lines {
   explicit Lines(const std::string& text) {
-    size_t begin =
-        absl::StartsWith(text, kUtf8ByteOrderMark) ? sizeof(kUtf8ByteOrderMark) - 1 : 0;
+    size_t begin = ByteOrderMarkSize(text);
     while (begin < text.size()) {
       size_t end = text.find('\n', begin);
       const size_t next = end == std::string::npos ? text.size() : end + 1;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/match.h"
 #include "absl/strings/string_view.h"
 
 namespace posefair {
@@ -15,6 +16,11 @@ namespace posefair {
 // The UTF-8 byte-order mark that spreadsheets and Windows editors put before a text's first
 // line: the readers skip it, and a file written back keeps it.
 inline constexpr char kUtf8ByteOrderMark[] = "\xEF\xBB\xBF";
+
+// The bytes of a byte-order mark at the start of `text`: 3, or 0 when it has none.
+inline size_t ByteOrderMarkSize(absl::string_view text) {
+  return absl::StartsWith(text, kUtf8ByteOrderMark) ? sizeof(kUtf8ByteOrderMark) - 1 : 0;
+}
 
 // NotFound when the file cannot be opened, Internal when it cannot be read.
 absl::StatusOr<std::string> ReadWholeFile(const std::string& path);

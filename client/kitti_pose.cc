@@ -10,7 +10,6 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "absl/strings/strip.h"
 #include "client/file_io.h"
 
 namespace posefair {
@@ -41,7 +40,7 @@ void RotationMatrixFromQuaternion(const double* wxyz, double* r) {
 absl::StatusOr<std::vector<double>> ParseTimes(absl::string_view text) {
   std::vector<double> times;
   int line_number = 0;
-  absl::ConsumePrefix(&text, kUtf8ByteOrderMark);
+  text.remove_prefix(ByteOrderMarkSize(text));
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     ++line_number;
     line = absl::StripAsciiWhitespace(line);

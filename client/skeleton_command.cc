@@ -14,7 +14,6 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
-#include "absl/strings/strip.h"
 #include "client/bvh_file.h"
 #include "client/bvh_skeleton.h"
 #include "client/client.h"
@@ -369,7 +368,7 @@ std::optional<SkeletonFormat> SkeletonFormatOf(const std::string& path,
   std::ifstream(path, std::ios::binary).read(bytes, sizeof(bytes));
   absl::string_view head(bytes, sizeof(bytes));
   if (absl::StartsWith(head, "glTF")) return SkeletonFormat::kGltf;
-  absl::ConsumePrefix(&head, kUtf8ByteOrderMark);
+  head.remove_prefix(ByteOrderMarkSize(head));
   if (absl::StartsWith(head, "HIERARCHY")) return SkeletonFormat::kBvh;
   return std::nullopt;
 }

@@ -527,18 +527,16 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
                                                const FrameTimes& times) {
   TrajectoryFile f;
   f.text = std::move(text);
+  // A UTF-8 byte-order mark (spreadsheets write one) is no part of the first line; the writer
+  // puts it back (FormatLines).
+  const size_t start = ByteOrderMarkSize(f.text.view());
   // A skeleton that reached here unrecognised: a pipe, whose first bytes are not sniffed.
-  const absl::string_view head = f.text.view().substr(0, 9);
+  const absl::string_view head = f.text.view().substr(start, 9);
   if (!format && (head == "HIERARCHY" || absl::StartsWith(head, "glTF"))) {
     return absl::InvalidArgumentError(absl::StrCat(
         "line 1: a ", head == "HIERARCHY" ? "BVH" : "GLB",
         " skeleton; one read from a pipe needs --format ", head == "HIERARCHY" ? "bvh" : "gltf"));
   }
-  // A UTF-8 byte-order mark (spreadsheets write one) is no part of the first line; the writer
-  // puts it back (FormatLines).
-  const size_t start = absl::StartsWith(f.text.view(), kUtf8ByteOrderMark)
-                           ? sizeof(kUtf8ByteOrderMark) - 1
-                           : 0;
   if (format) {
     f.format = *format;
   } else {

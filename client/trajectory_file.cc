@@ -173,6 +173,9 @@ void SetTumColumns(TrajectoryFile& f) {
   f.orientation_columns[2] = 5, f.orientation_columns[3] = 6;
 }
 
+// Seconds per nanosecond: EuRoC's unit, and the one read as integers (ReadTime).
+constexpr double kNanosecond = 1e-9;
+
 // The unit of a time column named `name` ("timestamp [ns]", "time (ms)"): seconds per unit, 1
 // when the name gives none, 0 for a unit posefair does not read.
 double TimeUnit(absl::string_view name) {
@@ -184,7 +187,7 @@ double TimeUnit(absl::string_view name) {
   if (unit == "s" || unit == "sec" || unit == "seconds") return 1;
   if (unit == "ms") return 1e-3;
   if (unit == "us" || unit == "\xC2\xB5s" || unit == "\xCE\xBCs") return 1e-6;  // us, µs, μs
-  if (unit == "ns") return 1e-9;
+  if (unit == "ns") return kNanosecond;
   return 0;
 }
 
@@ -214,7 +217,7 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
   if (f.time_column < 0) {
     return LineError(line_number, "the header names no time column (time, t or timestamp)");
   }
-  f.time_unit = euroc ? 1e-9 : TimeUnit(names[f.time_column]);
+  f.time_unit = euroc ? kNanosecond : TimeUnit(names[f.time_column]);
   if (f.time_unit == 0) {
     return LineError(line_number, absl::StrCat("the time column '", names[f.time_column],
                                                "' is in a unit posefair does not read (s, ms, "
@@ -241,14 +244,14 @@ absl::Status ReadHeader(absl::string_view stripped, int line_number, TrajectoryF
 absl::Status ReadTime(absl::string_view text, int line_number, double unit,
                       std::optional<int64_t>& first_ns, std::optional<double>& first_stamp,
                       double& time) {
-  if (unit == 1e-9) {
+  if (unit == kNanosecond) {
     int64_t ns;
     if (!ParseNumber(text, ns)) {
       return LineError(line_number, absl::StrCat("column timestamp: '", text,
                                                  "' is not an integer of nanoseconds"));
     }
     if (!first_ns) first_ns = ns;
-    time = static_cast<double>(ns - *first_ns) * 1e-9;
+    time = static_cast<double>(ns - *first_ns) * kNanosecond;
     return absl::OkStatus();
   }
   if (!ParseNumber(text, time)) {

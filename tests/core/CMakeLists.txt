@@ -4,6 +4,7 @@ set(POSEFAIR_CORE_TESTS
   numerics/energy_band_test
   numerics/cutoff_test
   numerics/quaternion_test
+  numerics/timeline_test
   batch/adaptive_fairing_test
   batch/chordal_start_test
   batch/cross_validation_test

@@ -104,6 +104,46 @@ absl::Status SolveWithFixedInstants(const PositionProblem& p, absl::Span<const u
   return absl::OkStatus();
 }
 
+// True when some frame of instant j has a positive weight (weight non-empty).
+bool Observed(const PositionProblem& p, int64_t j) {
+  const Timeline& tl = *p.timeline;
+  for (int64_t k = tl.FrameBegin(j); k < tl.FrameBegin(j + 1); ++k) {
+    if (p.weight[k] > 0) return true;
+  }
+  return false;
+}
+
+// x at instants [begin, end) on the line through instants `at` and `other` in time: zero
+// divided differences (docs/method.md, "Open ends").
+void ExtendOnLine(const Timeline& tl, int64_t at, int64_t other, int64_t begin, int64_t end,
+                  absl::Span<double> x) {
+  const double t = tl.instants()[at];
+  const double dt = t - tl.instants()[other];
+  for (int64_t j = begin; j < end; ++j) {
+    const double ratio = (tl.instants()[j] - t) / dt;
+    for (int d = 0; d < 3; ++d) {
+      x[3 * j + d] = x[3 * at + d] + ratio * (x[3 * at + d] - x[3 * other + d]);
+    }
+  }
+}
+
+// Instants [first, last] observed at both ends, solved as a problem of their own; the open ends
+// around them on the lines through their end instants.
+absl::Status SolveObservedSpan(const PositionProblem& p, int64_t first, int64_t last,
+                               absl::Span<double> x) {
+  const Timeline& tl = *p.timeline;
+  const Timeline span(tl, first, last + 1);
+  const int64_t begin = tl.FrameBegin(first), frames = span.frame_count();
+  const PositionProblem inner{&span, p.data.subspan(3 * begin, 3 * frames),
+                              p.weight.subspan(begin, frames), p.alpha};
+  const absl::Status s =
+      SolvePositionsExact(inner, {}, x.subspan(3 * first, 3 * (last + 1 - first)));
+  if (!s.ok()) return s;
+  ExtendOnLine(tl, first, first + 1, 0, first, x);
+  ExtendOnLine(tl, last, last - 1, last + 1, tl.size(), x);
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint8_t> fixed,
@@ -112,6 +152,16 @@ absl::Status SolvePositionsExact(const PositionProblem& p, absl::Span<const uint
   const int64_t m = tl.size();
   // Under 3 instants there is no energy term (and a single instant no step for kappa).
   if (!fixed.empty() || !(p.alpha > 0) || m < 3) return SolveWithFixedInstants(p, fixed, x);
+
+  // Open ends: a line through the observed end's two instants zeroes every energy term beyond
+  // it whatever the rest, so the optimum there is that line. In the band those instants would
+  // carry the span's rounding out along near-null rows (a run of k: condition ~k^4).
+  if (!p.weight.empty() && (!Observed(p, 0) || !Observed(p, m - 1))) {
+    int64_t first = 0, last = m - 1;
+    while (first < m && !Observed(p, first)) ++first;
+    while (last > first && !Observed(p, last)) --last;
+    if (last > first) return SolveObservedSpan(p, first, last, x);
+  }
 
   // The common case of a regular tracker: uniform steps, one weight for all.
   if (const double w = CommonWeight(tl, p.weight); w > 0 && tl.uniform()) {

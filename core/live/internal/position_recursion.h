@@ -21,8 +21,15 @@ namespace posefair {
 // its fixed-lag (RTS) smoother. Both are exact: no instant is held fixed, and the result equals
 // a batch solve of every frame so far to rounding.
 //
+// Open ends (docs/method.md): instants before the first observed one, or after the newest
+// observed one, lie on the line through the observed end's two instants, as in the batch. The
+// band starts at the first observed instant (earlier instants get no energy term), and while
+// the newest instants are missing the solve uses the two rows of the newest observed instant as
+// they were when it was the newest (closed_), not the energy-only rows after it.
+//
 // Class invariant: rows_[j - first_] holds instant j for first_ <= j < size(); the rows before
 // dirty_ are factored with their final matrix rows, those from dirty_ on must be refactored.
+// closed_ holds instants closed_at_ - 1 and closed_at_ with the terms up to closed_at_ - 1.
 //
 // Example:
 //   PositionRecursion r(alpha);
@@ -69,8 +76,19 @@ class PositionRecursion {
     std::array<double, 3> z{};   // L^-1 b
   };
   Row& At(int64_t j) { return rows_[static_cast<size_t>(j - first_)]; }
+  const Row& At(int64_t j) const { return rows_[static_cast<size_t>(j - first_)]; }
+  // Row j of the band, or null before its start (first_, first_observed_).
+  const Row* Band(int64_t j) const;
   // Refactors rows dirty_..size()-1; false if a pivot is not positive.
   bool Refactor();
+  // Factors closed_ (once per closed_at_); false if a pivot is not positive.
+  bool FactorClosed();
+  // Back-substitutes from instant `top` down, rows top - 1 and top from `top_rows`, writing
+  // instants [from, end) at or above the band's start into out; keeps top - 1 and top for
+  // Predict, and puts the lowest two instants reached in start_x (the band's first two when
+  // `from` is before it: the leading open end).
+  void BackSubstitute(int64_t top, const Row* top_rows, int64_t from, int64_t end,
+                      absl::Span<double> out, double start_x[2][3]);
 
   double alpha_;
   // The last solve's two newest instants: times and estimates, older first.
@@ -79,6 +97,11 @@ class PositionRecursion {
   double newest_x_[2][3] = {};
   int64_t first_ = 0;
   int64_t observed_ = 0;
+  int64_t first_observed_ = -1;  // -1 before the first observed instant
+  int64_t last_observed_ = -1;
+  int64_t closed_at_ = -1;
+  bool closed_factored_ = false;
+  Row closed_[2];
   int64_t dirty_ = 0;
   std::vector<Row> rows_;
 };

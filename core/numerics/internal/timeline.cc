@@ -22,6 +22,22 @@ Timeline::Timeline(absl::Span<const double> time)
     frame_begin_.push_back(frame_count_);
     instants_ = owned_instants_;
   }
+  FindUniformStep();
+}
+
+Timeline::Timeline(const Timeline& whole, int64_t first, int64_t end)
+    : frame_count_(whole.FrameBegin(end) - whole.FrameBegin(first)),
+      instants_(whole.instants_.subspan(first, end - first)) {
+  if (whole.has_repeated_times()) {
+    frame_begin_.reserve(end - first + 1);
+    for (int64_t j = first; j <= end; ++j) {
+      frame_begin_.push_back(whole.frame_begin_[j] - whole.frame_begin_[first]);
+    }
+  }
+  FindUniformStep();
+}
+
+void Timeline::FindUniformStep() {
   if (size() >= 2) {
     uniform_step_ = (instants_.back() - instants_.front()) / static_cast<double>(size() - 1);
     const double tolerance = 1e-9 * uniform_step_;

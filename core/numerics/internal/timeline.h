@@ -35,6 +35,10 @@ inline SecondDifference DividedDifference(double h0, double h1) {
 class Timeline {
  public:
   explicit Timeline(absl::Span<const double> time);
+  // Instants [first, end) of `whole` (0 <= first < end <= whole.size()) as a timeline of their
+  // own: instant j here is first + j there, frame k is whole's FrameBegin(first) + k. Views
+  // whole's instants, which must outlive it.
+  Timeline(const Timeline& whole, int64_t first, int64_t end);
   Timeline(const Timeline&) = delete;  // instants_ may view owned_instants_
   Timeline& operator=(const Timeline&) = delete;
 
@@ -61,6 +65,9 @@ class Timeline {
   SecondDifference Difference(int64_t i) const { return DividedDifference(Step(i - 1), Step(i)); }
 
  private:
+  // Sets uniform_ and uniform_step_ from instants_.
+  void FindUniformStep();
+
   int64_t frame_count_;
   absl::Span<const double> instants_;
   std::vector<double> owned_instants_;

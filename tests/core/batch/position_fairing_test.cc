@@ -221,6 +221,53 @@ TEST(PositionFairingTest, FillsMissingFramesWhateverTheirValues) {
   }
 }
 
+// Open ends: a track that starts and ends with runs of missing frames (0.6 s and 2 s of a
+// jittered 100 Hz track). The optimum there is the line through the observed end's two
+// instants, the observed span is the optimum of its frames alone, and reversing time reverses
+// the output (up to kappa = 1e5: stiffer, the span's own rounding is larger than the bounds).
+TEST(PositionFairingTest, OpenEndsLieOnTheLineThroughTheObservedEnd) {
+  Curve in = NoisyTrack(600, true, 12);
+  in.weight.assign(in.frames(), 1.0);
+  const size_t first = 60, last = 399, n = in.frames();
+  for (size_t k = 0; k < n; ++k) {
+    if (k < first || k > last) in.weight[k] = 0;
+  }
+  Curve observed = Frames(in, first, last + 1);
+  Curve rev = in;
+  for (size_t k = 0; k < n; ++k) {
+    const size_t r = n - 1 - k;
+    rev.time[k] = in.time.back() - in.time[r];
+    rev.weight[k] = in.weight[r];
+    std::copy_n(&in.position[3 * r], 3, &rev.position[3 * k]);
+  }
+  for (double kappa : {1.0, 1e3, 1e5}) {
+    const double alpha = kappa * std::pow(0.01, 4);
+    const Curve out = Smooth(in, Alpha(alpha)), rev_out = Smooth(rev, Alpha(alpha));
+    const Curve span = Smooth(observed, Alpha(alpha));
+    for (size_t k = 0; k < n; ++k) {
+      for (int d = 0; d < 3; ++d) {
+        const double v = out.position[3 * k + d];
+        // The span's rounding (the band's condition grows as kappa), carried along the line.
+        // Solved through the missing runs, the ends drifted by 2e-11 m a step at kappa = 1.
+        const double out_by = k < first ? first - k : k > last ? k - last : 0;
+        ASSERT_NEAR(rev_out.position[3 * (n - 1 - k) + d], v, 1e-14 * kappa * (1 + out_by))
+            << kappa << ": frame " << k;
+        if (k >= first && k <= last) {
+          ASSERT_NEAR(span.position[3 * (k - first) + d], v, 1e-12) << kappa << ": frame " << k;
+        }
+      }
+      if (k == 0 || k + 1 == n || (k > first && k < last)) continue;
+      const SecondDifference s =
+          DividedDifference(in.time[k] - in.time[k - 1], in.time[k + 1] - in.time[k]);
+      for (int d = 0; d < 3; ++d) {
+        const double dd = s.a * out.position[3 * (k - 1) + d] + s.b * out.position[3 * k + d] +
+                          s.c * out.position[3 * (k + 1) + d];
+        ASSERT_LE(std::abs(dd), 1e-9) << kappa << ": frame " << k << " (m/s^2)";
+      }
+    }
+  }
+}
+
 TEST(PositionFairingTest, RepeatedTimesAreOneInstant) {
   // Frames 5, 6, 7 share one time: the energy sees one instant whose data is their mean.
   Curve in = NoisyTrack(40, true, 10);

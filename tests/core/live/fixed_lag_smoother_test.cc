@@ -1018,9 +1018,11 @@ TEST(FixedLagSmootherTest, ALossOfMissingFramesIsStillTheBatchOptimum) {
 // (frames 1-3 rad off), and frames 10-30 instants into a loss still open 1.4e-6 to 7.7e-6 rad
 // off in 6 of 300 streams: an extrapolation of the observed end, whose error it multiplies,
 // until the relinearisation rule tightened with the loss (WithinOpenLoss; worst of 300 now
-// 7.4e-7).
+// 7.4e-7); and positions in a loss still open 1.2e-9 to 3.1e-8 m off in 6 of 300, live and
+// batch both solving through the missing instants' rows, until both took the open end's line
+// (docs/method.md, "Open ends"; worst now 1.7e-12 m).
 TEST(FixedLagSmootherTest, RandomStreamsWithTrackingLossesAreTheBatchOptimum) {
-  for (unsigned seed = 0; seed < 60; ++seed) {
+  for (unsigned seed = 0; seed < 300; ++seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     const double rate = std::exp(std::log(30.0) + u(rng) * std::log(500.0 / 30));

@@ -21,9 +21,9 @@ struct RecursionCase {
 };
 
 // A fast synthetic motion (turns of ~1 rad/s, 2 mm / 0.5 deg noise) of n frames at 128 Hz
-// (exact in binary), with steps jittered by up to +-40% if asked, a gap of 12 missing frames,
-// 5% scattered missing ones, every 17th frame a second measurement of its instant, and every
-// 7th quaternion's sign flipped.
+// (exact in binary), with steps jittered by up to +-40% if asked, gaps of 12 and 48 missing
+// frames (open ends at the arrivals within them), 5% scattered missing ones, every 17th frame
+// a second measurement of its instant, and every 7th quaternion's sign flipped.
 inline RecursionCase MakeRecursionCase(unsigned seed, Steps steps, int n = 240) {
   constexpr double kStep = 1.0 / 128;
   RecursionCase c;
@@ -44,7 +44,8 @@ inline RecursionCase MakeRecursionCase(unsigned seed, Steps steps, int n = 240) 
       Quat q = base.q(k) * Exp(Vec3(0.002 * r, 0, 0));
       if ((k + r) % 7 == 3) q.coeffs() = -q.coeffs();
       out.orientation.insert(out.orientation.end(), {q.w(), q.x(), q.y(), q.z()});
-      const bool missing = (k >= 60 && k < 72) || u(rng) < 0.05 || k == 1;
+      const bool missing =
+          (k >= 60 && k < 72) || (k >= 150 && k < 198) || u(rng) < 0.05 || k == 1;
       out.weight.push_back(missing ? 0.0 : 1.0 + 0.5 * u(rng));
     }
   }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
@@ -121,6 +122,23 @@ void Say(const std::string& line) {
 int Fail(const std::string& message, int code) {
   Say(absl::StrCat("posefair: ", message));
   return code;
+}
+
+bool OutputsSpareTheInput(const Args& a, const std::string& input) {
+  for (const char* option : {"o", "report", "plot"}) {
+    const std::optional<std::string> out = Get(a, option);
+    std::error_code error;  // an output not there yet is not the input
+    if (!out || !std::filesystem::is_regular_file(*out, error) ||
+        !std::filesystem::equivalent(input, *out, error)) {
+      continue;
+    }
+    Fail(absl::StrCat(option[1] ? "--" : "-", option, " ", *out, " is the input file",
+                      input == "/dev/stdin" ? " (standard input)" : "",
+                      ": writing it would lose the capture; name another output"),
+         2);
+    return false;
+  }
+  return true;
 }
 
 std::string Basename(const std::string& path) {

@@ -87,6 +87,10 @@ class PhaseWatch {
 // Says "posefair: MESSAGE"; returns `code`.
 int Fail(const std::string& message, int code = 1);
 
+// False (message printed) when -o, --report or --plot names the regular file `input` is,
+// through a link, a hard link or standard input: the capture would be replaced.
+bool OutputsSpareTheInput(const Args& a, const std::string& input);
+
 // Reads a number option into `set`; false (with a message) if it is not a number.
 template <typename Set>
 bool NumberOption(const Args& a, const std::string& name, Set set) {

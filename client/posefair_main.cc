@@ -221,6 +221,7 @@ bool ReadSmoothCommand(const Args& a, v1::SmoothingOptions& options, absl::Durat
 // (or stdout), the summary, --plot, --report; `frames` set once read. Exit code.
 int SmoothFile(const Args& a, const std::string& input, const Connection& connection,
                const v1::SmoothingOptions& common, absl::Duration timeout, int64_t* frames) {
+  if (!OutputsSpareTheInput(a, input)) return 2;
   if (const std::optional<SkeletonFormat> skeleton = SkeletonFormatOf(input, Get(a, "format"))) {
     return SmoothSkeleton(a, input, *skeleton, connection, common, timeout, frames);
   }
@@ -423,7 +424,7 @@ int StreamCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("stream takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
   v1::StreamConfig config;
-  if (!ReadStreamConfig(a, config)) return 2;
+  if (!ReadStreamConfig(a, config) || !OutputsSpareTheInput(a, input)) return 2;
   const bool realtime = Get(a, "realtime").has_value();
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, true);

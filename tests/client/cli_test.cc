@@ -262,6 +262,28 @@ TEST(CliTest, OutputsThroughLinksAndIntoDevices) {
   EXPECT_TRUE(S_ISCHR(info.st_mode));
 }
 
+// An output naming the input itself (as written, through a link, a hard link or standard
+// input) is refused before any work, with exit code 2, and the input is left as it was.
+TEST(CliTest, AnOutputThatIsTheInputIsRefused) {
+  const std::string data = ReadText(BundledDataPath("freiburg1_xyz-groundtruth.txt"));
+  const std::string in = Write("own_input.txt", data);
+  const std::string link = Scratch("own_link.txt"), hard = Scratch("own_hard.txt");
+  std::remove(link.c_str());
+  std::remove(hard.c_str());
+  ASSERT_EQ(symlink(in.c_str(), link.c_str()), 0);
+  ASSERT_EQ(::link(in.c_str(), hard.c_str()), 0);
+  for (const std::string& command :
+       {"smooth " + in + " -o " + in, "smooth " + in + " -o " + link, "smooth - -o " + hard +
+        " < " + in, "smooth " + in + " --report " + in, "stream " + in + " -o " + hard}) {
+    const CliRun r = Posefair(command);
+    EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr("is the input file")) << command;
+    EXPECT_EQ(ReadText(in), data) << command;
+  }
+  const CliRun ok = Posefair("smooth " + in + " -o " + Scratch("own_output.txt"));
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+}
+
 TEST(CliTest, StreamsTheBundledFileWithEitherMethod) {
   const std::string in = BundledDataPath("freiburg1_xyz-groundtruth.txt");
   const std::string batch = Scratch("batch.txt");

@@ -1,6 +1,6 @@
 # File formats, the client library and the posefair CLI.
 add_library(posefair_formats trajectory_file.cc kitti_pose.cc euler_angles.cc bvh_file.cc file_io.cc
-            bvh_skeleton.cc skeleton.cc)
+            bvh_skeleton.cc skeleton.cc live_trajectory_input.cc)
 target_include_directories(posefair_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posefair_formats PUBLIC absl::statusor absl::strings Eigen3::Eigen)
 

@@ -82,9 +82,10 @@ void LiveStream::OnDone(const grpc::Status& status) {
 }
 
 absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::StreamConfig& config,
-                                 size_t n, const ReplayHooks& hooks, const std::string& auth_token,
+                                 const ReplayHooks& hooks, const std::string& auth_token,
                                  size_t* frames_back) {
   size_t received = 0;  // written by gRPC's thread only while a stream is open
+  std::optional<size_t> total;  // known once the input ended
   absl::Status status;
   for (int attempt = 1;; ++attempt) {
     absl::StatusOr<std::unique_ptr<LiveStream>> stream = LiveStream::Open(
@@ -99,12 +100,18 @@ absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::Strea
       status = stream.status();
       break;
     }
-    for (size_t k = received; k < n; ++k) {
+    for (size_t k = received; !total || k < *total; ++k) {
+      std::optional<v1::StreamRequest> request = hooks.frame(k);
+      if (!request) {
+        total = k;
+        break;
+      }
       if (hooks.before_send) hooks.before_send(k);
-      if (!(*stream)->Send(hooks.frame(k))) break;
+      if (!(*stream)->Send(*request)) break;
     }
     status = (*stream)->Finish();
-    if (status.ok() || !ServerWentAway(status) || received >= n || attempt > kGoneAttempts) break;
+    const bool all_back = total && received >= *total;
+    if (status.ok() || !ServerWentAway(status) || all_back || attempt > kGoneAttempts) break;
     if (hooks.on_reconnect) hooks.on_reconnect(status, received);
     absl::SleepFor(GoneBackoff(attempt));
   }

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -61,15 +62,17 @@ class LiveStream final : public grpc::ClientBidiReactor<v1::StreamRequest, v1::S
   grpc::Status status_;
 };
 
-// Frames 0..n-1 of a single-track replay through SmoothStream, surviving a server that goes
-// away: a stream ending with ServerWentAway (client.h) is opened again, on another replica
-// when the channel's target has several, from the first frame not yet back, up to
-// kGoneAttempts times, backing off by GoneBackoff. Every frame comes back exactly once; the
-// new stream's window starts afresh at its first frame.
+// The frames of one track through SmoothStream, surviving a server that goes away: a stream
+// ending with ServerWentAway (client.h) is opened again, on another replica when the channel's
+// target has several, from the first frame not yet back, up to kGoneAttempts times, backing off
+// by GoneBackoff. Every frame comes back exactly once; the new stream's window starts afresh at
+// its first frame. The frames are a file's (a replay) or come as a live input gives them.
 struct ReplayHooks {
-  // Builds frame k's request (required).
-  std::function<v1::StreamRequest(size_t k)> frame;
-  // Runs before frame k is sent; may block, e.g. to pace a replay in real time. Optional.
+  // Frame k's request, or nullopt when there is no frame k (the input ended); may block until
+  // frame k is there. Asked again for frames sent before a reconnect (required).
+  std::function<std::optional<v1::StreamRequest>(size_t k)> frame;
+  // Runs before frame k is sent, after it was built; may block, e.g. to pace a replay in real
+  // time. Optional.
   std::function<void(size_t k)> before_send;
   // Every response, with the index of the first frame it brings back (required).
   std::function<void(const v1::StreamResponse&, size_t first_frame)> on_response;
@@ -77,11 +80,11 @@ struct ReplayHooks {
   std::function<void(const absl::Status&, size_t frames_back)> on_reconnect;
 };
 
-// OK once all n frames came back; else the status that ended the last stream. `frames_back`
+// OK once every frame came back; else the status that ended the last stream. `frames_back`
 // (optional) receives the count that came back.
 absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::StreamConfig& config,
-                                 size_t n, const ReplayHooks& hooks,
-                                 const std::string& auth_token = "", size_t* frames_back = nullptr);
+                                 const ReplayHooks& hooks, const std::string& auth_token = "",
+                                 size_t* frames_back = nullptr);
 
 }  // namespace posefair
 

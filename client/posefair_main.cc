@@ -1,7 +1,16 @@
 // posefair: the command-line client. `posefair smooth` fairs a tracker file through the service
 // (an in-process server by default, so one command works on a fresh machine; or --server);
 // `posefair stream` replays one through live smoothing.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <functional>
+#include <mutex>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +35,7 @@
 #include "client/client.h"
 #include "client/file_io.h"
 #include "client/live_stream.h"
+#include "client/live_trajectory_input.h"
 #include "client/huge_page_heap.h"
 #include "client/plot.h"
 #include "client/skeleton_command.h"
@@ -94,16 +104,22 @@ constexpr char kUsage[] =
     "the last seconds (6 Hz until the first choice, after 2 s) and gates glitches (Huber).\n";
 
 // The input file, with --format honoured; exit code in `code` on failure.
+// --format into `format` (unset: detected); false (message printed) on a bad name.
+bool ReadFormatOption(const Args& a, std::optional<FileFormat>& format) {
+  if (const auto f = Get(a, "format")) {
+    absl::StatusOr<FileFormat> parsed = FormatFromName(*f);
+    if (!parsed.ok()) return Fail(absl::StrCat("--format: ", parsed.status().message()), 2), false;
+    format = *parsed;
+  }
+  return true;
+}
+
 std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input, int& code,
                                         bool streaming) {
   std::optional<FileFormat> format;
-  if (const auto f = Get(a, "format")) {
-    absl::StatusOr<FileFormat> parsed = FormatFromName(*f);
-    if (!parsed.ok()) {
-      code = Fail(absl::StrCat("--format: ", parsed.status().message()), 2);
-      return std::nullopt;
-    }
-    format = *parsed;
+  if (!ReadFormatOption(a, format)) {
+    code = 2;
+    return std::nullopt;
   }
   FrameTimes times;
   if (const auto path = Get(a, "times")) {
@@ -420,12 +436,185 @@ void PrintStreamSummary(const std::string& name, size_t n, const v1::StreamConfi
   std::fprintf(stderr, "\n");
 }
 
+// --realtime: frame k leaves as long after the first one's sending as its time is after the
+// first frame's.
+std::function<void(size_t)> PaceByFileTime(std::function<double(size_t)> time_of) {
+  struct First {
+    std::chrono::steady_clock::time_point sent;
+    double time = 0;
+  };
+  return [time_of = std::move(time_of), first = std::optional<First>()](size_t k) mutable {
+    if (!first) first = First{std::chrono::steady_clock::now(), time_of(k)};
+    std::this_thread::sleep_until(
+        first->sent + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                          std::chrono::duration<double>(time_of(k) - first->time)));
+  };
+}
+
+std::function<void(const absl::Status&, size_t)> ReconnectNotice(const std::string& name,
+                                                                 StreamTally& tally) {
+  return [&name, &tally](const absl::Status& status, size_t back) {
+    tally.Reopened(back);
+    std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
+                 absl::StatusCodeToString(status.code()).c_str(), back,
+                 std::string(status.message()).c_str());
+  };
+}
+
+// True for an input that is written while it is read (a pipe, a FIFO, a terminal): `stream`
+// then sends each line once it is whole and writes each frame as it comes back.
+bool IsLiveInput(const std::string& input) {
+  struct stat info {};
+  return stat(input.c_str(), &info) == 0 && !S_ISREG(info.st_mode);
+}
+
+// A data line read but not yet back, and the other lines read before it.
+struct LiveFrame {
+  std::string text_before;
+  LiveTrajectoryInput::Line line;
+};
+
+// The frames of a live input in order, from the first not yet written: filled by the reader
+// (the sending thread), emptied from the front as responses come (gRPC's thread).
+class LiveFrames {
+ public:
+  // Frame k (first() <= k < end()).
+  double Time(size_t k) {
+    std::lock_guard<std::mutex> lock(mu_);
+    return frames_[k - first_].line.frame->time[1];
+  }
+  void Add(LiveFrame f) {
+    std::lock_guard<std::mutex> lock(mu_);
+    frames_.push_back(std::move(f));
+  }
+  size_t end() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return first_ + frames_.size();
+  }
+  // Frames [first(), first() + count) out of the queue.
+  std::vector<LiveFrame> TakeFront(size_t count) {
+    std::lock_guard<std::mutex> lock(mu_);
+    count = std::min(count, frames_.size());
+    std::vector<LiveFrame> out(std::make_move_iterator(frames_.begin()),
+                               std::make_move_iterator(frames_.begin() + count));
+    frames_.erase(frames_.begin(), frames_.begin() + count);
+    first_ += count;
+    return out;
+  }
+  // The request of frame k, or nullopt if it is no longer (or not yet) held.
+  std::optional<v1::StreamRequest> Request(const std::string& name, size_t k) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (k < first_ || k >= first_ + frames_.size()) return std::nullopt;
+    return FrameRequest(name, *frames_[k - first_].line.frame, 1);
+  }
+
+ private:
+  std::mutex mu_;
+  std::deque<LiveFrame> frames_;
+  size_t first_ = 0;
+};
+
+// `stream` of a live input: lines sent as they arrive, frames written (with the lines between
+// them) as they come back, to standard output flushed at each response or to -o's partial file,
+// renamed once every frame is back. Exit code.
+int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& config,
+               const Connection& connection) {
+  std::optional<FileFormat> format;
+  if (!ReadFormatOption(a, format)) return 2;
+  if (Get(a, "times") || Get(a, "rate")) {
+    return Fail(absl::StrCat(input, ": a live input has its times on its lines (--times and "
+                             "--rate are for KITTI files)"), 2);
+  }
+  std::optional<AtomicFileWriter> file;
+  if (const std::optional<std::string> o = Get(a, "o")) {
+    absl::StatusOr<AtomicFileWriter> opened = AtomicFileWriter::Open(*o);
+    if (!opened.ok()) return Fail(std::string(opened.status().message()));
+    file.emplace(*std::move(opened));
+  }
+  const int fd = open(input.c_str(), O_RDONLY);
+  if (fd < 0) return Fail(absl::StrCat("cannot read ", input, ": ", std::strerror(errno)));
+  LiveTrajectoryInput source(fd, format, !config.invalid_frames_as_missing());
+  auto stub = v1::MotionSmoother::NewStub(connection.channel);
+  const std::string name = Basename(input);
+  LiveFrames frames;
+  std::string text_before;  // lines read since the last frame (the sending thread's)
+  absl::Status input_error, output_error;
+  bool times_match = true;
+  StreamTally tally;
+  auto write = [&](absl::string_view text) {
+    if (!output_error.ok() || text.empty()) return;
+    if (file) {
+      output_error = file->Append(text);
+    } else if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size()) {
+      output_error = absl::UnavailableError("cannot write the standard output");
+    }
+  };
+  ReplayHooks hooks;
+  hooks.frame = [&](size_t k) -> std::optional<v1::StreamRequest> {
+    if (k < frames.end()) return frames.Request(name, k);
+    while (input_error.ok()) {
+      absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> line = source.Next();
+      if (!line.ok()) input_error = line.status();
+      if (!line.ok() || !*line) break;
+      if (!(*line)->frame) {
+        text_before += (*line)->text;
+        continue;
+      }
+      frames.Add(LiveFrame{std::exchange(text_before, ""), **std::move(line)});
+      return frames.Request(name, k);
+    }
+    return std::nullopt;
+  };
+  if (Get(a, "realtime")) hooks.before_send = PaceByFileTime([&](size_t k) { return frames.Time(k); });
+  hooks.on_response = [&](const v1::StreamResponse& r, size_t) {
+    std::string out;
+    for (const v1::Track& t : r.frames()) {
+      std::vector<LiveFrame> back = frames.TakeFront(t.time_size());
+      for (size_t i = 0; i < back.size(); ++i) {
+        times_match = times_match && t.time(i) == back[i].line.frame->time[1];
+        absl::StrAppend(&out, back[i].text_before,
+                        LiveTrajectoryInput::Format(
+                            back[i].line, t.position().empty() ? nullptr : &t.position()[3 * i],
+                            t.orientation().empty() ? nullptr : &t.orientation()[4 * i]));
+      }
+    }
+    write(out);
+    if (!file) std::fflush(stdout);
+    for (const v1::TrackStreamStats& s : r.stats().tracks()) tally.Take(s);
+  };
+  hooks.on_reconnect = ReconnectNotice(name, tally);
+  size_t received = 0;
+  const absl::Status status =
+      ReplayWithReconnect(*stub, config, hooks, connection.auth_token, &received);
+  close(fd);
+  const size_t n = frames.end();
+  if (!input_error.ok()) return Fail(absl::StrCat(input, ": ", input_error.message()));
+  if (n == 0) return Fail(absl::StrCat(input, ": no frames"));
+  if (!status.ok()) {
+    return Fail(
+        absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
+  }
+  if (received != n || !times_match) {
+    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n, " frames",
+                             times_match ? "" : " with other timestamps"));
+  }
+  write(text_before);
+  if (file && output_error.ok()) output_error = file->Commit();
+  if (!file) std::fflush(stdout);
+  if (!output_error.ok()) return Fail(std::string(output_error.message()));
+  PrintStreamSummary(name, n, config, tally);
+  return 0;
+}
+
 int StreamCommand(const Args& a) {
   if (a.positional.size() != 1) return Fail(absl::StrCat("stream takes one INPUT\n", kUsage), 2);
   const std::string input = a.positional[0];
   v1::StreamConfig config;
   if (!ReadStreamConfig(a, config) || !OutputsSpareTheInput(a, input)) return 2;
-  const bool realtime = Get(a, "realtime").has_value();
+  if (IsLiveInput(input)) {
+    std::optional<Connection> connection = Connect(a);
+    return connection ? StreamLive(a, input, config, *connection) : 1;
+  }
   int code = 0;
   const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, true);
   if (!trajectory) return code;
@@ -439,15 +628,13 @@ int StreamCommand(const Args& a) {
       orientation(trajectory->orientation.size());
   bool times_match = true;
   StreamTally tally;
-  const auto start = std::chrono::steady_clock::now();
   ReplayHooks hooks;
-  hooks.frame = [&](size_t k) { return FrameRequest(name, *trajectory, k); };
-  if (realtime) {
-    hooks.before_send = [&](size_t k) {
-      std::this_thread::sleep_until(
-          start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                      std::chrono::duration<double>(trajectory->time[k] - trajectory->time[0])));
-    };
+  hooks.frame = [&](size_t k) -> std::optional<v1::StreamRequest> {
+    if (k >= n) return std::nullopt;
+    return FrameRequest(name, *trajectory, k);
+  };
+  if (Get(a, "realtime")) {
+    hooks.before_send = PaceByFileTime([&](size_t k) { return trajectory->time[k]; });
   }
   hooks.on_response = [&](const v1::StreamResponse& r, size_t first) {
     size_t k = first;
@@ -461,15 +648,11 @@ int StreamCommand(const Args& a) {
     }
     for (const v1::TrackStreamStats& s : r.stats().tracks()) tally.Take(s);
   };
-  hooks.on_reconnect = [&](const absl::Status& status, size_t back) {
-    tally.Reopened(back);
-    std::fprintf(stderr, "%s: %s after %zu frames back (%s); reconnecting\n", name.c_str(),
-                 absl::StatusCodeToString(status.code()).c_str(), back,
-                 std::string(status.message()).c_str());
-  };
+  hooks.on_reconnect = ReconnectNotice(name, tally);
+
   size_t received = 0;
   const absl::Status status =
-      ReplayWithReconnect(*stub, config, n, hooks, connection->auth_token, &received);
+      ReplayWithReconnect(*stub, config, hooks, connection->auth_token, &received);
   if (!status.ok()) {
     return Fail(
         absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));

@@ -64,3 +64,14 @@ add_test(NAME BatchProgressTtyTest
          COMMAND ${POSEFAIR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/batch_progress_tty_test.py
                  $<TARGET_FILE:posefair> ${PROJECT_SOURCE_DIR})
 set_tests_properties(BatchProgressTtyTest PROPERTIES TIMEOUT 300)
+
+# `stream` on a pipe written as a tracker captures (Python's subprocess and threads).
+add_test(NAME StreamLiveTest
+         COMMAND ${POSEFAIR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/stream_live_test.py
+                 $<TARGET_FILE:posefair> ${PROJECT_SOURCE_DIR})
+set_tests_properties(StreamLiveTest PROPERTIES TIMEOUT 300)
+
+add_executable(live_trajectory_input_test live_trajectory_input_test.cc)
+target_link_libraries(live_trajectory_input_test PRIVATE posefair_formats GTest::gtest_main
+                      GTest::gmock)
+gtest_discover_tests(live_trajectory_input_test)

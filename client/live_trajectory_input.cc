@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <cstring>
 #include <utility>
 #include <vector>
@@ -41,8 +42,8 @@ absl::Status LiveTrajectoryInput::InInputLines(const absl::Status& status, int64
   if (!absl::ConsumePrefix(&message, "line ")) return status;
   const size_t colon = message.find(':');
   int64_t parsed_line = 0;
-  if (colon == absl::string_view::npos || !absl::SimpleAtoi(message.substr(0, colon), &parsed_line) ||
-      parsed_line != head_lines_ + 1) {
+  if (colon == absl::string_view::npos ||
+      !absl::SimpleAtoi(message.substr(0, colon), &parsed_line) || parsed_line != head_lines_ + 1) {
     return status;
   }
   return absl::Status(status.code(), absl::StrCat("line ", line, message.substr(colon)));
@@ -60,6 +61,42 @@ absl::StatusOr<LiveTrajectoryInput::Line> LiveTrajectoryInput::ParseAfterFirst(
   Line line{number, std::move(text), nullptr};
   if (parsed->time.size() == 2) line.frame = std::make_shared<TrajectoryFile>(*std::move(parsed));
   return line;
+}
+
+namespace {
+
+// True when `a` reads its one frame as `b` read its first, in the same columns and units.
+bool SameLayout(const TrajectoryFile& a, const TrajectoryFile& b) {
+  return a.format == b.format && a.time.size() == 1 && a.time[0] == b.time[0] &&
+         a.time_column == b.time_column && a.weight_column == b.weight_column &&
+         a.time_unit == b.time_unit &&
+         std::equal(a.position_columns, a.position_columns + 3, b.position_columns) &&
+         std::equal(a.orientation_columns, a.orientation_columns + 4, b.orientation_columns) &&
+         std::equal(a.position.begin(), a.position.end(), b.position.begin(), b.position.end()) &&
+         std::equal(a.orientation.begin(), a.orientation.end(), b.orientation.begin(),
+                    b.orientation.end()) &&
+         a.weight == b.weight;
+}
+
+// Lines of a preamble tried before the first data line (a CSV's header is the last).
+constexpr int kMostHeadLines = 4;
+
+}  // namespace
+
+void LiveTrajectoryInput::ShortenHead(const TrajectoryFile& first) {
+  std::vector<size_t> starts = {0};  // of head_'s lines; the last is the first data line's
+  for (size_t at = head_.find('\n'); at + 1 < head_.size(); at = head_.find('\n', at + 1)) {
+    starts.push_back(at + 1);
+  }
+  for (size_t keep = 0; keep < starts.size() - 1 && keep <= kMostHeadLines; ++keep) {
+    const size_t from = starts[starts.size() - 1 - keep];
+    const absl::StatusOr<TrajectoryFile> read = ParseTrajectory(head_.substr(from), format_);
+    if (read.ok() && SameLayout(*read, first)) {
+      head_.erase(0, from);
+      head_lines_ = static_cast<int64_t>(keep) + 1;
+      return;
+    }
+  }
 }
 
 absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> LiveTrajectoryInput::Next() {
@@ -94,6 +131,7 @@ absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> LiveTrajectoryInput::Ne
   have_first_ = true;
   format_ = parsed->format;
   if (head_.back() != '\n') head_ += '\n';  // the input's last line: nothing follows it
+  ShortenHead(*parsed);
   absl::StatusOr<Line> line = ParseAfterFirst(number, **std::move(text));
   if (!line.ok()) return error_ = line.status();
   return *std::move(line);

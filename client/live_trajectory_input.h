@@ -57,6 +57,9 @@ class LiveTrajectoryInput {
   absl::StatusOr<std::optional<std::string>> ReadLine();
   // A line after the first data line, parsed with the lines before it.
   absl::StatusOr<Line> ParseAfterFirst(int64_t number, std::string text) const;
+  // Drops the lines before the first data line that its reading does not need (comments), so
+  // that a long preamble is not parsed again with every line. `first`: head_ as read.
+  void ShortenHead(const TrajectoryFile& first);
   // `status` with its line number in the parsed text (1-based) changed to the input's.
   absl::Status InInputLines(const absl::Status& status, int64_t line) const;
 
@@ -68,7 +71,9 @@ class LiveTrajectoryInput {
   bool at_end_ = false;
   int64_t lines_read_ = 0;
   absl::Status error_;
-  std::string head_;        // the lines before the first data line and it, once found
+  // The lines before the first data line and, once found, it; then only those of them its
+  // reading needs (ShortenHead) and it.
+  std::string head_;
   int64_t head_lines_ = 0;  // their count
   bool have_first_ = false;
 };

@@ -567,7 +567,9 @@ int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& 
     }
     return std::nullopt;
   };
-  if (Get(a, "realtime")) hooks.before_send = PaceByFileTime([&](size_t k) { return frames.Time(k); });
+  if (Get(a, "realtime")) {
+    hooks.before_send = PaceByFileTime([&](size_t k) { return frames.Time(k); });
+  }
   hooks.on_response = [&](const v1::StreamResponse& r, size_t) {
     std::string out;
     for (const v1::Track& t : r.frames()) {

@@ -74,7 +74,9 @@ void ExpectAsWholeFile(const std::string& text) {
       ASSERT_LT(k, whole->time.size());
       const TrajectoryFile& f = *line.frame;
       EXPECT_EQ(f.time[1], whole->time[k]) << "line " << line.number;
-      for (int d = 0; d < 3 && !p.empty(); ++d) EXPECT_EQ(f.position[3 + d], whole->position[3 * k + d]);
+      for (int d = 0; d < 3 && !p.empty(); ++d) {
+        EXPECT_EQ(f.position[3 + d], whole->position[3 * k + d]);
+      }
       for (int d = 0; d < 4 && !q.empty(); ++d) {
         EXPECT_EQ(f.orientation[4 + d], whole->orientation[4 * k + d]);
       }
@@ -96,6 +98,18 @@ TEST(LiveTrajectoryInputTest, TumWithCommentsAnywhere) {
       "1305031102.1858 1.3417 0.6248 1.6577 0.6579 0.6123 -0.2943 -0.3244\n"
       "# a comment between frames\n\n"
       "1305031102.1958 1.3422 0.6233 1.6577 0.6583 0.6122 -0.2935 -0.3239\n");
+}
+
+// A long preamble (a tracker's settings dump as comments): read as in the whole file, and kept
+// with the frames only as far as their reading needs it (not at all).
+TEST(LiveTrajectoryInputTest, ALongPreambleIsNotKeptWithEachFrame) {
+  std::string text;
+  for (int i = 0; i < 2000; ++i) absl::StrAppend(&text, "# setting ", i, " = on\n");
+  absl::StrAppend(&text, "0.00 1 2 3 0 0 0 1\n0.01 1.5 2 3 0 0 0 1\n# done\n0.02 2 2 3 0 0 0 1\n");
+  ExpectAsWholeFile(text);
+  const Read r = ThroughPipe(text, 4096);
+  ASSERT_TRUE(r.error.ok()) << r.error;
+  EXPECT_LT(r.lines.back().frame->text.view().size(), 64u);
 }
 
 TEST(LiveTrajectoryInputTest, EurocNanosecondsAfterTheFirstFrame) {

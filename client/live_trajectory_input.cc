@@ -54,7 +54,7 @@ absl::StatusOr<LiveTrajectoryInput::Line> LiveTrajectoryInput::ParseAfterFirst(
   absl::StatusOr<TrajectoryFile> parsed = ParseTrajectory(absl::StrCat(head_, text), format_);
   if (!parsed.ok()) return InInputLines(parsed.status(), number);
   if (refuse_non_finite_) {
-    if (absl::StatusOr<int64_t> s = TakeNonFiniteFrames(*parsed, false); !s.ok()) {
+    if (absl::StatusOr<int64_t> s = TakeInvalidFrames(*parsed, false); !s.ok()) {
       return InInputLines(s.status(), number);
     }
   }

@@ -31,7 +31,7 @@ class LiveTrajectoryInput {
  public:
   // Reads `fd` (not owned, blocking reads). `format`: as --format, else detected. With
   // `refuse_non_finite` a value that is not finite is an error naming its line and column, as
-  // TakeNonFiniteFrames gives it; else such frames are returned for the service to judge.
+  // TakeInvalidFrames gives it; else such frames are returned for the service to judge.
   LiveTrajectoryInput(int fd, std::optional<FileFormat> format, bool refuse_non_finite)
       : fd_(fd), format_(format), refuse_non_finite_(refuse_non_finite) {}
 

@@ -42,6 +42,7 @@
 #include "client/status_line.h"
 #include "server/heap_retention.h"
 #include "client/trajectory_file.h"
+#include "core/batch/smoother.h"
 #include "core/batch/summary.h"
 #include "grpcpp/grpcpp.h"
 
@@ -149,23 +150,35 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
     code = Fail(absl::StrCat(input, ": no frames"));
     return std::nullopt;
   }
-  // Values that are not finite: with --invalid-as-missing, `smooth` makes their frames missing
-  // here and `stream` sends them for the server to (StreamConfig.invalid_frames_as_missing);
-  // without it, an error naming the line.
+  // Invalid frames: with --invalid-as-missing, `smooth` makes the frames the service would
+  // refuse missing here and `stream` sends them for the server to judge
+  // (StreamConfig.invalid_frames_as_missing); without it, values that are not finite are an
+  // error naming the line here, and other refused poses after the service's refusal
+  // (NameInvalidFrame).
   const bool as_missing = Get(a, "invalid-as-missing").has_value();
   if (!(streaming && as_missing)) {
-    const absl::StatusOr<int64_t> missing = TakeNonFiniteFrames(*trajectory, as_missing);
+    const absl::StatusOr<int64_t> missing =
+        TakeInvalidFrames(*trajectory, as_missing, as_missing ? PoseRule(ValidateFramePose) : nullptr);
     if (!missing.ok()) {
       code = Fail(absl::StrCat(input, ": ", missing.status().message()));
       return std::nullopt;
     }
     if (*missing > 0) {
-      Say("%s: %d frames with values that are not finite taken as missing", input, *missing);
+      Say("%s: %d invalid frames (a value not finite, a quaternion not of unit norm) taken as "
+          "missing", input, *missing);
     }
   }
   return *std::move(trajectory);
 }
 
+
+// When the service refused the track for a frame's pose, that frame's line and what is wrong
+// with it; else "".
+std::string NameInvalidFrame(TrajectoryFile& f, const absl::Status& refused) {
+  if (refused.code() != absl::StatusCode::kInvalidArgument) return "";
+  const absl::StatusOr<int64_t> s = TakeInvalidFrames(f, false, ValidateFramePose);
+  return s.ok() ? "" : std::string(s.status().message());
+}
 
 // Writes the file with the smoothed columns to -o (or stdout); exit code. The file appears
 // whole or not at all: it is written beside its name and renamed over it.
@@ -248,7 +261,7 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
   if (!ReadPins(a, pins)) return 2;
   int code = 0;
   Phase("reading");
-  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, false);
+  std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, false);
   if (!trajectory) return code;
   *frames = static_cast<int64_t>(trajectory->time.size());
   v1::SmoothingOptions options = common;
@@ -265,6 +278,8 @@ int SmoothFile(const Args& a, const std::string& input, const Connection& connec
       SmoothColumns(connection, tracks, options, timeout, out);
   if (!diagnostics.ok()) {
     if (report) WriteFailureReport(*report, diagnostics.status());
+    const std::string line = NameInvalidFrame(*trajectory, diagnostics.status());
+    if (!line.empty()) return Fail(absl::StrCat(input, ": ", line));
     return Fail(absl::StrCat(input, ": ", absl::StatusCodeToString(diagnostics.status().code()),
                              ": ", diagnostics.status().message()));
   }

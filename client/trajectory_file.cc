@@ -275,7 +275,7 @@ void NoteStep(double value, absl::string_view text, double& step) {
 using Fields = absl::Span<const absl::string_view>;
 
 // A pose value the file leaves out: an empty field, or NA (pandas, R and trackers' exports mark
-// a lost marker so). It reads as NaN, as "nan" does; TakeNonFiniteFrames names it or takes the
+// a lost marker so). It reads as NaN, as "nan" does; TakeInvalidFrames names it or takes the
 // frame as missing.
 bool NoValue(absl::string_view field) {
   field = absl::StripAsciiWhitespace(field);
@@ -610,7 +610,11 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
   return ParseTrajectory(*std::move(bytes), format, times);
 }
 
-absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) {
+// After an error about a frame the option would take as missing.
+constexpr char kAsMissingHint[] = " (--invalid-as-missing takes such frames as missing)";
+
+absl::StatusOr<int64_t> TakeInvalidFrames(TrajectoryFile& f, bool as_missing,
+                                          const PoseRule& rule) {
   const char* const* names = PoseColumnNames(f.format);
   const size_t frames = f.time.size();
   int64_t missing = 0;
@@ -626,12 +630,21 @@ absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) 
     for (int c = 0; c < 4 && bad < 0 && !f.orientation.empty(); ++c) {
       if (!std::isfinite(f.orientation[4 * frame + c])) bad = 3 + c;
     }
-    if (bad < 0) continue;
+    absl::Status refused;
+    if (bad < 0 && rule) {
+      refused = rule(frame, f.position.empty() ? nullptr : &f.position[3 * frame],
+                     f.orientation.empty() ? nullptr : &f.orientation[4 * frame]);
+    }
+    if (bad < 0 && refused.ok()) continue;
     if (as_missing && bad < 7) {
       if (f.weight.empty()) f.weight.assign(frames, 1.0);
       f.weight[frame] = 0;
       ++missing;
       continue;
+    }
+    if (bad < 0) {
+      return LineError(static_cast<int>(line) + 1,
+                       absl::StrCat(refused.message(), kAsMissingHint));
     }
     const int column = bad == 7  ? f.time_column
                        : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
@@ -643,8 +656,7 @@ absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& f, bool as_missing) 
     return LineError(static_cast<int>(line) + 1,
                      absl::StrCat("column ", bad == 7 ? "time" : names[bad], ": '", text,
                                   NoValue(text) ? "' is no value" : "' is not finite",
-                                  bad == 7 ? "" : " (--invalid-as-missing takes such frames as "
-                                                  "missing)"));
+                                  bad == 7 ? "" : kAsMissingHint));
   }
   return missing;
 }

@@ -109,15 +109,23 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
                                                   std::optional<FileFormat> format = std::nullopt,
                                                   const FrameTimes& times = {});
 
+// A rule for an observed frame's pose (position: 3 values or null; orientation: w, x, y, z or
+// null) of finite values: OK, or an error saying what is wrong. The CLI passes the core's
+// ValidateFramePose, so that a frame is judged as the service would judge it.
+using PoseRule =
+    std::function<absl::Status(size_t frame, const double* position, const double* orientation)>;
+
 // Frames whose position or orientation holds a value that is not finite (a tracker's "nan" for
-// a lost marker), frames of weight 0 left out. With `as_missing` they become missing frames
-// (weight 0: filled by the smoothing, and written back with the filled values), and their
-// count is returned; otherwise the first is an InvalidArgument naming its line and column. A
-// time that is not finite is always an error (the frame has no place on the timeline).
+// a lost marker), or that `rule` (when given) refuses (a tracker's 0 0 0 0 quaternion), frames
+// of weight 0 left out. With `as_missing` they become missing frames (weight 0: filled by the
+// smoothing, and written back with the filled values), and their count is returned; otherwise
+// the first is an InvalidArgument naming its line (and column, for a value not finite). A time
+// that is not finite is always an error (the frame has no place on the timeline).
 //
 // Example:
-//   absl::StatusOr<int64_t> missing = TakeNonFiniteFrames(file, /*as_missing=*/true);
-absl::StatusOr<int64_t> TakeNonFiniteFrames(TrajectoryFile& file, bool as_missing);
+//   absl::StatusOr<int64_t> missing = TakeInvalidFrames(file, /*as_missing=*/true, rule);
+absl::StatusOr<int64_t> TakeInvalidFrames(TrajectoryFile& file, bool as_missing,
+                                          const PoseRule& rule = nullptr);
 
 // The file again with its pose columns replaced by `position` and `orientation` (sized like the
 // file's columns; empty leaves a curve as it was), in the shortest text that reads back to the

@@ -569,4 +569,8 @@ absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& in, const SmoothingOpt
   return summary;
 }
 
+absl::Status ValidateFramePose(size_t index, const double* position, const double* orientation) {
+  return ValidateFrame(index, 0, std::nullopt, 1, position, orientation);
+}
+
 }  // namespace posefair

@@ -19,6 +19,12 @@ namespace posefair {
 absl::StatusOr<TrackSummary> SmoothTrack(const TrackView& track, const SmoothingOptions& options,
                                          const TrackOutput& out);
 
+// The rules SmoothTrack holds an observed frame's pose to: values finite, positions within
+// reach of double precision, quaternions of unit norm to 1e-3. OK, or the InvalidArgument
+// SmoothTrack would return for frame `index` (position: 3 values or null; orientation: w, x, y,
+// z or null). For callers that take such frames as missing instead.
+absl::Status ValidateFramePose(size_t index, const double* position, const double* orientation);
+
 }  // namespace posefair
 
 #endif  // POSEFAIR_CORE_BATCH_SMOOTHER_H_

@@ -196,8 +196,7 @@ TEST(CliTest, MalformedFilesNameTheLine) {
   const std::string unit = Write("unit.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.2 0 0 0 0 0 0 0.5\n");
   r = Posefair("smooth " + unit + " -o /dev/null");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("INVALID_ARGUMENT"));
-  EXPECT_THAT(r.err, HasSubstr("frame 2"));
+  EXPECT_THAT(r.err, HasSubstr("line 3: frame 2, field orientation: norm 0.5"));
   r = Posefair("smooth /nonexistent/file.txt");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("cannot open /nonexistent/file.txt: No such file or directory"));
@@ -487,7 +486,7 @@ TEST(CliTest, SmoothTakesFramesThatAreNotFiniteAsMissing) {
   const std::string out = Scratch("filled.txt");
   r = Posefair("smooth " + in + " -o " + out + " --invalid-as-missing --position-cutoff 5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("1 frames with values that are not finite taken as missing"));
+  EXPECT_THAT(r.err, HasSubstr("1 invalid frames (a value not finite"));
   EXPECT_THAT(ReadText(out), Not(HasSubstr("nan")));
   const Curve filled = LoadTum(out);
   ASSERT_EQ(filled.frames(), 40u);
@@ -497,6 +496,32 @@ TEST(CliTest, SmoothTakesFramesThatAreNotFiniteAsMissing) {
                " -o /dev/null --invalid-as-missing");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("--invalid-as-missing is for trajectory files"));
+}
+
+// A tracker's 0 0 0 0 quaternion for a lost body, and one far from unit norm: the service's
+// refusal named by the file's line, or with --invalid-as-missing both frames filled.
+TEST(CliTest, SmoothTakesQuaternionsTheServiceRefusesAsMissing) {
+  std::string text = "# lost for two frames\n";
+  for (int k = 0; k < 40; ++k) {
+    absl::StrAppend(&text, absl::StrFormat("%.3f %.4f 0 0 ", 1.0 + 0.01 * k, 0.01 * k),
+                    k == 9 ? "0 0 0 0\n" : k == 12 ? "0.5 0.5 0.5 0.6\n" : "0 0 0 1\n");
+  }
+  const std::string in = Write("zeros.txt", text), out = Scratch("zeros_out.txt");
+  CliRun r = Posefair("smooth " + in + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 11: frame 9, field orientation: zero quaternion "
+                               "(--invalid-as-missing takes such frames as missing)"))
+      << r.err;
+  EXPECT_FALSE(std::ifstream(out).good());
+  r = Posefair("smooth " + in + " -o " + out + " --invalid-as-missing --orientation-cutoff 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("2 invalid frames"));
+  const Curve filled = LoadTum(out);
+  ASSERT_EQ(filled.frames(), 40u);
+  for (size_t k : {9u, 12u}) {
+    EXPECT_NEAR(filled.q(k).norm(), 1, 1e-12) << k;
+    EXPECT_LT(AngleBetween(filled.q(k), Quat::Identity()), 1e-9) << k;  // the rest is identity
+  }
 }
 
 TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {

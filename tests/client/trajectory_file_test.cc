@@ -206,10 +206,23 @@ TEST(TrajectoryFileTest, FramesThatAreNotFiniteAreNamedOrMissing) {
   const std::string tum = absl::StrReplaceAll(kTum, {{"1.6360 0.6129", "1.6360 nan"}});
   absl::StatusOr<TrajectoryFile> f = ParseTrajectory(tum);
   ASSERT_THAT(f, IsOk());
-  absl::StatusOr<int64_t> taken = TakeNonFiniteFrames(*f, false);
+  absl::StatusOr<int64_t> taken = TakeInvalidFrames(*f, false);
   EXPECT_EQ(taken.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(taken.status().message(), HasSubstr("line 4: column qx: 'nan' is not finite"));
-  taken = TakeNonFiniteFrames(*f, true);
+  taken = TakeInvalidFrames(*f, true);
+  ASSERT_THAT(taken, IsOk());
+  EXPECT_EQ(*taken, 1);
+  EXPECT_EQ(f->weight, (std::vector<double>{1, 0}));
+  // A rule's refusal of a pose of finite values: its message at the frame's line.
+  f = ParseTrajectory(kTum);
+  ASSERT_THAT(f, IsOk());
+  const PoseRule second_refused = [](size_t frame, const double* p, const double* q) {
+    EXPECT_TRUE(p != nullptr && q != nullptr);
+    return frame == 1 ? absl::InvalidArgumentError("frame 1: refused") : absl::OkStatus();
+  };
+  EXPECT_THAT(TakeInvalidFrames(*f, false, second_refused).status().message(),
+              HasSubstr("line 4: frame 1: refused (--invalid-as-missing takes"));
+  taken = TakeInvalidFrames(*f, true, second_refused);
   ASSERT_THAT(taken, IsOk());
   EXPECT_EQ(*taken, 1);
   EXPECT_EQ(f->weight, (std::vector<double>{1, 0}));
@@ -217,22 +230,22 @@ TEST(TrajectoryFileTest, FramesThatAreNotFiniteAreNamedOrMissing) {
       "time,x,y,z,weight\n0.0,1,2,3,1\n0.01,inf,2,3,1\n0.02,nan,nan,nan,0\n";
   f = ParseTrajectory(kWeighted);
   ASSERT_THAT(f, IsOk());
-  EXPECT_THAT(TakeNonFiniteFrames(*f, false).status().message(),
+  EXPECT_THAT(TakeInvalidFrames(*f, false).status().message(),
               HasSubstr("line 3: column x: 'inf' is not finite"));
-  taken = TakeNonFiniteFrames(*f, true);
+  taken = TakeInvalidFrames(*f, true);
   ASSERT_THAT(taken, IsOk());
   EXPECT_EQ(*taken, 1);  // the third frame was missing already
   EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 0}));
   f = ParseTrajectory("time,x,y,z\n0.0,1,2,3\nnan,1,2,3\n");
   ASSERT_THAT(f, IsOk());
-  EXPECT_THAT(TakeNonFiniteFrames(*f, true).status().message(),
+  EXPECT_THAT(TakeInvalidFrames(*f, true).status().message(),
               HasSubstr("line 3: column time: 'nan' is not finite"));
   // Empty cells (pandas, trackers' exports) and R's NA are no values, read as "nan" is.
   f = ParseTrajectory("time,x,y,z\n0.0,1,2,3\n0.01,1,,3\n0.02,NA,n/a,na\n0.03,1,2,3\n");
   ASSERT_THAT(f, IsOk());
-  EXPECT_THAT(TakeNonFiniteFrames(*f, false).status().message(),
+  EXPECT_THAT(TakeInvalidFrames(*f, false).status().message(),
               HasSubstr("line 3: column y: '' is no value"));
-  taken = TakeNonFiniteFrames(*f, true);
+  taken = TakeInvalidFrames(*f, true);
   ASSERT_THAT(taken, IsOk());
   EXPECT_EQ(*taken, 2);
   EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 0, 1}));

@@ -53,8 +53,12 @@ absl::StatusOr<LiveTrajectoryInput::Line> LiveTrajectoryInput::ParseAfterFirst(
     int64_t number, std::string text) const {
   absl::StatusOr<TrajectoryFile> parsed = ParseTrajectory(absl::StrCat(head_, text), format_);
   if (!parsed.ok()) return InInputLines(parsed.status(), number);
-  if (refuse_non_finite_) {
-    if (absl::StatusOr<int64_t> s = TakeInvalidFrames(*parsed, false); !s.ok()) {
+  if (refuse_invalid_) {
+    // The rule is told the frame's number in the input, not in the parsed text.
+    const PoseRule rule = !rule_ ? PoseRule() : [this](size_t, const double* p, const double* q) {
+      return rule_(frames_, p, q);
+    };
+    if (absl::StatusOr<int64_t> s = TakeInvalidFrames(*parsed, false, rule); !s.ok()) {
       return InInputLines(s.status(), number);
     }
   }
@@ -105,11 +109,7 @@ absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> LiveTrajectoryInput::Ne
   if (!text.ok()) return error_ = text.status();
   if (!*text) return std::nullopt;
   const int64_t number = ++lines_read_;
-  if (have_first_) {
-    absl::StatusOr<Line> line = ParseAfterFirst(number, **std::move(text));
-    if (!line.ok()) return error_ = line.status();
-    return *std::move(line);
-  }
+  if (have_first_) return Taken(ParseAfterFirst(number, **std::move(text)));
   // Before the first data line: the lines so far are parsed as a whole file would be.
   std::string head = absl::StrCat(head_, **text);
   absl::StatusOr<TrajectoryFile> parsed = ParseTrajectory(head, format_);
@@ -132,8 +132,13 @@ absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> LiveTrajectoryInput::Ne
   format_ = parsed->format;
   if (head_.back() != '\n') head_ += '\n';  // the input's last line: nothing follows it
   ShortenHead(*parsed);
-  absl::StatusOr<Line> line = ParseAfterFirst(number, **std::move(text));
+  return Taken(ParseAfterFirst(number, **std::move(text)));
+}
+
+absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> LiveTrajectoryInput::Taken(
+    absl::StatusOr<Line> line) {
   if (!line.ok()) return error_ = line.status();
+  if (line->frame) ++frames_;
   return *std::move(line);
 }
 

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "client/trajectory_file.h"
@@ -21,7 +22,7 @@ namespace posefair {
 // KITTI poses have no times of their own and are refused.
 //
 // Example:
-//   LiveTrajectoryInput in(STDIN_FILENO, std::nullopt, /*refuse_non_finite=*/true);
+//   LiveTrajectoryInput in(STDIN_FILENO, std::nullopt, /*refuse_invalid=*/true);
 //   while (true) {
 //     absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> line = in.Next();
 //     if (!line.ok() || !*line) break;  // an error names the line; nullopt: the end
@@ -30,10 +31,12 @@ namespace posefair {
 class LiveTrajectoryInput {
  public:
   // Reads `fd` (not owned, blocking reads). `format`: as --format, else detected. With
-  // `refuse_non_finite` a value that is not finite is an error naming its line and column, as
-  // TakeInvalidFrames gives it; else such frames are returned for the service to judge.
-  LiveTrajectoryInput(int fd, std::optional<FileFormat> format, bool refuse_non_finite)
-      : fd_(fd), format_(format), refuse_non_finite_(refuse_non_finite) {}
+  // `refuse_invalid` a value that is not finite, or a pose `rule` refuses, is an error naming
+  // its line, as TakeInvalidFrames gives it; else such frames are returned for the service to
+  // judge.
+  LiveTrajectoryInput(int fd, std::optional<FileFormat> format, bool refuse_invalid,
+                      PoseRule rule = nullptr)
+      : fd_(fd), format_(format), refuse_invalid_(refuse_invalid), rule_(std::move(rule)) {}
 
   // One line of the input.
   struct Line {
@@ -55,6 +58,8 @@ class LiveTrajectoryInput {
  private:
   // The next whole line read (with its '\n'), or the last one unterminated; nullopt at the end.
   absl::StatusOr<std::optional<std::string>> ReadLine();
+  // What Next returns of a parsed line: an error kept, a frame counted.
+  absl::StatusOr<std::optional<Line>> Taken(absl::StatusOr<Line> line);
   // A line after the first data line, parsed with the lines before it.
   absl::StatusOr<Line> ParseAfterFirst(int64_t number, std::string text) const;
   // Drops the lines before the first data line that its reading does not need (comments), so
@@ -65,11 +70,13 @@ class LiveTrajectoryInput {
 
   int fd_;
   std::optional<FileFormat> format_;
-  bool refuse_non_finite_;
+  bool refuse_invalid_;
+  PoseRule rule_;
   std::string buffer_;  // read; returned up to start_
   size_t start_ = 0;
   bool at_end_ = false;
   int64_t lines_read_ = 0;
+  int64_t frames_ = 0;  // data lines returned
   absl::Status error_;
   // The lines before the first data line and, once found, it; then only those of them its
   // reading needs (ShortenHead) and it.

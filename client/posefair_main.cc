@@ -550,7 +550,7 @@ int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& 
   }
   const int fd = open(input.c_str(), O_RDONLY);
   if (fd < 0) return Fail(absl::StrCat("cannot read ", input, ": ", std::strerror(errno)));
-  LiveTrajectoryInput source(fd, format, !config.invalid_frames_as_missing());
+  LiveTrajectoryInput source(fd, format, !config.invalid_frames_as_missing(), ValidateFramePose);
   auto stub = v1::MotionSmoother::NewStub(connection.channel);
   const std::string name = Basename(input);
   LiveFrames frames;
@@ -635,7 +635,7 @@ int StreamCommand(const Args& a) {
     return connection ? StreamLive(a, input, config, *connection) : 1;
   }
   int code = 0;
-  const std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, true);
+  std::optional<TrajectoryFile> trajectory = LoadInput(a, input, code, true);
   if (!trajectory) return code;
   std::optional<Connection> connection = Connect(a);
   if (!connection) return 1;
@@ -673,6 +673,9 @@ int StreamCommand(const Args& a) {
   const absl::Status status =
       ReplayWithReconnect(*stub, config, hooks, connection->auth_token, &received);
   if (!status.ok()) {
+    const std::string line =
+        config.invalid_frames_as_missing() ? "" : NameInvalidFrame(*trajectory, status);
+    if (!line.empty()) return Fail(absl::StrCat(input, ": ", line));
     return Fail(
         absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
   }

@@ -499,7 +499,8 @@ TEST(CliTest, SmoothTakesFramesThatAreNotFiniteAsMissing) {
 }
 
 // A tracker's 0 0 0 0 quaternion for a lost body, and one far from unit norm: the service's
-// refusal named by the file's line, or with --invalid-as-missing both frames filled.
+// refusal named by the file's line (smooth, stream, stream live), or with
+// --invalid-as-missing both frames filled.
 TEST(CliTest, SmoothTakesQuaternionsTheServiceRefusesAsMissing) {
   std::string text = "# lost for two frames\n";
   for (int k = 0; k < 40; ++k) {
@@ -512,6 +513,15 @@ TEST(CliTest, SmoothTakesQuaternionsTheServiceRefusesAsMissing) {
   EXPECT_THAT(r.err, HasSubstr("line 11: frame 9, field orientation: zero quaternion "
                                "(--invalid-as-missing takes such frames as missing)"))
       << r.err;
+  EXPECT_FALSE(std::ifstream(out).good());
+  r = Posefair("stream " + in + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("line 11: frame 9, field orientation: zero quaternion")) << r.err;
+  const std::string said = Scratch("zeros_said.txt");
+  EXPECT_NE(std::system(("cat " + in + " | " + POSEFAIR_CLI + " stream - -o " + out + " 2>" +
+                         said).c_str()),
+            0);
+  EXPECT_THAT(ReadText(said), HasSubstr("line 11: frame 9, field orientation: zero quaternion"));
   EXPECT_FALSE(std::ifstream(out).good());
   r = Posefair("smooth " + in + " -o " + out + " --invalid-as-missing --orientation-cutoff 5");
   ASSERT_EQ(r.exit_code, 0) << r.err;

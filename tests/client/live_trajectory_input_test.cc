@@ -24,7 +24,8 @@ struct Read {
   std::vector<LiveTrajectoryInput::Line> lines;
   absl::Status error;
 };
-Read ThroughPipe(const std::string& text, size_t piece, bool refuse_non_finite = true) {
+Read ThroughPipe(const std::string& text, size_t piece, bool refuse_invalid = true,
+                 PoseRule rule = nullptr) {
   int fds[2];
   EXPECT_EQ(pipe(fds), 0);
   std::thread writer([&] {
@@ -34,7 +35,7 @@ Read ThroughPipe(const std::string& text, size_t piece, bool refuse_non_finite =
     }
     close(fds[1]);
   });
-  LiveTrajectoryInput in(fds[0], std::nullopt, refuse_non_finite);
+  LiveTrajectoryInput in(fds[0], std::nullopt, refuse_invalid, std::move(rule));
   Read r;
   while (true) {
     absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> line = in.Next();
@@ -135,9 +136,14 @@ TEST(LiveTrajectoryInputTest, ErrorsNameTheInputsLine) {
   EXPECT_THAT(std::string(r.error.message()), HasSubstr("line 5: column ty"));
   r = ThroughPipe(head + "3 1 nan 3 0 0 0 1\n", 64);
   EXPECT_THAT(std::string(r.error.message()), HasSubstr("line 5"));
-  r = ThroughPipe(head + "3 1 nan 3 0 0 0 1\n", 64, /*refuse_non_finite=*/false);
+  r = ThroughPipe(head + "3 1 nan 3 0 0 0 1\n", 64, /*refuse_invalid=*/false);
   ASSERT_TRUE(r.error.ok()) << r.error;
   EXPECT_TRUE(std::isnan(r.lines.back().frame->position[4]));
+  const PoseRule unit = [](size_t frame, const double*, const double* q) {
+    return q[0] == 1 ? absl::OkStatus() : absl::InvalidArgumentError(absl::StrCat("frame ", frame));
+  };
+  r = ThroughPipe(head + "3 1 2 3 0 0 0 0\n", 64, true, unit);
+  EXPECT_THAT(std::string(r.error.message()), HasSubstr("line 5: frame 2"));  // from 0
   r = ThroughPipe("1 0 0 1 0 1 0 0 0 0 1 0\n", 64);
   EXPECT_THAT(std::string(r.error.message()), HasSubstr("line 1: KITTI poses carry no times"));
 }

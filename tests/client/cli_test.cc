@@ -548,8 +548,7 @@ TEST(CliTest, StreamErrorsAndInvalidFramesAsMissing) {
   const std::string bad = Write("bad_stream.txt", text);
   r = Posefair("stream " + bad + " -o /dev/null");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("INVALID_ARGUMENT"));
-  EXPECT_THAT(r.err, HasSubstr("frame 17, field orientation"));
+  EXPECT_THAT(r.err, HasSubstr("line 18: frame 17, field orientation"));
   const std::string out = Scratch("missing.txt");
   r = Posefair("stream " + bad + " -o " + out + " --invalid-as-missing");
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -128,23 +128,63 @@ absl::Status LineError(int line, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("line ", line, ": ", what));
 }
 
-// The format of a text by its first line that is not a comment; InvalidArgument for a table
-// separated by semicolons (a spreadsheet's export where the comma is the decimal mark), which
-// would otherwise read as one column.
-absl::StatusOr<FileFormat> Detect(absl::string_view text) {
-  int number = 0;
+// The byte exchange of a semicolon CSV (TrajectoryFile::separator): file -> CSV, or back.
+std::array<char, 256> Exchange(char decimal_mark, bool back) {
+  std::array<char, 256> table;
+  for (int c = 0; c < 256; ++c) table[c] = static_cast<char>(c);
+  // ';' -> ',' and ',' -> the decimal mark ('.'), and when that is ',': '.' -> ';'.
+  const char from[3] = {';', ',', '.'};
+  const char to[3] = {',', decimal_mark == ',' ? '.' : ';', decimal_mark == ',' ? ';' : '.'};
+  for (int i = 0; i < 3; ++i) {
+    table[static_cast<unsigned char>(back ? to[i] : from[i])] = back ? from[i] : to[i];
+  }
+  return table;
+}
+
+void ExchangeBytes(const std::array<char, 256>& table, char* begin, char* end) {
+  for (char* p = begin; p < end; ++p) *p = table[static_cast<unsigned char>(*p)];
+}
+
+// The decimal mark of a data line's numbers separated by ';': the one more of its fields are
+// written with (digits around one ',' or one '.').
+char DecimalMark(absl::string_view line) {
+  int commas = 0, points = 0;
+  for (absl::string_view field : absl::StrSplit(line, ';')) {
+    field = absl::StripAsciiWhitespace(field);
+    if (!field.empty() && (field[0] == '-' || field[0] == '+')) field.remove_prefix(1);
+    const size_t mark = field.find_first_of(",.");
+    if (mark == absl::string_view::npos || mark == 0 || mark + 1 == field.size()) continue;
+    bool digits = true;
+    for (size_t i = 0; i < field.size() && digits; ++i) {
+      digits = i == mark || absl::ascii_isdigit(static_cast<unsigned char>(field[i]));
+    }
+    if (digits) ++(field[mark] == ',' ? commas : points);
+  }
+  return commas > points ? ',' : '.';
+}
+
+// The decimal mark of a table separated by semicolons (its first line that is not a comment
+// has ';' and no ','), read off its first data line; nullopt for other files.
+std::optional<char> SemicolonTable(absl::string_view text) {
+  bool header = false;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
-    ++number;
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty() || (!header && line[0] == '#')) continue;
+    if (header) return DecimalMark(line);
+    if (!absl::StrContains(line, ";") || absl::StrContains(line, ",")) return std::nullopt;
+    header = true;
+  }
+  return header ? std::optional<char>('.') : std::nullopt;
+}
+
+// The format of a text by its first line that is not a comment.
+absl::StatusOr<FileFormat> Detect(absl::string_view text) {
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
     line = absl::StripAsciiWhitespace(line);
     if (line.empty()) continue;
     if (absl::StrContains(line, "p_RS_R_x")) return FileFormat::kEuroc;
     if (line[0] == '#') continue;
     if (absl::StrContains(line, ",")) return FileFormat::kCsv;
-    if (absl::StrContains(line, ";")) {
-      return LineError(number,
-                       "fields separated by ';' (a spreadsheet's export with decimal commas?): "
-                       "posefair reads CSV separated by commas, with decimal points");
-    }
     const std::vector<absl::string_view> fields =
         absl::StrSplit(line, absl::ByAnyChar(" \t"), absl::SkipEmpty());
     return fields.size() == kKittiFields ? FileFormat::kKitti : FileFormat::kTum;
@@ -540,6 +580,15 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
         "line 1: a ", head == "HIERARCHY" ? "BVH" : "GLB",
         " skeleton; one read from a pipe needs --format ", head == "HIERARCHY" ? "bvh" : "gltf"));
   }
+  if (!format || *format == FileFormat::kCsv) {
+    if (const std::optional<char> mark = SemicolonTable(f.text.view().substr(start))) {
+      std::string csv(f.text.view());
+      ExchangeBytes(Exchange(*mark, false), csv.data(), csv.data() + csv.size());
+      f.text = FileBytes(std::move(csv));
+      f.separator = ';';
+      f.decimal_mark = *mark;
+    }
+  }
   if (format) {
     f.format = *format;
   } else {
@@ -801,6 +850,9 @@ absl::Status WriteTrajectory(const TrajectoryFile& f, absl::Span<const double> p
       out.size = static_cast<size_t>(
           FormatLines(f, position, orientation, begin, end, first_frame[k], out.bytes.get()) -
           out.bytes.get());
+      if (f.separator != ',') {
+        ExchangeBytes(Exchange(f.decimal_mark, true), out.bytes.get(), out.bytes.get() + out.size);
+      }
       lock.lock();
       text[k] = std::move(out);
       done[k] = 1;

@@ -66,6 +66,12 @@ struct TrajectoryFile {
   int position_columns[3] = {-1, -1, -1};         // x, y, z
   int orientation_columns[4] = {-1, -1, -1, -1};  // w, x, y, z
   int weight_column = -1;                         // CSV only
+  // A CSV as spreadsheets export it where the comma is the decimal mark: fields separated by
+  // ';', numbers with ',' or '.' for their decimal mark. `text` then holds the file with those
+  // bytes exchanged for ',' and '.' ('.' for ';' when the mark is ','), one for one, so that it
+  // reads as a CSV; the writer exchanges them back, every other byte as it was.
+  char separator = ',';
+  char decimal_mark = '.';
   // Seconds per unit of the time column: EuRoC's nanoseconds, or the unit a CSV header gives
   // its time column in brackets or parentheses (`timestamp [ns]`, `time (ms)`: s, ms, us, ns).
   // Times in another unit than seconds are read relative to the first frame's (integers of

@@ -18,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/cli_runner.h"
@@ -177,6 +178,31 @@ TEST(CliTest, EurocAndCsvKeepTheirOtherColumns) {
       EXPECT_EQ(a[i].substr(0, a[i].find(',')), b[i].substr(0, b[i].find(',')));  // timestamp
       EXPECT_EQ(a[i].substr(a[i].rfind(',')), b[i].substr(b[i].rfind(',')));     // extra column
     }
+  }
+}
+
+// A spreadsheet's export with decimal commas (fields separated by ';') smooths and comes back in
+// its own marks, its times as written; the same file with commas and points smooths alike.
+TEST(CliTest, DecimalCommaTablesComeBackInTheirOwnMarks) {
+  std::string comma = "time [s];x;y;z\r\n", point = "time,x,y,z\r\n";
+  for (int k = 0; k < 200; ++k) {
+    const std::string line = absl::StrFormat("%.2f;%.4f;2;%.3f\r\n", 0.01 * k,
+                                             std::sin(0.05 * k) + 0.001 * (k % 3), 0.002 * k);
+    point += absl::StrReplaceAll(line, {{";", ","}});
+    comma += absl::StrReplaceAll(line, {{".", ","}});
+  }
+  const std::string in = Write("comma.csv", comma), out = Scratch("comma_out.csv");
+  const std::string plain = Write("point.csv", point), plain_out = Scratch("point_out.csv");
+  CliRun r = Posefair("smooth " + in + " -o " + out + " --position-cutoff 5");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(Posefair("smooth " + plain + " -o " + plain_out + " --position-cutoff 5").exit_code, 0);
+  const std::vector<std::string> a = Lines(out), b = Lines(plain_out), c = Lines(in);
+  ASSERT_EQ(a.size(), c.size());
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a[0], c[0]);
+  for (size_t i = 1; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].substr(0, a[i].find(';')), c[i].substr(0, c[i].find(';'))) << i;
+    EXPECT_EQ(a[i], absl::StrReplaceAll(b[i], {{",", ";"}, {".", ","}})) << i;
   }
 }
 

@@ -154,9 +154,8 @@ TEST(TrajectoryFileTest, AByteOrderMarkIsSkippedAndKept) {
 
 // R's write.csv and spreadsheets quote the header's names (and R a first column of row names):
 // the columns are found (it had been "no time column") and the header and the quoted column
-// write back as they were. A table separated by semicolons (a spreadsheet's export where the
-// comma is the decimal mark) is refused naming the separator; it had read as one column.
-TEST(TrajectoryFileTest, QuotedHeaderNamesAndSemicolonTables) {
+// write back as they were.
+TEST(TrajectoryFileTest, QuotedHeaderNames) {
   const std::string quoted =
       "\"\",\"time\",\"label\",\"qw\",\"qx\",\"qy\",\"qz\"\n"
       "\"1\",0.000,a,1,0,0,0\n"
@@ -168,10 +167,41 @@ TEST(TrajectoryFileTest, QuotedHeaderNamesAndSemicolonTables) {
   EXPECT_EQ(f->time, plain->time);
   EXPECT_EQ(f->orientation, plain->orientation);
   EXPECT_EQ(FormatTrajectory(*f, f->position, f->orientation), quoted);
-  const absl::StatusOr<TrajectoryFile> semicolons =
-      ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n");
-  EXPECT_THAT(semicolons.status().message(), HasSubstr("line 1: fields separated by ';'"));
-  EXPECT_EQ(semicolons.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A spreadsheet's export where the comma is the decimal mark (fields separated by ';'), and one
+// separated by ';' with decimal points: read as the same CSV with commas and points, written
+// back byte for byte (text columns with '.', ',' and ';' in quotes too) and with new values in
+// the file's own marks. It had been refused (a semicolon table), and before that read as one
+// column.
+TEST(TrajectoryFileTest, SemicolonTablesWithDecimalCommasOrPoints) {
+  const absl::StatusOr<TrajectoryFile> plain =
+      ParseTrajectory("time,x,y,z,note\n0.0,1.5,2,3,a\n0.01,1.25,2,3.5,b\n");
+  ASSERT_THAT(plain, IsOk());
+  for (const std::string text : {"time;x;y;z;note\n0,0;1,5;2;3;\"v1.2, ok\"\n"
+                                 "0,01;1,25;2;3,5;x.y\n",
+                                 "time;x;y;z;note\r\n0.0;1.5;2;3;\"a,b\"\r\n"
+                                 "0.01;1.25;2;3.5;c\r\n"}) {
+    SCOPED_TRACE(text);
+    const absl::StatusOr<TrajectoryFile> f = ParseTrajectory(text);
+    ASSERT_THAT(f, IsOk());
+    EXPECT_EQ(f->format, FileFormat::kCsv);
+    EXPECT_EQ(f->separator, ';');
+    EXPECT_EQ(f->time, plain->time);
+    EXPECT_EQ(f->position, plain->position);
+    EXPECT_EQ(f->position_resolution, plain->position_resolution);
+    EXPECT_EQ(FormatTrajectory(*f, f->position, {}), text);
+    std::vector<double> moved = f->position;
+    moved[0] = 0.75;
+    const std::string out = FormatTrajectory(*f, moved, {});
+    EXPECT_THAT(out, HasSubstr(f->decimal_mark == ',' ? "0,0;0,75;2;3;" : "0.0;0.75;2;3;"));
+    const absl::StatusOr<TrajectoryFile> again = ParseTrajectory(out);
+    ASSERT_THAT(again, IsOk());
+    EXPECT_EQ(again->position, moved);
+  }
+  const absl::StatusOr<TrajectoryFile> comma = ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n");
+  ASSERT_THAT(comma, IsOk());
+  EXPECT_EQ(comma->decimal_mark, ',');
 }
 
 // A CSV's curves by their usual names: TUM's (tx, and qx,qy,qz,qw in its order), pos_x /

@@ -100,6 +100,8 @@ absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::Strea
       status = stream.status();
       break;
     }
+    const size_t opened_at = received;
+    size_t sent = received;  // frames the stream took
     for (size_t k = received; !total || k < *total; ++k) {
       std::optional<v1::StreamRequest> request = hooks.frame(k);
       if (!request) {
@@ -108,10 +110,22 @@ absl::Status ReplayWithReconnect(v1::MotionSmoother::Stub& stub, const v1::Strea
       }
       if (hooks.before_send) hooks.before_send(k);
       if (!(*stream)->Send(*request)) break;
+      sent = k + 1;
     }
     status = (*stream)->Finish();
     const bool all_back = total && received >= *total;
-    if (status.ok() || !ServerWentAway(status) || all_back || attempt > kGoneAttempts) break;
+    const bool idle =
+        hooks.reopen_after_idle && status.code() == absl::StatusCode::kDeadlineExceeded;
+    if (idle && all_back) status = absl::OkStatus();  // the input ended while it was silent
+    if (status.ok() || all_back) break;
+    // Ended for idleness after it took frames (the server sends back every frame it read, so
+    // sending on from `received` loses none): a new stream, neither an attempt nor a backoff.
+    if (idle && sent > opened_at) {
+      if (hooks.on_reconnect) hooks.on_reconnect(status, received);
+      --attempt;
+      continue;
+    }
+    if (!ServerWentAway(status) || attempt > kGoneAttempts) break;
     if (hooks.on_reconnect) hooks.on_reconnect(status, received);
     absl::SleepFor(GoneBackoff(attempt));
   }

@@ -78,6 +78,11 @@ struct ReplayHooks {
   std::function<void(const v1::StreamResponse&, size_t first_frame)> on_response;
   // Told of each reconnect: the status that ended the stream and the frames back so far.
   std::function<void(const absl::Status&, size_t frames_back)> on_reconnect;
+  // A live input may fall silent for longer than the server's idle limit (a tracker between
+  // takes): the server then sends every frame back and ends the stream with DEADLINE_EXCEEDED.
+  // When true, the next frame opens a new stream (told to on_reconnect) when the one that ended
+  // took frames, as many times as it happens, instead of ending the replay.
+  bool reopen_after_idle = false;
 };
 
 // OK once every frame came back; else the status that ended the last stream. `frames_back`

@@ -602,6 +602,7 @@ int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& 
     for (const v1::TrackStreamStats& s : r.stats().tracks()) tally.Take(s);
   };
   hooks.on_reconnect = ReconnectNotice(name, tally);
+  hooks.reopen_after_idle = true;  // a tracker between takes
   size_t received = 0;
   const absl::Status status =
       ReplayWithReconnect(*stub, config, hooks, connection.auth_token, &received);

@@ -68,7 +68,7 @@ set_tests_properties(BatchProgressTtyTest PROPERTIES TIMEOUT 300)
 # `stream` on a pipe written as a tracker captures (Python's subprocess and threads).
 add_test(NAME StreamLiveTest
          COMMAND ${POSEFAIR_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/stream_live_test.py
-                 $<TARGET_FILE:posefair> ${PROJECT_SOURCE_DIR})
+                 $<TARGET_FILE:posefair> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posefair-server>)
 set_tests_properties(StreamLiveTest PROPERTIES TIMEOUT 300)
 
 add_executable(live_trajectory_input_test live_trajectory_input_test.cc)

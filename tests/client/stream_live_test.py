@@ -1,13 +1,15 @@
 """posefair stream on a live input: a tracker writing its file into a pipe as it captures.
 
-  stream_live_test.py POSEFAIR_CLI SOURCE_DIR
+  stream_live_test.py POSEFAIR_CLI SOURCE_DIR POSEFAIR_SERVER
 
 Each line is sent once it is whole and each frame written once it is back, so frames come out
 a lag after they went in, while the input is still being written; the output is byte for byte
 the replay of the same file, and a bad line ends the stream with its line named and no -o file.
+A tracker silent for longer than the server's idle limit gets a new stream when it goes on.
 """
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -15,7 +17,7 @@ import threading
 import time
 import unittest
 
-CLI, SOURCE = sys.argv[1], sys.argv[2]
+CLI, SOURCE, SERVER = sys.argv[1], sys.argv[2], sys.argv[3]
 DATA = os.path.join(SOURCE, "data", "freiburg1_xyz-groundtruth.txt")
 
 
@@ -28,9 +30,10 @@ class StreamLiveTest(unittest.TestCase):
     def tearDown(self):
         shutil.rmtree(self.work)
 
-    def feed(self, args, lines, pause):
-        """Runs the CLI on a pipe fed a line every `pause` s; (sent, out, code, stderr): the
-        times each line was written and each output line read, the exit code."""
+    def feed(self, args, lines, pause, silent_after=None, silence=0):
+        """Runs the CLI on a pipe fed a line every `pause` s (and `silence` s after line
+        `silent_after`); (sent, out, ended, code, stderr): the times each line was written and
+        each output line read, when the last went in, the exit code."""
         process = subprocess.Popen([CLI, "stream", "-", *args], stdin=subprocess.PIPE,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         out = []
@@ -46,7 +49,7 @@ class StreamLiveTest(unittest.TestCase):
             process.stdin.write(line.encode())
             process.stdin.flush()
             sent.append(time.monotonic())
-            time.sleep(pause)
+            time.sleep(silence if len(sent) - 1 == silent_after else pause)
         ended = time.monotonic()
         time.sleep(0.3)
         process.stdin.close()
@@ -82,6 +85,34 @@ class StreamLiveTest(unittest.TestCase):
         self.assertEqual(code, 1, said)
         self.assertIn("line 151: column tx", said)
         self.assertEqual(os.listdir(self.work), [])  # neither out.txt nor its partial file
+
+
+    def test_a_tracker_silent_past_the_idle_limit_gets_a_new_stream(self):
+        with socket.socket() as s:  # a port nothing listens on yet
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        server = subprocess.Popen([SERVER, f"--listen=127.0.0.1:{port}",
+                                   "--stream_idle_timeout_seconds=1"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            address = ["--server", f"127.0.0.1:{port}"]
+            for _ in range(50):  # until it serves
+                if subprocess.run([CLI, "health", *address], capture_output=True).returncode == 0:
+                    break
+                time.sleep(0.1)
+            # Silent for 2.5 s after frame 200 (line 203), then on to the end; and silent at the
+            # end before the input closes.
+            _, out, _, code, said = self.feed(address, self.lines, 0, 202, 2.5)
+            self.assertEqual(code, 0, said)
+            self.assertEqual(len(out), len(self.lines))
+            self.assertIn("DEADLINE_EXCEEDED after", said)
+            self.assertIn("stdin: 400 frames streamed", said)
+            _, out, _, code, said = self.feed(address, self.lines, 0, len(self.lines) - 1, 2.5)
+            self.assertEqual(code, 0, said)
+            self.assertEqual(len(out), len(self.lines))
+        finally:
+            server.terminate()
+            server.wait(30)
 
 
 if __name__ == "__main__":

@@ -172,12 +172,14 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
 }
 
 
-// When the service refused the track for a frame's pose, that frame's line and what is wrong
-// with it; else "".
+// When the service refused the track for a frame's pose, its status code and that frame's line
+// and what is wrong with it ("INVALID_ARGUMENT: line 11: frame 9, ..."); else "".
 std::string NameInvalidFrame(TrajectoryFile& f, const absl::Status& refused) {
   if (refused.code() != absl::StatusCode::kInvalidArgument) return "";
   const absl::StatusOr<int64_t> s = TakeInvalidFrames(f, false, ValidateFramePose);
-  return s.ok() ? "" : std::string(s.status().message());
+  return s.ok() ? ""
+                : absl::StrCat(absl::StatusCodeToString(refused.code()), ": ",
+                               s.status().message());
 }
 
 // Writes the file with the smoothed columns to -o (or stdout); exit code. The file appears

@@ -177,6 +177,17 @@ std::optional<char> SemicolonTable(absl::string_view text) {
   return header ? std::optional<char>('.') : std::nullopt;
 }
 
+// `status` with the field it quotes ('...') in the file's own marks (separator, decimal_mark).
+absl::Status InFileMarks(const TrajectoryFile& f, const absl::Status& status) {
+  if (f.separator == ',') return status;
+  std::string message(status.message());
+  const size_t open = message.find('\'');
+  const size_t close = open == std::string::npos ? open : message.find('\'', open + 1);
+  if (close == std::string::npos) return status;
+  ExchangeBytes(Exchange(f.decimal_mark, true), &message[open + 1], &message[close]);
+  return absl::Status(status.code(), message);
+}
+
 // The format of a text by its first line that is not a comment.
 absl::StatusOr<FileFormat> Detect(absl::string_view text) {
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
@@ -634,7 +645,7 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
     if (slot.weight) *slot.weight = first[8];
     return false;  // ReadRest read the rest
   });
-  RETURN_IF_ERROR(status);
+  if (!status.ok()) return InFileMarks(f, status);
   if (!header_seen) return absl::InvalidArgumentError("no header line");
   if (f.format == FileFormat::kKitti) RETURN_IF_ERROR(AssignKittiTimes(times, f));
   f.position_resolution = CurveResolution(state.position_step, 3, 1.0);

@@ -202,6 +202,9 @@ TEST(TrajectoryFileTest, SemicolonTablesWithDecimalCommasOrPoints) {
   const absl::StatusOr<TrajectoryFile> comma = ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n");
   ASSERT_THAT(comma, IsOk());
   EXPECT_EQ(comma->decimal_mark, ',');
+  // Errors quote the field as the file has it.
+  EXPECT_THAT(ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n0,1;1,5x;2;3\n").status().message(),
+              HasSubstr("line 3: column x: '1,5x' is not a number"));
 }
 
 // A CSV's curves by their usual names: TUM's (tx, and qx,qy,qz,qw in its order), pos_x /

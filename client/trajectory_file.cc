@@ -626,7 +626,10 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
     f.lines.push_back(TrajectoryFile::Line{begin, false});
     const absl::string_view line_text = all.substr(begin, size);
     const absl::string_view stripped = absl::StripAsciiWhitespace(line_text);
-    if (!header_seen && !stripped.empty()) {
+    // A CSV's comments before its header: '#' lines with no comma (a header may start with '#').
+    const bool comment = f.format == FileFormat::kCsv && absl::StartsWith(stripped, "#") &&
+                         !absl::StrContains(stripped, ",");
+    if (!header_seen && !stripped.empty() && !comment) {
       status = ReadHeader(stripped, line_number, f, state.width);
       header_seen = true;
       return status.ok();

@@ -202,6 +202,16 @@ TEST(TrajectoryFileTest, SemicolonTablesWithDecimalCommasOrPoints) {
   const absl::StatusOr<TrajectoryFile> comma = ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n");
   ASSERT_THAT(comma, IsOk());
   EXPECT_EQ(comma->decimal_mark, ',');
+  // Comments before the header (an export's note), kept.
+  const std::string noted = "# exported\ntime;x;y;z\n0,0;1,5;2;3\n";
+  const absl::StatusOr<TrajectoryFile> with_note = ParseTrajectory(noted);
+  ASSERT_THAT(with_note, IsOk());
+  EXPECT_EQ(with_note->position, comma->position);
+  EXPECT_EQ(FormatTrajectory(*with_note, with_note->position, {}), noted);
+  const absl::StatusOr<TrajectoryFile> plain_note =
+      ParseTrajectory("# exported\n# by hand\ntime,x,y,z\n0.0,1.5,2,3\n");
+  ASSERT_THAT(plain_note, IsOk());
+  EXPECT_EQ(plain_note->position, comma->position);
   // Errors quote the field as the file has it.
   EXPECT_THAT(ParseTrajectory("time;x;y;z\n0,0;1,5;2;3\n0,1;1,5x;2;3\n").status().message(),
               HasSubstr("line 3: column x: '1,5x' is not a number"));

@@ -157,8 +157,8 @@ std::optional<TrajectoryFile> LoadInput(const Args& a, const std::string& input,
   // (NameInvalidFrame).
   const bool as_missing = Get(a, "invalid-as-missing").has_value();
   if (!(streaming && as_missing)) {
-    const absl::StatusOr<int64_t> missing =
-        TakeInvalidFrames(*trajectory, as_missing, as_missing ? PoseRule(ValidateFramePose) : nullptr);
+    const PoseRule rule = as_missing ? PoseRule(ValidateFramePose) : nullptr;
+    const absl::StatusOr<int64_t> missing = TakeInvalidFrames(*trajectory, as_missing, rule);
     if (!missing.ok()) {
       code = Fail(absl::StrCat(input, ": ", missing.status().message()));
       return std::nullopt;

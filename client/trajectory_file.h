@@ -23,10 +23,11 @@ enum class FileFormat {
   // EuRoC ground truth: `#timestamp, p_RS_R_x [m], ..., q_RS_w [], q_RS_x [], ...` header,
   // nanosecond integer timestamps, scalar first, further columns (velocities, biases) kept.
   kEuroc,
-  // A header line (after any '#' comment lines without a comma) naming the columns: `time` (or `t`, `timestamp`) in seconds, and `x,y,z`
-  // and/or `qw,qx,qy,qz`, and optionally `weight` (or `confidence`): the frame's weight in D,
-  // >= 0, 0 for a missing frame (markerless keypoints with their confidence); any other
-  // columns are kept.
+  // A header line (after any '#' comment lines without a comma) naming the columns: `time`
+  // (or `t`, `timestamp`) in seconds, and `x,y,z` and/or `qw,qx,qy,qz`, and optionally
+  // `weight` (or `confidence`): the frame's weight in D, >= 0, 0 for a missing frame
+  // (markerless keypoints with their confidence); any other columns are kept. Fields are
+  // separated by commas, or by semicolons with decimal commas or points (separator).
   kCsv,
   // KITTI odometry poses: `r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz`, spaces, no
   // timestamps (times from FrameTimes); rotations are read as their nearest unit quaternion

@@ -386,9 +386,12 @@ struct Slot {
 };
 
 // A KITTI line's pose: the translation column and the rotation matrix as a quaternion.
+// A KITTI line's fields by name, in order.
+constexpr const char* kKittiNames[kKittiFields] = {"r11", "r12", "r13", "tx",  "r21", "r22",
+                                                   "r23", "ty",  "r31", "r32", "r33", "tz"};
+
 absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, const Slot& slot) {
-  static const char* const kNames[] = {"r11", "r12", "r13", "tx",  "r21", "r22",
-                                       "r23", "ty",  "r31", "r32", "r33", "tz"};
+  const char* const* kNames = kKittiNames;
   double v[kKittiFields];
   for (int c = 0; c < kKittiFields; ++c) {
     if (!ParseNumber(fields[c], v[c])) {
@@ -405,6 +408,12 @@ absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, co
     const double t = v[kKittiTranslationFields[c]];
     slot.position[c] = t;
     NoteStep(t, fields[kKittiTranslationFields[c]], state.position_step[c]);
+  }
+  // A rotation with a value that is not finite (a lost pose) has no nearest rotation: its
+  // quaternion is NaN, for TakeInvalidFrames to name or take as missing.
+  if (!std::all_of(r, r + 9, [](double x) { return std::isfinite(x); })) {
+    std::fill_n(slot.orientation, 4, std::numeric_limits<double>::quiet_NaN());
+    return absl::OkStatus();
   }
   if (absl::Status s = QuaternionFromRotationMatrix(r, slot.orientation); !s.ok()) {
     return LineError(line_number, std::string(s.message()));
@@ -709,15 +718,30 @@ absl::StatusOr<int64_t> TakeInvalidFrames(TrajectoryFile& f, bool as_missing,
       return LineError(static_cast<int>(line) + 1,
                        absl::StrCat(refused.message(), kAsMissingHint));
     }
-    const int column = bad == 7  ? f.time_column
-                       : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
-                                                                  : f.position_columns[bad])
-                                 : f.orientation_columns[bad - 3];
     const std::vector<absl::string_view> fields = f.Fields(line);
+    int column = bad == 7  ? f.time_column
+                 : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
+                                                            : f.position_columns[bad])
+                           : f.orientation_columns[bad - 3];
+    const char* name = bad == 7 ? "time" : names[bad];
+    if (f.format == FileFormat::kKitti && bad >= 3 && bad < 7) {
+      // The quaternion of a matrix with an entry that is not finite: the first such entry.
+      for (int c = 0; c < 9; ++c) {
+        double v = 0;
+        const int field = kKittiRotationFields[c];
+        if (field >= static_cast<int>(fields.size()) ||
+            (ParseNumber(fields[field], v) && std::isfinite(v))) {
+          continue;
+        }
+        column = field;
+        name = kKittiNames[field];
+        break;
+      }
+    }
     const std::string text =
         column >= 0 && column < static_cast<int>(fields.size()) ? std::string(fields[column]) : "";
     return LineError(static_cast<int>(line) + 1,
-                     absl::StrCat("column ", bad == 7 ? "time" : names[bad], ": '", text,
+                     absl::StrCat("column ", name, ": '", text,
                                   NoValue(text) ? "' is no value" : "' is not finite",
                                   bad == 7 ? "" : kAsMissingHint));
   }

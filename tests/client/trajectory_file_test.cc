@@ -377,6 +377,22 @@ TEST(TrajectoryFileTest, KittiWritesOrthonormalMatricesAndKeepsEveryLine) {
   }
 }
 
+// A lost pose written with NaN in its matrix (no nearest rotation): named by its line and
+// entry, or with as_missing a missing frame, written back filled as a rotation matrix.
+TEST(TrajectoryFileTest, KittiPosesThatAreNotFiniteAreNamedOrMissing) {
+  const std::string lost = absl::StrCat(
+      "1 0 0 0 0 1 0 0 0 0 1 0\n", "1 0 0 0.1 0 nan 0 0 0 0 1 0\n", "1 0 0 0.2 0 1 0 0 0 0 1 0\n");
+  absl::StatusOr<TrajectoryFile> f = ParseTrajectory(lost, std::nullopt, {{}, 10});
+  ASSERT_THAT(f, IsOk());
+  EXPECT_THAT(TakeInvalidFrames(*f, false).status().message(),
+              HasSubstr("line 2: column r22: 'nan' is not finite"));
+  ASSERT_THAT(TakeInvalidFrames(*f, true), IsOk());
+  EXPECT_EQ(f->weight, (std::vector<double>{1, 0, 1}));
+  std::vector<double> q = f->orientation;
+  for (int d = 0; d < 4; ++d) q[4 + d] = d == 0 ? 1 : 0;  // the fill: the identity
+  EXPECT_THAT(FormatTrajectory(*f, f->position, q), HasSubstr("\n1 0 0 0.1 0 1 0 0 0 0 1 0\n"));
+}
+
 TEST(TrajectoryFileTest, KittiErrorsNameTheLine) {
   EXPECT_THAT(ParseTrajectory(kKitti, FileFormat::kKitti),
               StatusIs(absl::StatusCode::kInvalidArgument, "--times FILE"));

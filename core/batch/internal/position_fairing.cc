@@ -113,17 +113,12 @@ bool Observed(const PositionProblem& p, int64_t j) {
   return false;
 }
 
-// x at instants [begin, end) on the line through instants `at` and `other` in time: zero
-// divided differences (docs/method.md, "Open ends").
+// x at instants [begin, end) on the line through instants `at` and `other` (PointOnLine).
 void ExtendOnLine(const Timeline& tl, int64_t at, int64_t other, int64_t begin, int64_t end,
                   absl::Span<double> x) {
-  const double t = tl.instants()[at];
-  const double dt = t - tl.instants()[other];
+  const absl::Span<const double> t = tl.instants();
   for (int64_t j = begin; j < end; ++j) {
-    const double ratio = (tl.instants()[j] - t) / dt;
-    for (int d = 0; d < 3; ++d) {
-      x[3 * j + d] = x[3 * at + d] + ratio * (x[3 * at + d] - x[3 * other + d]);
-    }
+    PointOnLine(t[j], t[at], &x[3 * at], t[other], &x[3 * other], &x[3 * j]);
   }
 }
 

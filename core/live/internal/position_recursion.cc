@@ -5,8 +5,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "absl/functional/function_ref.h"
-
 #include "core/numerics/internal/energy_band.h"
 #include "core/numerics/internal/timeline.h"
 
@@ -16,19 +14,6 @@ namespace {
 // The rows kept behind the oldest one solved for: the next arrival refactors from size() - 3,
 // whose factor needs the two rows before it.
 constexpr int64_t kKeptRows = 4;
-
-using PositionRecursionTimes = absl::FunctionRef<double(int64_t)>;
-
-// x at instants [begin, end) on the line through (t_at, x_at) and (t_other, x_other): zero
-// divided differences, the optimum of an open end.
-void ExtendOnLine(double t_at, const double* x_at, double t_other, const double* x_other,
-                  const PositionRecursionTimes& times, int64_t begin, int64_t end, int64_t from,
-                  absl::Span<double> out) {
-  for (int64_t j = begin; j < end; ++j) {
-    const double ratio = (times(j) - t_at) / (t_at - t_other);
-    for (int d = 0; d < 3; ++d) out[3 * (j - from) + d] = x_at[d] + ratio * (x_at[d] - x_other[d]);
-  }
-}
 
 }  // namespace
 
@@ -116,15 +101,15 @@ bool PositionRecursion::Solve(int64_t from, absl::Span<double> out) {
   const int64_t end = from + static_cast<int64_t>(out.size() / 3);
   double start_x[2][3];
   BackSubstitute(top, top_rows, from, end, out, start_x);
-  const auto time = [this](int64_t j) { return At(j).time; };
-  if (open) {
-    ExtendOnLine(newest_time_[1], newest_x_[1], newest_time_[0], newest_x_[0], time,
-                 std::max(from, top + 1), end, from, out);
+  // The open ends on their lines (PointOnLine).
+  for (int64_t j = open ? std::max(from, top + 1) : end; j < end; ++j) {
+    PointOnLine(At(j).time, newest_time_[1], newest_x_[1], newest_time_[0], newest_x_[0],
+                &out[3 * (j - from)]);
   }
   const int64_t start = first_observed_;
-  if (from < start) {
-    ExtendOnLine(At(start).time, start_x[0], At(start + 1).time, start_x[1], time, from,
-                 std::min(start, end), from, out);
+  for (int64_t j = from; j < std::min(start, end); ++j) {
+    PointOnLine(At(j).time, At(start).time, start_x[0], At(start + 1).time, start_x[1],
+                &out[3 * (j - from)]);
   }
   return true;
 }

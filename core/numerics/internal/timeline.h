@@ -28,6 +28,15 @@ inline SecondDifference DividedDifference(double h0, double h1) {
   return {a, -(a + c), c};
 }
 
+// The point (3 values) at time t on the line through (t_at, x_at) and (t_other, x_other):
+// every divided difference along it is zero, so it is the optimum of an open end, instants
+// before the first observed one or after the last (docs/method.md, "Open ends").
+inline void PointOnLine(double t, double t_at, const double* x_at, double t_other,
+                        const double* x_other, double* x) {
+  const double ratio = (t - t_at) / (t_at - t_other);
+  for (int d = 0; d < 3; ++d) x[d] = x_at[d] + ratio * (x_at[d] - x_other[d]);
+}
+
 // Frames with equal times are several measurements of one instant: each keeps its distance
 // term, but the energy sees the instant once and every frame of it gets the same output.
 // Times must already be validated (finite, non-decreasing). Views `time`; owns storage only

@@ -533,47 +533,70 @@ class LiveFrames {
   size_t first_ = 0;
 };
 
-// `stream` of a live input: lines sent as they arrive, frames written (with the lines between
-// them) as they come back, to standard output flushed at each response or to -o's partial file,
-// renamed once every frame is back. Exit code.
-int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& config,
-               const Connection& connection) {
-  std::optional<FileFormat> format;
-  if (!ReadFormatOption(a, format)) return 2;
-  if (Get(a, "times") || Get(a, "rate")) {
-    return Fail(absl::StrCat(input, ": a live input has its times on its lines (--times and "
-                             "--rate are for KITTI files)"), 2);
+// How a stream ended, as the command's exit: 0 when every frame came back with its own time;
+// else the failure said. `named`: the refused frame's line, when the input could name it.
+int StreamEnd(const std::string& input, const absl::Status& status, const std::string& named,
+              size_t received, size_t n, bool times_match) {
+  if (!status.ok()) {
+    if (!named.empty()) return Fail(absl::StrCat(input, ": ", named));
+    return Fail(
+        absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
   }
-  std::optional<AtomicFileWriter> file;
-  if (const std::optional<std::string> o = Get(a, "o")) {
+  if (received != n || !times_match) {
+    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n, " frames",
+                             times_match ? "" : " with other timestamps"));
+  }
+  return 0;
+}
+
+// Where a live input's output goes: -o's partial file, renamed by Close, or standard output,
+// flushed at every Write. The first error is kept and later writes are skipped.
+class LiveOutput {
+ public:
+  // False (message printed) when -o cannot be opened.
+  bool Open(const Args& a) {
+    const std::optional<std::string> o = Get(a, "o");
+    if (!o) return true;
     absl::StatusOr<AtomicFileWriter> opened = AtomicFileWriter::Open(*o);
-    if (!opened.ok()) return Fail(std::string(opened.status().message()));
-    file.emplace(*std::move(opened));
+    if (!opened.ok()) return Fail(std::string(opened.status().message())), false;
+    file_.emplace(*std::move(opened));
+    return true;
   }
-  const int fd = open(input.c_str(), O_RDONLY);
-  if (fd < 0) return Fail(absl::StrCat("cannot read ", input, ": ", std::strerror(errno)));
-  LiveTrajectoryInput source(fd, format, !config.invalid_frames_as_missing(), ValidateFramePose);
-  auto stub = v1::MotionSmoother::NewStub(connection.channel);
-  const std::string name = Basename(input);
-  LiveFrames frames;
-  std::string text_before;  // lines read since the last frame (the sending thread's)
-  absl::Status input_error, output_error;
-  bool times_match = true;
-  StreamTally tally;
-  auto write = [&](absl::string_view text) {
-    if (!output_error.ok() || text.empty()) return;
-    if (file) {
-      output_error = file->Append(text);
-    } else if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size()) {
-      output_error = absl::UnavailableError("cannot write the standard output");
+  void Write(absl::string_view text) {
+    if (!error_.ok()) return;
+    if (file_) {
+      error_ = file_->Append(text);
+    } else if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() ||
+               std::fflush(stdout) != 0) {
+      error_ = absl::UnavailableError("cannot write the standard output");
     }
-  };
-  ReplayHooks hooks;
-  hooks.frame = [&](size_t k) -> std::optional<v1::StreamRequest> {
+  }
+  absl::Status Close() {
+    if (file_ && error_.ok()) error_ = file_->Commit();
+    return error_;
+  }
+
+ private:
+  std::optional<AtomicFileWriter> file_;
+  absl::Status error_;
+};
+
+// The reading side of a live input: frame k's request, reading lines until its data line (the
+// others kept to be written before it); nullopt at the end of the input or at an error (kept).
+struct LiveSource {
+  LiveSource(LiveTrajectoryInput in, std::string track) : input(std::move(in)), name(track) {}
+
+  LiveTrajectoryInput input;
+  std::string name;
+  LiveFrames frames;
+  std::string text_before;  // lines read since the last frame
+  absl::Status error;
+
+  std::optional<v1::StreamRequest> Frame(size_t k) {
     if (k < frames.end()) return frames.Request(name, k);
-    while (input_error.ok()) {
-      absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> line = source.Next();
-      if (!line.ok()) input_error = line.status();
+    while (error.ok()) {
+      absl::StatusOr<std::optional<LiveTrajectoryInput::Line>> line = input.Next();
+      if (!line.ok()) error = line.status();
       if (!line.ok() || !*line) break;
       if (!(*line)->frame) {
         text_before += (*line)->text;
@@ -583,48 +606,70 @@ int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& 
       return frames.Request(name, k);
     }
     return std::nullopt;
-  };
+  }
+};
+
+// The text of the frames a response brings back, with the lines before each; false when a
+// frame came back with another time.
+bool TextOfResponse(const v1::StreamResponse& r, LiveFrames& frames, std::string& out) {
+  bool times_match = true;
+  for (const v1::Track& t : r.frames()) {
+    std::vector<LiveFrame> back = frames.TakeFront(t.time_size());
+    for (size_t i = 0; i < back.size(); ++i) {
+      times_match = times_match && t.time(i) == back[i].line.frame->time[1];
+      absl::StrAppend(&out, back[i].text_before,
+                      LiveTrajectoryInput::Format(
+                          back[i].line, t.position().empty() ? nullptr : &t.position()[3 * i],
+                          t.orientation().empty() ? nullptr : &t.orientation()[4 * i]));
+    }
+  }
+  return times_match;
+}
+
+// `stream` of a live input: lines sent as they arrive, frames written (with the lines between
+// them) as they come back (LiveOutput). Exit code.
+int StreamLive(const Args& a, const std::string& input, const v1::StreamConfig& config,
+               const Connection& connection) {
+  std::optional<FileFormat> format;
+  if (!ReadFormatOption(a, format)) return 2;
+  if (Get(a, "times") || Get(a, "rate")) {
+    return Fail(absl::StrCat(input, ": a live input has its times on its lines (--times and "
+                             "--rate are for KITTI files)"), 2);
+  }
+  LiveOutput output;
+  if (!output.Open(a)) return 1;
+  const int fd = open(input.c_str(), O_RDONLY);
+  if (fd < 0) return Fail(absl::StrCat("cannot read ", input, ": ", std::strerror(errno)));
+  LiveSource source(
+      LiveTrajectoryInput(fd, format, !config.invalid_frames_as_missing(), ValidateFramePose),
+      Basename(input));
+  bool times_match = true;
+  StreamTally tally;
+  ReplayHooks hooks;
+  hooks.frame = [&](size_t k) { return source.Frame(k); };
   if (Get(a, "realtime")) {
-    hooks.before_send = PaceByFileTime([&](size_t k) { return frames.Time(k); });
+    hooks.before_send = PaceByFileTime([&](size_t k) { return source.frames.Time(k); });
   }
   hooks.on_response = [&](const v1::StreamResponse& r, size_t) {
     std::string out;
-    for (const v1::Track& t : r.frames()) {
-      std::vector<LiveFrame> back = frames.TakeFront(t.time_size());
-      for (size_t i = 0; i < back.size(); ++i) {
-        times_match = times_match && t.time(i) == back[i].line.frame->time[1];
-        absl::StrAppend(&out, back[i].text_before,
-                        LiveTrajectoryInput::Format(
-                            back[i].line, t.position().empty() ? nullptr : &t.position()[3 * i],
-                            t.orientation().empty() ? nullptr : &t.orientation()[4 * i]));
-      }
-    }
-    write(out);
-    if (!file) std::fflush(stdout);
+    times_match = TextOfResponse(r, source.frames, out) && times_match;
+    output.Write(out);
     for (const v1::TrackStreamStats& s : r.stats().tracks()) tally.Take(s);
   };
-  hooks.on_reconnect = ReconnectNotice(name, tally);
+  hooks.on_reconnect = ReconnectNotice(source.name, tally);
   hooks.reopen_after_idle = true;  // a tracker between takes
+  auto stub = v1::MotionSmoother::NewStub(connection.channel);
   size_t received = 0;
   const absl::Status status =
       ReplayWithReconnect(*stub, config, hooks, connection.auth_token, &received);
   close(fd);
-  const size_t n = frames.end();
-  if (!input_error.ok()) return Fail(absl::StrCat(input, ": ", input_error.message()));
+  const size_t n = source.frames.end();
+  if (!source.error.ok()) return Fail(absl::StrCat(input, ": ", source.error.message()));
   if (n == 0) return Fail(absl::StrCat(input, ": no frames"));
-  if (!status.ok()) {
-    return Fail(
-        absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
-  }
-  if (received != n || !times_match) {
-    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n, " frames",
-                             times_match ? "" : " with other timestamps"));
-  }
-  write(text_before);
-  if (file && output_error.ok()) output_error = file->Commit();
-  if (!file) std::fflush(stdout);
-  if (!output_error.ok()) return Fail(std::string(output_error.message()));
-  PrintStreamSummary(name, n, config, tally);
+  if (int c = StreamEnd(input, status, "", received, n, times_match); c != 0) return c;
+  output.Write(source.text_before);
+  if (absl::Status s = output.Close(); !s.ok()) return Fail(std::string(s.message()));
+  PrintStreamSummary(source.name, n, config, tally);
   return 0;
 }
 
@@ -675,17 +720,10 @@ int StreamCommand(const Args& a) {
   size_t received = 0;
   const absl::Status status =
       ReplayWithReconnect(*stub, config, hooks, connection->auth_token, &received);
-  if (!status.ok()) {
-    const std::string line =
-        config.invalid_frames_as_missing() ? "" : NameInvalidFrame(*trajectory, status);
-    if (!line.empty()) return Fail(absl::StrCat(input, ": ", line));
-    return Fail(
-        absl::StrCat(input, ": ", absl::StatusCodeToString(status.code()), ": ", status.message()));
-  }
-  if (received != n || !times_match) {
-    return Fail(absl::StrCat(input, ": the service sent back ", received, " of ", n, " frames",
-                             times_match ? "" : " with other timestamps"));
-  }
+  const std::string named = status.ok() || config.invalid_frames_as_missing()
+                                ? ""
+                                : NameInvalidFrame(*trajectory, status);
+  if (int c = StreamEnd(input, status, named, received, n, times_match); c != 0) return c;
   if (int c = WriteOutput(a, *trajectory, position, orientation); c != 0) return c;
   PrintStreamSummary(name, n, config, tally);
   return 0;

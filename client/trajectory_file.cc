@@ -189,7 +189,7 @@ absl::Status InFileMarks(const TrajectoryFile& f, const absl::Status& status) {
 }
 
 // The format of a text by its first line that is not a comment.
-absl::StatusOr<FileFormat> Detect(absl::string_view text) {
+FileFormat Detect(absl::string_view text) {
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     line = absl::StripAsciiWhitespace(line);
     if (line.empty()) continue;
@@ -391,12 +391,11 @@ constexpr const char* kKittiNames[kKittiFields] = {"r11", "r12", "r13", "tx",  "
                                                    "r23", "ty",  "r31", "r32", "r33", "tz"};
 
 absl::Status ReadKittiPose(Fields fields, int line_number, ParseState& state, const Slot& slot) {
-  const char* const* kNames = kKittiNames;
   double v[kKittiFields];
   for (int c = 0; c < kKittiFields; ++c) {
     if (!ParseNumber(fields[c], v[c])) {
       return LineError(line_number,
-                       absl::StrCat("column ", kNames[c], ": '", fields[c], "' is not a number"));
+                       absl::StrCat("column ", kKittiNames[c], ": '", fields[c], "' is not a number"));
     }
   }
   double r[9];
@@ -586,13 +585,11 @@ absl::Status AssignKittiTimes(const FrameTimes& times, TrajectoryFile& f) {
 
 }  // namespace
 
-absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<FileFormat> format,
-                                               const FrameTimes& times) {
-  TrajectoryFile f;
-  f.text = std::move(text);
-  // A UTF-8 byte-order mark (spreadsheets write one) is no part of the first line; the writer
-  // puts it back (FormatLines).
-  const size_t start = ByteOrderMarkSize(f.text.view());
+namespace {
+
+// f.format (`format`, or detected from the text after `start`), and a semicolon table's bytes
+// exchanged (TrajectoryFile::separator). A skeleton is refused by name.
+absl::Status TakeFormat(TrajectoryFile& f, size_t start, std::optional<FileFormat> format) {
   // A skeleton that reached here unrecognised: a pipe, whose first bytes are not sniffed.
   const absl::string_view head = f.text.view().substr(start, 9);
   if (!format && (head == "HIERARCHY" || absl::StartsWith(head, "glTF"))) {
@@ -609,13 +606,20 @@ absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<Fil
       f.decimal_mark = *mark;
     }
   }
-  if (format) {
-    f.format = *format;
-  } else {
-    absl::StatusOr<FileFormat> detected = Detect(f.text.view().substr(start));
-    if (!detected.ok()) return detected.status();
-    f.format = *detected;
-  }
+  f.format = format ? *format : Detect(f.text.view().substr(start));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<TrajectoryFile> ParseTrajectory(FileBytes text, std::optional<FileFormat> format,
+                                               const FrameTimes& times) {
+  TrajectoryFile f;
+  f.text = std::move(text);
+  // A UTF-8 byte-order mark (spreadsheets write one) is no part of the first line; the writer
+  // puts it back (FormatLines).
+  const size_t start = ByteOrderMarkSize(f.text.view());
+  RETURN_IF_ERROR(TakeFormat(f, start, format));
   ParseState state;
   if (f.format == FileFormat::kTum) SetTumColumns(f), state.width = 8;
   if (f.format == FileFormat::kKitti) state.width = kKittiFields;
@@ -685,9 +689,42 @@ absl::StatusOr<TrajectoryFile> ReadTrajectoryFile(const std::string& path,
 // After an error about a frame the option would take as missing.
 constexpr char kAsMissingHint[] = " (--invalid-as-missing takes such frames as missing)";
 
+namespace {
+
+// The error for line `line` (0-based) whose value `bad` is not finite (0-2 position, 3-6 the
+// quaternion, 7 the time): the column and its text, for KITTI the matrix entry.
+absl::Status NotFiniteError(const TrajectoryFile& f, size_t line, int bad) {
+  const std::vector<absl::string_view> fields = f.Fields(line);
+  int column = bad == 7  ? f.time_column
+               : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
+                                                          : f.position_columns[bad])
+                         : f.orientation_columns[bad - 3];
+  const char* name = bad == 7 ? "time" : PoseColumnNames(f.format)[bad];
+  if (f.format == FileFormat::kKitti && bad >= 3 && bad < 7) {
+    // The quaternion of a matrix with an entry that is not finite: the first such entry.
+    for (int c = 0; c < 9; ++c) {
+      double v = 0;
+      const int field = kKittiRotationFields[c];
+      if (field < static_cast<int>(fields.size()) &&
+          !(ParseNumber(fields[field], v) && std::isfinite(v))) {
+        column = field;
+        name = kKittiNames[field];
+        break;
+      }
+    }
+  }
+  const std::string text =
+      column >= 0 && column < static_cast<int>(fields.size()) ? std::string(fields[column]) : "";
+  return LineError(static_cast<int>(line) + 1,
+                   absl::StrCat("column ", name, ": '", text,
+                                NoValue(text) ? "' is no value" : "' is not finite",
+                                bad == 7 ? "" : kAsMissingHint));
+}
+
+}  // namespace
+
 absl::StatusOr<int64_t> TakeInvalidFrames(TrajectoryFile& f, bool as_missing,
                                           const PoseRule& rule) {
-  const char* const* names = PoseColumnNames(f.format);
   const size_t frames = f.time.size();
   int64_t missing = 0;
   for (size_t line = 0, k = 0; line < f.lines.size() && k < frames; ++line) {
@@ -718,32 +755,7 @@ absl::StatusOr<int64_t> TakeInvalidFrames(TrajectoryFile& f, bool as_missing,
       return LineError(static_cast<int>(line) + 1,
                        absl::StrCat(refused.message(), kAsMissingHint));
     }
-    const std::vector<absl::string_view> fields = f.Fields(line);
-    int column = bad == 7  ? f.time_column
-                 : bad < 3 ? (f.format == FileFormat::kKitti ? kKittiTranslationFields[bad]
-                                                            : f.position_columns[bad])
-                           : f.orientation_columns[bad - 3];
-    const char* name = bad == 7 ? "time" : names[bad];
-    if (f.format == FileFormat::kKitti && bad >= 3 && bad < 7) {
-      // The quaternion of a matrix with an entry that is not finite: the first such entry.
-      for (int c = 0; c < 9; ++c) {
-        double v = 0;
-        const int field = kKittiRotationFields[c];
-        if (field >= static_cast<int>(fields.size()) ||
-            (ParseNumber(fields[field], v) && std::isfinite(v))) {
-          continue;
-        }
-        column = field;
-        name = kKittiNames[field];
-        break;
-      }
-    }
-    const std::string text =
-        column >= 0 && column < static_cast<int>(fields.size()) ? std::string(fields[column]) : "";
-    return LineError(static_cast<int>(line) + 1,
-                     absl::StrCat("column ", name, ": '", text,
-                                  NoValue(text) ? "' is no value" : "' is not finite",
-                                  bad == 7 ? "" : kAsMissingHint));
+    return NotFiniteError(f, line, bad);
   }
   return missing;
 }

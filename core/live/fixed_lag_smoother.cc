@@ -24,6 +24,11 @@
 namespace posefair {
 namespace {
 
+// Prepared recursions reserve room for this many times the instants of kLiveTuneApplySeconds
+// at the median step, and kPreparedSlack more: the stream's steps vary.
+constexpr double kPreparedRoom = 1.25;
+constexpr int64_t kPreparedSlack = 64;
+
 absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
 }
@@ -33,9 +38,57 @@ absl::Status OptionError(const char* name, const std::string& what) {
 // The recursions of the curves that have a positive weight, counting instants from `base` (the
 // first instant they were given).
 struct FixedLagSmoother::Recursions {
+  // At weights alpha and beta; a zero weight has no recursion (each instant is its own data).
+  Recursions(StreamLayout layout, int64_t base, double alpha, double beta, double median_step)
+      : base(base) {
+    if (layout.position && alpha > 0) position.emplace(alpha);
+    if (layout.orientation && beta > 0) {
+      orientation.emplace(beta, RelinearizationRuleFor(beta, median_step));
+    }
+  }
+  // The next kept frame, in arrival order. A new instant's orientation is linearised at the
+  // estimate `guide` (recursions at other weights) has there, if any: a long run of instants
+  // fed at once would otherwise start on one extrapolated geodesic.
+  void Feed(const Kept& k, const Recursions* guide = nullptr) {
+    if (!first_frame) first_frame = k.index;
+    const int64_t local = k.instant - base;
+    if (position) {
+      if (local == position->size()) position->AddInstant(k.frame.time);
+      position->AddFrame(k.position_weight, k.frame.position);
+    }
+    if (orientation) {
+      if (local == orientation->size()) {
+        const std::optional<Quat> start =
+            guide && guide->orientation ? guide->orientation->EstimateAt(k.instant - guide->base)
+                                        : std::nullopt;
+        orientation->AddInstant(k.frame.time, start ? &*start : nullptr);
+      }
+      orientation->AddFrame(k.orientation_weight, k.frame.orientation);
+    }
+  }
+  // Room for `instants` more instants (and as many frames).
+  void Reserve(int64_t instants) {
+    if (position) position->Reserve(instants);
+    if (orientation) orientation->Reserve(instants, instants);
+  }
+
   int64_t base = 0;
+  std::optional<int64_t> first_frame;  // the index of the first frame fed
   std::optional<PositionRecursion> position;
   std::optional<OrientationRecursion> orientation;
+};
+
+// Recursions at a choice's weights, built on its thread (Prepare) from the frames kept as the
+// choice started.
+struct FixedLagSmoother::Prepared {
+  std::vector<Kept> kept;  // history_ then pending_, as the choice started
+  int64_t kept_end = 0;    // frames pushed by then
+  int64_t splits = 0;      // splits_ then
+  int64_t base = 0;        // OldestKeptInstant() then
+  int64_t from = 0;        // the oldest pending instant then (or the next)
+  // The weights in use then, and once built the choice's.
+  double alpha = 0, beta = 0, median_step = 0;
+  std::unique_ptr<Recursions> recursions;  // set on the choice's thread
 };
 
 absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
@@ -78,7 +131,10 @@ FixedLagSmoother::FixedLagSmoother(StreamLayout layout, const FixedLagOptions& o
   // No weight named: the lag-aware automatic strength (the default cutoff until its first
   // choice), as `automatic` asks explicitly, and Huber as in batch.
   const bool chosen = o.automatic || !named;
-  if (chosen) live_ = std::make_unique<LiveStrength>(layout, o, options.lag_seconds);
+  if (chosen) {
+    live_ = std::make_unique<LiveStrength>(layout, o, options.lag_seconds,
+                                           [this] { return Prepare(); });
+  }
   robust_ = o.robust_loss.value_or(chosen ? RobustLoss::kHuber : RobustLoss::kNone);
 }
 
@@ -113,12 +169,12 @@ absl::Status FixedLagSmoother::Accept(const StreamFrame& frame, double instant,
   } else {
     pending_.push_back(Pending{frame, kept});
   }
-  if (recursions_) Feed(kept);
+  if (recursions_) recursions_->Feed(kept);
   return absl::OkStatus();
 }
 
 FixedLagSmoother::Kept FixedLagSmoother::Weigh(const StreamFrame& frame, double instant) {
-  Kept k{instant_count_ - 1, frame, frame.weight, frame.weight};
+  Kept k{instant_count_ - 1, frame, frame.weight, frame.weight, counters().frames_in - 1};
   k.frame.time = instant;
   const bool rejected =
       robust_ != RobustLoss::kNone && frame.weight > 0 && recursions_ && Gate(frame, instant, k);
@@ -280,36 +336,84 @@ absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   if (choice.beta) beta_ = *choice.beta;
   median_step_ = choice.median_step;
   ++tunings_;
-  Rebuild();
+  const std::shared_ptr<Prepared> prepared = std::move(prepared_);
+  if (!prepared || !TakePrepared(*prepared)) Rebuild();
   return absl::OkStatus();
 }
 
-void FixedLagSmoother::Feed(const Kept& k) {
-  Recursions& r = *recursions_;
-  const int64_t local = k.instant - r.base;
-  if (r.position) {
-    if (local == r.position->size()) r.position->AddInstant(k.frame.time);
-    r.position->AddFrame(k.position_weight, k.frame.position);
+ChoicePreparation FixedLagSmoother::Prepare() {
+  prepared_.reset();
+  if (!alpha_ || !recursions_) return nullptr;
+  auto p = std::make_shared<Prepared>();
+  p->kept.reserve(history_.size() + pending_.size());
+  p->kept.assign(history_.begin(), history_.end());
+  for (const Pending& f : pending_) p->kept.push_back(f.kept);
+  p->kept_end = counters().frames_in;
+  p->splits = splits_;
+  p->base = OldestKeptInstant();
+  p->from = instants_.empty() ? instant_count_ : instants_.front().index;
+  p->alpha = *alpha_;
+  p->beta = *beta_;
+  p->median_step = median_step_;
+  prepared_ = p;
+  // As Rebuild leaves them, and solved once from the oldest pending instant: the first solve
+  // after a rebuild refactors every row.
+  return [p, layout = layout()](const LiveChoice& choice) {
+    p->alpha = choice.alpha.value_or(p->alpha);
+    p->beta = choice.beta.value_or(p->beta);
+    p->median_step = choice.median_step;
+    auto r = std::make_unique<Recursions>(layout, p->base, p->alpha, p->beta, p->median_step);
+    for (const Kept& k : p->kept) r->Feed(k);
+    p->kept = std::vector<Kept>();
+    // The frames until the choice takes effect are fed then, on the stream's thread.
+    r->Reserve(static_cast<int64_t>(kPreparedRoom * kLiveTuneApplySeconds / p->median_step) +
+               kPreparedSlack);
+    const int64_t from = p->from - p->base;
+    std::array<double, 4> unused;
+    if (r->position && from < r->position->size()) {
+      r->position->Solve(from, absl::MakeSpan(unused.data(), 0));
+    }
+    if (r->orientation && r->orientation->StartAtOptimum() && from < r->orientation->size()) {
+      r->orientation->Solve(from, absl::MakeSpan(unused.data(), 0));
+    }
+    p->recursions = std::move(r);
+  };
+}
+
+bool FixedLagSmoother::TakePrepared(Prepared& p) {
+  const int64_t since = counters().frames_in - p.kept_end;
+  const int64_t held = static_cast<int64_t>(history_.size() + pending_.size());
+  if (!p.recursions || p.splits != splits_ || since > held || p.alpha != *alpha_ ||
+      p.beta != *beta_ || p.median_step != median_step_) {
+    return false;
   }
-  if (r.orientation) {
-    if (local == r.orientation->size()) r.orientation->AddInstant(k.frame.time);
-    r.orientation->AddFrame(k.orientation_weight, k.frame.orientation);
+  const std::unique_ptr<Recursions> guide = std::move(recursions_);
+  recursions_ = std::move(p.recursions);
+  const int64_t in_history = static_cast<int64_t>(history_.size());
+  for (int64_t i = held - since; i < held; ++i) {
+    recursions_->Feed(i < in_history ? history_[static_cast<size_t>(i)]
+                                     : pending_[static_cast<size_t>(i - in_history)].kept,
+                      guide.get());
   }
+  return true;
+}
+
+int64_t FixedLagSmoother::OldestKeptInstant() const {
+  if (!history_.empty()) return history_.front().instant;
+  return instants_.empty() ? instant_count_ : instants_.front().index;
 }
 
 void FixedLagSmoother::Rebuild() {
-  recursions_ = std::make_unique<Recursions>();
-  Recursions& r = *recursions_;
-  r.base = history_.empty() ? (instants_.empty() ? instant_count_ : instants_.front().index)
-                            : history_.front().instant;
-  // A zero weight has no recursion: each instant is its own data (the initial guess).
-  if (layout().position && *alpha_ > 0) r.position.emplace(*alpha_);
-  if (layout().orientation && *beta_ > 0) {
-    r.orientation.emplace(*beta_, RelinearizationRuleFor(*beta_, median_step_));
-  }
-  for (const Kept& k : history_) Feed(k);
-  for (const Pending& f : pending_) Feed(f.kept);
-  if (r.orientation) r.orientation->StartAtOptimum();
+  recursions_ =
+      std::make_unique<Recursions>(layout(), OldestKeptInstant(), *alpha_, *beta_, median_step_);
+  for (const Kept& k : history_) recursions_->Feed(k);
+  for (const Pending& f : pending_) recursions_->Feed(f.kept);
+  if (recursions_->orientation) recursions_->orientation->StartAtOptimum();
+}
+
+int64_t FixedLagSmoother::estimated_from_frame() const {
+  if (!recursions_) return 0;
+  return recursions_->first_frame.value_or(counters().frames_in);
 }
 
 namespace {
@@ -391,6 +495,7 @@ void FixedLagSmoother::Split(const StreamFrame& frame, double instant,
   while (before < instants_.size() && instants_[before].time < instant) ++before;
   EmitFront(before, &frame, out);
   RecordTrackingLoss();
+  ++splits_;
   robust_position_.ShutGate();
   robust_orientation_.ShutGate();
   history_.clear();

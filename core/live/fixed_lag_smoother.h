@@ -22,8 +22,9 @@
 namespace posefair {
 
 // Emitted instants kept with their frames: when the automatic strength changes a weight, the
-// estimate is rebuilt from them (the past before them is then forgotten; its influence on
-// the instants still to come out has decayed well below the noise by then).
+// estimate is rebuilt from them as they were when the choice started, on the choice's thread
+// (the past before them is then forgotten; its influence on the instants still to come out
+// has decayed well below the noise by then).
 inline constexpr int64_t kRebuildInstants = 2048;
 // The robust loss on streams: the noise scale is taken from this many recent prediction
 // residuals, once at least kRobustMinResiduals are in, and renewed every kRobustRescaleEvery
@@ -115,6 +116,10 @@ class FixedLagSmoother final : public StreamSmoother {
   std::optional<double> beta() const { return beta_; }
   // Automatic strength: how many choices of the weights have taken effect so far.
   int64_t tunings() const { return tunings_; }
+  // The first frame (its index in the stream, from 0) of those the estimate is the batch
+  // optimum of: frames before it are forgotten (a rebuild at a choice, or a split). 0 until
+  // the recursions are built.
+  int64_t estimated_from_frame() const;
 
  private:
   FixedLagSmoother(StreamLayout layout, const FixedLagOptions& options);
@@ -138,7 +143,10 @@ class FixedLagSmoother final : public StreamSmoother {
     StreamFrame frame;
     double position_weight;
     double orientation_weight;
+    int64_t index;  // of the frame in the stream, from 0
   };
+  struct Recursions;  // fixed_lag_smoother.cc
+  struct Prepared;    // fixed_lag_smoother.cc
   // The robust loss's state for one curve: recent prediction residuals and their scale.
   struct RobustCurve {
     std::deque<Vec3> residuals;
@@ -156,11 +164,20 @@ class FixedLagSmoother final : public StreamSmoother {
   size_t DueCount() const;
   // Turns the named weights or cutoffs (or the default cutoff) into alpha_ and beta_.
   absl::Status ResolveWeights(double median_step);
-  // Automatic strength: the weights a choice found, from now on.
+  // Automatic strength: the weights a choice found, from now on, with the recursions its
+  // thread built (Prepare) when they fit the stream as it is now.
   absl::Status Apply(const LiveChoice& choice);
+  // As a choice starts: the recursions at its weights, built on its thread from the kept and
+  // pending frames as they are now (none before the weights are resolved).
+  ChoicePreparation Prepare();
+  // Takes the prepared recursions and gives them the frames kept since they were snapshot;
+  // false (taking nothing) when they do not fit: the stream split since, or they are at other
+  // weights than alpha_ and beta_.
+  bool TakePrepared(Prepared& prepared);
   // (Re)builds the recursions from the kept and pending frames.
   void Rebuild();
-  void Feed(const Kept& k);
+  // The instant of the oldest frame kept (history_, else pending_), or the next one.
+  int64_t OldestKeptInstant() const;
   // The frame at `instant` as the recursions take it: with the robust loss, each curve's weight
   // is cut by the IRLS factor of its distance from where the curve was heading (an innovation
   // gate). Counts a frame that either curve treats as an outlier, and tells options_.weighed.
@@ -206,8 +223,9 @@ class FixedLagSmoother final : public StreamSmoother {
   std::deque<Instant> instants_;    // pending instants, oldest first
   std::deque<Kept> history_;         // frames of emitted instants kept for a rebuild
   int64_t instant_count_ = 0;        // instants so far
-  struct Recursions;                 // fixed_lag_smoother.cc
   std::unique_ptr<Recursions> recursions_;
+  std::shared_ptr<Prepared> prepared_;  // by the choice under way, if any
+  int64_t splits_ = 0;                  // tracking losses so far
   struct LastOut {
     double time;
     std::array<double, 3> p;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <future>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 #include "core/batch/smoother.h"
@@ -86,8 +87,12 @@ struct LiveStrength::Choice {
 };
 
 LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing,
-                           std::optional<double> lag_seconds)
-    : layout_(layout), smoothing_(smoothing), lag_seconds_(lag_seconds) {}
+                           std::optional<double> lag_seconds,
+                           std::function<ChoicePreparation()> prepare)
+    : layout_(layout),
+      smoothing_(smoothing),
+      lag_seconds_(lag_seconds),
+      prepare_(std::move(prepare)) {}
 
 LiveStrength::~LiveStrength() = default;
 
@@ -124,8 +129,11 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     o.cancelled = [abandon = running_->abandon] { return abandon->load(); };
     auto frames =
         std::make_shared<const std::vector<StreamFrame>>(history_.begin(), history_.end());
-    const auto choose = [layout = layout_, frames, o, lag = lag_seconds_] {
-      return Choose(layout, *frames, o, lag);
+    const auto choose = [layout = layout_, frames, o, lag = lag_seconds_,
+                         prepare = prepare_ ? prepare_() : nullptr] {
+      absl::StatusOr<std::optional<LiveChoice>> choice = Choose(layout, *frames, o, lag);
+      if (prepare && choice.ok() && choice->has_value() && !o.cancelled()) prepare(**choice);
+      return choice;
     };
     try {
       running_->result = std::async(std::launch::async, choose);

@@ -4,6 +4,7 @@
 #define POSEFAIR_CORE_LIVE_INTERNAL_LIVE_STRENGTH_H_
 
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -35,13 +36,22 @@ struct LiveChoice {
   std::optional<double> alpha, beta;
 };
 
+// What a choice needs besides its weights to take effect cheaply (the estimate at the new
+// weights, built from the stream's frames): made on the choice's thread once the weights are
+// known, and used by the caller after Poll hands the choice over. Null: nothing to prepare.
+using ChoicePreparation = std::function<void(const LiveChoice&)>;
+
 class LiveStrength {
  public:
   // `smoothing`: tolerance and max_iterations for the choice's solve; its `cancelled` is
   // polled only in Poll (on the caller's thread), never from the choice's thread. lag_seconds:
   // the stream's lag, for the lag-aware weight; none: the batch (GCV) weights themselves.
+  // `prepare`, if set, is called in Poll as each choice starts (on the caller's thread, so what
+  // it captures is the stream as it is then, whatever the machine's speed); the preparation it
+  // returns runs on the choice's thread after the choice, before Poll hands the choice over.
   LiveStrength(StreamLayout layout, const SmoothingOptions& smoothing,
-               std::optional<double> lag_seconds = std::nullopt);
+               std::optional<double> lag_seconds = std::nullopt,
+               std::function<ChoicePreparation()> prepare = nullptr);
   // Abandons a choice under way and waits for its thread.
   ~LiveStrength();
   LiveStrength(const LiveStrength&) = delete;
@@ -61,6 +71,7 @@ class LiveStrength {
   StreamLayout layout_;
   SmoothingOptions smoothing_;
   std::optional<double> lag_seconds_;
+  std::function<ChoicePreparation()> prepare_;
   std::deque<StreamFrame> history_;   // the recent frames as smoothed (time = their instant)
   std::optional<double> next_start_;  // stream time
   std::unique_ptr<Choice> running_;

@@ -142,16 +142,34 @@ RelinearizationRule WithinOpenLoss(const RelinearizationRule& rule, int64_t miss
   return within;
 }
 
-void OrientationRecursion::AddInstant(double time) {
+void OrientationRecursion::Reserve(int64_t instants, int64_t frames) {
+  const size_t kept = instants_.size() + static_cast<size_t>(instants);
+  const size_t kept_frames = frame_time_.size() + static_cast<size_t>(frames);
+  instants_.reserve(kept);
+  lin_.reserve(4 * kept);
+  frame_time_.reserve(kept_frames);
+  frame_weight_.reserve(kept_frames);
+  frame_q_.reserve(4 * kept_frames);
+}
+
+std::optional<Quat> OrientationRecursion::EstimateAt(int64_t j) const {
+  if (j < first_ || j >= size()) return std::nullopt;
+  return Quat(LoadQuat(&lin_[4 * static_cast<size_t>(j - first_)]) * Exp(At(j).delta));
+}
+
+void OrientationRecursion::AddInstant(double time, const Quat* given) {
   Instant in;
   in.time = time;
+  in.given_lin = given != nullptr;
   in.frame_begin = frame_first_ + static_cast<int64_t>(frame_time_.size());
   // The instant is linearised where the curve is heading (kept unless its first frame says
   // otherwise: AddFrame): the newest estimate turned on by the last relative rotation, scaled
   // to the step (eq. 18 with zero angular acceleration).
   Quat start = Quat::Identity();
   const int64_t n = size();
-  if (n >= 2) {
+  if (given) {
+    start = *given;
+  } else if (n >= 2) {
     const Quat a = Estimate(n - 2), b = Estimate(n - 1);
     const double ratio = (time - At(n - 1).time) / (At(n - 1).time - At(n - 2).time);
     start = b * Exp(ratio * Log(a.conjugate() * b));
@@ -194,8 +212,9 @@ void OrientationRecursion::AddFrame(double weight, const std::array<double, 4>& 
     const bool after_gap =
         n - 2 >= first_ &&
         At(n).time - At(n - 1).time > kPredictedStepRatio * (At(n - 1).time - At(n - 2).time);
-    if (!solved_ ||
-        (after_gap && AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians)) {
+    if (!At(n).given_lin &&
+        (!solved_ ||
+         (after_gap && AngleBetween(data, LoadQuat(Lin(n))) > kMaxPredictedStartRadians))) {
       StoreQuat(data, Lin(n));
       At(n).rough_lin = true;
     }

@@ -103,14 +103,19 @@ class OrientationRecursion {
   // beta > 0; rule.settle_instants >= 1.
   OrientationRecursion(double beta, const RelinearizationRule& rule) : beta_(beta), rule_(rule) {}
 
-  // Instant size() at `time`, strictly after the previous one.
-  void AddInstant(double time);
+  // Instant size() at `time`, strictly after the previous one, linearised at `start` (another
+  // recursion's estimate there) when given, else where the curve is heading (AddFrame).
+  void AddInstant(double time, const Quat* start = nullptr);
   // A measurement of the newest instant (w, x, y, z, any non-zero norm); weight 0 is a missing
   // frame (its values are not read).
   void AddFrame(double weight, const std::array<double, 4>& q);
 
   int64_t size() const { return first_ + static_cast<int64_t>(instants_.size()); }
   int64_t first() const { return first_; }
+  // Room for this many more instants and frames, allocated now rather than as they arrive.
+  void Reserve(int64_t instants, int64_t frames);
+  // The current estimate of instant j (the last back substitution's), if it is kept.
+  std::optional<Quat> EstimateAt(int64_t j) const;
 
   // The optimum at instants from, from + 1, ..., as many as `out` holds (unit quaternions, 4
   // doubles each, at most size() - from). False when there is none yet (fewer than two observed
@@ -151,6 +156,7 @@ class OrientationRecursion {
     // the rows its row was factored as (kExact for sweeps over no rough lin, or kGaussNewton),
     // which sets its relinearisation threshold.
     bool rough_lin = false;
+    bool given_lin = false;  // lin came from AddInstant's `start`: kept whatever the data
     OrientationRows rows = OrientationRows::kGaussNewton;
     // An exact sweep over this instant failed to factor: sweeps over it use Gauss-Newton's rows.
     bool gauss_newton = false;
@@ -159,6 +165,7 @@ class OrientationRecursion {
     Vec3 delta = Vec3::Zero();                    // from the latest back substitution
   };
   Instant& At(int64_t j) { return instants_[static_cast<size_t>(j - first_)]; }
+  const Instant& At(int64_t j) const { return instants_[static_cast<size_t>(j - first_)]; }
   double* Lin(int64_t j) { return &lin_[4 * static_cast<size_t>(j - first_)]; }
   Quat Estimate(int64_t j) { return LoadQuat(Lin(j)) * Exp(At(j).delta); }
 

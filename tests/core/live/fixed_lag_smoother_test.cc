@@ -1243,6 +1243,85 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheLagAwareChoiceOnTheRecentFrames
   }
 }
 
+// How far the frames out of a default stream on c are from the batch optimum of the frames
+// from estimated_from_frame() on, at the stream's weights and its gate's: at every push in the
+// 0.4 s after a choice takes effect, and every 16th otherwise. Counts the checked pushes and
+// the choices.
+struct AfterChoices {
+  double position = 0, angle = 0;
+  int checked = 0;
+  int64_t tunings = 0;
+};
+
+AfterChoices CompareAfterChoices(const Curve& c) {
+  std::vector<double> position_weight, orientation_weight;
+  FixedLagOptions o;
+  o.weighed = [&](const FrameWeights& w) {
+    position_weight.push_back(w.position);
+    orientation_weight.push_back(w.orientation);
+  };
+  auto s = Make(o);
+  std::vector<StreamFrame> out;
+  AfterChoices worst;
+  double tuned_at = -1;
+  for (size_t k = 0; k < c.frames(); ++k) {
+    const size_t before = out.size();
+    EXPECT_TRUE(s->Push(FrameOf(c, k), out).ok()) << "frame " << k;
+    if (s->tunings() != worst.tunings) worst.tunings = s->tunings(), tuned_at = c.time[k];
+    const bool after_choice = worst.tunings > 0 && c.time[k] - tuned_at < 0.4;
+    if (out.size() == before || !(after_choice || k % 16 == 0) || !s->alpha()) continue;
+    // Frames out before a split (at the push that ends a tracking loss) are not of this piece.
+    const size_t from = static_cast<size_t>(s->estimated_from_frame());
+    const Curve kept = Frames(c, from, k + 1);
+    const std::vector<double> wp(position_weight.begin() + from, position_weight.end());
+    const std::vector<double> wq(orientation_weight.begin() + from, orientation_weight.end());
+    const Curve ref_p = BatchAtWeights(kept, kept.frames(), wp, *s->alpha(), *s->beta(), {});
+    const Curve ref_q = BatchAtWeights(kept, kept.frames(), wq, *s->alpha(), *s->beta(), {});
+    for (size_t f = std::max(before, from); f < out.size(); ++f) {
+      const size_t local = f - from;
+      worst.angle = std::max(
+          worst.angle, AngleBetween(LoadQuat(out[f].orientation.data()), ref_q.q(local)));
+      for (int d = 0; d < 3; ++d) {
+        worst.position = std::max(worst.position,
+                                  std::abs(out[f].position[d] - ref_p.position[3 * local + d]));
+      }
+    }
+    ++worst.checked;
+  }
+  return worst;
+}
+
+// A choice takes effect with the recursions its thread built from the frames kept as it
+// started, given the frames since: the frames out after it are the batch optimum of the frames
+// kept at the new weights (1% glitches, Huber). Where the stream splits at a tracking loss
+// between a choice's start and its effect, the recursions it built (of frames before the loss)
+// are not taken: the estimate starts again from the frames after the loss.
+TEST(FixedLagSmootherTest, AChoiceTakesEffectAtTheBatchOptimumOfTheFramesKept) {
+  Curve c = SyntheticCurve(1800, kStep);  // 14 s: choices at 2, 7 and 12 s
+  AddNoise(c, 41, 0.002, 0.5 / kDeg);
+  AddGlitches(c.position, c.orientation);
+  const AfterChoices plain = CompareAfterChoices(c);
+  EXPECT_GE(plain.tunings, 3);
+  EXPECT_GT(plain.checked, 150);
+  EXPECT_LE(plain.position, 1e-9);
+  EXPECT_LE(plain.angle, 1e-6);
+  // A 1.3 s loss (the default max gap is 1 s) right after the frame the first choice starts
+  // at (2 s), so that every frame since its start is after the loss when it takes effect.
+  size_t a = 0, b = 0;
+  while (c.time[a] - c.time[0] < kLiveTuneFirstSeconds) ++a;
+  ++a;
+  while (c.time[b] - c.time[0] < 3.3) ++b;
+  Curve lost = Frames(c, 0, a);
+  const Curve rest = Frames(c, b, c.frames());
+  lost.time.insert(lost.time.end(), rest.time.begin(), rest.time.end());
+  lost.position.insert(lost.position.end(), rest.position.begin(), rest.position.end());
+  lost.orientation.insert(lost.orientation.end(), rest.orientation.begin(), rest.orientation.end());
+  const AfterChoices split = CompareAfterChoices(lost);
+  EXPECT_GE(split.tunings, 2);
+  EXPECT_LE(split.position, 1e-9);
+  EXPECT_LE(split.angle, 1e-6);
+}
+
 // A stream that ends, or is cancelled, while a choice is being made: every frame still comes
 // out once with the weights it had (flush), a cancelled stream ends CANCELLED, and a smoother
 // destroyed mid-choice waits for its thread (no use after free under ASan and TSan).

@@ -249,10 +249,12 @@ Motion Slice(const Motion& m, size_t begin, size_t end) {
 void LagTable(const std::string& name, const Motion& clean) {
   const Motion noisy = WithNoise(clean, 0.002, 0.5);
   const auto [alpha, beta] = BatchGcvWeights(noisy);
-  // Scored once the first choice is in effect (2.25 s): before it every stream has 6 Hz.
+  // Scored once the first choice is in effect (by 3.25 s, the latest offset): before it every
+  // stream has 6 Hz.
   size_t from = 0;
   while (from < clean.frames() &&
-         clean.time[from] - clean.time[0] < kLiveTuneFirstSeconds + kLiveTuneApplySeconds) {
+         clean.time[from] - clean.time[0] <
+             kLiveTuneFirstSeconds + kLiveTuneSpreadSeconds + kLiveTuneApplySeconds) {
     ++from;
   }
   std::printf("\nlag-aware strength: %s (%zu frames, scored from frame %zu), RMSE mm / deg to "

@@ -2,9 +2,14 @@
 // shares nothing mutable with the stream; it is abandoned through its own flag.
 #include "core/live/internal/live_strength.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <future>
 #include <system_error>
 #include <utility>
@@ -67,7 +72,31 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
   return choice;
 }
 
+// A choice's thread yields to every other thread of the process (SCHED_IDLE); a no-op where
+// the policy is not to be had.
+void LowerToIdlePriority() {
+#ifdef SCHED_IDLE
+  sched_param param{};
+  pthread_setschedparam(pthread_self(), SCHED_IDLE, &param);
+#endif
+}
+
 }  // namespace
+
+double ChoiceOffset(const StreamFrame& first) {
+  // FNV-1a over the bytes of the values.
+  uint64_t hash = 14695981039346656037ull;
+  const auto mix = [&hash](const double* values, int count) {
+    unsigned char bytes[sizeof(double)];
+    for (int i = 0; i < count; ++i) {
+      std::memcpy(bytes, &values[i], sizeof bytes);
+      for (unsigned char b : bytes) hash = (hash ^ b) * 1099511628211ull;
+    }
+  };
+  mix(first.position.data(), 3);
+  mix(first.orientation.data(), 4);
+  return kLiveTuneSpreadSeconds * static_cast<double>(hash % 1024) / 1024.0;
+}
 
 // A choice under way: its result, when it takes effect (stream time), and the flag that
 // abandons it (its solve polls the flag as its `cancelled`).
@@ -97,7 +126,7 @@ LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothin
 LiveStrength::~LiveStrength() = default;
 
 void LiveStrength::Observe(const StreamFrame& frame, double instant) {
-  if (!next_start_) next_start_ = instant + kLiveTuneFirstSeconds;
+  if (!next_start_) next_start_ = instant + kLiveTuneFirstSeconds + ChoiceOffset(frame);
   // An invalid frame taken as missing keeps no values: they may be anything.
   history_.push_back(frame.weight > 0 ? frame : StreamFrame{instant, 0});
   history_.back().time = instant;
@@ -136,7 +165,10 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
       return choice;
     };
     try {
-      running_->result = std::async(std::launch::async, choose);
+      running_->result = std::async(std::launch::async, [choose] {
+        LowerToIdlePriority();
+        return choose();
+      });
     } catch (const std::system_error&) {
       // No thread to be had (a process at its limit): the choice is made when it is due.
       running_->result = std::async(std::launch::deferred, choose);

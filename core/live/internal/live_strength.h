@@ -17,17 +17,28 @@ namespace posefair {
 // A window of a few frames is too little to judge, so the weights start from those a batch
 // request in automatic mode with least squares would choose over the track's recent frames,
 // and for a fixed lag end at the lag-aware weight (lag_aware_strength.h) on the same frames.
-// Choices come first once kLiveTuneFirstSeconds of stream time have arrived, then every
-// kLiveTuneEverySeconds, each time over the last kLiveTuneHistorySeconds (at most
-// kLiveTuneHistoryFrames frames, which bounds the memory and the work of one choice). A choice
-// is a batch solve (~10 ms for 2000 frames), so it runs on a thread of its own and takes effect
-// kLiveTuneApplySeconds of stream time after its last frame, waiting for it then if it is not
-// done: the stream does not pause, and its output does not depend on the machine's speed.
+// Choices come first once kLiveTuneFirstSeconds (and the stream's ChoiceOffset) of stream time
+// have arrived, then every kLiveTuneEverySeconds, each time over the last
+// kLiveTuneHistorySeconds (at most kLiveTuneHistoryFrames frames, which bounds the memory and
+// the work of one choice). A choice is a batch solve and trial replays (~15 ms for 2000
+// frames), so it runs on a thread of its own, at SCHED_IDLE where Linux allows it (a stream's
+// threads preempt it as they wake), and takes effect kLiveTuneApplySeconds of stream time
+// after its last frame, waiting for it then if it is not done: the stream does not pause, and
+// its output does not depend on the machine's speed.
 inline constexpr double kLiveTuneFirstSeconds = 2.0;
 inline constexpr double kLiveTuneEverySeconds = 5.0;
 inline constexpr double kLiveTuneHistorySeconds = 5.0;
 inline constexpr int kLiveTuneHistoryFrames = 2000;
 inline constexpr double kLiveTuneApplySeconds = 0.25;
+// Streams that start together (a rig's devices) would make their choices at the same stream
+// time, and a machine serving many of them then runs every choice at once: 16 x 1 kHz streams
+// fell behind their rate by up to 120 ms for the ~0.3 s the 16 choices took (docs/cli.md,
+// Latency). So each stream's choices come ChoiceOffset later, in [0, kLiveTuneSpreadSeconds).
+inline constexpr double kLiveTuneSpreadSeconds = 1.0;
+
+// The offset of the choices of a stream whose first frame is `first`: a hash of its values,
+// so the same data gets the same schedule whatever the machine and the wall time.
+double ChoiceOffset(const StreamFrame& first);
 
 // The weights a choice found. A curve judged on a piece too short for GCV has none (it keeps
 // the weight it had).

@@ -1199,10 +1199,11 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheLagAwareChoiceOnTheRecentFrames
   batch.robust_loss = RobustLoss::kNone;
   std::vector<StreamFrame> out;
   const double t0 = c.time[0];
-  // The schedule: a choice starts at the first frame 2 s in, then 5 s after the last start,
-  // and takes effect at the first frame 0.25 s after its start.
+  // The schedule: a choice starts at the first frame 2 s (and the stream's offset) in, then 5 s
+  // after the last start, and takes effect at the first frame 0.25 s after its start.
   std::vector<size_t> started_at, tuned_at;
-  double due = t0 + kLiveTuneFirstSeconds;
+  const double offset = ChoiceOffset(FrameOf(c, 0));
+  double due = t0 + kLiveTuneFirstSeconds + offset;
   std::optional<double> effect;
   for (size_t k = 0; k < c.frames(); ++k) {
     ASSERT_TRUE(s->Push(FrameOf(c, k), out).ok());
@@ -1235,9 +1236,10 @@ TEST(FixedLagSmootherTest, AutomaticStrengthIsTheLagAwareChoiceOnTheRecentFrames
   }
   ASSERT_TRUE(s->Flush(out).ok());
   EXPECT_EQ(out.size(), c.frames());
-  // At 2 s, then every 5 s of the 30 s track.
+  // At 2 s and the offset, then every 5 s of the 30 s track.
   ASSERT_GE(tuned_at.size(), 5u);
-  EXPECT_NEAR(c.time[tuned_at[0]] - t0, kLiveTuneFirstSeconds + kLiveTuneApplySeconds, 0.02);
+  EXPECT_NEAR(c.time[tuned_at[0]] - t0, kLiveTuneFirstSeconds + offset + kLiveTuneApplySeconds,
+              0.02);
   for (size_t i = 1; i < tuned_at.size(); ++i) {
     EXPECT_NEAR(c.time[tuned_at[i]] - c.time[tuned_at[i - 1]], kLiveTuneEverySeconds, 0.02);
   }
@@ -1297,7 +1299,7 @@ AfterChoices CompareAfterChoices(const Curve& c) {
 // between a choice's start and its effect, the recursions it built (of frames before the loss)
 // are not taken: the estimate starts again from the frames after the loss.
 TEST(FixedLagSmootherTest, AChoiceTakesEffectAtTheBatchOptimumOfTheFramesKept) {
-  Curve c = SyntheticCurve(1800, kStep);  // 14 s: choices at 2, 7 and 12 s
+  Curve c = SyntheticCurve(1800, kStep);  // 14 s: choices 2, 7 and 12 s in (and the offset)
   AddNoise(c, 41, 0.002, 0.5 / kDeg);
   AddGlitches(c.position, c.orientation);
   const AfterChoices plain = CompareAfterChoices(c);
@@ -1306,11 +1308,13 @@ TEST(FixedLagSmootherTest, AChoiceTakesEffectAtTheBatchOptimumOfTheFramesKept) {
   EXPECT_LE(plain.position, 1e-9);
   EXPECT_LE(plain.angle, 1e-6);
   // A 1.3 s loss (the default max gap is 1 s) right after the frame the first choice starts
-  // at (2 s), so that every frame since its start is after the loss when it takes effect.
+  // at (2 s and the offset), so that every frame since its start is after the loss when it
+  // takes effect.
+  const double start = kLiveTuneFirstSeconds + ChoiceOffset(FrameOf(c, 0));
   size_t a = 0, b = 0;
-  while (c.time[a] - c.time[0] < kLiveTuneFirstSeconds) ++a;
+  while (c.time[a] - c.time[0] < start) ++a;
   ++a;
-  while (c.time[b] - c.time[0] < 3.3) ++b;
+  while (c.time[b] - c.time[0] < start + 1.3) ++b;
   Curve lost = Frames(c, 0, a);
   const Curve rest = Frames(c, b, c.frames());
   lost.time.insert(lost.time.end(), rest.time.begin(), rest.time.end());
@@ -1329,8 +1333,10 @@ TEST(FixedLagSmootherTest, AChoiceUnderWayEndsWithTheStream) {
   Curve c = FreiburgXyz();
   AddNoise(c, 5, 0.002, 0.5 / kDeg);
   const double t0 = c.time[0];
-  size_t started = 0;  // the first frame 2.05 s in: the choice has started, not taken effect
-  while (c.time[started] - t0 < kLiveTuneFirstSeconds + 0.05) ++started;
+  // The first frame 0.05 s after the choice's start: it has started, not taken effect.
+  const double start = kLiveTuneFirstSeconds + ChoiceOffset(FrameOf(c, 0));
+  size_t started = 0;
+  while (c.time[started] - t0 < start + 0.05) ++started;
   FixedLagOptions o;
   o.smoothing.automatic = true;
   {

@@ -2,6 +2,7 @@
 // frames give no choice, and the stream's cancellation and end stop a choice under way.
 #include "core/live/internal/live_strength.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -31,6 +32,37 @@ std::vector<std::pair<size_t, LiveChoice>> Feed(LiveStrength& live, const Curve&
   return effective;
 }
 
+// The frame of c (100 Hz from time 0) at which the first choice starts: 2 s and the stream's
+// offset in.
+size_t FirstChoiceFrame(const Curve& c) {
+  const double start = kLiveTuneFirstSeconds + ChoiceOffset(FrameOf(c, 0));
+  size_t k = 0;
+  while (c.time[k] - c.time[0] < start - 1e-9) ++k;
+  return k;
+}
+
+// The offset is the same for the same first frame, within [0, kLiveTuneSpreadSeconds), and
+// spreads streams that start with other values over it.
+TEST(LiveStrengthTest, ChoicesOfStreamsThatStartTogetherAreSpread) {
+  std::vector<double> offsets;
+  for (unsigned seed = 0; seed < 64; ++seed) {
+    Curve c = SyntheticCurve(2, 0.01);
+    AddNoise(c, seed, 0.002, 0.01);
+    const double offset = ChoiceOffset(FrameOf(c, 0));
+    EXPECT_EQ(offset, ChoiceOffset(FrameOf(c, 0)));
+    EXPECT_GE(offset, 0);
+    EXPECT_LT(offset, kLiveTuneSpreadSeconds);
+    offsets.push_back(offset);
+  }
+  // In each quarter of the spread: a few of the 64.
+  for (int quarter = 0; quarter < 4; ++quarter) {
+    const auto in = std::count_if(offsets.begin(), offsets.end(), [&](double o) {
+      return static_cast<int>(4 * o / kLiveTuneSpreadSeconds) == quarter;
+    });
+    EXPECT_GE(in, 6) << "quarter " << quarter;
+  }
+}
+
 // A frame taken as missing (weight 0, its values garbage) counts as a gap in the choice, as a
 // weight-0 frame does in a batch request.
 TEST(LiveStrengthTest, MissingFramesAreGapsInTheChoice) {
@@ -46,8 +78,8 @@ TEST(LiveStrengthTest, MissingFramesAreGapsInTheChoice) {
   LiveStrength live({true, true}, SmoothingOptions());
   const auto effective = Feed(live, marked, 0, marked.frames());
   ASSERT_EQ(effective.size(), 1u);
-  // Started at the first frame 2 s in, in effect 0.25 s later.
-  const size_t start = 200;
+  // Started at the first frame 2 s (and the offset) in, in effect 0.25 s later.
+  const size_t start = FirstChoiceFrame(marked);
   EXPECT_EQ(effective[0].first, start + 25);
   SmoothingOptions batch;
   batch.automatic = true;
@@ -64,15 +96,15 @@ TEST(LiveStrengthTest, MissingFramesAreGapsInTheChoice) {
 
 // Fewer than 10 observed frames in the history: no choice, and the next is tried 5 s later.
 TEST(LiveStrengthTest, TooFewFramesGiveNoChoiceUntilTheNextTry) {
-  Curve c = SyntheticCurve(800, 0.01);
+  Curve c = SyntheticCurve(900, 0.01);
   c.weight.assign(c.frames(), 1);
   for (size_t k = 0; k < 500; ++k) {
     if (k % 50 != 0) c.weight[k] = 0;  // 5 observed frames in the first 5 s
   }
   LiveStrength live({true, true}, SmoothingOptions());
   const auto effective = Feed(live, c, 0, c.frames());
-  ASSERT_EQ(effective.size(), 1u);  // the try at 2 s judged nothing; the one at 7 s did
-  EXPECT_EQ(effective[0].first, 700u + 25);
+  ASSERT_EQ(effective.size(), 1u);  // the try 2 s in judged nothing; the one 5 s later did
+  EXPECT_EQ(effective[0].first, FirstChoiceFrame(c) + 500 + 25);
 }
 
 // A cancelled stream is told so when its choice comes due; one that ends (Abandon) gets no
@@ -80,27 +112,28 @@ TEST(LiveStrengthTest, TooFewFramesGiveNoChoiceUntilTheNextTry) {
 TEST(LiveStrengthTest, CancellationAndTheEndStopAChoiceUnderWay) {
   Curve c = SyntheticCurve(400, 0.01);
   AddNoise(c, 12, 0.003, 0.01);
+  const size_t started = FirstChoiceFrame(c) + 10;  // under way, not in effect
   bool cancel = false;
   SmoothingOptions o;
   o.cancelled = [&cancel] { return cancel; };
   {
     LiveStrength live({true, true}, o);
-    EXPECT_TRUE(Feed(live, c, 0, 210).empty());
+    EXPECT_TRUE(Feed(live, c, 0, started).empty());
     cancel = true;
     absl::Status status;
-    EXPECT_TRUE(Feed(live, c, 210, c.frames(), &status).empty());
+    EXPECT_TRUE(Feed(live, c, started, c.frames(), &status).empty());
     EXPECT_EQ(status.code(), absl::StatusCode::kCancelled);
   }
   cancel = false;
   {
     LiveStrength live({true, true}, o);
-    EXPECT_TRUE(Feed(live, c, 0, 210).empty());
+    EXPECT_TRUE(Feed(live, c, 0, started).empty());
     live.Abandon();
-    EXPECT_TRUE(Feed(live, c, 210, c.frames()).empty());
+    EXPECT_TRUE(Feed(live, c, started, c.frames()).empty());
   }
   {
     LiveStrength live({true, true}, o);
-    EXPECT_TRUE(Feed(live, c, 0, 210).empty());
+    EXPECT_TRUE(Feed(live, c, 0, started).empty());
   }  // destroyed with its choice under way
 }
 

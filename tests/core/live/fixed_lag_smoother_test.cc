@@ -1255,14 +1255,16 @@ struct AfterChoices {
   int64_t tunings = 0;
 };
 
-AfterChoices CompareAfterChoices(const Curve& c) {
+AfterChoices CompareAfterChoices(const Curve& c, double lag = 0.1) {
   std::vector<double> position_weight, orientation_weight;
   FixedLagOptions o;
+  o.lag_seconds = lag;
   o.weighed = [&](const FrameWeights& w) {
     position_weight.push_back(w.position);
     orientation_weight.push_back(w.orientation);
   };
-  auto s = Make(o);
+  const bool has_p = !c.position.empty(), has_q = !c.orientation.empty();
+  auto s = Make(o, has_p, has_q);
   std::vector<StreamFrame> out;
   AfterChoices worst;
   double tuned_at = -1;
@@ -1281,9 +1283,11 @@ AfterChoices CompareAfterChoices(const Curve& c) {
     const Curve ref_q = BatchAtWeights(kept, kept.frames(), wq, *s->alpha(), *s->beta(), {});
     for (size_t f = std::max(before, from); f < out.size(); ++f) {
       const size_t local = f - from;
-      worst.angle = std::max(
-          worst.angle, AngleBetween(LoadQuat(out[f].orientation.data()), ref_q.q(local)));
-      for (int d = 0; d < 3; ++d) {
+      if (has_q) {
+        worst.angle = std::max(
+            worst.angle, AngleBetween(LoadQuat(out[f].orientation.data()), ref_q.q(local)));
+      }
+      for (int d = 0; d < 3 && has_p; ++d) {
         worst.position = std::max(worst.position,
                                   std::abs(out[f].position[d] - ref_p.position[3 * local + d]));
       }
@@ -1324,6 +1328,17 @@ TEST(FixedLagSmootherTest, AChoiceTakesEffectAtTheBatchOptimumOfTheFramesKept) {
   EXPECT_GE(split.tunings, 2);
   EXPECT_LE(split.position, 1e-9);
   EXPECT_LE(split.angle, 1e-6);
+  // One curve alone, with no lag and a long one.
+  for (const bool position : {true, false}) {
+    Curve one = SyntheticCurve(1800, kStep, position, !position);
+    AddNoise(one, 43, 0.002, 0.5 / kDeg);
+    for (const double lag : {0.0, 0.5}) {
+      const AfterChoices alone = CompareAfterChoices(one, lag);
+      EXPECT_GE(alone.tunings, 3);
+      EXPECT_LE(alone.position, 1e-9) << "lag " << lag;
+      EXPECT_LE(alone.angle, 1e-6) << "lag " << lag;
+    }
+  }
 }
 
 // A stream that ends, or is cancelled, while a choice is being made: every frame still comes

@@ -81,14 +81,19 @@ struct FixedLagSmoother::Recursions {
 // Recursions at a choice's weights, built on its thread (Prepare) from the frames kept as the
 // choice started.
 struct FixedLagSmoother::Prepared {
-  std::vector<Kept> kept;  // history_ then pending_, as the choice started
-  int64_t kept_end = 0;    // frames pushed by then
-  int64_t splits = 0;      // splits_ then
-  int64_t base = 0;        // OldestKeptInstant() then
-  int64_t from = 0;        // the oldest pending instant then (or the next)
-  // The weights in use then, and once built the choice's.
+  // The stream as the choice started.
+  struct From {
+    int64_t kept_end = 0;  // frames pushed by then
+    int64_t splits = 0;    // splits_ then
+    int64_t base = 0;      // OldestKeptInstant() then
+    int64_t pending = 0;   // the oldest pending instant then (or the next)
+    // The weights in use then.
+    double alpha = 0, beta = 0, median_step = 0;
+  };
+  From from;
+  // The weights the recursions are at: the choice's, or those in use where it has none.
   double alpha = 0, beta = 0, median_step = 0;
-  std::unique_ptr<Recursions> recursions;  // set on the choice's thread
+  std::unique_ptr<Recursions> recursions;
 };
 
 absl::StatusOr<std::unique_ptr<FixedLagSmoother>> FixedLagSmoother::Create(
@@ -336,54 +341,56 @@ absl::Status FixedLagSmoother::Apply(const LiveChoice& choice) {
   if (choice.beta) beta_ = *choice.beta;
   median_step_ = choice.median_step;
   ++tunings_;
-  const std::shared_ptr<Prepared> prepared = std::move(prepared_);
+  const std::shared_ptr<Prepared> prepared = std::static_pointer_cast<Prepared>(choice.prepared);
   if (!prepared || !TakePrepared(*prepared)) Rebuild();
   return absl::OkStatus();
 }
 
-ChoicePreparation FixedLagSmoother::Prepare() {
-  prepared_.reset();
+ChoicePreparation FixedLagSmoother::Prepare() const {
   if (!alpha_ || !recursions_) return nullptr;
-  auto p = std::make_shared<Prepared>();
-  p->kept.reserve(history_.size() + pending_.size());
-  p->kept.assign(history_.begin(), history_.end());
-  for (const Pending& f : pending_) p->kept.push_back(f.kept);
-  p->kept_end = counters().frames_in;
-  p->splits = splits_;
-  p->base = OldestKeptInstant();
-  p->from = instants_.empty() ? instant_count_ : instants_.front().index;
-  p->alpha = *alpha_;
-  p->beta = *beta_;
-  p->median_step = median_step_;
-  prepared_ = p;
+  auto kept = std::make_shared<std::vector<Kept>>();
+  kept->reserve(history_.size() + pending_.size());
+  kept->assign(history_.begin(), history_.end());
+  for (const Pending& f : pending_) kept->push_back(f.kept);
+  const Prepared::From from{counters().frames_in,
+                            splits_,
+                            OldestKeptInstant(),
+                            instants_.empty() ? instant_count_ : instants_.front().index,
+                            *alpha_,
+                            *beta_,
+                            median_step_};
   // As Rebuild leaves them, and solved once from the oldest pending instant: the first solve
   // after a rebuild refactors every row.
-  return [p, layout = layout()](const LiveChoice& choice) {
-    p->alpha = choice.alpha.value_or(p->alpha);
-    p->beta = choice.beta.value_or(p->beta);
+  return [kept = std::shared_ptr<const std::vector<Kept>>(std::move(kept)), from,
+          layout = layout()](const LiveChoice& choice) -> std::shared_ptr<void> {
+    auto p = std::make_shared<Prepared>();
+    p->from = from;
+    p->alpha = choice.alpha.value_or(from.alpha);
+    p->beta = choice.beta.value_or(from.beta);
     p->median_step = choice.median_step;
-    auto r = std::make_unique<Recursions>(layout, p->base, p->alpha, p->beta, p->median_step);
-    for (const Kept& k : p->kept) r->Feed(k);
-    p->kept = std::vector<Kept>();
+    auto r = std::make_unique<Recursions>(layout, from.base, p->alpha, p->beta, p->median_step);
+    for (const Kept& k : *kept) r->Feed(k);
     // The frames until the choice takes effect are fed then, on the stream's thread.
     r->Reserve(static_cast<int64_t>(kPreparedRoom * kLiveTuneApplySeconds / p->median_step) +
                kPreparedSlack);
-    const int64_t from = p->from - p->base;
+    const int64_t pending = from.pending - from.base;
     std::array<double, 4> unused;
-    if (r->position && from < r->position->size()) {
-      r->position->Solve(from, absl::MakeSpan(unused.data(), 0));
+    if (r->position && pending < r->position->size()) {
+      r->position->Solve(pending, absl::MakeSpan(unused.data(), 0));
     }
-    if (r->orientation && r->orientation->StartAtOptimum() && from < r->orientation->size()) {
-      r->orientation->Solve(from, absl::MakeSpan(unused.data(), 0));
+    if (r->orientation && r->orientation->StartAtOptimum() &&
+        pending < r->orientation->size()) {
+      r->orientation->Solve(pending, absl::MakeSpan(unused.data(), 0));
     }
     p->recursions = std::move(r);
+    return p;
   };
 }
 
 bool FixedLagSmoother::TakePrepared(Prepared& p) {
-  const int64_t since = counters().frames_in - p.kept_end;
+  const int64_t since = counters().frames_in - p.from.kept_end;
   const int64_t held = static_cast<int64_t>(history_.size() + pending_.size());
-  if (!p.recursions || p.splits != splits_ || since > held || p.alpha != *alpha_ ||
+  if (!p.recursions || p.from.splits != splits_ || since > held || p.alpha != *alpha_ ||
       p.beta != *beta_ || p.median_step != median_step_) {
     return false;
   }

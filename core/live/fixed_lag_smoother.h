@@ -167,9 +167,9 @@ class FixedLagSmoother final : public StreamSmoother {
   // Automatic strength: the weights a choice found, from now on, with the recursions its
   // thread built (Prepare) when they fit the stream as it is now.
   absl::Status Apply(const LiveChoice& choice);
-  // As a choice starts: the recursions at its weights, built on its thread from the kept and
-  // pending frames as they are now (none before the weights are resolved).
-  ChoicePreparation Prepare();
+  // As a choice starts: the recursions at its weights, to be built on its thread from the kept
+  // and pending frames as they are now (none before the weights are resolved).
+  ChoicePreparation Prepare() const;
   // Takes the prepared recursions and gives them the frames kept since they were snapshot;
   // false (taking nothing) when they do not fit: the stream split since, or they are at other
   // weights than alpha_ and beta_.
@@ -224,7 +224,6 @@ class FixedLagSmoother final : public StreamSmoother {
   std::deque<Kept> history_;         // frames of emitted instants kept for a rebuild
   int64_t instant_count_ = 0;        // instants so far
   std::unique_ptr<Recursions> recursions_;
-  std::shared_ptr<Prepared> prepared_;  // by the choice under way, if any
   int64_t splits_ = 0;                  // tracking losses so far
   struct LastOut {
     double time;

@@ -2,9 +2,6 @@
 // shares nothing mutable with the stream; it is abandoned through its own flag.
 #include "core/live/internal/live_strength.h"
 
-#include <pthread.h>
-#include <sched.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -72,15 +69,6 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
   return choice;
 }
 
-// A choice's thread yields to every other thread of the process (SCHED_IDLE); a no-op where
-// the policy is not to be had.
-void LowerToIdlePriority() {
-#ifdef SCHED_IDLE
-  sched_param param{};
-  pthread_setschedparam(pthread_self(), SCHED_IDLE, &param);
-#endif
-}
-
 }  // namespace
 
 double ChoiceOffset(const StreamFrame& first) {
@@ -98,12 +86,14 @@ double ChoiceOffset(const StreamFrame& first) {
   return kLiveTuneSpreadSeconds * static_cast<double>(hash % 1024) / 1024.0;
 }
 
+using ChoiceResult = absl::StatusOr<std::optional<LiveChoice>>;
+
 // A choice under way: its result, when it takes effect (stream time), and the flag that
 // abandons it (its solve polls the flag as its `cancelled`).
 struct LiveStrength::Choice {
   double effective_at = 0;
   std::shared_ptr<std::atomic<bool>> abandon = std::make_shared<std::atomic<bool>>(false);
-  std::future<absl::StatusOr<std::optional<LiveChoice>>> result;
+  std::future<ChoiceResult> result;
 
   ~Choice() {
     abandon->store(true);
@@ -145,7 +135,7 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     if (smoothing_.cancelled && smoothing_.cancelled()) {
       return absl::CancelledError("smoothing cancelled");
     }
-    absl::StatusOr<std::optional<LiveChoice>> result = running_->result.get();
+    ChoiceResult result = running_->result.get();
     running_.reset();
     if (!result.ok()) return result.status();
     effective = *result;
@@ -154,21 +144,24 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     next_start_ = now + kLiveTuneEverySeconds;
     running_ = std::make_unique<Choice>();
     running_->effective_at = now + kLiveTuneApplySeconds;
-    SmoothingOptions o = smoothing_;
+    // The choice's solve takes its tolerance and iterations from the stream's options, nothing
+    // else (their functions stay on this thread).
+    SmoothingOptions o;
+    o.tolerance = smoothing_.tolerance;
+    o.max_iterations = smoothing_.max_iterations;
     o.cancelled = [abandon = running_->abandon] { return abandon->load(); };
-    auto frames =
-        std::make_shared<const std::vector<StreamFrame>>(history_.begin(), history_.end());
-    const auto choose = [layout = layout_, frames, o, lag = lag_seconds_,
-                         prepare = prepare_ ? prepare_() : nullptr] {
-      absl::StatusOr<std::optional<LiveChoice>> choice = Choose(layout, *frames, o, lag);
-      if (prepare && choice.ok() && choice->has_value() && !o.cancelled()) prepare(**choice);
+    const auto choose = [layout = layout_,
+                         frames = std::make_shared<const std::vector<StreamFrame>>(
+                             history_.begin(), history_.end()),
+                         o, lag = lag_seconds_, prepare = prepare_ ? prepare_() : nullptr] {
+      ChoiceResult choice = Choose(layout, *frames, o, lag);
+      if (prepare && choice.ok() && choice->has_value() && !o.cancelled()) {
+        (*choice)->prepared = prepare(**choice);
+      }
       return choice;
     };
     try {
-      running_->result = std::async(std::launch::async, [choose] {
-        LowerToIdlePriority();
-        return choose();
-      });
+      running_->result = std::async(std::launch::async, choose);
     } catch (const std::system_error&) {
       // No thread to be had (a process at its limit): the choice is made when it is due.
       running_->result = std::async(std::launch::deferred, choose);

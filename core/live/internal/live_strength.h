@@ -21,10 +21,12 @@ namespace posefair {
 // have arrived, then every kLiveTuneEverySeconds, each time over the last
 // kLiveTuneHistorySeconds (at most kLiveTuneHistoryFrames frames, which bounds the memory and
 // the work of one choice). A choice is a batch solve and trial replays (~15 ms for 2000
-// frames), so it runs on a thread of its own, at SCHED_IDLE where Linux allows it (a stream's
-// threads preempt it as they wake), and takes effect kLiveTuneApplySeconds of stream time
-// after its last frame, waiting for it then if it is not done: the stream does not pause, and
-// its output does not depend on the machine's speed.
+// frames), so it runs on a thread of its own and takes effect kLiveTuneApplySeconds of stream
+// time after its last frame, waiting for it then if it is not done: the stream does not pause,
+// and its output does not depend on the machine's speed. The thread keeps its normal
+// priority: at SCHED_IDLE, with both cores busy elsewhere, a stream waited 8 s for its starved
+// choice, and 3.6 s when it made the choice itself instead (held up by the starved thread,
+// most likely through a lock of the allocator's); nice 19 shares that risk.
 inline constexpr double kLiveTuneFirstSeconds = 2.0;
 inline constexpr double kLiveTuneEverySeconds = 5.0;
 inline constexpr double kLiveTuneHistorySeconds = 5.0;
@@ -45,12 +47,14 @@ double ChoiceOffset(const StreamFrame& first);
 struct LiveChoice {
   double median_step = 0;  // of the frames judged, for cutoffs and the free past
   std::optional<double> alpha, beta;
+  // What the caller's ChoicePreparation made for this choice, if any.
+  std::shared_ptr<void> prepared;
 };
 
 // What a choice needs besides its weights to take effect cheaply (the estimate at the new
-// weights, built from the stream's frames): made on the choice's thread once the weights are
-// known, and used by the caller after Poll hands the choice over. Null: nothing to prepare.
-using ChoicePreparation = std::function<void(const LiveChoice&)>;
+// weights, built from the stream's frames): run after the choice on its thread, reading only
+// what it captured, its result handed over in LiveChoice::prepared. Null: nothing to prepare.
+using ChoicePreparation = std::function<std::shared_ptr<void>(const LiveChoice&)>;
 
 class LiveStrength {
  public:

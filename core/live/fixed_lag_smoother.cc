@@ -28,6 +28,8 @@ namespace {
 // at the median step, and kPreparedSlack more: the stream's steps vary.
 constexpr double kPreparedRoom = 1.25;
 constexpr int64_t kPreparedSlack = 64;
+// The preparation polls its `cancelled` every this many frames fed (and between its solves).
+constexpr size_t kPreparedPollFrames = 512;
 
 absl::Status OptionError(const char* name, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("option ", name, ": ", what));
@@ -362,14 +364,19 @@ ChoicePreparation FixedLagSmoother::Prepare() const {
   // As Rebuild leaves them, and solved once from the oldest pending instant: the first solve
   // after a rebuild refactors every row.
   return [kept = std::shared_ptr<const std::vector<Kept>>(std::move(kept)), from,
-          layout = layout()](const LiveChoice& choice) -> std::shared_ptr<void> {
+          layout = layout()](const LiveChoice& choice,
+                             const std::function<bool()>& cancelled) -> std::shared_ptr<void> {
+    const auto stop = [&cancelled] { return cancelled && cancelled(); };
     auto p = std::make_shared<Prepared>();
     p->from = from;
     p->alpha = choice.alpha.value_or(from.alpha);
     p->beta = choice.beta.value_or(from.beta);
     p->median_step = choice.median_step;
     auto r = std::make_unique<Recursions>(layout, from.base, p->alpha, p->beta, p->median_step);
-    for (const Kept& k : *kept) r->Feed(k);
+    for (size_t k = 0; k < kept->size(); ++k) {
+      if (k % kPreparedPollFrames == 0 && stop()) return nullptr;
+      r->Feed((*kept)[k]);
+    }
     // The frames until the choice takes effect are fed then, on the stream's thread.
     r->Reserve(static_cast<int64_t>(kPreparedRoom * kLiveTuneApplySeconds / p->median_step) +
                kPreparedSlack);
@@ -378,10 +385,12 @@ ChoicePreparation FixedLagSmoother::Prepare() const {
     if (r->position && pending < r->position->size()) {
       r->position->Solve(pending, absl::MakeSpan(unused.data(), 0));
     }
-    if (r->orientation && r->orientation->StartAtOptimum() &&
+    if (stop()) return nullptr;
+    if (r->orientation && r->orientation->StartAtOptimum(cancelled) && !stop() &&
         pending < r->orientation->size()) {
       r->orientation->Solve(pending, absl::MakeSpan(unused.data(), 0));
     }
+    if (stop()) return nullptr;
     p->recursions = std::move(r);
     return p;
   };

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -61,12 +62,14 @@ double FixedLagError(double alpha, const LagAwareFrames& f, double lag) {
 
 // The trial cutoffs' weights, the batch weight first, then the steps below and above it.
 template <typename Trial>
-double Choose(double batch_weight, double h, Trial trial) {
+double Choose(double batch_weight, double h, const std::function<bool()>& cancelled,
+              Trial trial) {
   const double cutoff = CutoffFromWeight(batch_weight, h);
   double best = batch_weight;
   double best_error = trial(batch_weight);
   for (int i = -kLagAwareStiffer; i < kLagAwareSteps && cutoff > 0; ++i) {
     if (i == 0) continue;
+    if (cancelled && cancelled()) break;
     const double f = cutoff * std::pow(2.0, i / 4.0);
     if (!(f * h < 0.5)) break;  // below the Nyquist frequency only
     const double w = WeightFromCutoff(f, h);
@@ -82,8 +85,8 @@ double Choose(double batch_weight, double h, Trial trial) {
 }  // namespace
 
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
-                              double median_step) {
-  return Choose(batch_alpha, median_step,
+                              double median_step, const std::function<bool()>& cancelled) {
+  return Choose(batch_alpha, median_step, cancelled,
                 [&](double alpha) { return FixedLagError(alpha, frames, lag); });
 }
 
@@ -95,7 +98,7 @@ double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, 
 // angular accelerations (c u_i - a u_{i-1}, eq. 18-19). The trials then cost what position
 // trials do, and |e_k| = |x_k - R_k| is the distance to the batch output.
 double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta, double lag,
-                                 double median_step) {
+                                 double median_step, const std::function<bool()>& cancelled) {
   const size_t n = frames.time.size();
   std::vector<double> pseudo(3 * n), reference(3 * n);
   Vec3 r = Vec3::Zero();
@@ -113,7 +116,7 @@ double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta
     }
   }
   const LagAwareFrames linearised{frames.time, frames.weight, pseudo, reference};
-  return LagAwarePositionWeight(linearised, batch_beta, lag, median_step);
+  return LagAwarePositionWeight(linearised, batch_beta, lag, median_step, cancelled);
 }
 
 }  // namespace posefair

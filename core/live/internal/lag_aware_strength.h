@@ -3,6 +3,8 @@
 #ifndef POSEFAIR_CORE_LIVE_INTERNAL_LAG_AWARE_STRENGTH_H_
 #define POSEFAIR_CORE_LIVE_INTERNAL_LAG_AWARE_STRENGTH_H_
 
+#include <functional>
+
 #include "absl/types/span.h"
 
 namespace posefair {
@@ -27,10 +29,13 @@ struct LagAwareFrames {
 };
 
 // The chosen weights, given the batch ones (> 0), the lag in seconds and the median step.
+// `cancelled`, if set, is polled before each trial; once it is true the trials stop and the
+// weight returned means nothing.
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
-                              double median_step);
+                              double median_step, const std::function<bool()>& cancelled = {});
 double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta, double lag,
-                                 double median_step);
+                                 double median_step,
+                                 const std::function<bool()>& cancelled = {});
 
 }  // namespace posefair
 

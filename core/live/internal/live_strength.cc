@@ -9,6 +9,7 @@
 #include <cstring>
 #include <future>
 #include <system_error>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -60,11 +61,11 @@ absl::StatusOr<std::optional<LiveChoice>> Choose(StreamLayout layout,
   }
   if (lag && choice.alpha && *choice.alpha > 0) {
     choice.alpha = LagAwarePositionWeight({time, weight, position, position_out}, *choice.alpha,
-                                          *lag, h);
+                                          *lag, h, options.cancelled);
   }
   if (lag && choice.beta && *choice.beta > 0) {
     choice.beta = LagAwareOrientationWeight({time, weight, orientation, orientation_out},
-                                            *choice.beta, *lag, h);
+                                            *choice.beta, *lag, h, options.cancelled);
   }
   return choice;
 }
@@ -149,14 +150,20 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     SmoothingOptions o;
     o.tolerance = smoothing_.tolerance;
     o.max_iterations = smoothing_.max_iterations;
-    o.cancelled = [abandon = running_->abandon] { return abandon->load(); };
+    // Each poll is also where the choice's thread yields its core: a thread that computes for
+    // milliseconds without a system call held a waking stream's thread off its core (16
+    // default streams at 1 kHz: beyond-lag p99 5.4-22.6 ms, 3.4-11.4 with the yields).
+    o.cancelled = [abandon = running_->abandon] {
+      std::this_thread::yield();
+      return abandon->load();
+    };
     const auto choose = [layout = layout_,
                          frames = std::make_shared<const std::vector<StreamFrame>>(
                              history_.begin(), history_.end()),
                          o, lag = lag_seconds_, prepare = prepare_ ? prepare_() : nullptr] {
       ChoiceResult choice = Choose(layout, *frames, o, lag);
       if (prepare && choice.ok() && choice->has_value() && !o.cancelled()) {
-        (*choice)->prepared = prepare(**choice);
+        (*choice)->prepared = prepare(**choice, o.cancelled);
       }
       return choice;
     };

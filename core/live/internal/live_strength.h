@@ -53,8 +53,10 @@ struct LiveChoice {
 
 // What a choice needs besides its weights to take effect cheaply (the estimate at the new
 // weights, built from the stream's frames): run after the choice on its thread, reading only
-// what it captured, its result handed over in LiveChoice::prepared. Null: nothing to prepare.
-using ChoicePreparation = std::function<std::shared_ptr<void>(const LiveChoice&)>;
+// what it captured, its result handed over in LiveChoice::prepared. It polls `cancelled`
+// between its steps, and returns null once it fires. Null: nothing to prepare.
+using ChoicePreparation = std::function<std::shared_ptr<void>(
+    const LiveChoice&, const std::function<bool()>& cancelled)>;
 
 class LiveStrength {
  public:

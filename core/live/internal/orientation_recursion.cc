@@ -311,13 +311,15 @@ void OrientationRecursion::RestartFromData(int64_t j) {
   dirty_ = std::min(dirty_, std::max(first_, j - 4));
 }
 
-bool OrientationRecursion::StartAtOptimum() {
+bool OrientationRecursion::StartAtOptimum(const std::function<bool()>& cancelled) {
   if (observed_ < 2 || instants_.size() < 3) return false;
   const Timeline tl(frame_time_);
   const OrientationProblem problem{&tl, frame_q_, frame_weight_, beta_};
   std::vector<double> x = lin_;
+  SolverControl control;
+  control.cancelled = cancelled;
   const absl::StatusOr<SolverReport> report =
-      SolveOrientationsExact(problem, {}, SolverControl(), absl::MakeSpan(x));
+      SolveOrientationsExact(problem, {}, control, absl::MakeSpan(x));
   if (!report.ok() || !std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); })) {
     return false;  // the passes start from the data, as before a first solve
   }

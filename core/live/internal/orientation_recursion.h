@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -135,8 +136,9 @@ class OrientationRecursion {
   // stiff weight on a long turn (0.05 Hz at 100 Hz after 17 s of 1 rad/s), the undamped passes
   // have no objective to refuse a step by and diverged (deltas of 1e23 rad, frames out 1 rad
   // off). Solve does the same when its passes do not converge while every frame is kept.
-  // False, doing nothing, with fewer than two observed instants or where the solve fails.
-  bool StartAtOptimum();
+  // False, doing nothing, with fewer than two observed instants or where the solve fails (or
+  // `cancelled`, polled once an iteration, fires).
+  bool StartAtOptimum(const std::function<bool()>& cancelled = {});
 
   // Where the curve heads at `time`: the last solve's two newest estimates extrapolated along
   // their geodesic. False before a solve that reached two instants.

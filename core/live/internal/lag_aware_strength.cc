@@ -17,6 +17,9 @@
 namespace posefair {
 namespace {
 
+// A trial polls `cancelled` every this many frames.
+constexpr size_t kPollFrames = 256;
+
 // Squared distance between an estimate and the batch output at a frame.
 double PositionError(const double* x, const double* target) {
   double e = 0;
@@ -25,7 +28,8 @@ double PositionError(const double* x, const double* target) {
 }
 
 // Mean squared error against the batch output of the fixed-lag estimate at weight alpha.
-double FixedLagError(double alpha, const LagAwareFrames& f, double lag) {
+double FixedLagError(double alpha, const LagAwareFrames& f, double lag,
+                     const std::function<bool()>& cancelled) {
   PositionRecursion recursion(alpha);
   const size_t n = f.time.size();
   std::vector<size_t> instant_frame;  // first frame of each instant
@@ -42,6 +46,9 @@ double FixedLagError(double alpha, const LagAwareFrames& f, double lag) {
     ++count;
   };
   for (size_t k = 0; k < n; ++k) {
+    if (k % kPollFrames == 0 && cancelled && cancelled()) {
+      return std::numeric_limits<double>::infinity();
+    }
     if (k == 0 || f.time[k] > f.time[k - 1]) {
       recursion.AddInstant(f.time[k]);
       instant_frame.push_back(k);
@@ -87,7 +94,7 @@ double Choose(double batch_weight, double h, const std::function<bool()>& cancel
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
                               double median_step, const std::function<bool()>& cancelled) {
   return Choose(batch_alpha, median_step, cancelled,
-                [&](double alpha) { return FixedLagError(alpha, frames, lag); });
+                [&](double alpha) { return FixedLagError(alpha, frames, lag, cancelled); });
 }
 
 // Orientations are judged on their tangent space about the batch output b: with

@@ -437,8 +437,10 @@ class WakeupWatch {
 // in this process. Server-added time: receive to send (the stats' handling_seconds of the
 // response that carried the frame). Beyond-lag: a frame back minus the sending of the message
 // whose frame made it due (the one `lag` later), so the configured lag itself is not counted.
+// With `batch_frames`, batch Smooth calls of that many frames (6 Hz named) run on the same
+// server meanwhile, one every 0.25 s: a capture's takes smoothed beside its live streams.
 void Latency(const char* label, const v1::StreamConfig& config, double lag, int per_message,
-             double seconds) {
+             double seconds, size_t batch_frames = 0) {
   WorkerPool pool(1);
   MotionSmootherService service(pool, ServiceLimits());
   service.set_log_calls(false);
@@ -508,7 +510,36 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, int 
       if (!(*stream)->Finish().ok()) ++failures;
     });
   }
+  std::atomic<bool> streaming{true};
+  std::atomic<int> batch_calls{0};
+  std::thread batch;
+  if (batch_frames > 0) {
+    batch = std::thread([&] {
+      const Motion m = Synthetic(batch_frames, kRate, 7);
+      v1::SmoothRequest request;
+      v1::Track* t = request.add_tracks();
+      t->set_name("take");
+      t->mutable_time()->Add(m.time.begin(), m.time.end());
+      t->mutable_position()->Add(m.position.begin(), m.position.end());
+      t->mutable_orientation()->Add(m.orientation.begin(), m.orientation.end());
+      request.mutable_options()->set_position_cutoff_hz(6);
+      request.mutable_options()->set_orientation_cutoff_hz(6);
+      auto stub = v1::MotionSmoother::NewStub(channel);
+      while (streaming.load()) {
+        grpc::ClientContext context;
+        v1::SmoothResponse response;
+        if (!stub->Smooth(&context, request, &response).ok()) {
+          std::fprintf(stderr, "batch call failed\n");
+          std::abort();
+        }
+        ++batch_calls;
+        std::this_thread::sleep_for(std::chrono::milliseconds(250));
+      }
+    });
+  }
   for (std::thread& t : clients) t.join();
+  streaming.store(false);
+  if (batch.joinable()) batch.join();
   watch.Stop();
   server->Shutdown();
   std::vector<double> h, b;
@@ -516,9 +547,13 @@ void Latency(const char* label, const v1::StreamConfig& config, double lag, int 
     h.insert(h.end(), handling[c].begin(), handling[c].end());
     b.insert(b.end(), beyond[c].begin(), beyond[c].end());
   }
-  std::printf("%-26s %8zu %10.3f %10.3f %12.3f %12.3f %6d %9d %9.2f\n", label, h.size(),
+  std::printf("%-26s %8zu %10.3f %10.3f %12.3f %12.3f %6d %9d %9.2f", label, h.size(),
               Percentile(h, 0.5) * 1e3, Percentile(h, 0.99) * 1e3, Percentile(b, 0.5) * 1e3,
               Percentile(b, 0.99) * 1e3, failures.load(), watch.late(), watch.worst() * 1e3);
+  if (batch_frames > 0) {
+    std::printf("   (%d batch calls of %zu frames)", batch_calls.load(), batch_frames);
+  }
+  std::printf("\n");
 }
 
 }  // namespace
@@ -564,6 +599,13 @@ int main(int argc, char** argv) {
     named.mutable_options()->set_position_cutoff_hz(6);
     named.mutable_options()->set_orientation_cutoff_hz(6);
     Latency("fixed-lag 100 ms, 6 Hz named", named, 0.1, 1, seconds);
+  }
+  if (only.empty() || only == "batch") {
+    v1::StreamConfig named;
+    named.set_lag_seconds(0.1);
+    named.mutable_options()->set_position_cutoff_hz(6);
+    named.mutable_options()->set_orientation_cutoff_hz(6);
+    Latency("named, beside batch calls", named, 0.1, 1, seconds, 40000);  // within 4 MiB
   }
   v1::StreamConfig euro;
   euro.set_method(v1::STREAM_METHOD_ONE_EURO);

@@ -117,7 +117,9 @@ LiveStrength::LiveStrength(StreamLayout layout, const SmoothingOptions& smoothin
 LiveStrength::~LiveStrength() = default;
 
 void LiveStrength::Observe(const StreamFrame& frame, double instant) {
-  if (!next_start_) next_start_ = instant + kLiveTuneFirstSeconds + ChoiceOffset(frame);
+  if (!next_start_ && frame.weight > 0) {
+    next_start_ = instant + kLiveTuneFirstSeconds + ChoiceOffset(frame);
+  }
   // An invalid frame taken as missing keeps no values: they may be anything.
   history_.push_back(frame.weight > 0 ? frame : StreamFrame{instant, 0});
   history_.back().time = instant;

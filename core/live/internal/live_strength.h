@@ -18,7 +18,7 @@ namespace posefair {
 // request in automatic mode with least squares would choose over the track's recent frames,
 // and for a fixed lag end at the lag-aware weight (lag_aware_strength.h) on the same frames.
 // Choices come first once kLiveTuneFirstSeconds (and the stream's ChoiceOffset) of stream time
-// have arrived, then every kLiveTuneEverySeconds, each time over the last
+// have arrived since its first observed frame, then every kLiveTuneEverySeconds, each time over the last
 // kLiveTuneHistorySeconds (at most kLiveTuneHistoryFrames frames, which bounds the memory and
 // the work of one choice). A choice is a batch solve and trial replays (~15 ms for 2000
 // frames), so it runs on a thread of its own and takes effect kLiveTuneApplySeconds of stream
@@ -38,8 +38,9 @@ inline constexpr double kLiveTuneApplySeconds = 0.25;
 // Latency). So each stream's choices come ChoiceOffset later, in [0, kLiveTuneSpreadSeconds).
 inline constexpr double kLiveTuneSpreadSeconds = 1.0;
 
-// The offset of the choices of a stream whose first frame is `first`: a hash of its values,
-// so the same data gets the same schedule whatever the machine and the wall time.
+// The offset of the choices of a stream whose first observed frame (weight > 0) is `first`: a
+// hash of its values, so the same data gets the same schedule whatever the machine and the
+// wall time. (Trackers that start before they see their bodies send frames alike until then.)
 double ChoiceOffset(const StreamFrame& first);
 
 // The weights a choice found. A curve judged on a piece too short for GCV has none (it keeps
@@ -90,7 +91,8 @@ class LiveStrength {
   std::optional<double> lag_seconds_;
   std::function<ChoicePreparation()> prepare_;
   std::deque<StreamFrame> history_;   // the recent frames as smoothed (time = their instant)
-  std::optional<double> next_start_;  // stream time
+  // Stream time; none before the first observed frame (a choice would judge nothing).
+  std::optional<double> next_start_;
   std::unique_ptr<Choice> running_;
 };
 

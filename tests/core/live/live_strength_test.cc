@@ -63,6 +63,44 @@ TEST(LiveStrengthTest, ChoicesOfStreamsThatStartTogetherAreSpread) {
   }
 }
 
+// Streams whose trackers start before they see their bodies (zeros at weight 0) take their
+// offsets from their first observed frames, so they do not all choose together; and the first
+// choice comes 2 s (and the offset) after the first observed frame, with that much data.
+TEST(LiveStrengthTest, OffsetsComeFromTheFirstObservedFrame) {
+  std::vector<size_t> first_effect;
+  for (unsigned seed : {3u, 4u}) {
+    Curve c = SyntheticCurve(600, 0.01);
+    AddNoise(c, seed, 0.003, 0.01);
+    c.weight.assign(c.frames(), 1);
+    for (size_t k = 0; k < 50; ++k) {
+      c.weight[k] = 0;
+      std::fill_n(&c.position[3 * k], 3, 0.0);
+      std::fill_n(&c.orientation[4 * k], 4, 0.0);
+    }
+    LiveStrength live({true, true}, SmoothingOptions());
+    const auto effective = Feed(live, c, 0, c.frames());
+    ASSERT_FALSE(effective.empty());
+    const double start = kLiveTuneFirstSeconds + ChoiceOffset(FrameOf(c, 50));
+    size_t k = 50;
+    while (c.time[k] - c.time[50] < start - 1e-9) ++k;
+    EXPECT_EQ(effective[0].first, k + 25) << "seed " << seed;
+    first_effect.push_back(effective[0].first);
+  }
+  EXPECT_NE(first_effect[0], first_effect[1]);
+  // Nothing observed for 3.5 s: the first choice judges the 2-3 s observed since.
+  Curve late = SyntheticCurve(700, 0.01);
+  AddNoise(late, 5, 0.003, 0.01);
+  late.weight.assign(late.frames(), 1);
+  for (size_t k = 0; k < 350; ++k) late.weight[k] = 0;
+  LiveStrength live({true, true}, SmoothingOptions());
+  const auto effective = Feed(live, late, 0, late.frames());
+  ASSERT_EQ(effective.size(), 1u);
+  const double start = kLiveTuneFirstSeconds + ChoiceOffset(FrameOf(late, 350));
+  size_t k = 350;
+  while (late.time[k] - late.time[350] < start - 1e-9) ++k;
+  EXPECT_EQ(effective[0].first, k + 25);
+}
+
 // A frame taken as missing (weight 0, its values garbage) counts as a gap in the choice, as a
 // weight-0 frame does in a batch request.
 TEST(LiveStrengthTest, MissingFramesAreGapsInTheChoice) {

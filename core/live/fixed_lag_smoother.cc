@@ -24,10 +24,6 @@
 namespace posefair {
 namespace {
 
-// Prepared recursions reserve room for this many times the instants of kLiveTuneApplySeconds
-// at the median step, and kPreparedSlack more: the stream's steps vary.
-constexpr double kPreparedRoom = 1.25;
-constexpr int64_t kPreparedSlack = 64;
 // The preparation polls its `cancelled` every this many frames fed (and between its solves).
 constexpr size_t kPreparedPollFrames = 512;
 
@@ -68,11 +64,6 @@ struct FixedLagSmoother::Recursions {
       orientation->AddFrame(k.orientation_weight, k.frame.orientation);
     }
   }
-  // Room for `instants` more instants (and as many frames).
-  void Reserve(int64_t instants) {
-    if (position) position->Reserve(instants);
-    if (orientation) orientation->Reserve(instants, instants);
-  }
 
   int64_t base = 0;
   std::optional<int64_t> first_frame;  // the index of the first frame fed
@@ -83,16 +74,8 @@ struct FixedLagSmoother::Recursions {
 // Recursions at a choice's weights, built on its thread (Prepare) from the frames kept as the
 // choice started.
 struct FixedLagSmoother::Prepared {
-  // The stream as the choice started.
-  struct From {
-    int64_t kept_end = 0;  // frames pushed by then
-    int64_t splits = 0;    // splits_ then
-    int64_t base = 0;      // OldestKeptInstant() then
-    int64_t pending = 0;   // the oldest pending instant then (or the next)
-    // The weights in use then.
-    double alpha = 0, beta = 0, median_step = 0;
-  };
-  From from;
+  int64_t kept_end = 0;  // frames pushed as the choice started
+  int64_t splits = 0;    // splits_ then
   // The weights the recursions are at: the choice's, or those in use where it has none.
   double alpha = 0, beta = 0, median_step = 0;
   std::unique_ptr<Recursions> recursions;
@@ -354,33 +337,27 @@ ChoicePreparation FixedLagSmoother::Prepare() const {
   kept->reserve(history_.size() + pending_.size());
   kept->assign(history_.begin(), history_.end());
   for (const Pending& f : pending_) kept->push_back(f.kept);
-  const Prepared::From from{counters().frames_in,
-                            splits_,
-                            OldestKeptInstant(),
-                            instants_.empty() ? instant_count_ : instants_.front().index,
-                            *alpha_,
-                            *beta_,
-                            median_step_};
+  const int64_t base = OldestKeptInstant();
+  // The oldest pending instant (or the next), counted from base.
+  const int64_t pending = (instants_.empty() ? instant_count_ : instants_.front().index) - base;
   // As Rebuild leaves them, and solved once from the oldest pending instant: the first solve
-  // after a rebuild refactors every row.
-  return [kept = std::shared_ptr<const std::vector<Kept>>(std::move(kept)), from,
+  // after a rebuild refactors every row. Where the choice has no weight, the one in use stays.
+  return [kept = std::shared_ptr<const std::vector<Kept>>(std::move(kept)), base, pending,
+          kept_end = counters().frames_in, splits = splits_, alpha = *alpha_, beta = *beta_,
           layout = layout()](const LiveChoice& choice,
                              const std::function<bool()>& cancelled) -> std::shared_ptr<void> {
     const auto stop = [&cancelled] { return cancelled && cancelled(); };
     auto p = std::make_shared<Prepared>();
-    p->from = from;
-    p->alpha = choice.alpha.value_or(from.alpha);
-    p->beta = choice.beta.value_or(from.beta);
+    p->kept_end = kept_end;
+    p->splits = splits;
+    p->alpha = choice.alpha.value_or(alpha);
+    p->beta = choice.beta.value_or(beta);
     p->median_step = choice.median_step;
-    auto r = std::make_unique<Recursions>(layout, from.base, p->alpha, p->beta, p->median_step);
+    auto r = std::make_unique<Recursions>(layout, base, p->alpha, p->beta, p->median_step);
     for (size_t k = 0; k < kept->size(); ++k) {
       if (k % kPreparedPollFrames == 0 && stop()) return nullptr;
       r->Feed((*kept)[k]);
     }
-    // The frames until the choice takes effect are fed then, on the stream's thread.
-    r->Reserve(static_cast<int64_t>(kPreparedRoom * kLiveTuneApplySeconds / p->median_step) +
-               kPreparedSlack);
-    const int64_t pending = from.pending - from.base;
     std::array<double, 4> unused;
     if (r->position && pending < r->position->size()) {
       r->position->Solve(pending, absl::MakeSpan(unused.data(), 0));
@@ -397,9 +374,9 @@ ChoicePreparation FixedLagSmoother::Prepare() const {
 }
 
 bool FixedLagSmoother::TakePrepared(Prepared& p) {
-  const int64_t since = counters().frames_in - p.from.kept_end;
+  const int64_t since = counters().frames_in - p.kept_end;
   const int64_t held = static_cast<int64_t>(history_.size() + pending_.size());
-  if (!p.recursions || p.from.splits != splits_ || since > held || p.alpha != *alpha_ ||
+  if (!p.recursions || p.splits != splits_ || since > held || p.alpha != *alpha_ ||
       p.beta != *beta_ || p.median_step != median_step_) {
     return false;
   }

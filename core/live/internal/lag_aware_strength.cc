@@ -69,14 +69,12 @@ double FixedLagError(double alpha, const LagAwareFrames& f, double lag,
 
 // The trial cutoffs' weights, the batch weight first, then the steps below and above it.
 template <typename Trial>
-double Choose(double batch_weight, double h, const std::function<bool()>& cancelled,
-              Trial trial) {
+double Choose(double batch_weight, double h, Trial trial) {
   const double cutoff = CutoffFromWeight(batch_weight, h);
   double best = batch_weight;
   double best_error = trial(batch_weight);
   for (int i = -kLagAwareStiffer; i < kLagAwareSteps && cutoff > 0; ++i) {
     if (i == 0) continue;
-    if (cancelled && cancelled()) break;
     const double f = cutoff * std::pow(2.0, i / 4.0);
     if (!(f * h < 0.5)) break;  // below the Nyquist frequency only
     const double w = WeightFromCutoff(f, h);
@@ -93,7 +91,7 @@ double Choose(double batch_weight, double h, const std::function<bool()>& cancel
 
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
                               double median_step, const std::function<bool()>& cancelled) {
-  return Choose(batch_alpha, median_step, cancelled,
+  return Choose(batch_alpha, median_step,
                 [&](double alpha) { return FixedLagError(alpha, frames, lag, cancelled); });
 }
 

@@ -29,8 +29,8 @@ struct LagAwareFrames {
 };
 
 // The chosen weights, given the batch ones (> 0), the lag in seconds and the median step.
-// `cancelled`, if set, is polled before each trial; once it is true the trials stop and the
-// weight returned means nothing.
+// `cancelled`, if set, is polled as the trials replay (every few hundred frames); once it is
+// true the trials stop and the weight returned means nothing.
 double LagAwarePositionWeight(const LagAwareFrames& frames, double batch_alpha, double lag,
                               double median_step, const std::function<bool()>& cancelled = {});
 double LagAwareOrientationWeight(const LagAwareFrames& frames, double batch_beta, double lag,

@@ -154,7 +154,8 @@ absl::StatusOr<std::optional<LiveChoice>> LiveStrength::Poll() {
     o.max_iterations = smoothing_.max_iterations;
     // Each poll is also where the choice's thread yields its core: a thread that computes for
     // milliseconds without a system call held a waking stream's thread off its core (16
-    // default streams at 1 kHz: beyond-lag p99 5.4-22.6 ms, 3.4-11.4 with the yields).
+    // default streams at 1 kHz: beyond-lag p99 5.4-22.6 ms, 2.1-7.5 with the yields here, in
+    // the lag-aware trials and in the preparation).
     o.cancelled = [abandon = running_->abandon] {
       std::this_thread::yield();
       return abandon->load();

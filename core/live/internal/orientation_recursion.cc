@@ -142,19 +142,9 @@ RelinearizationRule WithinOpenLoss(const RelinearizationRule& rule, int64_t miss
   return within;
 }
 
-void OrientationRecursion::Reserve(int64_t instants, int64_t frames) {
-  const size_t kept = instants_.size() + static_cast<size_t>(instants);
-  const size_t kept_frames = frame_time_.size() + static_cast<size_t>(frames);
-  instants_.reserve(kept);
-  lin_.reserve(4 * kept);
-  frame_time_.reserve(kept_frames);
-  frame_weight_.reserve(kept_frames);
-  frame_q_.reserve(4 * kept_frames);
-}
-
 std::optional<Quat> OrientationRecursion::EstimateAt(int64_t j) const {
   if (j < first_ || j >= size()) return std::nullopt;
-  return Quat(LoadQuat(&lin_[4 * static_cast<size_t>(j - first_)]) * Exp(At(j).delta));
+  return Estimate(j);
 }
 
 void OrientationRecursion::AddInstant(double time, const Quat* given) {

@@ -113,8 +113,6 @@ class OrientationRecursion {
 
   int64_t size() const { return first_ + static_cast<int64_t>(instants_.size()); }
   int64_t first() const { return first_; }
-  // Room for this many more instants and frames, allocated now rather than as they arrive.
-  void Reserve(int64_t instants, int64_t frames);
   // The current estimate of instant j (the last back substitution's), if it is kept.
   std::optional<Quat> EstimateAt(int64_t j) const;
 
@@ -169,7 +167,9 @@ class OrientationRecursion {
   Instant& At(int64_t j) { return instants_[static_cast<size_t>(j - first_)]; }
   const Instant& At(int64_t j) const { return instants_[static_cast<size_t>(j - first_)]; }
   double* Lin(int64_t j) { return &lin_[4 * static_cast<size_t>(j - first_)]; }
-  Quat Estimate(int64_t j) { return LoadQuat(Lin(j)) * Exp(At(j).delta); }
+  Quat Estimate(int64_t j) const {
+    return LoadQuat(&lin_[4 * static_cast<size_t>(j - first_)]) * Exp(At(j).delta);
+  }
 
   // Refactors, back-substitutes and relinearises until no delta checked (the settle depth and
   // every instant from `from` on) is beyond the rule, or the work bound of one solve is reached

@@ -51,8 +51,6 @@ class PositionRecursion {
   int64_t first() const { return first_; }
   // Instants with data so far.
   int64_t observed() const { return observed_; }
-  // Room for this many more instants, allocated now rather than as they arrive.
-  void Reserve(int64_t instants) { rows_.reserve(rows_.size() + static_cast<size_t>(instants)); }
 
   // The batch optimum of eq. (22) over every frame so far at instants from, from + 1, ..., as
   // many as `out` holds (3 doubles each, at most size() - from). O(size() - from): the back
